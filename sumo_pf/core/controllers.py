@@ -1,0 +1,273 @@
+"""Lateral controllers behind one call: ``controller.steer(obs, vehicle) -> Steering``.
+
+All are vectorised over vehicles that share one :class:`~sumo_pf.core.params.Vehicle`.
+Equation names are the paper's labels. Signs: ``e > 0`` when A is left of the path,
+``theta = psi - psi_D`` in [-pi, pi), ``gamma > 0`` steers left.
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass, field
+from typing import TYPE_CHECKING, Protocol
+
+import numpy as np
+
+from .model import move_along_axis, wrap_angle
+from .params import Gains, Limits, ParameterError, Vehicle
+
+if TYPE_CHECKING:
+    from .path import Path
+
+__all__ = [
+    "Observation",
+    "Steering",
+    "Controller",
+    "OffsetController",
+    "RearAxleController",
+    "LinearController",
+    "PurePursuitController",
+    "StanleyController",
+    "CONTROLLER_NAMES",
+    "make_controller",
+    "gamma_sat",
+    "wrapper",
+    "feedforward",
+    "theta0_desired",
+]
+
+
+@dataclass(frozen=True)
+class Observation:
+    """What a controller sees, arrays over vehicles.
+
+    x, y, psi: pose of sensor point A [m, rad]; v: speed of R [m/s];
+    s, e, theta, kappa: closest point D of A on the path (arc length [m], lateral
+    deviation [m], yaw error [rad], curvature [1/m]); path: the reference path
+    (geometric controllers look ahead on it), shared by these vehicles.
+    """
+
+    x: np.ndarray
+    y: np.ndarray
+    psi: np.ndarray
+    v: np.ndarray
+    s: np.ndarray
+    e: np.ndarray
+    theta: np.ndarray
+    kappa: np.ndarray
+    path: "Path | None" = field(default=None, repr=False)
+
+
+@dataclass(frozen=True)
+class Steering:
+    """Controller output [rad]: applied gamma (within +-gamma_max) and its parts."""
+
+    gamma: np.ndarray
+    gamma_ff: np.ndarray
+    gamma_fb: np.ndarray
+    theta0: np.ndarray
+
+
+class Controller(Protocol):
+    name: str
+    uses_path: bool
+
+    def steer(self, obs: Observation, vehicle: Vehicle) -> Steering: ...
+
+
+def gamma_sat(v, vehicle: Vehicle, limits: Limits) -> np.ndarray:
+    """Maximum allowable feedback steering angle, eq. ``max_allow_steer_ang`` [rad]."""
+    v = np.maximum(np.abs(np.asarray(v, dtype=float)), 1e-6)
+    return np.minimum(vehicle.gamma_max, np.arctan(limits.a_lat_max * vehicle.l / v**2))
+
+
+def wrapper(x, g_sat):
+    """Saturating wrapper g(x) of eq. ``satfunction``; g'(0) = 1, |g| < g_sat."""
+    k = 2.0 * g_sat / np.pi
+    return k * np.arctan(x / k)
+
+
+def _dkappa_clip(kappa, vehicle: Vehicle):
+    # The path builder keeps |kappa| < kappa_bar; clip again so a user-made path can
+    # never make sqrt(1 - (d kappa)^2) undefined.
+    lim = vehicle.kappa_bar if vehicle.d != 0 else np.inf
+    return np.clip(kappa, -lim, lim)
+
+
+def feedforward(kappa, vehicle: Vehicle):
+    """Feedforward steering for point A on curvature kappa, eq. ``steer_controller_ff_sum``."""
+    k = _dkappa_clip(np.asarray(kappa, dtype=float), vehicle)
+    return np.arctan(vehicle.l * k / np.sqrt(1.0 - (vehicle.d * k) ** 2))
+
+
+def theta0_desired(kappa, vehicle: Vehicle):
+    """Desired yaw angle error, eq. ``theta0_des`` [rad]."""
+    k = _dkappa_clip(np.asarray(kappa, dtype=float), vehicle)
+    return -np.arcsin(vehicle.d * k)
+
+
+def _finish(ff, fb, theta0, vehicle: Vehicle) -> Steering:
+    # The actuator cannot exceed gamma_max; ff + fb can near kappa_bar.
+    gamma = np.clip(ff + fb, -vehicle.gamma_max, vehicle.gamma_max)
+    return Steering(gamma=gamma, gamma_ff=ff, gamma_fb=fb, theta0=theta0)
+
+
+@dataclass(frozen=True)
+class OffsetController:
+    """The paper's controller, eqs. ``lateral_controller``, ``steer_controller_ff_sum``,
+    ``steer_controller_fb_sum``, ``theta0_des`` with wrapper ``satfunction``."""
+
+    gains: Gains = Gains()
+    limits: Limits = Limits()
+    name: str = "offset"
+    uses_path: bool = False
+
+    def steer(self, obs: Observation, vehicle: Vehicle) -> Steering:
+        ff = feedforward(obs.kappa, vehicle)
+        th0 = theta0_desired(obs.kappa, vehicle)
+        g = self.gains
+        x = g.k1 * (wrap_angle(obs.theta - th0) + np.arctan(g.k2 * obs.e))
+        fb = wrapper(x, gamma_sat(obs.v, vehicle, self.limits))
+        return _finish(ff, fb, th0, vehicle)
+
+
+@dataclass(frozen=True)
+class RearAxleController:
+    """Sensor-ignorant baseline, eqs. ``steer_controller_ff_D_0``, ``steer_controller_fb_D_0``:
+    the law designed for the rear axle applied to the sensor's e and theta."""
+
+    gains: Gains = Gains()
+    limits: Limits = Limits()
+    name: str = "rear-axle"
+    uses_path: bool = False
+
+    def steer(self, obs: Observation, vehicle: Vehicle) -> Steering:
+        kappa = np.asarray(obs.kappa, dtype=float)
+        ff = np.arctan(vehicle.l * kappa)
+        g = self.gains
+        fb = wrapper(
+            g.k1 * (obs.theta + np.arctan(g.k2 * obs.e)),
+            gamma_sat(obs.v, vehicle, self.limits),
+        )
+        return _finish(ff, fb, np.zeros_like(kappa), vehicle)
+
+
+@dataclass(frozen=True)
+class LinearController:
+    """Linear feedback eq. ``steer_linear_fb`` (k1 theta + k1 k2 e, no wrapper) plus the
+    sensor-aware feedforward and theta0, clipped only by gamma_max."""
+
+    gains: Gains = Gains()
+    limits: Limits = Limits()
+    name: str = "linear"
+    uses_path: bool = False
+
+    def steer(self, obs: Observation, vehicle: Vehicle) -> Steering:
+        ff = feedforward(obs.kappa, vehicle)
+        th0 = theta0_desired(obs.kappa, vehicle)
+        g = self.gains
+        fb = g.k1 * wrap_angle(obs.theta - th0) + g.k1 * g.k2 * obs.e
+        return _finish(ff, fb, th0, vehicle)
+
+
+def _path_point(path, s):
+    p = path.evaluate(s)
+    return p.x, p.y, p.psi, p.kappa
+
+
+@dataclass(frozen=True)
+class PurePursuitController:
+    """Pure pursuit (Coulter 1992) about the rear axle centre R.
+
+    The goal G is the path point ahead of D at Euclidean distance L_d from R,
+    L_d = clip(lookahead_time * v, lookahead_min, lookahead_max) [m];
+    gamma = atan(2 l sin(alpha) / L_d), alpha the angle from the heading to R->G.
+    Reported entirely as feedback (gamma_ff = 0). Cuts corners by design: its
+    steady-state offset on a circle grows with L_d.
+    """
+
+    lookahead_time: float = 0.8
+    lookahead_min: float = 4.0
+    lookahead_max: float = 40.0
+    limits: Limits = Limits()
+    name: str = "pure-pursuit"
+    uses_path: bool = True
+
+    def __post_init__(self) -> None:
+        if not 0 < self.lookahead_min <= self.lookahead_max:
+            raise ParameterError("pure pursuit needs 0 < lookahead_min <= lookahead_max [m]")
+        if self.lookahead_time < 0:
+            raise ParameterError("pure pursuit lookahead_time must be >= 0 s")
+
+    def steer(self, obs: Observation, vehicle: Vehicle) -> Steering:
+        if obs.path is None:
+            raise ValueError("pure pursuit needs the reference path in the observation")
+        ld = np.clip(self.lookahead_time * np.abs(obs.v), self.lookahead_min, self.lookahead_max)
+        xr, yr = move_along_axis(obs.x, obs.y, obs.psi, -vehicle.d)
+        # Goal at |G - R| = L_d on the path ahead of D: a few Newton steps on
+        # f(s) = |P(s) - R| - L_d, started from the arc-length guess.
+        s = obs.s + np.maximum(ld - vehicle.d, 0.5)
+        length = obs.path.length
+        for _ in range(4):
+            gx, gy, gpsi, _k = _path_point(obs.path, s)
+            dx, dy = gx - xr, gy - yr
+            dist = np.hypot(dx, dy)
+            slope = (dx * np.cos(gpsi) + dy * np.sin(gpsi)) / np.maximum(dist, 1e-9)
+            s = np.clip(s - (dist - ld) / np.maximum(slope, 0.2), obs.s, length)
+        gx, gy, _, _ = _path_point(obs.path, s)
+        alpha = wrap_angle(np.arctan2(gy - yr, gx - xr) - obs.psi)
+        dist = np.maximum(np.hypot(gx - xr, gy - yr), 1e-6)
+        fb = np.arctan(2.0 * vehicle.l * np.sin(alpha) / dist)
+        zero = np.zeros_like(fb)
+        return _finish(zero, fb, zero, vehicle)
+
+
+@dataclass(frozen=True)
+class StanleyController:
+    """Stanley (Hoffmann et al. 2007) about the front axle centre F.
+
+    F (l - d ahead of A) is projected on the path; gamma = -theta_F -
+    atan(k * e_F / (k_soft + v)) with e_F, theta_F in the paper's signs; gain
+    k [1/s], k_soft [m/s]. No feedforward is needed: with F on a circle the front
+    wheel is tangent, so theta_F = -gamma holds in steady state for any curvature.
+    Reported entirely as feedback (gamma_ff = 0).
+    """
+
+    k: float = 1.0
+    k_soft: float = 1.0
+    limits: Limits = Limits()
+    name: str = "stanley"
+    uses_path: bool = True
+
+    def __post_init__(self) -> None:
+        if self.k <= 0 or self.k_soft <= 0:
+            raise ParameterError("Stanley needs k > 0 [1/s] and k_soft > 0 [m/s]")
+
+    def steer(self, obs: Observation, vehicle: Vehicle) -> Steering:
+        if obs.path is None:
+            raise ValueError("Stanley needs the reference path in the observation")
+        xf, yf = move_along_axis(obs.x, obs.y, obs.psi, vehicle.l - vehicle.d)
+        pf = obs.path.project(xf, yf, s_guess=obs.s + (vehicle.l - vehicle.d))
+        theta_f = wrap_angle(obs.psi - pf.psi)
+        fb = -theta_f - np.arctan(self.k * pf.e / (self.k_soft + np.abs(obs.v)))
+        zero = np.zeros_like(fb)
+        return _finish(zero, fb, zero, vehicle)
+
+
+CONTROLLER_NAMES: tuple[str, ...] = ("offset", "rear-axle", "linear", "pure-pursuit", "stanley")
+
+
+def make_controller(name: str, gains: Gains = Gains(), limits: Limits = Limits()) -> Controller:
+    """Controller by its CLI name (one of ``CONTROLLER_NAMES``)."""
+    if name == "offset":
+        return OffsetController(gains, limits)
+    if name == "rear-axle":
+        return RearAxleController(gains, limits)
+    if name == "linear":
+        return LinearController(gains, limits)
+    if name == "pure-pursuit":
+        return PurePursuitController(limits=limits)
+    if name == "stanley":
+        return StanleyController(limits=limits)
+    raise ParameterError(
+        f"unknown controller {name!r}: choose one of {', '.join(CONTROLLER_NAMES)}"
+    )

@@ -1,0 +1,54 @@
+"""Kinematic bicycle model with the sensor point A a distance d ahead of the rear axle.
+
+State ``(x_A, y_A, psi)`` [m, m, rad], input steering angle ``gamma`` [rad], speed
+``V`` [m/s] of the rear axle centre R (eq. ``EOM_xy``). Functions are pure and
+vectorised over vehicles.
+"""
+
+from __future__ import annotations
+
+import numpy as np
+
+__all__ = ["wrap_angle", "rates", "step_exact", "move_along_axis"]
+
+
+def wrap_angle(a):
+    """Wrap angles [rad] to [-pi, pi) (the paper's generalised theta_D)."""
+    return (np.asarray(a, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
+
+
+def rates(t: float, state, gamma, V, l: float, d: float) -> np.ndarray:
+    """Right-hand side of eq. ``EOM_xy``: d/dt (x_A, y_A, psi). Shape (3, ...)."""
+    x, y, psi = state
+    tg = np.tan(gamma)
+    c, s = np.cos(psi), np.sin(psi)
+    return np.array(
+        [V * (c - d / l * s * tg), V * (s + d / l * c * tg), V / l * tg]
+    )
+
+
+def move_along_axis(x, y, psi, distance):
+    """Point ``distance`` [m] further forward along the vehicle axis (negative: back)."""
+    return x + distance * np.cos(psi), y + distance * np.sin(psi)
+
+
+def step_exact(x, y, psi, gamma, distance, l: float, d: float):
+    """Advance point A over a step with gamma held, R travelling ``distance`` [m].
+
+    With gamma constant, R moves on a circle of radius l/tan(gamma) whatever the
+    speed profile, so the step is exact in the distance travelled (V*dt for
+    constant V). The chord is written with sinc so straight driving needs no
+    special case.
+    """
+    x = np.asarray(x, dtype=float)
+    y = np.asarray(y, dtype=float)
+    psi = np.asarray(psi, dtype=float)
+    dpsi = distance * np.tan(gamma) / l
+    xr, yr = move_along_axis(x, y, psi, -d)
+    chord = distance * np.sinc(dpsi / (2.0 * np.pi))  # np.sinc(u) = sin(pi u)/(pi u)
+    mid = psi + 0.5 * dpsi
+    xr = xr + chord * np.cos(mid)
+    yr = yr + chord * np.sin(mid)
+    psi1 = psi + dpsi
+    xa, ya = move_along_axis(xr, yr, psi1, d)
+    return xa, ya, wrap_angle(psi1)

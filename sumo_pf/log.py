@@ -1,0 +1,148 @@
+"""The per-step log: one row per step and vehicle, SI units and radians.
+
+Rows are streamed to disk in chunks (Parquet row groups or CSV appends) so a long
+run's memory stays flat and an interrupted run keeps what it wrote. Every file
+states how it was made (package versions, parameters) in its metadata: Parquet
+key-value metadata, or a JSON sidecar ``FILE.meta.json`` for CSV.
+"""
+
+from __future__ import annotations
+
+import json
+import os
+import platform
+from pathlib import Path as FsPath
+from typing import Mapping
+
+import numpy as np
+import pandas as pd
+
+__all__ = ["CORE_COLUMNS", "SUMO_COLUMNS", "LogWriter", "OutputError", "check_writable", "provenance"]
+
+CORE_COLUMNS: tuple[str, ...] = (
+    "t", "veh_id", "x", "y", "psi", "s", "e", "theta", "theta0",
+    "kappa", "gamma", "gamma_ff", "gamma_fb", "v",
+)
+"""t [s], veh_id, x/y of sensor point A [m], psi [rad], s [m] of D, e [m] (>0: A left
+of path), theta = psi - psi_D [rad], theta0 [rad], kappa [1/m] at D, gamma and its
+parts [rad], v [m/s] of the rear axle."""
+
+SUMO_COLUMNS: tuple[str, ...] = CORE_COLUMNS + ("lane_id", "lane_lat")
+"""Plus SUMO's lane id and SUMO's own lateral lane position [m] (>0 left)."""
+
+
+class OutputError(OSError):
+    """An output file cannot be written; raised before a run starts."""
+
+
+def check_writable(path: str | os.PathLike) -> FsPath:
+    """Fail early (before any simulation) if ``path`` cannot be created."""
+    p = FsPath(path)
+    if p.suffix.lower() not in (".csv", ".parquet"):
+        raise OutputError(f"--out {p}: use a .csv or .parquet file name")
+    parent = p.parent if str(p.parent) else FsPath(".")
+    if not parent.exists():
+        raise OutputError(f"--out {p}: folder {parent} does not exist (create it first)")
+    if p.is_dir():
+        raise OutputError(f"--out {p}: is a folder, give a file name")
+    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise OutputError(f"--out {p}: not writable (check permissions or pick another path)")
+    return p
+
+
+def provenance(params: Mapping[str, object] | None = None) -> dict[str, str]:
+    """How a result was made: versions and parameters, as strings."""
+    from . import __version__
+
+    meta = {
+        "sumo_pf.version": __version__,
+        "python": platform.python_version(),
+        "numpy": np.__version__,
+    }
+    if params:
+        meta["sumo_pf.params"] = json.dumps(params, sort_keys=True, default=str)
+    return meta
+
+
+class LogWriter:
+    """Chunked writer for .parquet or .csv; use as a context manager.
+
+    ``append`` takes a mapping column -> 1-D array (one entry per vehicle) and
+    buffers rows; every ``chunk_rows`` rows they are written out.
+    """
+
+    def __init__(
+        self,
+        path: str | os.PathLike,
+        columns: tuple[str, ...] = CORE_COLUMNS,
+        metadata: Mapping[str, str] | None = None,
+        chunk_rows: int = 50_000,
+    ) -> None:
+        self.path = check_writable(path)
+        self.columns = columns
+        self.metadata = dict(metadata or {})
+        self.chunk_rows = chunk_rows
+        self._buf: list[dict[str, np.ndarray]] = []
+        self._nbuf = 0
+        self._pq = None
+        self._csv_started = False
+        self.rows_written = 0
+        self._closed = False
+        if self.path.suffix.lower() == ".csv":
+            meta_path = self.path.with_name(self.path.name + ".meta.json")
+            meta_path.write_text(json.dumps(self.metadata, indent=1, sort_keys=True))
+        elif self.path.exists():
+            self.path.unlink()
+
+    def append(self, row: Mapping[str, object]) -> None:
+        cols = {c: np.atleast_1d(np.asarray(row[c])) for c in self.columns}
+        n = max(len(v) for v in cols.values())
+        cols = {c: (np.repeat(v, n) if len(v) == 1 and n > 1 else v) for c, v in cols.items()}
+        self._buf.append(cols)
+        self._nbuf += n
+        if self._nbuf >= self.chunk_rows:
+            self.flush()
+
+    def flush(self) -> None:
+        if not self._buf:
+            return
+        df = pd.DataFrame({c: np.concatenate([b[c] for b in self._buf]) for c in self.columns})
+        self._buf.clear()
+        self._nbuf = 0
+        if self.path.suffix.lower() == ".csv":
+            df.to_csv(self.path, mode="a" if self._csv_started else "w",
+                      header=not self._csv_started, index=False)
+            self._csv_started = True
+        else:
+            import pyarrow as pa
+            import pyarrow.parquet as pq
+
+            table = pa.Table.from_pandas(df, preserve_index=False)
+            if self._pq is None:
+                schema = table.schema.with_metadata(
+                    {**(table.schema.metadata or {}), **{k: str(v) for k, v in self.metadata.items()}}
+                )
+                self._pq = pq.ParquetWriter(self.path, schema)
+            self._pq.write_table(table.cast(self._pq.schema))
+        self.rows_written += len(df)
+
+    def close(self) -> None:
+        if self._closed:
+            return
+        self._closed = True
+        self.flush()
+        if self._pq is not None:
+            self._pq.close()
+        elif self.rows_written == 0:
+            # An empty run still leaves a readable file with the right columns.
+            self._buf.append({c: np.array([], dtype=float) for c in self.columns})
+            self._nbuf = 0
+            self.flush()
+            if self._pq is not None:
+                self._pq.close()
+
+    def __enter__(self) -> "LogWriter":
+        return self
+
+    def __exit__(self, *exc) -> None:
+        self.close()
