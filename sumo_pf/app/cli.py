@@ -1,0 +1,89 @@
+"""``sumo-pf``: a thin command line over the library. It parses, calls, prints and
+returns an exit code; errors are one line (``--debug`` shows the traceback)."""
+
+from __future__ import annotations
+
+import argparse
+import importlib
+import sys
+from typing import Sequence
+
+__all__ = ["main", "build_parser"]
+
+# Command name -> module of sumo_pf.app providing configure(parser) and execute(args).
+COMMANDS: dict[str, tuple[str, str]] = {
+    "paper": ("commands_core", "reproduce the paper's scenarios (kinematic or SUMO backend)"),
+    "analyze": ("commands_core", "stability and tracking analysis of a gain pair"),
+    "run": ("commands_sumo", "drive ego vehicles in a SUMO scenario with the controller"),
+    "evaluate": ("commands_study", "lane-centering evaluation across SUMO networks"),
+    "batch": ("commands_study", "run a study (parameter sweeps x maps x seeds) on Dask"),
+    "report": ("commands_study", "aggregate tables and plots of a finished study"),
+}
+
+
+def _module(name: str):
+    return importlib.import_module(f"sumo_pf.app.{name}")
+
+
+def build_parser() -> argparse.ArgumentParser:
+    from .. import __version__
+
+    p = argparse.ArgumentParser(prog="sumo-pf", description=__doc__.split("\n")[0])
+    p.add_argument("--version", action="version", version=f"sumo-pf {__version__}")
+    p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+    sub = p.add_subparsers(dest="command", metavar="COMMAND")
+    for cmd, (mod, help_) in COMMANDS.items():
+        try:
+            m = _module(mod)
+        except ModuleNotFoundError as exc:
+            if exc.name != f"sumo_pf.app.{mod}":
+                raise
+            continue
+        sp = sub.add_parser(cmd, help=help_, description=help_)
+        sp.add_argument("--debug", action="store_true", help="show tracebacks on errors")
+        getattr(m, f"configure_{cmd}")(sp)
+        sp.set_defaults(_execute=getattr(m, f"execute_{cmd}"))
+    return p
+
+
+def _user_errors() -> tuple[type[BaseException], ...]:
+    from ..core.params import ParameterError
+    from ..log import OutputError
+
+    errs: list[type[BaseException]] = [ParameterError, OutputError, FileNotFoundError,
+                                       PermissionError, IsADirectoryError]
+    try:
+        from ..core.path import PathError
+
+        errs.append(PathError)
+    except ImportError:
+        pass
+    try:
+        from ..sumo.errors import SumoPfError
+
+        errs.append(SumoPfError)
+    except ImportError:
+        pass
+    return tuple(errs)
+
+
+def main(argv: Sequence[str] | None = None) -> int:
+    parser = build_parser()
+    args = parser.parse_args(argv)
+    if not getattr(args, "command", None):
+        parser.print_help()
+        return 2
+    try:
+        return int(args._execute(args) or 0)
+    except KeyboardInterrupt:
+        print("sumo-pf: interrupted", file=sys.stderr)
+        return 130
+    except _user_errors() as exc:
+        if args.debug:
+            raise
+        print(f"sumo-pf {args.command}: error: {exc}", file=sys.stderr)
+        return 2
+
+
+if __name__ == "__main__":  # pragma: no cover
+    sys.exit(main())

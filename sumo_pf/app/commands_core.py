@@ -1,0 +1,181 @@
+"""``sumo-pf paper`` and ``sumo-pf analyze``."""
+
+from __future__ import annotations
+
+import argparse
+import json
+import math
+
+import numpy as np
+
+from ..core.params import ParameterError, Scenario
+from ..core.stability import (
+    amplification_peak,
+    check_gains,
+    eigenvalues,
+    k1_recommended,
+    lambdas,
+    prop1_conditions,
+    routh_hurwitz,
+)
+from ..log import LogWriter, check_writable, provenance
+from .options import (
+    add_controller_options,
+    add_vehicle_options,
+    gains_from_args,
+    limits_from_args,
+    vehicle_from_args,
+    warn_gains,
+)
+from .paper import SCENARIOS
+
+__all__ = ["configure_paper", "execute_paper", "configure_analyze", "execute_analyze"]
+
+_S = Scenario()
+
+
+def configure_paper(p: argparse.ArgumentParser) -> None:
+    p.add_argument("scenario", choices=SCENARIOS)
+    add_controller_options(p)
+    add_vehicle_options(p)
+    g = p.add_argument_group("scenario (paper Table tab:veh_param defaults)")
+    g.add_argument("--speed", type=float, default=_S.speed, help="speed V [m/s] (default 20)")
+    g.add_argument("--dt", type=float, default=0.01, help="step length [s] (default 0.01)")
+    g.add_argument("--continuous", action="store_true",
+                   help="integrate in continuous time instead of a sampled-data loop (kinematic)")
+    g.add_argument("--e0", type=float, default=_S.e0, help="initial lateral deviation [m] (default -10)")
+    g.add_argument("--theta0", type=float, default=0.0, help="initial yaw angle error [deg] (default 0)")
+    g.add_argument("--rho", type=float, default=_S.rho, help="circle radius [m] (default 200)")
+    g.add_argument("--duration", type=float, default=None, help="simulated time [s]")
+    g.add_argument("--late-start", type=float, default=20.0,
+                   help="'late' |e| is measured from this time on [s] (default 20)")
+    p.add_argument("--backend", choices=("kinematic", "sumo"), default="kinematic")
+    p.add_argument("--traci", action="store_true", help="sumo backend: socket TraCI instead of libsumo")
+    p.add_argument("--compare", action="store_true",
+                   help="offset and rear-axle side by side (the paper's figure layout)")
+    p.add_argument("--out", default=None, help="per-step log, .csv or .parquet")
+    p.add_argument("--plot", default=None, help="figure file (.png)")
+
+
+def execute_paper(args) -> int:
+    from .paper import run_paper
+    from ..core.simulate import summarize
+
+    vehicle = vehicle_from_args(args)
+    gains = gains_from_args(args)
+    limits = limits_from_args(args)
+    if args.dt <= 0:
+        raise ParameterError(f"--dt must be > 0 s, got {args.dt:g}")
+    scen = Scenario(rho=args.rho, e0=args.e0, theta0=math.radians(args.theta0),
+                    speed=args.speed, duration=args.duration)
+    out = check_writable(args.out) if args.out else None
+    controller = args.controller or "offset"
+    if args.scenario != "gains":
+        kap = {"straight": 0.0, "circle": 1.0 / scen.rho}.get(args.scenario, scen.kappa_max)
+        warn_gains(gains, vehicle, kap, controller)
+    if args.backend == "sumo":
+        from .paper_sumo import run_paper_sumo
+
+        path, runs = run_paper_sumo(args.scenario, controller=controller, vehicle=vehicle,
+                                    gains=gains, limits=limits, scenario=scen, dt=args.dt,
+                                    compare=args.compare, traci=args.traci)
+    else:
+        path, runs = run_paper(args.scenario, controller=controller, vehicle=vehicle, gains=gains,
+                               limits=limits, scenario=scen, dt=args.dt,
+                               continuous=args.continuous, compare=args.compare)
+    print(f"{args.scenario} ({args.backend}{', continuous' if args.continuous else f', dt={args.dt:g} s'}), "
+          f"l={vehicle.l:g} m, d={vehicle.d:g} m, V={scen.speed:g} m/s")
+    print(f"{'case':<44} {'settle[s]':>9} {'late max|e|[m]':>15} {'final|e|[m]':>12} {'max|gamma|[deg]':>16}")
+    for run in runs:
+        for row in summarize(run.result, late_start=args.late_start):
+            print(f"{run.label:<44} {row['settling_time']:>9.2f} {row['late_max_abs_e']:>15.4g} "
+                  f"{row['final_abs_e']:>12.4g} {math.degrees(row['max_abs_gamma']):>16.3f}")
+    if out is not None:
+        meta = provenance({"command": "paper", "scenario": args.scenario, "backend": args.backend,
+                           "vehicle": vehicle, "gains": gains, "limits": limits, "scenario_params": scen,
+                           "dt": args.dt, "continuous": args.continuous})
+        cols = runs[0].result.meta.get("columns")
+        with LogWriter(out, **({"columns": tuple(cols)} if cols else {}), metadata=meta) as w:
+            for run in runs:
+                for row in run.result.rows():
+                    w.append(row)
+        print(f"log: {out} ({w.rows_written} rows)")
+    if args.plot:
+        from .plots import plot_paper
+
+        plot_paper(path, runs, args.plot, title=f"{args.scenario} path, {args.backend} backend")
+        print(f"figure: {args.plot}")
+    return 0
+
+
+def configure_analyze(p: argparse.ArgumentParser) -> None:
+    add_controller_options(p)
+    add_vehicle_options(p)
+    p.add_argument("--speed", type=float, default=_S.speed, help="speed V [m/s] (default 20)")
+    p.add_argument("--kappa0", type=float, default=0.0, help="nominal curvature [1/m] (default 0)")
+    p.add_argument("--json", action="store_true", help="print a JSON object")
+    p.add_argument("--plot", default=None, help="stability region with M_max contours (.png)")
+
+
+def analysis(gains, vehicle, speed: float, kappa0: float) -> dict:
+    """Everything ``analyze`` reports, as plain data."""
+    if abs(kappa0) > vehicle.kappa_bar:
+        raise ParameterError(
+            f"--kappa0 {kappa0:g} 1/m exceeds what the vehicle can follow "
+            f"(kappa_bar = {vehicle.kappa_bar:.4g} 1/m, Claim 1): lower it or raise --gamma-max"
+        )
+    ev = eigenvalues(gains, kappa0, vehicle, speed)
+    rh = routh_hurwitz(gains, kappa0, vehicle)
+    p1 = prop1_conditions(gains, vehicle)
+    m_max, w_m = amplification_peak(gains, kappa0, vehicle, speed)
+    lam1, lam2 = lambdas(kappa0, vehicle)
+    rep = check_gains(gains, vehicle)
+    return {
+        "k1": gains.k1, "k2": gains.k2, "kappa0": kappa0, "l": vehicle.l, "d": vehicle.d,
+        "speed": speed, "gamma_max_deg": math.degrees(vehicle.gamma_max),
+        "eigenvalues": [[float(z.real), float(z.imag)] for z in sorted(ev, key=lambda z: z.real)],
+        "stable": bool(all(rh.values())),
+        "conditions": {**{f"routh_hurwitz: {k}": bool(v) for k, v in rh.items()},
+                       **{f"proposition_1: {k}": bool(v) for k, v in p1.items()}},
+        "stable_for_all_drivable_curvatures": rep.stable,
+        "lambda1": lam1, "lambda2": lam2,
+        "kappa0_bar": vehicle.kappa_bar, "lambda1_bar": vehicle.lambda1_bar,
+        "M_max": m_max, "omega_m": w_m,
+        "k1_recommended": k1_recommended(vehicle),
+        "warnings": list(rep.messages), "notes": list(rep.notes),
+    }
+
+
+def execute_analyze(args) -> int:
+    vehicle = vehicle_from_args(args)
+    gains = gains_from_args(args)
+    res = analysis(gains, vehicle, args.speed, args.kappa0)
+    if args.json:
+        print(json.dumps(res, indent=2))
+    else:
+        print(f"Gains k1={gains.k1:g}, k2={gains.k2:g} 1/m; l={vehicle.l:g} m, d={vehicle.d:g} m, "
+              f"V={args.speed:g} m/s, kappa0={args.kappa0:g} 1/m")
+        print("eigenvalues [1/s]: " + ", ".join(
+            f"{re:.4g}{im:+.4g}j" for re, im in res["eigenvalues"]))
+        print(f"stable at kappa0: {'yes' if res['stable'] else 'NO'}; "
+              f"for every drivable curvature |kappa0| <= {vehicle.kappa_bar:.4g}: "
+              f"{'yes' if res['stable_for_all_drivable_curvatures'] else 'NO'}")
+        for k, v in res["conditions"].items():
+            print(f"  [{'x' if v else ' '}] {k}")
+        print(f"lambda1={res['lambda1']:.6g}, lambda2={res['lambda2']:.6g}, "
+              f"kappa0_bar={res['kappa0_bar']:.4g} 1/m, lambda1_bar={res['lambda1_bar']:.4g}")
+        print(f"M_max={res['M_max']:.4g} m^2 at omega_m={res['omega_m']:.4g} rad/s "
+              "(curvature [1/m] -> lateral deviation [m])")
+        print(f"recommended k1 = -l/d = {res['k1_recommended']:.4g} (Claim 2)")
+        for m in res["warnings"]:
+            print(f"warning: {m}")
+        for m in res["notes"]:
+            print(f"note: {m}")
+    if args.plot:
+        from .plots import plot_stability_region
+
+        plot_stability_region(vehicle, args.speed, args.kappa0, args.plot,
+                              marks=[("gains", gains.k1, gains.k2)])
+        if not args.json:
+            print(f"figure: {args.plot}")
+    return 0

@@ -1,0 +1,116 @@
+"""Figures (matplotlib, Agg). Imported only when a plot is asked for."""
+
+from __future__ import annotations
+
+from typing import Sequence
+
+import numpy as np
+
+__all__ = ["plot_paper", "plot_stability_region"]
+
+
+def _plt():
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    return plt
+
+
+def plot_paper(path, runs: Sequence, file: str, title: str = "") -> None:
+    """The paper's layout, one column per run: plane view of path and point A;
+    e, theta, theta0 (and theta - theta0) over time; gamma and its parts over time."""
+    plt = _plt()
+    n = len(runs)
+    fig, axes = plt.subplots(3, n, figsize=(5.2 * n, 10), squeeze=False)
+    s = np.linspace(0, path.length, 4000)
+    p = path.evaluate(s)
+    for j, run in enumerate(runs):
+        r = run.result
+        t = r.t
+        ax = axes[0, j]
+        ax.plot(p.x, p.y, "k:", lw=1.2, label="path")
+        ax.plot(r["x"][:, 0], r["y"][:, 0], "r-", lw=1.2, label="point A")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        ax.set_title(run.label)
+        ax.legend(loc="best", fontsize=8)
+        ax = axes[1, j]
+        ax.plot(t, r["e"][:, 0], "b-", label="e [m]")
+        ax.plot(t, np.degrees(r["theta"][:, 0]), "r-", label="theta [deg]")
+        ax.plot(t, np.degrees(r["theta0"][:, 0]), "k--", label="theta0 [deg]")
+        ax.plot(t, np.degrees(r["theta"][:, 0] - r["theta0"][:, 0]), "g:", label="theta - theta0 [deg]")
+        ax.set_xlabel("t [s]")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+        late = t > 20
+        if late.any():
+            inset = ax.inset_axes([0.45, 0.12, 0.5, 0.35])
+            inset.plot(t[late], r["e"][late, 0], "b-", lw=0.8)
+            inset.set_title("e after 20 s [m]", fontsize=7)
+            inset.tick_params(labelsize=6)
+        ax = axes[2, j]
+        ax.plot(t, np.degrees(r["gamma"][:, 0]), "b-", label="gamma")
+        ax.plot(t, np.degrees(r["gamma_ff"][:, 0]), "g-", label="gamma_ff")
+        ax.plot(t, np.degrees(r["gamma_fb"][:, 0]), "r-", label="gamma_fb")
+        ax.set_xlabel("t [s]")
+        ax.set_ylabel("steering [deg]")
+        ax.grid(alpha=0.3)
+        ax.legend(loc="best", fontsize=8)
+    if title:
+        fig.suptitle(title)
+    fig.tight_layout()
+    fig.savefig(file, dpi=110)
+    plt.close(fig)
+
+
+def plot_stability_region(vehicle, speed: float, kappa0: float, file: str,
+                          k1_range=(-4.0, 4.0), k2_range=(-1.5, 1.5), n: int = 241,
+                          marks: Sequence[tuple[str, float, float]] = ()) -> None:
+    """Stable region of eq. ``stab_cond_nec_suff`` in the (k1, k2) plane for kappa0 = 0
+    (shaded), its boundary at kappa0, kappa_bar/2 and kappa_bar, and M_max contours."""
+    from ..core.params import Gains
+    from ..core.stability import amplification_peak, routh_hurwitz
+
+    plt = _plt()
+    k1s = np.linspace(*k1_range, n)
+    k2s = np.linspace(*k2_range, n)
+    fig, ax = plt.subplots(figsize=(7, 6))
+    kb = vehicle.kappa_bar
+    styles = [(0.0, "k-"), (kb / 2, "--"), (kb, "-.")]
+    if kappa0 not in (0.0, kb / 2, kb):
+        styles.append((kappa0, ":"))
+    for idx, (k0, ls) in enumerate(styles):
+        stab = np.zeros((n, n))
+        for i, k2 in enumerate(k2s):
+            for j, k1 in enumerate(k1s):
+                if k1 == 0:
+                    continue
+                stab[i, j] = all(routh_hurwitz(Gains(k1, k2), k0, vehicle).values())
+        if idx == 0:
+            ax.contourf(k1s, k2s, stab, levels=[0.5, 1.5], colors=["#cde8f6"])
+            mm = np.full((n, n), np.nan)
+            for i, k2 in enumerate(k2s):
+                for j, k1 in enumerate(k1s):
+                    if stab[i, j]:
+                        mm[i, j] = amplification_peak(Gains(k1, k2), k0, vehicle, speed)[0]
+            cs = ax.contour(k1s, k2s, mm, levels=[0.5, 1, 2, 5, 10, 20], colors="gray", linewidths=0.7)
+            ax.clabel(cs, fontsize=7, fmt="M=%g")
+        ax.contour(k1s, k2s, stab, levels=[0.5], linestyles=ls[-1] if ls != "k-" else "-",
+                   colors=["k", "orange", "gold", "purple"][idx])
+        ax.plot([], [], ls, color=["k", "orange", "gold", "purple"][idx],
+                label=f"boundary, kappa0={k0:.3g} 1/m")
+    if vehicle.d != 0:
+        ax.axvline(-vehicle.l / vehicle.d, color="k", ls="--", lw=0.8, label="k1 = -l/d")
+    for name, k1, k2 in marks:
+        ax.plot(k1, k2, "o")
+        ax.annotate(name, (k1, k2), textcoords="offset points", xytext=(4, 4))
+    ax.set_xlabel("k1 [-]")
+    ax.set_ylabel("k2 [1/m]")
+    ax.set_title(f"Stability region (l={vehicle.l:g} m, d={vehicle.d:g} m), M_max contours at kappa0=0")
+    ax.legend(loc="lower left", fontsize=8)
+    fig.tight_layout()
+    fig.savefig(file, dpi=110)
+    plt.close(fig)
