@@ -1,0 +1,622 @@
+"""The one seam between sumo_pf and SUMO: libsumo (in-process), TraCI (socket) or sumo-gui.
+
+This is the ONLY module of the package that imports ``libsumo`` / ``traci``.
+Geometry conventions (front bumper, compass degrees) live in
+:mod:`sumo_pf.sumo.conventions`; every fact quoted in :class:`SumoBackend` was
+measured with ``tools/probe_sumo_conventions.py`` (SUMO 1.28.0, step 0.1 s).
+"""
+
+from __future__ import annotations
+
+from dataclasses import dataclass
+from pathlib import Path
+from types import TracebackType
+from typing import Any, Callable, Literal, Sequence
+
+import numpy as np
+import numpy.typing as npt
+import traci
+import traci.connection
+from traci import constants as tc
+
+from sumo_pf.sumo.errors import SumoPfError
+
+__all__ = [
+    "BackendKind",
+    "SumoError",
+    "SumoConnectionLost",
+    "VehicleStates",
+    "SumoBackend",
+    "open_backend",
+    "sumo_binary",
+    "EGO_VARIABLES",
+    "KEEP_ROUTE",
+    "MAY_LEAVE_NETWORK",
+    "IGNORE_PERMISSIONS",
+    "SPEED_MODE_ALL_CHECKS_OFF",
+    "SPEED_MODE_DEFAULT",
+    "LANE_CHANGE_MODE_OFF",
+]
+
+BackendKind = Literal["libsumo", "traci", "gui"]
+
+#: moveToXY keepRoute bits (SUMO 1.28 source/doc, behaviour measured, see SumoBackend):
+KEEP_ROUTE = 1  #: bit 0: map onto the vehicle's route edges only (from the current route index on)
+MAY_LEAVE_NETWORK = 2  #: bit 1: any edge, may even leave the road; keeps the exact x, y
+IGNORE_PERMISSIONS = 4  #: bit 2: ignore lane permissions when mapping (NOT "keep lateral offset")
+
+SPEED_MODE_DEFAULT = 31  #: SUMO's default speed mode (all safety checks on)
+SPEED_MODE_ALL_CHECKS_OFF = 0  #: no safe-speed / accel / decel / right-of-way checks
+LANE_CHANGE_MODE_OFF = 0  #: no autonomous lane changes at all
+
+#: Variables subscribed per ego by :meth:`SumoBackend.subscribe_ego` (traci and libsumo share the values).
+EGO_VARIABLES: tuple[int, ...] = (
+    tc.VAR_POSITION,
+    tc.VAR_ANGLE,
+    tc.VAR_SPEED,
+    tc.VAR_LANE_ID,
+    tc.VAR_LANEPOSITION,
+    tc.VAR_LANEPOSITION_LAT,
+    tc.VAR_ROAD_ID,
+    tc.VAR_ROUTE_INDEX,
+)
+
+_REMOVE_REASONS: dict[str, int] = {
+    "arrived": tc.REMOVE_ARRIVED,
+    "vaporized": tc.REMOVE_VAPORIZED,
+    "teleport": tc.REMOVE_TELEPORT,
+    "teleport_arrived": tc.REMOVE_TELEPORT_ARRIVED,
+    "parking": tc.REMOVE_PARKING,
+}
+
+
+class SumoError(SumoPfError):
+    """A SUMO call failed but the simulation is still usable; the message names the call and id."""
+
+
+class SumoConnectionLost(SumoError):
+    """SUMO died or the connection is closed; the simulation cannot be used any more."""
+
+
+@dataclass(frozen=True)
+class VehicleStates:
+    """Subscribed state of several vehicles at the current time, in SUMO's conventions.
+
+    x, y: front-bumper centre [m]; angle_deg: compass [deg, 0 = north, clockwise];
+    speed [m/s]; lane_pos: front bumper along the lane [m]; lateral_offset: from the
+    lane centre, left positive [m]; route_index: index into the route (int64);
+    lane_id / road_id: SUMO ids (internal junction lanes start with ':').
+    """
+
+    ids: tuple[str, ...]
+    x: npt.NDArray[np.float64]
+    y: npt.NDArray[np.float64]
+    angle_deg: npt.NDArray[np.float64]
+    speed: npt.NDArray[np.float64]
+    lane_pos: npt.NDArray[np.float64]
+    lateral_offset: npt.NDArray[np.float64]
+    route_index: npt.NDArray[np.int64]
+    lane_id: tuple[str, ...]
+    road_id: tuple[str, ...]
+
+
+def sumo_binary(gui: bool = False) -> str:
+    """Absolute path of the real SUMO binary (``sumo`` or ``sumo-gui``) under ``sumo.SUMO_HOME/bin``.
+
+    Not the ``sumo`` python wrapper script a venv puts on PATH.
+    """
+    try:
+        import sumo  # the eclipse-sumo wheel
+    except ImportError as e:  # pragma: no cover - depends on the install
+        raise SumoError("package 'eclipse-sumo' is not installed: pip install eclipse-sumo==1.28.0") from e
+    path = Path(sumo.SUMO_HOME) / "bin" / ("sumo-gui" if gui else "sumo")
+    if not path.is_file():
+        raise SumoError(f"SUMO binary not found at {path} (SUMO_HOME={sumo.SUMO_HOME})")
+    return str(path)
+
+
+class SumoBackend:
+    """A running SUMO simulation behind libsumo, socket TraCI or sumo-gui; use :func:`open_backend`.
+
+    All methods take / return Python floats, ints, str or numpy arrays, and raise
+    :class:`SumoError` (call failed, e.g. unknown id) or :class:`SumoConnectionLost`
+    (SUMO died / closed) instead of backend-specific exceptions.  ``close()`` is
+    idempotent; the context manager closes SUMO even when the body raises.
+
+    SUMO conventions and pitfalls, measured by ``tools/probe_sumo_conventions.py``
+    (SUMO 1.28.0, step 0.1 s, vType length 4.2 / maxSpeed 50 / decel 4.5 /
+    emergencyDecel 9, lane speed limit 30 m/s):
+
+    * Position = FRONT-bumper centre (inserted at lanePos 100 -> x = 100.000);
+      angle = compass degrees (eastbound lane -> 90.00).  Convert with
+      :mod:`sumo_pf.sumo.conventions`.
+    * ``moveToXY`` takes effect at the NEXT ``simulationStep``: getPosition right
+      after the call still returns the old pose (20.000), after one step exactly
+      the target (22.000).  Without a new call the next step SUMO's own model
+      drives again.  Subscription results likewise refer to the last step.
+    * keepRoute bits: 1 = map onto the route (from the current route index on),
+      2 = any edge / may leave the network, 4 = ignore lane permissions (it is NOT
+      "keep lateral offset").  Without bit 2 and without the sublane model SUMO
+      snaps the vehicle to the lane CENTRE: a target 0.60 m (0.30 m on a curve)
+      off-centre came back with 0.600 m (0.300 m) error for keepRoute 0, 1, 4, 5;
+      keepRoute 2, 3, 6 (bit 2 set) and any keepRoute with
+      ``--lateral-resolution 0.4`` reproduced the target within 0.000 m with
+      getLateralLanePosition = +0.600 / +0.300.  The angle is always taken as given.
+    * Speed after moveToXY: SUMO reports distance/dt, BUT clamped and filtered
+      by the speed mode unless you also call ``setSpeed``.  Profile 20 -> 5 -> 40 -> 70 m/s:
+      default speed mode, no setSpeed: reported 19.10 when true 5 (decel limit),
+      31.80 when true 40 or 70 (speed limit); speedMode 0 without setSpeed:
+      5.00 ok, but still 31.80 for 40/70; default mode + setSpeed(v): garbage
+      (19.55 / 15.76 / 18.10); speedMode 0 (or 32) + setSpeed(v) before moveToXY:
+      exactly 20 / 5 / 40 / 70.  Followers use the reported speed (E3b: no
+      collision, gap kept at >= 12.4 m behind an ego moved at 10 m/s).
+    * Warnings (route AB -> curved BC -> junction -> CD, 15 m/s, 3 SUMO followers):
+      keepRoute 1 without setSpeed -> 2x "performs emergency braking" on the curve,
+      with or without laneChangeMode 0 / speedMode 0; speedMode 0 + laneChangeMode 0
+      + setSpeed(v) -> 0 warnings (keepRoute 1, 2 with edge hint, 3 with or without hint).
+      Driving on a lane with no link to the next route edge gives
+      "performs emergency stop at the end of lane ... no connection to the next
+      edge" (drive a lane that continues along the route).  A physically
+      impossible command still warns legitimately: 20 -> 5 m/s in one 0.1 s step
+      -> "emergency braking ... decel=150"; a jump > 1.1 x maxSpeed -> "moved by
+      TraCI ... implied speed of 70.00 (exceeding maximum speed 50.00)".  No
+      teleports were observed.
+    * Route end: a vehicle driven by moveToXY never arrives by itself: pushed
+      31 m past the end with keepRoute 1 it sits at lanePos = lane length
+      (196.16), with keepRoute 3 it leaves the network (lanePos invalid) - in
+      both cases it stays in the simulation.  Either ``remove(id, "arrived")``
+      (REMOVE_ARRIVED: counted as arrival, written to tripinfo; SUMO lists it in
+      getArrivedIDList immediately after the remove call, NOT after the next step -
+      :meth:`arrived_ids` merges it into the next step's list), or stop calling
+      moveToXY ~15 m before the end, ``set_speed(id, -1)`` + speed mode 31: it
+      arrived 0.27 m before the end.
+    * Looped routes (ring R0..R3 driven twice): keepRoute 1 (and 3) keep the route
+      index monotone 0..7; keepRoute 0 and 2 (with or without edge hint) map onto
+      the FIRST occurrence of the edge: index 0..3, 0..3 and the released vehicle
+      drives a whole extra lap (arrived after 22.2 s instead of 1.7 s).
+    * Cost per call (libsumo, in process, 3 runs): moveToXY 1.5-3 us whatever the
+      keepRoute (0/1/2) and hint (differences < 0.6 us, within run-to-run noise),
+      moveTo(lane, pos) 0.35 us, setSpeed 0.26 us, getPosition 0.3-0.5 us,
+      getSubscriptionResults (3 vars) 0.6-0.8 us; socket TraCI moveToXY ~27 us.
+    * libsumo rejects numpy scalars: numpy.int64 lane index / numpy.float32 x ->
+      TypeError; every argument is cast here.
+    * libsumo pitfalls: a second ``libsumo.start`` silently replaces a running
+      simulation (refused here).  Closing libsumo while a moveToXY is still
+      pending (no step after it) poisons the NEXT libsumo simulation of the process:
+      a vehicle with the same id is never inserted (getPosition = -1073741824);
+      :meth:`close` therefore performs one step first when moves are pending.
+      Importing libsumo rebinds ``traci.exceptions.TraCIException`` to libsumo's
+      class while ``traci.connection`` keeps raising the original: errors are
+      caught by the classes traci.connection actually raises.
+
+    Recommended write-back recipe per ego and step (see also :meth:`prepare_ego`):
+    once ``set_speed_mode(id, 0)`` and ``set_lane_change_mode(id, 0)``; each step
+    ``set_speed(id, v_true)`` then ``move_to_xy(id, edge, lane, x_b, y_b, angle,
+    keep_route=1 | 2)`` (bit 0 keeps the route index monotone on loops, bit 1 keeps
+    the exact lateral offset); at the end of the route ``remove(id, "arrived")``.
+    """
+
+    def __init__(self, kind: BackendKind, sumo_args: Sequence[str], label: str = "sumo_pf") -> None:
+        if kind not in ("libsumo", "traci", "gui"):
+            raise SumoError(f"unknown backend kind {kind!r}: use 'libsumo', 'traci' or 'gui'")
+        self.kind: BackendKind = kind
+        self.label = str(label)
+        self._closed = True
+        self._moves_pending = False
+        self._removed_arrived: list[str] = []
+        self._arrived: tuple[str, ...] = ()
+        args = [str(a) for a in sumo_args]
+        cmd = [sumo_binary(gui=(kind == "gui"))] + args
+        if kind == "libsumo":
+            import libsumo  # noqa: PLC0415 - imported only when used (big shared library)
+
+            self._errors: tuple[type[BaseException], ...] = (libsumo.TraCIException, libsumo.FatalTraCIError)
+            self._fatal: tuple[type[BaseException], ...] = (libsumo.FatalTraCIError,)
+            if libsumo.simulation.isLoaded():
+                raise SumoError(
+                    "a libsumo simulation is already running in this process; libsumo can run only one "
+                    "(a second libsumo.start() would silently replace it): close the first one, or use "
+                    "kind='traci' for parallel simulations"
+                )
+            try:
+                libsumo.start(cmd)
+            except self._errors as e:
+                raise SumoConnectionLost(f"libsumo could not start SUMO with {cmd}: {e}") from e
+            self._conn: Any = libsumo
+            self._close_fn: Callable[[], None] = libsumo.close
+        else:
+            self._errors = (
+                traci.connection.TraCIException,
+                traci.connection.FatalTraCIError,
+                OSError,
+                EOFError,
+            )
+            self._fatal = (traci.connection.FatalTraCIError, OSError, EOFError)
+            if kind == "gui":
+                if "--start" not in args and "-S" not in args:
+                    cmd.append("--start")
+                if "--quit-on-end" not in args and "-Q" not in args:
+                    cmd.append("--quit-on-end")
+            try:
+                # port=None: traci takes a free port (sumolib getFreeSocketPort) and retries on a clash;
+                # doSwitch=False: never touch traci's hidden global connection.
+                traci.start(cmd, label=self.label, doSwitch=False)
+                self._conn = traci.getConnection(self.label)
+            except self._errors as e:
+                raise SumoConnectionLost(f"could not start {cmd[0]} via TraCI (label {self.label!r}): {e}") from e
+            self._close_fn = self._conn.close
+        self._closed = False
+        self._vehicle = self._conn.vehicle
+        self._simulation = self._conn.simulation
+        self._vtype = self._conn.vehicletype
+        self._lane = self._conn.lane
+        self._step_length = float(self._simulation.getDeltaT())
+
+    # ----------------------------------------------------------------- lifecycle
+    def __enter__(self) -> "SumoBackend":
+        return self
+
+    def __exit__(
+        self, exc_type: type[BaseException] | None, exc: BaseException | None, tb: TracebackType | None
+    ) -> None:
+        self.close()
+
+    def __repr__(self) -> str:
+        state = "closed" if self._closed else f"t={self.time:g}s"
+        return f"SumoBackend(kind={self.kind!r}, label={self.label!r}, {state})"
+
+    @property
+    def closed(self) -> bool:
+        """True once :meth:`close` ran or SUMO was lost."""
+        return self._closed
+
+    def close(self) -> None:
+        """End the simulation and SUMO; harmless when called twice or after SUMO died."""
+        if self._closed:
+            return
+        self._closed = True
+        if self.kind == "libsumo" and self._moves_pending:
+            # Measured: closing with a pending moveToXY poisons the next libsumo simulation.
+            try:
+                self._simulation.step()
+            except self._errors:
+                pass
+        try:
+            self._close_fn()
+        except self._errors:
+            pass  # SUMO already gone: nothing left to close
+
+    def _fail(self, e: BaseException, call: str, obj_id: str | None) -> SumoError:
+        what = f"{call}({obj_id!r})" if obj_id is not None else call
+        if isinstance(e, self._fatal):
+            self.close()  # release the connection / traci label; errors of a dead SUMO are swallowed
+            return SumoConnectionLost(f"SUMO connection lost during {what} [{self.kind}]: {e}")
+        return SumoError(f"{what} failed [{self.kind}]: {e}")
+
+    def _check_open(self, call: str) -> None:
+        if self._closed:
+            raise SumoConnectionLost(f"{call}: the SUMO simulation ({self.kind}, {self.label!r}) is closed")
+
+    # ---------------------------------------------------------------- simulation
+    def step(self) -> None:
+        """Advance one simulation step (moveToXY / setSpeed of this step take effect now)."""
+        self._check_open("simulationStep")
+        try:
+            self._simulation.step()
+            arrived = self._simulation.getArrivedIDList()
+        except self._errors as e:
+            raise self._fail(e, "simulationStep", None) from e
+        self._moves_pending = False
+        self._arrived = tuple(self._removed_arrived) + tuple(arrived)
+        self._removed_arrived = []
+
+    def _sim_get(self, name: str) -> Any:
+        self._check_open(f"simulation.{name}")
+        try:
+            return getattr(self._simulation, name)()
+        except self._errors as e:
+            raise self._fail(e, f"simulation.{name}", None) from e
+
+    @property
+    def time(self) -> float:
+        """Current simulation time [s]."""
+        return float(self._sim_get("getTime"))
+
+    @property
+    def step_length(self) -> float:
+        """Simulation step length dt [s]."""
+        return self._step_length
+
+    def min_expected_number(self) -> int:
+        """Vehicles running or still to be inserted; 0 = the scenario is over."""
+        return int(self._sim_get("getMinExpectedNumber"))
+
+    def departed_ids(self) -> list[str]:
+        """Vehicles inserted in the last step."""
+        return list(self._sim_get("getDepartedIDList"))
+
+    def arrived_ids(self) -> list[str]:
+        """Vehicles that arrived in the last step, including those removed with reason 'arrived' before it."""
+        self._check_open("simulation.getArrivedIDList")
+        return list(self._arrived)
+
+    def starting_teleport_ids(self) -> list[str]:
+        """Vehicles that started a teleport in the last step."""
+        return list(self._sim_get("getStartingTeleportIDList"))
+
+    def ending_teleport_ids(self) -> list[str]:
+        """Vehicles that ended a teleport in the last step."""
+        return list(self._sim_get("getEndingTeleportIDList"))
+
+    def colliding_ids(self) -> list[str]:
+        """Vehicles involved in a collision in the last step."""
+        return list(self._sim_get("getCollidingVehiclesIDList"))
+
+    def vehicle_ids(self) -> list[str]:
+        """Vehicles currently in the network."""
+        self._check_open("vehicle.getIDList")
+        try:
+            return list(self._vehicle.getIDList())
+        except self._errors as e:
+            raise self._fail(e, "vehicle.getIDList", None) from e
+
+    # -------------------------------------------------------------- subscriptions
+    def _veh(self, call: str, veh_id: str, *args: Any) -> Any:
+        """Call vehicle.<call>(veh_id, *args) with error translation."""
+        if self._closed:
+            self._check_open(f"vehicle.{call}")
+        try:
+            return getattr(self._vehicle, call)(veh_id, *args)
+        except self._errors as e:
+            raise self._fail(e, f"vehicle.{call}", veh_id) from e
+
+    def subscribe(self, veh_id: str, var_ids: Sequence[int]) -> None:
+        """Subscribe vehicle variables (traci/libsumo constants) for every following step."""
+        self._veh("subscribe", str(veh_id), [int(v) for v in var_ids])
+
+    def subscribe_ego(self, veh_id: str) -> None:
+        """Subscribe :data:`EGO_VARIABLES` for an ego (results are available immediately)."""
+        self.subscribe(veh_id, EGO_VARIABLES)
+
+    def ego_states(self, veh_ids: Sequence[str]) -> VehicleStates:
+        """Subscribed state of ``veh_ids`` (subscribed with :meth:`subscribe_ego`), as arrays.
+
+        Raises SumoError naming the first id without subscription results (unknown,
+        left the network, or not subscribed).
+        """
+        self._check_open("vehicle.getAllSubscriptionResults")
+        try:
+            allres = self._vehicle.getAllSubscriptionResults()
+        except self._errors as e:
+            raise self._fail(e, "vehicle.getAllSubscriptionResults", None) from e
+        n = len(veh_ids)
+        x = np.empty(n)
+        y = np.empty(n)
+        ang = np.empty(n)
+        v = np.empty(n)
+        lpos = np.empty(n)
+        lat = np.empty(n)
+        ridx = np.empty(n, dtype=np.int64)
+        lanes: list[str] = []
+        roads: list[str] = []
+        for i, vid in enumerate(veh_ids):
+            r = allres.get(vid)
+            if not r or tc.VAR_POSITION not in r:
+                raise SumoError(
+                    f"no subscription results for vehicle {vid!r} (unknown, not in the network any more, "
+                    "or subscribe_ego() was not called)"
+                )
+            x[i], y[i] = r[tc.VAR_POSITION]
+            ang[i] = r[tc.VAR_ANGLE]
+            v[i] = r[tc.VAR_SPEED]
+            lpos[i] = r[tc.VAR_LANEPOSITION]
+            lat[i] = r[tc.VAR_LANEPOSITION_LAT]
+            ridx[i] = r[tc.VAR_ROUTE_INDEX]
+            lanes.append(r[tc.VAR_LANE_ID])
+            roads.append(r[tc.VAR_ROAD_ID])
+        return VehicleStates(tuple(veh_ids), x, y, ang, v, lpos, lat, ridx, tuple(lanes), tuple(roads))
+
+    def subscription_results(self, veh_id: str) -> dict[int, Any]:
+        """Raw subscription results {variable id: value} of one vehicle for the last step."""
+        r = self._veh("getSubscriptionResults", str(veh_id))
+        if not r:
+            raise SumoError(f"no subscription results for vehicle {veh_id!r}")
+        return dict(r)
+
+    # ------------------------------------------------------------------- writing
+    def move_to_xy(
+        self,
+        veh_id: str,
+        edge_id: str,
+        lane_index: int,
+        x: float,
+        y: float,
+        angle_deg: float,
+        keep_route: int = KEEP_ROUTE | MAY_LEAVE_NETWORK,
+        match_threshold: float = 100.0,
+    ) -> None:
+        """Place the FRONT bumper at (x, y) [m] with compass angle [deg]; effective after the next step.
+
+        edge_id / lane_index: placement hints ('' / -1 = none); keep_route: bitset
+        (1 route, 2 any edge + exact x/y, 4 ignore permissions); match_threshold [m].
+        """
+        if self._closed:
+            self._check_open("vehicle.moveToXY")
+        try:
+            self._vehicle.moveToXY(
+                str(veh_id), str(edge_id), int(lane_index), float(x), float(y), float(angle_deg),
+                int(keep_route), float(match_threshold),
+            )
+        except self._errors as e:
+            raise self._fail(e, "vehicle.moveToXY", veh_id) from e
+        self._moves_pending = True
+
+    def move_to(self, veh_id: str, lane_id: str, pos: float) -> None:
+        """Place the front bumper at ``pos`` [m] along lane ``lane_id`` (lane centre)."""
+        self._veh("moveTo", str(veh_id), str(lane_id), float(pos))
+        self._moves_pending = True
+
+    def set_speed(self, veh_id: str, speed: float) -> None:
+        """Fix the speed [m/s] SUMO uses and reports; -1 gives control back to SUMO."""
+        self._veh("setSpeed", str(veh_id), float(speed))
+
+    def set_speed_mode(self, veh_id: str, mode: int) -> None:
+        """Speed-mode bitset (31 SUMO default, 0 all checks off)."""
+        self._veh("setSpeedMode", str(veh_id), int(mode))
+
+    def set_lane_change_mode(self, veh_id: str, mode: int) -> None:
+        """Lane-change-mode bitset (0 = SUMO never changes lanes by itself)."""
+        self._veh("setLaneChangeMode", str(veh_id), int(mode))
+
+    def prepare_ego(self, veh_id: str) -> None:
+        """Hand an ego to an external controller: speed mode 0, lane-change mode 0, subscribe its state."""
+        self.set_speed_mode(veh_id, SPEED_MODE_ALL_CHECKS_OFF)
+        self.set_lane_change_mode(veh_id, LANE_CHANGE_MODE_OFF)
+        self.subscribe_ego(veh_id)
+
+    def set_route(self, veh_id: str, edge_ids: Sequence[str]) -> None:
+        """Replace the route; the first edge must be the current one."""
+        self._veh("setRoute", str(veh_id), [str(e) for e in edge_ids])
+
+    def remove(self, veh_id: str, reason: str = "arrived") -> None:
+        """Remove a vehicle now; reason 'arrived' counts as a normal arrival (tripinfo, arrived_ids)."""
+        try:
+            code = _REMOVE_REASONS[reason]
+        except KeyError:
+            raise SumoError(f"unknown remove reason {reason!r}: use one of {sorted(_REMOVE_REASONS)}") from None
+        self._veh("remove", str(veh_id), code)
+        if code == tc.REMOVE_ARRIVED:
+            self._removed_arrived.append(str(veh_id))
+
+    # ------------------------------------------------------------------- reading
+    def get_route(self, veh_id: str) -> list[str]:
+        """Edge ids of the vehicle's route."""
+        return list(self._veh("getRoute", str(veh_id)))
+
+    def get_leader(self, veh_id: str, dist: float) -> tuple[str, float] | None:
+        """(leader id, gap [m] from our front bumper + minGap to its back) within dist, or None."""
+        r = self._veh("getLeader", str(veh_id), float(dist))
+        if not r or not r[0]:
+            return None
+        return str(r[0]), float(r[1])
+
+    def get_follow_speed(self, veh_id: str, speed: float, gap: float, leader_speed: float,
+                         leader_max_decel: float, leader_id: str = "") -> float:
+        """SUMO's car-following safe speed [m/s] behind a leader (the vType's own model)."""
+        return float(self._veh("getFollowSpeed", str(veh_id), float(speed), float(gap),
+                               float(leader_speed), float(leader_max_decel), str(leader_id)))
+
+    def get_stop_speed(self, veh_id: str, speed: float, gap: float) -> float:
+        """SUMO's car-following speed [m/s] to stop within ``gap`` [m] (red lights)."""
+        return float(self._veh("getStopSpeed", str(veh_id), float(speed), float(gap)))
+
+    def get_next_tls(self, veh_id: str) -> list[tuple[str, int, float, str]]:
+        """Upcoming traffic lights: (tls id, link index, distance [m], state char)."""
+        return [(str(a), int(b), float(c), str(d)) for a, b, c, d in self._veh("getNextTLS", str(veh_id))]
+
+    def get_allowed_speed(self, veh_id: str) -> float:
+        """Lane speed limit times the vehicle's speed factor [m/s]."""
+        return float(self._veh("getAllowedSpeed", str(veh_id)))
+
+    def get_max_speed(self, veh_id: str) -> float:
+        return float(self._veh("getMaxSpeed", str(veh_id)))
+
+    def get_accel(self, veh_id: str) -> float:
+        """Comfortable acceleration [m/s^2] of the vehicle's type."""
+        return float(self._veh("getAccel", str(veh_id)))
+
+    def get_decel(self, veh_id: str) -> float:
+        """Comfortable deceleration [m/s^2] of the vehicle's type."""
+        return float(self._veh("getDecel", str(veh_id)))
+
+    def get_lane_index(self, veh_id: str) -> int:
+        return int(self._veh("getLaneIndex", str(veh_id)))
+
+    def get_length(self, veh_id: str) -> float:
+        """Vehicle length [m] (front bumper to back)."""
+        return float(self._veh("getLength", str(veh_id)))
+
+    def get_route_index(self, veh_id: str) -> int:
+        """Index of the current edge in the route (-1 before insertion)."""
+        return int(self._veh("getRouteIndex", str(veh_id)))
+
+    def get_position(self, veh_id: str) -> tuple[float, float]:
+        """Front-bumper centre (x, y) [m] at the last step (unsubscribed getter)."""
+        px, py = self._veh("getPosition", str(veh_id))
+        return float(px), float(py)
+
+    def get_angle(self, veh_id: str) -> float:
+        """Compass angle [deg] at the last step."""
+        return float(self._veh("getAngle", str(veh_id)))
+
+    def get_speed(self, veh_id: str) -> float:
+        """Speed [m/s] SUMO reports (and followers see) at the last step."""
+        return float(self._veh("getSpeed", str(veh_id)))
+
+    def get_lane_id(self, veh_id: str) -> str:
+        """Current lane id ('' when off the network)."""
+        return str(self._veh("getLaneID", str(veh_id)))
+
+    def get_type(self, veh_id: str) -> str:
+        """Vehicle type id."""
+        return str(self._veh("getTypeID", str(veh_id)))
+
+    def get_param(self, veh_id: str, key: str) -> str:
+        """Generic vehicle parameter ``key`` ('' if unset; vType params are NOT inherited here)."""
+        return str(self._veh("getParameter", str(veh_id), str(key)))
+
+    def _vt(self, call: str, type_id: str, *args: Any) -> Any:
+        self._check_open(f"vehicletype.{call}")
+        try:
+            return getattr(self._vtype, call)(type_id, *args)
+        except self._errors as e:
+            raise self._fail(e, f"vehicletype.{call}", type_id) from e
+
+    def get_type_param(self, type_id: str, key: str) -> str:
+        """Generic vType parameter ``key`` ('' if unset)."""
+        return str(self._vt("getParameter", str(type_id), str(key)))
+
+    def vtype_length(self, type_id: str) -> float:
+        """vType length, bumper to bumper [m]."""
+        return float(self._vt("getLength", str(type_id)))
+
+    def vtype_min_gap(self, type_id: str) -> float:
+        """vType minGap [m]."""
+        return float(self._vt("getMinGap", str(type_id)))
+
+    def vtype_width(self, type_id: str) -> float:
+        """vType width [m]."""
+        return float(self._vt("getWidth", str(type_id)))
+
+    def _ln(self, call: str, lane_id: str) -> Any:
+        self._check_open(f"lane.{call}")
+        try:
+            return getattr(self._lane, call)(lane_id)
+        except self._errors as e:
+            raise self._fail(e, f"lane.{call}", lane_id) from e
+
+    def lane_shape(self, lane_id: str) -> npt.NDArray[np.float64]:
+        """Lane centre line as an (n, 2) array [m]."""
+        return np.asarray(self._ln("getShape", str(lane_id)), dtype=np.float64).reshape(-1, 2)
+
+    def lane_length(self, lane_id: str) -> float:
+        """Lane length [m]."""
+        return float(self._ln("getLength", str(lane_id)))
+
+    def lane_width(self, lane_id: str) -> float:
+        """Lane width [m]."""
+        return float(self._ln("getWidth", str(lane_id)))
+
+
+def open_backend(kind: BackendKind, sumo_args: Sequence[str], label: str = "sumo_pf") -> SumoBackend:
+    """Start SUMO and return the backend; use as ``with open_backend("libsumo", [...]) as sim:``.
+
+    kind: 'libsumo' (in process, fastest, one per process), 'traci' (socket,
+    several in parallel with distinct labels) or 'gui' (sumo-gui over TraCI);
+    sumo_args: SUMO command-line options without the binary (e.g. ['-c', 'x.sumocfg']);
+    label: TraCI connection label (must be unique among open traci backends).
+    """
+    if isinstance(sumo_args, (str, bytes)):
+        raise SumoError("sumo_args must be a list of options, e.g. ['-c', 'run.sumocfg'], not a string")
+    return SumoBackend(kind, sumo_args, label=label)
+

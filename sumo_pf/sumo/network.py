@@ -1,0 +1,256 @@
+"""Lane paths from SUMO networks: the lanes an ego drives along its route, through the
+internal junction lanes, as one continuous :class:`~sumo_pf.core.path.Path`.
+
+Lane choice and lane changes (documented behaviour):
+
+* The ego keeps its lane index along the route while that lane connects to the
+  next route edge. When it does not, the path targets the connecting lane nearest
+  (by index) to the current one and changes lane *on the edge before the junction*:
+  the lateral position is blended from the old to the new lane centre with a C2
+  quintic smoothstep over ``lane_change_length`` metres (default 60 m, shortened on
+  short edges), ending ``lane_change_margin`` metres before the edge end.
+* Through a junction the path follows the connection's ``via`` internal lanes (and
+  any chained internal lanes) to the next edge's lane.
+* The polyline is smoothed by ``Path.from_polyline``: kinks where lanes meet and
+  internal lanes sharper than the vehicle can drive are rounded to at most
+  ``kappa_limit``; the path then leaves the drawn lane by what that rounding needs.
+
+All geometry comes from the lane shapes themselves (their own arc length, not the
+``length`` attribute, which can differ).
+"""
+
+from __future__ import annotations
+
+import gzip
+import math
+import os
+from dataclasses import dataclass, field
+from typing import Sequence
+
+import numpy as np
+
+from ..core.params import Vehicle
+from ..core.path import Path
+from .errors import NetworkError, RouteError
+
+__all__ = ["LanePiece", "LanePath", "RoadNetwork", "load_network", "kappa_limit_for"]
+
+
+def kappa_limit_for(vehicle: Vehicle, steer_fraction: float = 0.9) -> float:
+    """Path curvature bound [1/m]: what point A follows at ``steer_fraction`` of gamma_max,
+    keeping a steering reserve for feedback (and |d kappa| < 1)."""
+    t = math.tan(steer_fraction * vehicle.gamma_max)
+    return t / math.sqrt(vehicle.l**2 + vehicle.d**2 * t**2)
+
+
+@dataclass(frozen=True)
+class LanePiece:
+    """One lane of a lane path: SUMO ids and where it starts on the path [m]."""
+
+    lane_id: str
+    edge_id: str
+    lane_index: int
+    internal: bool
+    s_start: float
+    route_index: int  # index of the route edge this piece belongs to (internal: the edge before)
+
+
+@dataclass(frozen=True)
+class LanePath:
+    """A route's reference path with the SUMO lanes it runs along."""
+
+    path: Path
+    pieces: tuple[LanePiece, ...]
+    route: tuple[str, ...]
+    _starts: np.ndarray = field(repr=False, compare=False, default=None)
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "_starts", np.array([p.s_start for p in self.pieces]))
+
+    def piece_index(self, s) -> np.ndarray:
+        """Index into ``pieces`` of the lane at path arc length s [m] (vectorised)."""
+        return np.clip(np.searchsorted(self._starts, np.asarray(s), side="right") - 1,
+                       0, len(self.pieces) - 1)
+
+    def piece_at(self, s: float) -> LanePiece:
+        return self.pieces[int(self.piece_index(s))]
+
+    @property
+    def length(self) -> float:
+        return self.path.length
+
+
+def _smoothstep5(u):
+    u = np.clip(u, 0.0, 1.0)
+    return u**3 * (10.0 - 15.0 * u + 6.0 * u**2)
+
+
+def _polyline_arclength(pts: np.ndarray) -> np.ndarray:
+    return np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(pts, axis=0).T))])
+
+
+def _resample(pts: np.ndarray, u: np.ndarray) -> np.ndarray:
+    """Points at fractions u of the polyline's own length."""
+    s = _polyline_arclength(pts)
+    if s[-1] <= 0:
+        return np.repeat(pts[:1], len(u), axis=0)
+    su = u * s[-1]
+    return np.column_stack([np.interp(su, s, pts[:, 0]), np.interp(su, s, pts[:, 1])])
+
+
+class RoadNetwork:
+    """A SUMO network read with sumolib (internal lanes included), building lane paths.
+
+    Lane paths are cached per (route, first lane) so many egos on one route share one.
+    """
+
+    def __init__(self, net, file: str, vehicle: Vehicle = Vehicle(),
+                 lane_change_length: float = 60.0, lane_change_margin: float = 5.0,
+                 kappa_limit: float | None = None) -> None:
+        self.net = net
+        self.file = file
+        self.vehicle = vehicle
+        self.lane_change_length = lane_change_length
+        self.lane_change_margin = lane_change_margin
+        self.kappa_limit = kappa_limit if kappa_limit is not None else kappa_limit_for(vehicle)
+        self._cache: dict[tuple, LanePath] = {}
+        self.has_internal = any(e.getFunction() == "internal" for e in net.getEdges(withInternal=True))
+
+    # -- lookups with clear errors -------------------------------------------------
+    def edge(self, edge_id: str):
+        try:
+            return self.net.getEdge(edge_id)
+        except KeyError:
+            raise RouteError(f"edge {edge_id!r} is not in network {self.file}") from None
+
+    def lane(self, lane_id: str):
+        try:
+            return self.net.getLane(lane_id)
+        except KeyError:
+            raise RouteError(f"lane {lane_id!r} is not in network {self.file}") from None
+
+    # -- lane chains --------------------------------------------------------------
+    def _connections(self, lane, to_edge) -> list:
+        return [c for c in lane.getOutgoing() if c.getTo() == to_edge]
+
+    def _via_chain(self, conn) -> list:
+        """Internal lanes of a connection; a via lane may itself continue via another
+        internal lane (junctions with internal stopping points)."""
+        chain = []
+        via, target = conn.getViaLaneID(), conn.getToLane()
+        while via and len(chain) < 16:
+            try:
+                lane = self.net.getLane(via)
+            except KeyError:
+                break
+            chain.append(lane)
+            nxt = [c for c in lane.getOutgoing() if c.getToLane() == target]
+            via = nxt[0].getViaLaneID() if nxt else None
+        return chain
+
+    def lane_sequence(self, route: Sequence[str], first_lane: int) -> list[tuple]:
+        """[(lane, route_index, internal, change_to_lane_or_None)] along the route."""
+        edges = [self.edge(e) for e in route]
+        if not edges:
+            raise RouteError("empty route: give at least one edge")
+        lanes0 = edges[0].getLanes()
+        if not 0 <= first_lane < len(lanes0):
+            raise RouteError(f"lane index {first_lane} does not exist on edge {route[0]!r} "
+                             f"({len(lanes0)} lanes)")
+        seq: list[tuple] = []
+        cur = lanes0[first_lane]
+        for i, edge in enumerate(edges):
+            if i + 1 == len(edges):
+                seq.append((cur, i, False, None))
+                break
+            nxt_edge = edges[i + 1]
+            conns = [c for ln in edge.getLanes() for c in self._connections(ln, nxt_edge)]
+            if not conns:
+                hint = ("it needs a U-turn or a missing connection" if nxt_edge.getToNode() == edge.getFromNode()
+                        else "the edges are not connected")
+                raise RouteError(f"route edge {edge.getID()!r} has no connection to the next route edge "
+                                 f"{nxt_edge.getID()!r} in {self.file} ({hint}): fix the route, "
+                                 "e.g. with duarouter --repair")
+            mine = [c for c in conns if c.getFromLane() == cur]
+            if mine:
+                conn, change = mine[0], None
+            else:
+                conn = min(conns, key=lambda c: abs(c.getFromLane().getIndex() - cur.getIndex()))
+                change = conn.getFromLane()
+            seq.append((cur, i, False, change))
+            for vl in self._via_chain(conn):
+                seq.append((vl, i, True, None))
+            cur = conn.getToLane()
+        return seq
+
+    def lane_path(self, route: Sequence[str], first_lane: int = 0) -> LanePath:
+        """The route's reference path starting on lane index ``first_lane`` of its first edge."""
+        key = (tuple(route), int(first_lane))
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        seq = self.lane_sequence(route, first_lane)
+        chunks: list[np.ndarray] = []
+        meta: list[tuple] = []
+        for lane, ri, internal, change in seq:
+            pts = np.asarray(lane.getShape(), dtype=float)
+            if change is not None:
+                pts = self._blend(pts, np.asarray(change.getShape(), dtype=float))
+                lane = change  # the edge is left on the target lane
+            if len(pts) < 2 or _polyline_arclength(pts)[-1] < 1e-6:
+                continue
+            meta.append((lane, ri, internal, len(chunks)))
+            chunks.append(pts)
+        if not chunks:
+            raise RouteError(f"route {list(route)} has no drivable lane geometry in {self.file}")
+        pts = np.concatenate(chunks)
+        path = Path.from_polyline(pts, self.kappa_limit)
+        pieces = []
+        s_guess = 0.0
+        for lane, ri, internal, ci in meta:
+            x0, y0 = chunks[ci][0]
+            if ci == 0:
+                s0 = 0.0
+            else:
+                pr = path.project(np.array([x0]), np.array([y0]), s_guess=np.array([s_guess]), window=60.0)
+                s0 = float(pr.s[0])
+            s_guess = s0
+            pieces.append(LanePiece(lane.getID(), lane.getEdge().getID(), lane.getIndex(),
+                                    internal, s0, ri))
+        lp = LanePath(path, tuple(pieces), tuple(route))
+        self._cache[key] = lp
+        return lp
+
+    def _blend(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
+        """Lane change from lane shape a to the parallel lane shape b on one edge."""
+        la = _polyline_arclength(a)[-1]
+        n = max(int(la / 1.0) + 2, 8)
+        u = np.linspace(0.0, 1.0, n)
+        pa, pb = _resample(a, u), _resample(b, u)
+        end = max(la - self.lane_change_margin, 0.6 * la)
+        start = max(end - self.lane_change_length, 0.0)
+        w = _smoothstep5((u * la - start) / max(end - start, 1e-6))
+        return pa + w[:, None] * (pb - pa)
+
+
+def load_network(file: str | os.PathLike, vehicle: Vehicle = Vehicle(), **kw) -> RoadNetwork:
+    """Read a .net.xml or .net.xml.gz with internal lanes; clear errors for bad files."""
+    import sumolib
+
+    file = os.fspath(file)
+    if not os.path.exists(file):
+        raise NetworkError(f"network file {file} does not exist")
+    if not os.access(file, os.R_OK):
+        raise NetworkError(f"network file {file} is not readable (check permissions)")
+    try:
+        if file.endswith(".gz"):
+            with gzip.open(file) as fh:
+                fh.read(1)
+        net = sumolib.net.readNet(file, withInternal=True)
+    except Exception as exc:  # sumolib raises xml parser errors of several kinds
+        raise NetworkError(f"cannot read network {file}: {exc.__class__.__name__}: {exc} "
+                           "(is it a SUMO .net.xml written by netconvert?)") from None
+    if not net.getEdges(withInternal=False):
+        raise NetworkError(f"network {file} has no edges")
+    rn = RoadNetwork(net, file, vehicle, **kw)
+    return rn
