@@ -1,0 +1,664 @@
+"""Reference path parameterised by arc length, and closest-point projection.
+
+Conventions follow the paper's Problem Statement: s [m] is the arc length from
+the path start (s0 = 0), psi [rad] the tangent heading (math angle, CCW from +x),
+kappa [1/m] the signed curvature (> 0 turning left), dkappa [1/m^2] = dkappa/ds.
+The closest point D of a point A gives the lateral deviation of eq. ``lat_err``,
+e = -(xA - xD) sin psiD + (yA - yD) cos psiD, positive when A is LEFT of the path.
+
+Storage is a sorted sample table (s, x, y, psi, kappa, dkappa). Between samples:
+positions use quintic Hermite interpolation on (position, tangent, curvature
+normal) so x(s), y(s) are C2; psi uses cubic Hermite with slopes kappa; kappa
+and dkappa are linear, so a bound |kappa| <= k holding at the samples holds
+everywhere. Pure numpy + scipy.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import Callable, Sequence
+
+import numpy as np
+from scipy.integrate import solve_ivp
+from scipy.linalg import solveh_banded
+from scipy.ndimage import maximum_filter1d
+from scipy.spatial import cKDTree
+
+__all__ = ["Path", "PathPoint", "Projection", "PathError"]
+
+ArrayLike = float | Sequence[float] | np.ndarray
+KappaFn = Callable[[np.ndarray], np.ndarray]
+
+
+class PathError(ValueError):
+    """Invalid path input; the message names the culprit and the fix."""
+
+
+@dataclass(frozen=True)
+class PathPoint:
+    """Path state at arc lengths s [m]: x, y [m], psi [rad], kappa [1/m], dkappa [1/m^2]."""
+
+    s: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    psi: np.ndarray
+    kappa: np.ndarray
+    dkappa: np.ndarray
+
+
+@dataclass(frozen=True)
+class Projection:
+    """Closest point D on the path for each query point A (arrays, one entry per A).
+
+    s: arc length of D [m]; e: lateral deviation, eq. ``lat_err`` [m] (> 0: A is
+    left of the path); x, y, psi, kappa, dkappa: the path at D; index: sample
+    segment holding D (s[index] <= s_D <= s[index + 1]).
+    """
+
+    s: np.ndarray
+    e: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    psi: np.ndarray
+    kappa: np.ndarray
+    dkappa: np.ndarray
+    index: np.ndarray
+
+
+def _readonly(a: np.ndarray) -> np.ndarray:
+    a = np.ascontiguousarray(a, dtype=float)
+    a.setflags(write=False)
+    return a
+
+
+def _pos_int(name: str, v: float) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise PathError(f"{name} must be a number, got {v!r}") from None
+    if not (math.isfinite(f) and f > 0.0):
+        raise PathError(f"{name} must be a finite number > 0, got {v!r}")
+    return f
+
+
+def _finite(name: str, v: float) -> float:
+    try:
+        f = float(v)
+    except (TypeError, ValueError):
+        raise PathError(f"{name} must be a number, got {v!r}") from None
+    if not math.isfinite(f):
+        raise PathError(f"{name} must be finite, got {v!r}")
+    return f
+
+
+def _grid(length: float, ds: float) -> np.ndarray:
+    n = max(int(math.ceil(length / ds - 1e-9)), 1)
+    return np.linspace(0.0, length, n + 1)
+
+
+class Path:
+    """Reference path: sample table plus C2 interpolation between samples.
+
+    Build with the classmethods (``straight``, ``circle``, ``from_curvature``,
+    ``varying_curvature``, ``from_polyline``) or directly from samples: s [m]
+    strictly increasing (shifted so s[0] = 0), x, y [m], psi [rad] (unwrapped
+    internally), kappa [1/m], dkappa [1/m^2] (None: numerical d kappa / ds).
+    """
+
+    __slots__ = ("_s", "_x", "_y", "_psi", "_kappa", "_dkappa", "_h", "_tree", "_tree_seg")
+
+    def __init__(
+        self,
+        s: np.ndarray,
+        x: np.ndarray,
+        y: np.ndarray,
+        psi: np.ndarray,
+        kappa: np.ndarray,
+        dkappa: np.ndarray | None = None,
+    ) -> None:
+        arrs = {}
+        for name, a in (("s", s), ("x", x), ("y", y), ("psi", psi), ("kappa", kappa)):
+            a = np.asarray(a, dtype=float)
+            if a.ndim != 1:
+                raise PathError(f"path samples {name} must be 1-d, got shape {a.shape}")
+            arrs[name] = a
+        n = arrs["s"].size
+        if n < 2:
+            raise PathError("a Path needs at least 2 samples: pass s, x, y, psi, kappa of length >= 2")
+        if dkappa is None:
+            dkappa = np.gradient(arrs["kappa"], arrs["s"]) if n > 2 else np.full(n, np.diff(arrs["kappa"])[0] / max(np.diff(arrs["s"])[0], 1e-300))
+        arrs["dkappa"] = np.asarray(dkappa, dtype=float)
+        for name, a in arrs.items():
+            if a.shape != (n,):
+                raise PathError(f"path samples {name} has shape {a.shape}, expected ({n},) like s")
+            if not np.all(np.isfinite(a)):
+                raise PathError(f"path samples {name} contain NaN/inf: fix the generator of the path")
+        sv = arrs["s"] - arrs["s"][0]
+        h = np.diff(sv)
+        if np.any(h <= 0.0):
+            raise PathError("path arc lengths s must be strictly increasing: drop duplicate samples")
+        self._s = _readonly(sv)
+        self._x = _readonly(arrs["x"])
+        self._y = _readonly(arrs["y"])
+        self._psi = _readonly(np.unwrap(arrs["psi"]))
+        self._kappa = _readonly(arrs["kappa"])
+        self._dkappa = _readonly(arrs["dkappa"])
+        self._h = _readonly(h)
+        self._tree: cKDTree | None = None
+        self._tree_seg: np.ndarray | None = None
+
+    @classmethod
+    def _raw(cls, s, x, y, psi, kappa, dkappa) -> "Path":
+        """Trusted constructor for the builders below: no validation, psi continuous."""
+        self = cls.__new__(cls)
+        self._s, self._x, self._y = _readonly(s), _readonly(x), _readonly(y)
+        self._psi, self._kappa, self._dkappa = _readonly(psi), _readonly(kappa), _readonly(dkappa)
+        self._h = _readonly(np.diff(self._s))
+        self._tree = None
+        self._tree_seg = None
+        return self
+
+    # ------------------------------------------------------------------ samples
+    @property
+    def length(self) -> float:
+        """Total arc length [m]."""
+        return float(self._s[-1])
+
+    @property
+    def s(self) -> np.ndarray:
+        return self._s
+
+    @property
+    def x(self) -> np.ndarray:
+        return self._x
+
+    @property
+    def y(self) -> np.ndarray:
+        return self._y
+
+    @property
+    def psi(self) -> np.ndarray:
+        return self._psi
+
+    @property
+    def kappa(self) -> np.ndarray:
+        return self._kappa
+
+    @property
+    def dkappa(self) -> np.ndarray:
+        return self._dkappa
+
+    def __len__(self) -> int:
+        return int(self._s.size)
+
+    def __repr__(self) -> str:
+        return f"Path(length={self.length:.3f} m, samples={self._s.size})"
+
+    # --------------------------------------------------------------- evaluation
+    def _segment(self, s: np.ndarray) -> np.ndarray:
+        i = np.searchsorted(self._s, s, side="right") - 1
+        return np.clip(i, 0, self._s.size - 2)
+
+    def _eval_seg(self, s: np.ndarray, i: np.ndarray) -> tuple[np.ndarray, ...]:
+        """Interpolate on segment i at (already clipped) s."""
+        h = self._h[i]
+        t = (s - self._s[i]) / h
+        t2 = t * t
+        t3 = t2 * t
+        t4 = t3 * t
+        t5 = t4 * t
+        p0, p1 = self._psi[i], self._psi[i + 1]
+        k0, k1 = self._kappa[i], self._kappa[i + 1]
+        c0, s0, c1, s1 = np.cos(p0), np.sin(p0), np.cos(p1), np.sin(p1)
+        # Quintic Hermite: value, h*tangent, h^2*kappa*normal at both ends -> C2.
+        H0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
+        H1 = t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
+        H2 = 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5)
+        H3 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5
+        H4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
+        H5 = 0.5 * (t3 - 2.0 * t4 + t5)
+        hh = h * h
+        x = (H0 * self._x[i] + H3 * self._x[i + 1] + h * (H1 * c0 + H4 * c1)
+             - hh * (H2 * k0 * s0 + H5 * k1 * s1))
+        y = (H0 * self._y[i] + H3 * self._y[i + 1] + h * (H1 * s0 + H4 * s1)
+             + hh * (H2 * k0 * c0 + H5 * k1 * c1))
+        psi = ((2 * t3 - 3 * t2 + 1) * p0 + (-2 * t3 + 3 * t2) * p1
+               + h * ((t3 - 2 * t2 + t) * k0 + (t3 - t2) * k1))
+        kappa = k0 + t * (k1 - k0)
+        dk = self._dkappa[i] + t * (self._dkappa[i + 1] - self._dkappa[i])
+        return x, y, psi, kappa, dk
+
+    def evaluate(self, s: ArrayLike) -> PathPoint:
+        """Path state at arc lengths s [m] (any shape; clipped to [0, length])."""
+        sa = np.clip(np.asarray(s, dtype=float), 0.0, self.length)
+        flat = sa.ravel()
+        i = self._segment(flat)
+        x, y, psi, k, dk = self._eval_seg(flat, i)
+        shp = sa.shape
+        return PathPoint(sa, x.reshape(shp), y.reshape(shp), psi.reshape(shp),
+                         k.reshape(shp), dk.reshape(shp))
+
+    # --------------------------------------------------------------- projection
+    def _chord_search(self, ax, ay, seg, lo_s, hi_s):
+        """Best chord point over candidate segments seg (n, m; -1 = none).
+
+        Returns (s_init, dist2); the chord parameter is restricted to [lo_s, hi_s].
+        """
+        valid = seg >= 0
+        sg = np.where(valid, seg, 0)
+        x0, y0 = self._x[sg], self._y[sg]
+        dx, dy = self._x[sg + 1] - x0, self._y[sg + 1] - y0
+        L2 = dx * dx + dy * dy
+        with np.errstate(invalid="ignore", divide="ignore"):
+            t = ((ax[:, None] - x0) * dx + (ay[:, None] - y0) * dy) / L2
+        t = np.where(L2 > 0.0, t, 0.0)
+        h = self._h[sg]
+        tlo = np.clip((lo_s[:, None] - self._s[sg]) / h, 0.0, 1.0)
+        thi = np.clip((hi_s[:, None] - self._s[sg]) / h, 0.0, 1.0)
+        t = np.clip(t, tlo, thi)
+        px, py = x0 + t * dx - ax[:, None], y0 + t * dy - ay[:, None]
+        d2 = np.where(valid, px * px + py * py, np.inf)
+        j = np.argmin(d2, axis=1)
+        r = np.arange(seg.shape[0])
+        k = sg[r, j]
+        return self._s[k] + t[r, j] * h[r, j], d2[r, j]
+
+    def _newton(self, ax, ay, s, lo_s, hi_s, iters: int = 6):
+        """Refine foot points: solve (A - P(s)) . t(s) = 0 on the smooth curve."""
+        for _ in range(iters):
+            i = self._segment(s)
+            x, y, psi, k, _ = self._eval_seg(s, i)
+            c, sn = np.cos(psi), np.sin(psi)
+            rx, ry = ax - x, ay - y
+            f = rx * c + ry * sn
+            e = -rx * sn + ry * c
+            # d/ds of f is -(1 - kappa e); keep the step sane inside the centre of curvature.
+            den = np.maximum(1.0 - k * e, 0.2)
+            s_new = np.clip(s + f / den, lo_s, hi_s)
+            if np.all(np.abs(s_new - s) < 1e-12):
+                s = s_new
+                break
+            s = s_new
+        return s
+
+    def _build_tree(self) -> None:
+        # Sub-sample long segments so the nearest tree point is always on (or next to)
+        # the nearest segment: points no farther than 1 m apart along the path.
+        sub = np.maximum(np.ceil(self._h / 1.0).astype(int), 1)
+        seg = np.repeat(np.arange(self._h.size), sub)
+        start = np.cumsum(sub) - sub
+        frac = (np.arange(seg.size) - np.repeat(start, sub)) / np.repeat(sub, sub)
+        sq = self._s[seg] + frac * self._h[seg]
+        pts = self.evaluate(np.append(sq, self.length))
+        self._tree = cKDTree(np.column_stack([pts.x, pts.y]))
+        self._tree_seg = np.append(seg, self._h.size - 1)
+
+    def _global(self, ax: np.ndarray, ay: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        if self._tree is None:
+            self._build_tree()
+        assert self._tree is not None and self._tree_seg is not None
+        k = min(4, self._tree.n)
+        _, idx = self._tree.query(np.column_stack([ax, ay]), k=k)
+        idx = idx.reshape(ax.size, k)
+        seg = self._tree_seg[idx]
+        nseg = self._h.size
+        cand = np.concatenate([seg, np.clip(seg - 1, 0, nseg - 1), np.clip(seg + 1, 0, nseg - 1)], axis=1)
+        lo = np.zeros(ax.size)
+        hi = np.full(ax.size, self.length)
+        s0, _ = self._chord_search(ax, ay, cand, lo, hi)
+        s = self._newton(ax, ay, s0, lo, hi)
+        d2 = self._dist2(ax, ay, s)
+        return s, d2
+
+    def _dist2(self, ax, ay, s):
+        x, y, *_ = self._eval_seg(s, self._segment(s))
+        return (ax - x) ** 2 + (ay - y) ** 2
+
+    def project(
+        self,
+        x: ArrayLike,
+        y: ArrayLike,
+        s_guess: ArrayLike | None = None,
+        window: float = 30.0,
+        *,
+        lost_ratio: float = 2.0,
+        lost_margin: float = 1.0,
+    ) -> Projection:
+        """Closest point D on the path for points A = (x, y) [m] (broadcast arrays).
+
+        With ``s_guess`` [m] (scalar or per point) only [s_guess - window,
+        s_guess + window] is searched, so the foot point cannot jump to another
+        branch of a self-approaching path (hairpins, loops, overlapping laps).
+        The warm start counts as *lost*, and a global search replaces it, when
+        the window optimum lies on a window edge inside the path (the true foot
+        point is outside the window) AND its distance d_w exceeds
+        ``lost_ratio`` * d_global + ``lost_margin`` [m]. With s_guess=None the
+        search is global (k-d tree over the samples, built once per Path).
+        At the path ends s is clamped to 0 / length; e is then still eq. ``lat_err``.
+        """
+        ax, ay = np.broadcast_arrays(np.asarray(x, dtype=float), np.asarray(y, dtype=float))
+        shape = ax.shape
+        ax, ay = ax.ravel().copy(), ay.ravel().copy()
+        if not (np.all(np.isfinite(ax)) and np.all(np.isfinite(ay))):
+            raise PathError("project(): query points contain NaN/inf: pass finite x, y")
+        n = ax.size
+        L = self.length
+        if s_guess is None:
+            s, _ = self._global(ax, ay) if n else (np.zeros(0), np.zeros(0))
+        else:
+            win = _pos_int("window", window)
+            sg = np.broadcast_to(np.asarray(s_guess, dtype=float), shape).ravel()
+            if not np.all(np.isfinite(sg)):
+                raise PathError("project(): s_guess contains NaN/inf: pass finite values or None")
+            sg = np.clip(sg, 0.0, L)
+            lo_s = np.maximum(sg - win, 0.0)
+            hi_s = np.minimum(sg + win, L)
+            s = np.empty(n)
+            d2 = np.empty(n)
+            lo, hi = self._segment(lo_s), self._segment(hi_s)
+            cnt = hi - lo + 1
+            m = int(cnt.max()) if n else 1
+            chunk = max(1, 1_000_000 // max(m, 1))
+            ar = np.arange(m)
+            for a in range(0, n, chunk):
+                b = min(n, a + chunk)
+                seg = lo[a:b, None] + ar[None, :]
+                seg = np.where(ar[None, :] < cnt[a:b, None], seg, -1)
+                s0, _ = self._chord_search(ax[a:b], ay[a:b], seg, lo_s[a:b], hi_s[a:b])
+                s[a:b] = self._newton(ax[a:b], ay[a:b], s0, lo_s[a:b], hi_s[a:b])
+            d2 = self._dist2(ax, ay, s)
+            tol = 1e-9 * max(L, 1.0)
+            edge = ((s <= lo_s + tol) & (lo_s > 0.0)) | ((s >= hi_s - tol) & (hi_s < L))
+            if np.any(edge):
+                ie = np.flatnonzero(edge)
+                sg_, d2g = self._global(ax[ie], ay[ie])
+                dw, dg = np.sqrt(d2[ie]), np.sqrt(d2g)
+                lost = dw > lost_ratio * dg + lost_margin
+                s[ie[lost]] = sg_[lost]
+        i = self._segment(s)
+        px, py, psi, k, dk = self._eval_seg(s, i)
+        e = -(ax - px) * np.sin(psi) + (ay - py) * np.cos(psi)
+        r = lambda a: a.reshape(shape)  # noqa: E731
+        return Projection(r(s), r(e), r(px), r(py), r(psi), r(k), r(dk), r(i.astype(np.intp)))
+
+    # ------------------------------------------------------------- constructors
+    @classmethod
+    def straight(cls, length: float, x0: float = 0.0, y0: float = 0.0, psi0: float = 0.0,
+                 ds: float = 0.5) -> "Path":
+        """Straight line of ``length`` [m] from (x0, y0) [m] with heading psi0 [rad]."""
+        length = _pos_int("length", length)
+        ds = _pos_int("ds", ds)
+        x0, y0, psi0 = _finite("x0", x0), _finite("y0", y0), _finite("psi0", psi0)
+        s = _grid(length, ds)
+        z = np.zeros_like(s)
+        return cls._raw(s, x0 + s * math.cos(psi0), y0 + s * math.sin(psi0), z + psi0, z, z)
+
+    @classmethod
+    def circle(cls, radius: float, length: float, x0: float = 0.0, y0: float = 0.0,
+               psi0: float = 0.0, left: bool = True, ds: float = 0.5) -> "Path":
+        """Circular arc of ``radius`` [m] and ``length`` [m] (may exceed one lap).
+
+        Starts at (x0, y0) with heading psi0 [rad]; ``left`` turns CCW (kappa = +1/radius).
+        """
+        R = _pos_int("radius", radius)
+        length = _pos_int("length", length)
+        ds = _pos_int("ds", ds)
+        x0, y0, psi0 = _finite("x0", x0), _finite("y0", y0), _finite("psi0", psi0)
+        s = _grid(length, ds)
+        sg = 1.0 if left else -1.0
+        psi = psi0 + sg * s / R
+        x = x0 + sg * R * (np.sin(psi) - math.sin(psi0))
+        y = y0 - sg * R * (np.cos(psi) - math.cos(psi0))
+        k = np.full_like(s, sg / R)
+        return cls._raw(s, x, y, psi, k, np.zeros_like(s))
+
+    @classmethod
+    def from_curvature(cls, kappa_fn: KappaFn, length: float, x0: float = 0.0, y0: float = 0.0,
+                       psi0: float = 0.0, ds: float = 0.5,
+                       dkappa_fn: KappaFn | None = None) -> "Path":
+        """Integrate psi' = kappa(s), x' = cos psi, y' = sin psi (DOP853, rtol 1e-12).
+
+        kappa_fn: vectorised kappa(s) [1/m]; dkappa_fn: its derivative [1/m^2]
+        (None: central difference of kappa_fn with a 1 mm step).
+        """
+        length = _pos_int("length", length)
+        ds = _pos_int("ds", ds)
+        x0, y0, psi0 = _finite("x0", x0), _finite("y0", y0), _finite("psi0", psi0)
+        s = _grid(length, ds)
+        k = np.asarray(kappa_fn(s), dtype=float)
+        if k.shape != s.shape:
+            k = np.broadcast_to(k, s.shape).astype(float)
+        if not np.all(np.isfinite(k)):
+            raise PathError("kappa_fn returned NaN/inf on [0, length]: fix kappa_fn")
+
+        def rhs(t: float, q: np.ndarray) -> np.ndarray:
+            kk = float(np.asarray(kappa_fn(np.array([t])), dtype=float).ravel()[0])
+            return np.array([kk, math.cos(q[0]), math.sin(q[0])])
+
+        sol = solve_ivp(rhs, (0.0, length), [psi0, x0, y0], method="DOP853", t_eval=s,
+                        rtol=1e-12, atol=1e-12, max_step=max(10 * ds, 1.0))
+        if not sol.success:
+            raise PathError(f"from_curvature: integration failed ({sol.message}): check kappa_fn")
+        psi, x, y = sol.y
+        if dkappa_fn is not None:
+            dk = np.broadcast_to(np.asarray(dkappa_fn(s), dtype=float), s.shape).astype(float)
+        else:
+            eps = 1e-3
+            dk = (np.asarray(kappa_fn(s + eps), dtype=float) - np.asarray(kappa_fn(s - eps), dtype=float)) / (2 * eps)
+            dk = np.broadcast_to(dk, s.shape).astype(float)
+        return cls(s, x, y, psi, k, dk)
+
+    @classmethod
+    def varying_curvature(cls, kappa_max: float = 0.004 * math.pi, s_T: float = 250.0, N: int = 4,
+                          straight_after: float = 500.0, x0: float = 0.0, y0: float = 0.0,
+                          psi0: float = 0.0, ds: float = 0.5) -> "Path":
+        """Paper eq. ``curv_s_func``: kappa = kappa_max/2 (1 - cos(2 pi s / s_T)) [1/m]
+        for s < N s_T [m], then ``straight_after`` [m] of straight line."""
+        kmax = _finite("kappa_max", kappa_max)
+        s_T = _pos_int("s_T", s_T)
+        if int(N) != N or N < 1:
+            raise PathError(f"N must be an integer >= 1 (periods), got {N!r}")
+        straight_after = _finite("straight_after", straight_after)
+        if straight_after < 0.0:
+            raise PathError(f"straight_after must be >= 0 m, got {straight_after:g}")
+        s_end = N * s_T
+        w = 2.0 * math.pi / s_T
+
+        def kf(s: np.ndarray) -> np.ndarray:
+            s = np.asarray(s, dtype=float)
+            return np.where(s < s_end, 0.5 * kmax * (1.0 - np.cos(w * s)), 0.0)
+
+        def dkf(s: np.ndarray) -> np.ndarray:
+            s = np.asarray(s, dtype=float)
+            return np.where(s < s_end, 0.5 * kmax * w * np.sin(w * s), 0.0)
+
+        return cls.from_curvature(kf, s_end + straight_after, x0, y0, psi0, ds, dkappa_fn=dkf)
+
+    @classmethod
+    def from_polyline(cls, xy: ArrayLike, kappa_limit: float, *, noise: float = 0.01,
+                      ds: float = 0.5, max_iter: int = 60) -> "Path":
+        """Smooth C2 path through a polyline (e.g. a SUMO lane shape), |kappa| <= kappa_limit.
+
+        xy: (n, 2) vertices [m]; kappa_limit [1/m]: hard bound on |kappa| everywhere;
+        noise [m]: coordinate noise/rounding of the vertices (SUMO: 0.01);
+        ds [m]: sample spacing of the result. Sharp kinks are rounded locally, only as
+        much as kappa_limit needs. See ``_polyline_samples`` for the algorithm.
+        """
+        kl = _pos_int("kappa_limit", kappa_limit)
+        noise = _pos_int("noise", noise)
+        ds = _pos_int("ds", ds)
+        P = np.asarray(xy, dtype=float)
+        if P.ndim != 2 or P.shape[1] != 2:
+            raise PathError(f"from_polyline: xy must have shape (n, 2), got {P.shape}")
+        if not np.all(np.isfinite(P)):
+            raise PathError("from_polyline: xy contains NaN/inf: drop or repair those vertices")
+        P = _clean_polyline(P, max(0.5 * noise, 1e-6))
+        if P.shape[0] < 2:
+            raise PathError(
+                "from_polyline: fewer than 2 distinct vertices: pass at least two points "
+                f"more than {max(0.5 * noise, 1e-6):g} m apart"
+            )
+        a, b = P[0], P[-1]
+        d = b - a
+        L = float(math.hypot(*d))
+        # Fast path: everything within the noise of the end-to-end chord, in order.
+        if L > 0.0:
+            tx, ty = d / L
+            along = (P[:, 0] - a[0]) * tx + (P[:, 1] - a[1]) * ty
+            off = -(P[:, 0] - a[0]) * ty + (P[:, 1] - a[1]) * tx
+            if np.all(np.abs(off) <= noise) and np.all(np.diff(along) > 0.0):
+                return cls.straight(L, a[0], a[1], math.atan2(ty, tx), ds=max(ds, L))
+        out = _polyline_samples(P, kl, noise, ds, max_iter)
+        if out is None:
+            # Unreachable in practice (the smoothing tends to a straight fit); keep the
+            # hard curvature guarantee anyway with the end-to-end chord.
+            if L <= 0.0:
+                raise PathError("from_polyline: closed degenerate polyline cannot be smoothed: "
+                                "pass distinct start and end vertices")
+            return cls.straight(L, a[0], a[1], math.atan2(d[1], d[0]), ds=max(ds, L))
+        return cls._raw(*out)
+
+
+def _clean_polyline(P: np.ndarray, min_sep: float) -> np.ndarray:
+    """Drop near-duplicate vertices and out-and-back spikes (turn > 150 deg)."""
+    P_end = P[-1].copy()
+    for _ in range(P.shape[0] + 1):
+        d = np.hypot(*np.diff(P, axis=0).T)
+        keep = np.concatenate([[True], d > min_sep])
+        P = P[keep]
+        if not keep[-1]:
+            P[-1] = P_end  # the true end point, not the first of a cluster near it
+        if P.shape[0] < 2 or (P.shape[0] == 2 and math.hypot(*(P[1] - P[0])) <= min_sep):
+            return P[:1]
+        if P.shape[0] < 3:
+            return P
+        v = np.diff(P, axis=0)
+        v /= np.hypot(*v.T)[:, None]
+        cos_turn = np.einsum("ij,ij->i", v[:-1], v[1:])
+        spike = cos_turn < math.cos(math.radians(150.0))
+        if not np.any(spike):
+            return P
+        # Remove one vertex per run of spikes so neighbours get re-evaluated.
+        first = np.flatnonzero(spike)[0] + 1
+        P = np.delete(P, first, axis=0)
+    return P
+
+
+def _diff1(Z: np.ndarray, h: float) -> np.ndarray:
+    """First derivative on a uniform grid: central, 2nd-order one-sided at the ends."""
+    d = np.empty_like(Z)
+    d[1:-1] = (Z[2:] - Z[:-2]) / (2.0 * h)
+    d[0] = (-3.0 * Z[0] + 4.0 * Z[1] - Z[2]) / (2.0 * h)
+    d[-1] = (3.0 * Z[-1] - 4.0 * Z[-2] + Z[-3]) / (2.0 * h)
+    return d
+
+
+def _diff2(Z: np.ndarray, h: float) -> np.ndarray:
+    """Second derivative on a uniform grid (2nd-order one-sided at the ends; m >= 4)."""
+    d = np.empty_like(Z)
+    d[1:-1] = (Z[2:] - 2.0 * Z[1:-1] + Z[:-2]) / (h * h)
+    d[0] = (2.0 * Z[0] - 5.0 * Z[1] + 4.0 * Z[2] - Z[3]) / (h * h)
+    d[-1] = (2.0 * Z[-1] - 5.0 * Z[-2] + 4.0 * Z[-3] - Z[-4]) / (h * h)
+    return d
+
+
+def _dtd_bands(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bands of D^T D for the (m-2) x m second-difference matrix D."""
+    i = np.arange(m)
+    main = (i <= m - 3) * 1.0 + ((i >= 1) & (i <= m - 2)) * 4.0 + (i >= 2) * 1.0
+    j = np.arange(m - 1)
+    off1 = -2.0 * (j <= m - 3) - 2.0 * ((j >= 1) & (j <= m - 2))
+    off2 = np.ones(max(m - 2, 0))
+    return main, off1, off2
+
+
+def _polyline_samples(P: np.ndarray, kl: float, noise: float, ds: float, max_iter: int):
+    """Sample table (s, x, y, psi, kappa, dkappa) of a smoothed polyline, or None.
+
+    1. Resample the cleaned polyline at a uniform chord step h <= ds.
+    2. Whittaker smoother (discrete cubic smoothing spline): minimise
+       sum w (z - p)^2 + lam sum (second difference of z)^2 with one banded
+       Cholesky (scipy solveh_banded) for x and y together. The local bandwidth
+       b = h (lam / w)^(1/4) is set per point: >= b_noise (kills cm rounding
+       noise) and ~0.35 x the local vertex spacing, capped at 4 m (so sparse
+       vertices on an arc give a smooth curvature, long straights stay straight).
+    3. Curvature from central differences. Where |kappa| > 0.97 kappa_limit, divide
+       the weights around the spot by (ratio * 1.3)^4 (bandwidth x ratio * 1.3) and
+       refit; after a few rounds also raise lam globally; stop when the bound holds.
+    4. Arc length from the chords of the smoothed points (+ chord-to-arc term).
+    """
+    u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+    U = float(u[-1])
+    # short shapes get a finer grid so the Hermite interpolation stays consistent
+    # (and sharp limits too: the per-sample turn stays <= ~0.1 rad)
+    m = max(int(math.ceil(U / min(ds, 0.5, 0.1 / kl, max(U / 40.0, 0.05)))) + 1, 5)
+    uu = np.linspace(0.0, U, m)
+    h = uu[1] - uu[0]
+    # Box-filtered resampling: the mean of the piecewise-linear polyline over each
+    # cell [u - h/2, u + h/2] (exact, via its running integral) so dense noisy
+    # vertices are averaged rather than decimated.
+    seg_u = np.diff(u)
+    cum = np.concatenate([np.zeros((1, 2)), np.cumsum(0.5 * (P[1:] + P[:-1]) * seg_u[:, None], axis=0)])
+    edges = np.clip(np.concatenate([[0.0], 0.5 * (uu[1:] + uu[:-1]), [U]]), 0.0, U)
+    k = np.clip(np.searchsorted(u, edges, side="right") - 1, 0, seg_u.size - 1)
+    t = (edges - u[k])[:, None]
+    F = cum[k] + t * P[k] + 0.5 * t * t * (P[k + 1] - P[k]) / seg_u[k, None]
+    width = np.diff(edges)
+    X = np.diff(F, axis=0) / width[:, None]
+    # the ends are pinned to the vertices themselves (lanes must connect)
+    X[0], X[-1] = P[0], P[-1]
+    seg_len = np.diff(u)
+    iseg = np.clip(np.searchsorted(u, uu, side="right") - 1, 0, seg_len.size - 1)
+    b_noise = max(1.5, 150.0 * noise)  # [m]; 1.5 m at 1 cm noise
+    b_loc = np.clip(0.35 * seg_len[iseg], b_noise, max(4.0, b_noise))
+    b_loc = np.minimum(b_loc, max(U / 4.0, h))
+    b_ref = float(min(b_noise, max(U / 4.0, h)))
+    lam = (b_ref / h) ** 4
+    w = (b_ref / b_loc) ** 4
+    w[0] *= 10.0
+    w[-1] *= 10.0
+    main, off1, off2 = _dtd_bands(m)
+    ab = np.zeros((3, m))
+    target = 0.97 * kl
+    w_floor = 1e-9
+    for it in range(max_iter):
+        ab[0, 2:] = lam * off2
+        ab[1, 1:] = lam * off1
+        ab[2, :] = w + lam * main
+        try:
+            Z = solveh_banded(ab, w[:, None] * X, lower=False, check_finite=False)
+        except np.linalg.LinAlgError:
+            return None
+        d1 = _diff1(Z, h)
+        d2 = _diff2(Z, h)
+        sp2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
+        with np.errstate(divide="ignore", invalid="ignore"):
+            kap = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / sp2 ** 1.5
+        ok = np.isfinite(kap) & (sp2 > 1e-8)
+        ak = np.where(ok, np.abs(kap), np.inf)
+        bad = ak > target
+        if not np.any(bad):
+            break
+        ratio = np.minimum(np.where(np.isfinite(ak), ak / target, 10.0), 10.0)
+        fac = np.where(bad, (1.3 * ratio) ** 4, 1.0)
+        b_now = h * (lam / np.maximum(w, w_floor)) ** 0.25
+        rad = int(math.ceil(2.0 * float(np.max(b_now[bad] * 1.3 * ratio[bad])) / h))
+        fac = maximum_filter1d(fac, size=min(2 * rad + 1, 2 * m + 1), mode="nearest")
+        w = np.maximum(w / fac, w_floor)
+        if it >= 8 or np.all(w <= w_floor * 1.0001):
+            lam *= 4.0
+        if lam > 1e14:
+            return None
+    else:
+        return None
+    chord = np.hypot(*np.diff(Z, axis=0).T)
+    kmid = 0.5 * (kap[1:] + kap[:-1])
+    ds_arc = chord * (1.0 + (chord * kmid) ** 2 / 24.0)
+    if np.any(ds_arc <= 0.0):
+        return None
+    s = np.concatenate([[0.0], np.cumsum(ds_arc)])
+    psi = np.unwrap(np.arctan2(d1[:, 1], d1[:, 0]))
+    kap = np.clip(kap, -kl, kl)  # no-op after convergence; guards round-off only
+    dk = np.gradient(kap, s, edge_order=2) if s.size > 2 else np.zeros_like(s)
+    return s, Z[:, 0], Z[:, 1], psi, kap, dk
