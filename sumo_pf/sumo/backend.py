@@ -484,6 +484,10 @@ class SumoBackend:
             code = _REMOVE_REASONS[reason]
         except KeyError:
             raise SumoError(f"unknown remove reason {reason!r}: use one of {sorted(_REMOVE_REASONS)}") from None
+        # Measured (SUMO 1.28, libsumo): removing a vehicle that still has a variable
+        # subscription makes the NEXT simulationStep fail with "Vehicle is not known";
+        # unsubscribing first avoids it.
+        self._veh("unsubscribe", str(veh_id))
         self._veh("remove", str(veh_id), code)
         if code == tc.REMOVE_ARRIVED:
             self._removed_arrived.append(str(veh_id))
@@ -528,6 +532,10 @@ class SumoBackend:
     def get_decel(self, veh_id: str) -> float:
         """Comfortable deceleration [m/s^2] of the vehicle's type."""
         return float(self._veh("getDecel", str(veh_id)))
+
+    def get_speed_factor(self, veh_id: str) -> float:
+        """The vehicle's speed factor (multiplies lane speed limits)."""
+        return float(self._veh("getSpeedFactor", str(veh_id)))
 
     def get_lane_index(self, veh_id: str) -> int:
         return int(self._veh("getLaneIndex", str(veh_id)))

@@ -53,6 +53,7 @@ class LanePiece:
     internal: bool
     s_start: float
     route_index: int  # index of the route edge this piece belongs to (internal: the edge before)
+    speed: float = math.inf  # lane speed limit [m/s]
 
 
 @dataclass(frozen=True)
@@ -71,6 +72,11 @@ class LanePath:
         """Index into ``pieces`` of the lane at path arc length s [m] (vectorised)."""
         return np.clip(np.searchsorted(self._starts, np.asarray(s), side="right") - 1,
                        0, len(self.pieces) - 1)
+
+    def speed_limits(self) -> np.ndarray:
+        """Lane speed limit [m/s] at every path sample."""
+        limits = np.array([p.speed for p in self.pieces])
+        return limits[self.piece_index(self.path.s)]
 
     def piece_at(self, s: float) -> LanePiece:
         return self.pieces[int(self.piece_index(s))]
@@ -216,7 +222,7 @@ class RoadNetwork:
                 s0 = float(pr.s[0])
             s_guess = s0
             pieces.append(LanePiece(lane.getID(), lane.getEdge().getID(), lane.getIndex(),
-                                    internal, s0, ri))
+                                    internal, s0, ri, float(lane.getSpeed())))
         lp = LanePath(path, tuple(pieces), tuple(route))
         self._cache[key] = lp
         return lp

@@ -1,0 +1,112 @@
+"""Run a SUMO scenario with controlled egos: the library call behind ``sumo-pf run``."""
+
+from __future__ import annotations
+
+import hashlib
+from dataclasses import dataclass, field
+from pathlib import Path as FsPath
+from typing import Mapping, Sequence
+
+import numpy as np
+
+from ..log import SUMO_COLUMNS, LogWriter, provenance
+from ..sumo.backend import open_backend
+from ..sumo.errors import EgoError
+from ..sumo.loop import EgoSelector, LoopOptions, RunResult, StepLoop
+from ..sumo.network import load_network
+from ..sumo.scenario import ScenarioFiles
+
+__all__ = ["RunRequest", "run_sumo", "file_sha256"]
+
+
+def file_sha256(path: str | FsPath) -> str:
+    h = hashlib.sha256()
+    with open(path, "rb") as fh:
+        for chunk in iter(lambda: fh.read(1 << 20), b""):
+            h.update(chunk)
+    return h.hexdigest()
+
+
+@dataclass(frozen=True)
+class RunRequest:
+    """One SUMO run: files, egos, loop options, backend ("libsumo", "traci", "gui"),
+    step length [s] (None: the config's), begin/end [s], extra SUMO options."""
+
+    files: ScenarioFiles
+    selector: EgoSelector
+    options: LoopOptions = LoopOptions()
+    backend: str = "libsumo"
+    step_length: float | None = None
+    begin: float | None = None
+    extra_args: tuple[str, ...] = ()
+    label: str = "sumo_pf"
+    stop_when_egos_done: bool = True
+
+    def sumo_args(self) -> list[str]:
+        args = list(self.files.sumo_args)
+        if self.step_length is not None:
+            args += ["--step-length", repr(float(self.step_length))]
+        if self.begin is not None:
+            args += ["--begin", repr(float(self.begin))]
+        if self.options.end is not None:
+            args += ["--end", repr(float(self.options.end))]
+        args += ["--no-step-log", "true", "--duration-log.disable", "true"]
+        return args + list(self.extra_args)
+
+
+@dataclass
+class _Collector:
+    """Keeps log rows in memory (for plots and the paper comparison)."""
+
+    rows: list = field(default_factory=list)
+
+    def __call__(self, row: Mapping[str, object]) -> None:
+        self.rows.append(row)
+
+    def frame(self):
+        import pandas as pd
+
+        if not self.rows:
+            return pd.DataFrame(columns=list(SUMO_COLUMNS))
+        return pd.DataFrame({c: np.concatenate([np.atleast_1d(r[c]) for r in self.rows]) for c in SUMO_COLUMNS})
+
+
+def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool = False,
+             params: Mapping[str, object] | None = None) -> tuple[RunResult, object]:
+    """Run; returns the result and (if ``keep_rows``) the log as a DataFrame.
+
+    The log streams to ``out`` as the run goes, so an interrupted run keeps what it
+    wrote; its metadata records versions, network hash and parameters.
+    """
+    network = load_network(req.files.net_file, req.selector.base.vehicle)
+    meta = provenance({**(params or {}), "sumo_args": req.sumo_args(), "backend": req.backend})
+    meta["sumo.version"] = "1.28.0"
+    meta["network.file"] = str(req.files.net_file)
+    meta["network.sha256"] = file_sha256(req.files.net_file)
+    writer = LogWriter(out, SUMO_COLUMNS, meta) if out else None
+    collector = _Collector() if keep_rows else None
+
+    def sink(row):
+        if writer is not None:
+            writer.append(row)
+        if collector is not None:
+            collector(row)
+
+    try:
+        with open_backend(req.backend, req.sumo_args(), label=req.label) as sim:
+            loop = StepLoop(sim, network, req.selector, req.options, sink=sink)
+            result = loop.run(stop_when_egos_done=req.stop_when_egos_done)
+            missing = loop.unseen(sorted(req.selector.ids))
+    finally:
+        if writer is not None:
+            writer.close()
+    if writer is not None:
+        result.rows_written = writer.rows_written
+    if missing:
+        raise EgoError(f"ego vehicle(s) {', '.join(missing)} never departed (unknown id, or departing after "
+                       f"the end): check the route file's vehicle ids or raise --end"
+                       + (f"; log so far kept in {out}" if out else ""))
+    if not result.egos:
+        raise EgoError("no ego was driven: select egos with --ego ID, --ego-type TYPE or a "
+                       "<param key=\"sumo_pf.controller\" value=\"offset\"/> on a vehicle or vType")
+    return result, (collector.frame() if collector is not None else None)

@@ -1,0 +1,420 @@
+"""The step loop: SUMO's lateral model replaced by a path-following controller for egos.
+
+Each step, for every ego: read its state (subscription), choose its speed, project
+the sensor point A on its lane path, steer, advance the kinematic bicycle over the
+step with gamma held (exact arc), and write the pose back with ``moveToXY``. All
+other traffic stays SUMO's. The integrated state is the truth; SUMO's reading of
+the written pose is logged beside it (``lane_id``, ``lane_lat``).
+
+Write-back recipe (measured, see :class:`~sumo_pf.sumo.backend.SumoBackend`):
+speed mode 0 and lane-change mode 0 once; each step ``setSpeed(v)`` so followers
+see the true speed, then ``moveToXY(keepRoute=3)`` with the lane hint of the path
+(bit 1 keeps the route index monotone on loops, bit 2 the exact lateral offset);
+at the route end the ego is removed as *arrived*.
+"""
+
+from __future__ import annotations
+
+import math
+import sys
+import time
+from dataclasses import dataclass, field
+from typing import Callable, Iterable, Mapping, Sequence
+
+import numpy as np
+
+from ..core.controllers import Controller, Observation, make_controller
+from ..core.model import step_exact, wrap_angle
+from ..core.params import Gains, Limits, ParameterError, Vehicle
+from .backend import KEEP_ROUTE, MAY_LEAVE_NETWORK, SumoBackend, SumoError
+from .conventions import bumper_to_point, compass_deg_to_math_rad, math_rad_to_compass_deg, point_to_bumper
+from .errors import EgoError
+from .network import LanePath, RoadNetwork
+
+__all__ = ["EgoConfig", "EgoSelector", "LoopOptions", "EgoSummary", "RunResult", "StepLoop",
+           "PARAM_PREFIX", "speed_envelope"]
+
+PARAM_PREFIX = "sumo_pf."
+_PARAM_KEYS = ("controller", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "k1", "k2")
+
+
+@dataclass(frozen=True)
+class EgoConfig:
+    """Everything one ego is driven with."""
+
+    vehicle: Vehicle = Vehicle()
+    controller: str = "offset"
+    gains: Gains = Gains()
+    limits: Limits = Limits()
+
+
+@dataclass(frozen=True)
+class EgoSelector:
+    """Which vehicles are egos: by id, by vType, or by a ``sumo_pf.controller`` param on
+    the vehicle or its vType in the route file.
+
+    Parameters come from ``<param key="sumo_pf.KEY" value=.../>`` on the vType, then the
+    vehicle (more specific wins), then ``overrides`` (the command line wins, so sweeps
+    can override a route file). KEY: controller, l, d, front_overhang [m],
+    gamma_max [deg], a_lat_max [m/s^2], k1, k2.
+    """
+
+    ids: frozenset[str] = frozenset()
+    types: frozenset[str] = frozenset()
+    use_params: bool = True
+    base: EgoConfig = EgoConfig()
+    overrides: Mapping[str, float | str] = field(default_factory=dict)
+
+    def is_ego(self, sim: SumoBackend, veh_id: str, type_id: str) -> bool:
+        if veh_id in self.ids or type_id in self.types:
+            return True
+        if not self.use_params:
+            return False
+        key = PARAM_PREFIX + "controller"
+        return bool(sim.get_param(veh_id, key) or sim.get_type_param(type_id, key))
+
+    def config(self, sim: SumoBackend, veh_id: str, type_id: str, length: float) -> EgoConfig:
+        vals: dict[str, str | float] = {}
+        for getter, oid in ((sim.get_type_param, type_id), (sim.get_param, veh_id)):
+            for k in _PARAM_KEYS:
+                v = getter(oid, PARAM_PREFIX + k)
+                if v:
+                    vals[k] = v
+        vals.update(self.overrides)
+        b = self.base
+        try:
+            def num(k, default):
+                return float(vals[k]) if k in vals else default
+            gmax = math.radians(float(vals["gamma_max"])) if "gamma_max" in vals else b.vehicle.gamma_max
+            l = num("l", b.vehicle.l)
+            oh = num("front_overhang", b.vehicle.front_overhang)
+            vehicle = Vehicle(l=l, d=num("d", b.vehicle.d), gamma_max=gmax, front_overhang=oh,
+                              length=max(length, 1e-3))
+            cfg = EgoConfig(vehicle=vehicle, controller=str(vals.get("controller", b.controller)),
+                            gains=Gains(num("k1", b.gains.k1), num("k2", b.gains.k2)),
+                            limits=Limits(num("a_lat_max", b.limits.a_lat_max)))
+            make_controller(cfg.controller, cfg.gains, cfg.limits)
+        except (ValueError, ParameterError) as exc:
+            raise EgoError(f"ego {veh_id!r} (vType {type_id!r}): bad sumo_pf parameter: {exc}") from None
+        return cfg
+
+
+@dataclass(frozen=True)
+class LoopOptions:
+    """Loop behaviour.
+
+    longitudinal: "sumo" (SUMO's own car-following speed: leader and red lights, via
+    the vType's model) or "constant" (``speed`` [m/s], the paper); curve_cap: keep
+    v <= sqrt(a_lat_max/|kappa|) with a braking preview; initial_e / initial_theta:
+    move each ego to this lateral deviation [m] / yaw error [rad] at departure;
+    end: stop at this simulation time [s] (None: when SUMO has nothing left).
+    """
+
+    longitudinal: str = "sumo"
+    speed: float | None = None
+    curve_cap: bool = True
+    initial_e: float | None = None
+    initial_theta: float = 0.0
+    end: float | None = None
+    keep_route: int = KEEP_ROUTE | MAY_LEAVE_NETWORK
+    leader_range: float = 150.0
+    progress: bool = False
+
+    def __post_init__(self) -> None:
+        if self.longitudinal not in ("sumo", "constant"):
+            raise ParameterError("longitudinal must be 'sumo' or 'constant'")
+        if self.longitudinal == "constant" and (self.speed is None or self.speed <= 0):
+            raise ParameterError("constant longitudinal mode needs speed > 0 m/s (the paper assumes V > 0)")
+
+
+def speed_envelope(path, a_lat_max: float | None, decel: float, limits=None,
+                   v_max: float = 70.0) -> np.ndarray:
+    """Speed cap [m/s] at the path samples, reachable by braking at ``decel`` [m/s^2]:
+    v(s)^2 = min over s' >= s of cap(s')^2 + 2 decel (s' - s), where cap is the curve
+    speed sqrt(a_lat_max/|kappa|) (None: no curve cap) and the lane limits [m/s]."""
+    s = path.s
+    cap2 = np.full(len(s), v_max**2)
+    if a_lat_max is not None:
+        cap2 = np.minimum(cap2, a_lat_max / np.maximum(np.abs(path.kappa), 1e-9))
+    if limits is not None:
+        cap2 = np.minimum(cap2, np.asarray(limits) ** 2)
+    q = cap2 + 2.0 * decel * s
+    env2 = np.minimum.accumulate(q[::-1])[::-1] - 2.0 * decel * s
+    return np.sqrt(np.maximum(env2, 0.0))
+
+
+@dataclass
+class _Ego:
+    veh_id: str
+    cfg: EgoConfig
+    controller: Controller
+    lane_path: LanePath
+    envelope: np.ndarray
+    x: float
+    y: float
+    psi: float
+    s: float
+    v: float
+    accel: float
+    decel: float
+    depart_time: float
+    distance: float = 0.0
+    last_gamma: float = 0.0
+    stats: dict = field(default_factory=lambda: {"n": 0, "sum_e2": 0.0, "max_e": 0.0, "max_dtheta": 0.0,
+                                                 "max_alat": 0.0, "max_gamma_rate": 0.0})
+
+
+@dataclass(frozen=True)
+class EgoSummary:
+    """Per-ego results: RMS and max |e| [m], max |theta - theta0| [rad], max lateral
+    acceleration of R [m/s^2], max steering rate [rad/s], distance [m], completed."""
+
+    veh_id: str
+    controller: str
+    rms_e: float
+    max_abs_e: float
+    max_abs_dtheta: float
+    max_a_lat: float
+    max_gamma_rate: float
+    distance: float
+    completed: bool
+    end_reason: str
+    depart_time: float
+    end_time: float
+
+
+@dataclass
+class RunResult:
+    """What a run produced: per-ego summaries, steps, wall time [s], the log rows written."""
+
+    egos: list[EgoSummary]
+    steps: int
+    wall_time: float
+    sim_time: float
+    rows_written: int = 0
+    warnings: list[str] = field(default_factory=list)
+
+    def to_pandas(self):
+        import pandas as pd
+
+        return pd.DataFrame([e.__dict__ for e in self.egos])
+
+
+class StepLoop:
+    """Drives egos in a running SUMO simulation; ``run()`` steps until the end.
+
+    ``sink`` receives one mapping of column -> array per step (all egos), e.g. a
+    :class:`~sumo_pf.log.LogWriter`'s ``append``.
+    """
+
+    def __init__(self, sim: SumoBackend, network: RoadNetwork, selector: EgoSelector,
+                 options: LoopOptions = LoopOptions(),
+                 sink: Callable[[Mapping[str, object]], None] | None = None,
+                 warn: Callable[[str], None] | None = None) -> None:
+        self.sim = sim
+        self.network = network
+        self.selector = selector
+        self.options = options
+        self.sink = sink
+        self._warn_fn = warn or (lambda m: print(f"sumo-pf: warning: {m}", file=sys.stderr))
+        self.dt = sim.step_length
+        self.egos: dict[str, _Ego] = {}
+        self.done: list[EgoSummary] = []
+        self.warnings: list[str] = []
+        self.steps = 0
+        self._seen: set[str] = set()
+
+    def warn(self, msg: str) -> None:
+        self.warnings.append(msg)
+        self._warn_fn(msg)
+
+    # -- egos coming and going ---------------------------------------------------
+    def _admit(self, veh_id: str) -> None:
+        sim = self.sim
+        type_id = sim.get_type(veh_id)
+        if not self.selector.is_ego(sim, veh_id, type_id):
+            return
+        cfg = self.selector.config(sim, veh_id, type_id, sim.get_length(veh_id))
+        veh = cfg.vehicle
+        route = sim.get_route(veh_id)
+        ridx = max(sim.get_route_index(veh_id), 0)
+        lane_index = sim.get_lane_index(veh_id)
+        lp = self.network.lane_path(route[ridx:], lane_index)
+        xb, yb = sim.get_position(veh_id)
+        psi = float(compass_deg_to_math_rad(sim.get_angle(veh_id)))
+        x, y = bumper_to_point(xb, yb, psi, veh.rear_to_bumper, veh.d)
+        x, y = float(x), float(y)
+        proj = lp.path.project(np.array([x]), np.array([y]), s_guess=np.array([0.0]), window=80.0)
+        s = float(proj.s[0])
+        if self.options.initial_e is not None:
+            p = lp.path.evaluate(np.array([s]))
+            e0 = self.options.initial_e
+            x = float(p.x[0] - e0 * math.sin(p.psi[0]))
+            y = float(p.y[0] + e0 * math.cos(p.psi[0]))
+            psi = float(wrap_angle(p.psi[0] + self.options.initial_theta))
+        v = self.options.speed if self.options.longitudinal == "constant" else sim.get_speed(veh_id)
+        # SUMO mode anticipates lane speed limits (turns inside junctions are slower)
+        # as SUMO's drivers do; constant mode is the paper's: only the curve cap.
+        lane_limits = (lp.speed_limits() * sim.get_speed_factor(veh_id)
+                       if self.options.longitudinal == "sumo" else None)
+        env = speed_envelope(lp.path, cfg.limits.a_lat_max if self.options.curve_cap else None,
+                             sim.get_decel(veh_id), lane_limits)
+        kmax = float(np.abs(lp.path.kappa).max())
+        if veh.d != 0 and kmax > 0.95 * veh.kappa_bar:
+            self.warn(f"ego {veh_id}: route curvature reaches {kmax:.3g} 1/m, near the vehicle's limit "
+                      f"kappa_bar={veh.kappa_bar:.3g} 1/m; the path is rounded to what it can drive")
+        sim.prepare_ego(veh_id)
+        ego = _Ego(veh_id, cfg, make_controller(cfg.controller, cfg.gains, cfg.limits), lp, env,
+                   x, y, psi, s, float(v), sim.get_accel(veh_id), sim.get_decel(veh_id), sim.time)
+        self.egos[veh_id] = ego
+
+    def _finish(self, ego: _Ego, reason: str, completed: bool) -> None:
+        st = ego.stats
+        n = max(st["n"], 1)
+        self.done.append(EgoSummary(
+            ego.veh_id, ego.cfg.controller, math.sqrt(st["sum_e2"] / n), st["max_e"], st["max_dtheta"],
+            st["max_alat"], st["max_gamma_rate"], ego.distance, completed, reason, ego.depart_time,
+            self.sim.time))
+        self.egos.pop(ego.veh_id, None)
+
+    # -- longitudinal ------------------------------------------------------------
+    def _speed(self, ego: _Ego) -> float:
+        sim, o, dt = self.sim, self.options, self.dt
+        if o.longitudinal == "constant":
+            v = float(o.speed)
+        else:
+            v = min(ego.v + ego.accel * dt, sim.get_max_speed(ego.veh_id))
+            lead = sim.get_leader(ego.veh_id, o.leader_range)
+            if lead is not None:
+                lid, gap = lead
+                try:
+                    v = min(v, sim.get_follow_speed(ego.veh_id, ego.v, gap, sim.get_speed(lid),
+                                                    sim.get_decel(lid), lid))
+                except SumoError:
+                    pass  # the leader left during this step
+            for _tls, _idx, dist, state in sim.get_next_tls(ego.veh_id)[:1]:
+                # Like SUMO's drivers: stop for red/yellow only where a comfortable stop
+                # is still possible; past that point (or inside the junction) go on.
+                can_stop = ego.v**2 / (2.0 * ego.decel) <= dist - 0.5
+                if state in "rRyY" and dist < o.leader_range and can_stop:
+                    v = min(v, sim.get_stop_speed(ego.veh_id, ego.v, max(dist - 1.0, 0.0)))
+            v = max(v, ego.v - 2.0 * ego.decel * dt, 0.0)
+        v = min(v, float(np.interp(ego.s, ego.lane_path.path.s, ego.envelope)))
+        return v
+
+    # -- the step ----------------------------------------------------------------
+    def step(self) -> None:
+        """One control step for every ego, then one SUMO step."""
+        sim = self.sim
+        for vid in sim.departed_ids():
+            if vid not in self._seen:
+                self._seen.add(vid)
+                self._admit(vid)
+        arrived = set(sim.arrived_ids())
+        teleported = set(sim.starting_teleport_ids())
+        colliding = set(sim.colliding_ids())
+        present = set(sim.vehicle_ids()) if (arrived or teleported or colliding) else None
+        for vid in list(self.egos):
+            if vid in teleported or vid in colliding or (present is not None and vid not in present):
+                reason = ("teleported" if vid in teleported else "collision" if vid in colliding
+                          else "arrived" if vid in arrived else "removed by SUMO")
+                if reason != "arrived":
+                    self.warn(f"ego {vid} {reason} at t={sim.time:.2f} s; its run ends, the others go on")
+                self._finish(self.egos[vid], reason, reason == "arrived")
+        if self.egos:
+            self._control()
+        sim.step()
+        self.steps += 1
+
+    def _control(self) -> None:
+        sim, dt, t = self.sim, self.dt, self.sim.time
+        egos = list(self.egos.values())
+        states = sim.ego_states([e.veh_id for e in egos])
+        rows: dict[str, list] = {k: [] for k in ("t", "veh_id", "x", "y", "psi", "s", "e", "theta", "theta0",
+                                                  "kappa", "gamma", "gamma_ff", "gamma_fb", "v",
+                                                  "lane_id", "lane_lat")}
+        for i, ego in enumerate(egos):
+            path = ego.lane_path.path
+            veh = ego.cfg.vehicle
+            proj = path.project(np.array([ego.x]), np.array([ego.y]), s_guess=np.array([ego.s]))
+            ego.s = float(proj.s[0])
+            b_ahead = veh.rear_to_bumper - veh.d
+            if ego.s + b_ahead >= path.length - 0.05 or ego.s >= path.length - 1e-6:
+                sim.remove(ego.veh_id, "arrived")
+                self._finish(ego, "arrived", True)
+                continue
+            v_next = self._speed(ego)
+            theta = float(wrap_angle(ego.psi - proj.psi[0]))
+            obs = Observation(x=np.array([ego.x]), y=np.array([ego.y]), psi=np.array([ego.psi]),
+                              v=np.array([max(v_next, 0.1)]), s=proj.s, e=proj.e, theta=np.array([theta]),
+                              kappa=proj.kappa, path=path)
+            st = ego.controller.steer(obs, veh)
+            gamma = float(st.gamma[0])
+            e = float(proj.e[0])
+            # statistics and log at time t (state before the step)
+            sts = ego.stats
+            sts["n"] += 1
+            sts["sum_e2"] += e * e
+            sts["max_e"] = max(sts["max_e"], abs(e))
+            sts["max_dtheta"] = max(sts["max_dtheta"], abs(float(wrap_angle(theta - st.theta0[0]))))
+            sts["max_alat"] = max(sts["max_alat"], abs(ego.v**2 * math.tan(ego.last_gamma) / veh.l))
+            if sts["n"] > 1:
+                sts["max_gamma_rate"] = max(sts["max_gamma_rate"], abs(gamma - ego.last_gamma) / dt)
+            for k, val in (("t", t), ("veh_id", ego.veh_id), ("x", ego.x), ("y", ego.y), ("psi", ego.psi),
+                           ("s", ego.s), ("e", e), ("theta", theta), ("theta0", float(st.theta0[0])),
+                           ("kappa", float(proj.kappa[0])), ("gamma", gamma),
+                           ("gamma_ff", float(st.gamma_ff[0])), ("gamma_fb", float(st.gamma_fb[0])),
+                           ("v", ego.v), ("lane_id", states.lane_id[i]),
+                           ("lane_lat", float(states.lateral_offset[i]))):
+                rows[k].append(val)
+            # advance over the step with gamma held
+            x1, y1, psi1 = step_exact(ego.x, ego.y, ego.psi, gamma, v_next * dt, veh.l, veh.d)
+            ego.distance += v_next * dt
+            ego.x, ego.y, ego.psi, ego.v, ego.last_gamma = float(x1), float(y1), float(psi1), v_next, gamma
+            xb, yb = point_to_bumper(ego.x, ego.y, ego.psi, veh.rear_to_bumper, veh.d)
+            piece = ego.lane_path.piece_at(ego.s + b_ahead)
+            sim.set_speed(ego.veh_id, v_next)
+            sim.move_to_xy(ego.veh_id, piece.edge_id, piece.lane_index, float(xb), float(yb),
+                           float(math_rad_to_compass_deg(ego.psi)), self.options.keep_route)
+        if self.sink is not None and rows["t"]:
+            self.sink({k: np.asarray(v) for k, v in rows.items()})
+
+    # -- the run -----------------------------------------------------------------
+    def run(self, stop_when_egos_done: bool = False) -> RunResult:
+        """Step until ``options.end`` or until SUMO expects no more vehicles; with
+        ``stop_when_egos_done`` also once every ego that came has finished and every
+        id the selector names has departed (background traffic need not drain)."""
+        t0 = time.perf_counter()
+        o = self.options
+        bar = None
+        if o.progress and o.end is not None:
+            try:
+                from tqdm import tqdm
+
+                bar = tqdm(total=round((o.end - self.sim.time) / self.dt), unit="step",
+                           file=sys.stderr, leave=False, mininterval=0.5, delay=3.0)
+            except ImportError:  # pragma: no cover
+                bar = None
+        try:
+            while True:
+                if o.end is not None and self.sim.time >= o.end - 1e-9:
+                    break
+                if self.sim.min_expected_number() <= 0 and not self.egos:
+                    break
+                if (stop_when_egos_done and self.done and not self.egos
+                        and not self.unseen(self.selector.ids)):
+                    break
+                self.step()
+                if bar is not None:
+                    bar.update(1)
+        finally:
+            if bar is not None:
+                bar.close()
+            for ego in list(self.egos.values()):
+                self._finish(ego, "simulation ended", False)
+        return RunResult(self.done, self.steps, time.perf_counter() - t0, self.sim.time,
+                         warnings=list(self.warnings))
+
+    def unseen(self, ids: Iterable[str]) -> list[str]:
+        """Which of ``ids`` never departed (for a clear error after the run)."""
+        return [i for i in ids if i not in self._seen]

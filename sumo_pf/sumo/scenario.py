@@ -1,0 +1,80 @@
+"""A SUMO scenario on disk: a .sumocfg, or a network plus route files; bundled networks."""
+
+from __future__ import annotations
+
+import os
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass
+from pathlib import Path as FsPath
+from typing import Sequence
+
+from .errors import NetworkError
+
+__all__ = ["ScenarioFiles", "bundled_networks_dir", "bundled_config", "DEFAULT_SCENARIO"]
+
+DEFAULT_SCENARIO = "urban"
+
+
+def bundled_networks_dir() -> FsPath:
+    """The ``networks/`` folder (``$SUMO_PF_NETWORKS`` overrides the checkout's)."""
+    env = os.environ.get("SUMO_PF_NETWORKS")
+    d = FsPath(env) if env else FsPath(__file__).resolve().parents[2] / "networks"
+    if not d.is_dir():
+        raise NetworkError(f"bundled networks not found at {d}: run from a checkout "
+                           "(pip install -e .) or set SUMO_PF_NETWORKS")
+    return d
+
+
+def bundled_config(name: str) -> FsPath:
+    """Config of a bundled map (``urban``) or paper road (``paper/circle``)."""
+    base = bundled_networks_dir()
+    stem = name.split("/")[-1]
+    cfg = base / name / f"{stem}.sumocfg" if "/" not in name else base / f"{name}.sumocfg"
+    if not cfg.exists():
+        names = sorted(p.parent.name for p in base.glob("*/*.sumocfg") if p.parent.name != "paper")
+        raise NetworkError(f"no bundled scenario {name!r}: choose one of {', '.join(names)} "
+                           "or paper/straight, paper/circle, paper/varying")
+    return cfg
+
+
+@dataclass(frozen=True)
+class ScenarioFiles:
+    """What SUMO is started with: ``sumo_args`` and the network file lane paths come from."""
+
+    net_file: FsPath
+    sumo_args: tuple[str, ...]
+    config: FsPath | None = None
+
+    @classmethod
+    def from_config(cls, cfg: str | os.PathLike) -> "ScenarioFiles":
+        cfg = FsPath(cfg)
+        if not cfg.exists():
+            raise NetworkError(f"SUMO config {cfg} does not exist")
+        try:
+            root = ET.parse(cfg).getroot()
+        except ET.ParseError as exc:
+            raise NetworkError(f"SUMO config {cfg} is not valid XML: {exc}") from None
+        el = root.find(".//net-file")
+        if el is None or not el.get("value"):
+            raise NetworkError(f"SUMO config {cfg} names no <net-file>: add one or use --net/--routes")
+        net = (cfg.parent / el.get("value").split(",")[0].strip()).resolve()
+        if not net.exists():
+            raise NetworkError(f"network {net} named by {cfg} does not exist")
+        for rf in root.findall(".//route-files"):
+            for part in (rf.get("value") or "").split(","):
+                if part.strip() and not (cfg.parent / part.strip()).exists():
+                    raise NetworkError(f"route file {cfg.parent / part.strip()} named by {cfg} does not exist")
+        return cls(net, ("-c", str(cfg)), cfg)
+
+    @classmethod
+    def from_files(cls, net: str | os.PathLike, routes: Sequence[str | os.PathLike] = ()) -> "ScenarioFiles":
+        net = FsPath(net)
+        if not net.exists():
+            raise NetworkError(f"network file {net} does not exist")
+        for r in routes:
+            if not FsPath(r).exists():
+                raise NetworkError(f"route file {r} does not exist")
+        args: list[str] = ["-n", str(net)]
+        if routes:
+            args += ["-r", ",".join(str(r) for r in routes)]
+        return cls(net.resolve(), tuple(args), None)
