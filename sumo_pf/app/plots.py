@@ -114,3 +114,48 @@ def plot_stability_region(vehicle, speed: float, kappa0: float, file: str,
     fig.tight_layout()
     fig.savefig(file, dpi=110)
     plt.close(fig)
+
+
+def _draw_network(ax, net_file, bbox=None) -> None:
+    import sumolib
+
+    net = sumolib.net.readNet(str(net_file), withInternal=False)
+    for edge in net.getEdges():
+        for lane in edge.getLanes():
+            xy = np.asarray(lane.getShape())
+            if bbox is not None:
+                x0, x1, y0, y1 = bbox
+                if xy[:, 0].max() < x0 or xy[:, 0].min() > x1 or xy[:, 1].max() < y0 or xy[:, 1].min() > y1:
+                    continue
+            ax.plot(xy[:, 0], xy[:, 1], "-", color="0.8", lw=0.8, zorder=1)
+
+
+def plot_run(frame, net_file, file: str) -> None:
+    """Plane view of the network with each ego's sensor-point track, and e(t) per ego."""
+    plt = _plt()
+    fig, axes = plt.subplots(1, 2, figsize=(14, 6), gridspec_kw={"width_ratios": [1.2, 1]})
+    ax = axes[0]
+    pad = 30.0
+    bbox = (frame.x.min() - pad, frame.x.max() + pad, frame.y.min() - pad, frame.y.max() + pad) if len(frame) else None
+    _draw_network(ax, net_file, bbox)
+    for vid, g in frame.groupby("veh_id"):
+        ax.plot(g.x, g.y, "-", lw=1.4, label=f"{vid} (point A)", zorder=3)
+    if bbox:
+        ax.set_xlim(bbox[0], bbox[1])
+        ax.set_ylim(bbox[2], bbox[3])
+    ax.set_aspect("equal")
+    ax.set_xlabel("x [m]")
+    ax.set_ylabel("y [m]")
+    ax.legend(fontsize=8)
+    ax = axes[1]
+    for vid, g in frame.groupby("veh_id"):
+        ax.plot(g.t, g.e, lw=1.0, label=f"{vid}: e")
+        junction = g.lane_id.astype(str).str.startswith(":")
+        ax.plot(g.t[junction], g.e[junction], ".", ms=2, color="k")
+    ax.set_xlabel("t [s]")
+    ax.set_ylabel("lateral deviation e [m] (dots: inside junctions)")
+    ax.grid(alpha=0.3)
+    ax.legend(fontsize=8)
+    fig.tight_layout()
+    fig.savefig(file, dpi=110)
+    plt.close(fig)

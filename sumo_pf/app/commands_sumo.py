@@ -1,0 +1,130 @@
+"""``sumo-pf run``: drive ego vehicles in a SUMO scenario."""
+
+from __future__ import annotations
+
+import argparse
+import math
+
+from ..core.params import ParameterError
+from ..log import check_writable
+from .options import (
+    add_controller_options,
+    add_vehicle_options,
+    gains_from_args,
+    limits_from_args,
+    vehicle_from_args,
+    warn_gains,
+)
+
+__all__ = ["configure_run", "execute_run", "print_summary"]
+
+
+def configure_run(p: argparse.ArgumentParser) -> None:
+    p.description = ("Drive ego vehicles in SUMO with the path-following controller; all other traffic "
+                     "stays SUMO's. With no scenario, runs the bundled urban map (an ego with its sensor "
+                     "2 m ahead of the rear axle, turning at signalised junctions among traffic).")
+    p.add_argument("config", nargs="?", default=None,
+                   help="a .sumocfg, or a bundled scenario name (urban, highway, roundabout, rural, paper/circle ...)")
+    p.add_argument("--net", default=None, help="network file (.net.xml[.gz]) instead of a config")
+    p.add_argument("--routes", action="append", default=None, help="route file(s) with --net (repeatable)")
+    g = p.add_argument_group("egos")
+    g.add_argument("--ego", action="append", default=None, metavar="ID", help="ego vehicle id (repeatable)")
+    g.add_argument("--ego-type", action="append", default=None, metavar="TYPE", help="every vehicle of this vType")
+    g.add_argument("--no-param-egos", action="store_true",
+                   help="ignore sumo_pf.controller params in the route file when choosing egos")
+    add_controller_options(p)
+    add_vehicle_options(p)
+    g = p.add_argument_group("longitudinal")
+    g.add_argument("--longitudinal", choices=("sumo", "constant"), default="sumo",
+                   help="SUMO's car-following speed (default) or constant --speed (the paper)")
+    g.add_argument("--speed", type=float, default=None, help="constant speed [m/s]")
+    g.add_argument("--no-curve-cap", action="store_true",
+                   help="do not cap speed at sqrt(a_lat_max/|kappa|) ahead of curves")
+    g = p.add_argument_group("simulation")
+    g.add_argument("--step-length", type=float, default=None, help="SUMO step length [s] (default: the config's)")
+    g.add_argument("--begin", type=float, default=None, help="begin time [s]")
+    g.add_argument("--end", type=float, default=None, help="end time [s]")
+    g.add_argument("--keep-going", action="store_true",
+                   help="run to the end of the scenario instead of stopping once the egos are done")
+    g.add_argument("--traci", action="store_true", help="socket TraCI instead of libsumo")
+    g.add_argument("--gui", action="store_true", help="show sumo-gui (via TraCI)")
+    p.add_argument("--out", default=None, help="per-step log (.csv or .parquet)")
+    p.add_argument("--plot", default=None, help="figure of the ego runs (.png)")
+    p.add_argument("sumo_args", nargs=argparse.REMAINDER,
+                   help="after '--': extra SUMO options, passed through")
+
+
+def _files(args):
+    from ..sumo.scenario import DEFAULT_SCENARIO, ScenarioFiles, bundled_config
+
+    if args.net:
+        if args.config:
+            raise ParameterError("give either a config or --net/--routes, not both")
+        return ScenarioFiles.from_files(args.net, args.routes or ())
+    if args.routes:
+        raise ParameterError("--routes needs --net")
+    cfg = args.config or DEFAULT_SCENARIO
+    if cfg.endswith(".sumocfg") or "/" in cfg and cfg.endswith((".xml", ".cfg")):
+        return ScenarioFiles.from_config(cfg)
+    import os
+
+    if os.path.exists(cfg):
+        return ScenarioFiles.from_config(cfg)
+    return ScenarioFiles.from_config(bundled_config(cfg))
+
+
+def print_summary(result) -> None:
+    print(f"{'ego':<14} {'controller':<12} {'rms|e|[m]':>9} {'max|e|[m]':>9} {'max|th-th0|[deg]':>16} "
+          f"{'max a_lat[m/s2]':>15} {'max rate[deg/s]':>15} {'dist[m]':>8} {'completed':>9}")
+    for e in result.egos:
+        print(f"{e.veh_id:<14} {e.controller:<12} {e.rms_e:>9.4f} {e.max_abs_e:>9.4f} "
+              f"{math.degrees(e.max_abs_dtheta):>16.3f} {e.max_a_lat:>15.3f} "
+              f"{math.degrees(e.max_gamma_rate):>15.2f} {e.distance:>8.1f} "
+              f"{'yes' if e.completed else 'no (' + e.end_reason + ')':>9}")
+    print(f"{result.steps} steps, {result.sim_time:.2f} s simulated in {result.wall_time:.2f} s wall")
+
+
+def execute_run(args) -> int:
+    from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
+    from .run import RunRequest, run_sumo
+
+    files = _files(args)
+    vehicle = vehicle_from_args(args)
+    gains = gains_from_args(args)
+    limits = limits_from_args(args)
+    controller = args.controller or "offset"
+    out = check_writable(args.out) if args.out else None
+    overrides: dict[str, float | str] = {}
+    for name in ("k1", "k2", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "controller"):
+        val = getattr(args, name, None)
+        if val is not None:
+            overrides[name] = val
+    if args.step_length is not None and args.step_length <= 0:
+        raise ParameterError(f"--step-length must be > 0 s, got {args.step_length:g}")
+    if args.longitudinal == "constant" and args.speed is None:
+        raise ParameterError("--longitudinal constant needs --speed M/S")
+    if args.speed is not None and args.speed <= 0:
+        raise ParameterError(f"--speed must be > 0 m/s (the controller assumes forward driving, V > 0), "
+                             f"got {args.speed:g}")
+    warn_gains(gains, vehicle, None, controller)
+    selector = EgoSelector(ids=frozenset(args.ego or ()), types=frozenset(args.ego_type or ()),
+                           use_params=not args.no_param_egos,
+                           base=EgoConfig(vehicle, controller, gains, limits), overrides=overrides)
+    options = LoopOptions(longitudinal=args.longitudinal, speed=args.speed, curve_cap=not args.no_curve_cap,
+                          end=args.end, progress=True)
+    extra = tuple(a for a in (args.sumo_args or ()) if a != "--")
+    req = RunRequest(files, selector, options, backend="gui" if args.gui else "traci" if args.traci else "libsumo",
+                     step_length=args.step_length, begin=args.begin, extra_args=extra,
+                     stop_when_egos_done=not args.keep_going)
+    params = {"command": "run", "vehicle": vehicle, "gains": gains, "limits": limits, "controller": controller,
+              "overrides": overrides, "options": options}
+    result, frame = run_sumo(req, out=out, keep_rows=bool(args.plot), params=params)
+    print_summary(result)
+    if out is not None:
+        print(f"log: {out} ({result.rows_written} rows)")
+    if args.plot:
+        from .plots import plot_run
+
+        plot_run(frame, files.net_file, args.plot)
+        print(f"figure: {args.plot}")
+    return 0
