@@ -94,8 +94,7 @@ def execute_paper(args) -> int:
         meta = provenance({"command": "paper", "scenario": args.scenario, "backend": args.backend,
                            "vehicle": vehicle, "gains": gains, "limits": limits, "scenario_params": scen,
                            "dt": args.dt, "continuous": args.continuous})
-        cols = runs[0].result.meta.get("columns")
-        with LogWriter(out, **({"columns": tuple(cols)} if cols else {}), metadata=meta) as w:
+        with LogWriter(out, metadata=meta) as w:
             for run in runs:
                 for row in run.result.rows():
                     w.append(row)
