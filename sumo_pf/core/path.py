@@ -160,6 +160,19 @@ class Path:
         return self
 
     # ------------------------------------------------------------------ samples
+    def _trim(self, a: np.ndarray, b: np.ndarray, sa: float, sb: float) -> "Path | None":
+        """The part between the closest points to a (near arc length sa) and b (near
+        sb), with exact end samples; None if that span is degenerate."""
+        pa = self.project(np.array([a[0]]), np.array([a[1]]), s_guess=np.array([sa]), window=3.0)
+        pb = self.project(np.array([b[0]]), np.array([b[1]]), s_guess=np.array([sb]), window=3.0)
+        s0, s1 = float(pa.s[0]), float(pb.s[0])
+        if not s1 - s0 > 1e-3:
+            return None
+        inner = self._s[(self._s > s0 + 1e-6) & (self._s < s1 - 1e-6)]
+        ss = np.concatenate([[s0], inner, [s1]])
+        p = self.evaluate(ss)
+        return Path._raw(ss - s0, p.x, p.y, np.unwrap(p.psi), p.kappa, p.dkappa)
+
     @property
     def length(self) -> float:
         """Total arc length [m]."""
@@ -509,6 +522,21 @@ class Path:
             off = -(P[:, 0] - a[0]) * ty + (P[:, 1] - a[1]) * tx
             if np.all(np.abs(off) <= noise) and np.all(np.diff(along) > 0.0):
                 return cls.straight(L, a[0], a[1], math.atan2(ty, tx), ds=max(ds, L))
+        # Smoothing pulls curvature to zero at the ends of whatever it fits, so fit the
+        # polyline continued by its own end arcs and keep only the original span: a lane
+        # that starts or ends inside a curve keeps that curve's curvature.
+        ext_a = _end_extension(P[::-1], kl, noise)
+        ext_b = _end_extension(P, kl, noise)
+        if ext_a is not None or ext_b is not None:
+            parts = ([ext_a[::-1]] if ext_a is not None else []) + [P] + ([ext_b] if ext_b is not None else [])
+            out = _polyline_samples(np.concatenate(parts), kl, noise, ds, max_iter)
+            if out is not None:
+                full = cls._raw(*out)
+                la = _EXTEND if ext_a is not None else 0.0
+                lb = _EXTEND if ext_b is not None else 0.0
+                trimmed = full._trim(P[0], P[-1], la, full.length - lb)
+                if trimmed is not None:
+                    return trimmed
         out = _polyline_samples(P, kl, noise, ds, max_iter)
         if out is None:
             # Unreachable in practice (the smoothing tends to a straight fit); keep the
@@ -518,6 +546,52 @@ class Path:
                                 "pass distinct start and end vertices")
             return cls.straight(L, a[0], a[1], math.atan2(d[1], d[0]), ds=max(ds, L))
         return cls._raw(*out)
+
+
+_EXTEND = 12.0  # [m] continuation fitted beyond each end of a polyline, then trimmed
+_END_FIT = 12.0  # [m] of polyline whose circle fit gives the end curvature
+
+
+def _end_extension(P: np.ndarray, kappa_limit: float, noise: float) -> np.ndarray | None:
+    """Points continuing the polyline P beyond its last vertex along the circle (or
+    line) fitted to its last ``_END_FIT`` metres; None when P is too short."""
+    seg = np.hypot(*np.diff(P, axis=0).T)
+    total = float(seg.sum())
+    if total < 2.0 * _END_FIT:
+        return None
+    back = np.concatenate([[0.0], np.cumsum(seg[::-1])])[::-1]  # arc length to the end
+    Q = P[back <= _END_FIT]
+    end = P[-1]
+    tail = P[-1] - P[-2]
+    t = tail / max(float(np.hypot(*tail)), 1e-12)
+    kappa = 0.0
+    if len(Q) >= 4:  # three points always fit a circle: no evidence of one
+        A = np.column_stack([Q[:, 0] - end[0], Q[:, 1] - end[1], np.ones(len(Q))])
+        rhs = -((Q[:, 0] - end[0]) ** 2 + (Q[:, 1] - end[1]) ** 2)
+        sol, *_ = np.linalg.lstsq(A, rhs, rcond=None)
+        cx, cy = -0.5 * sol[0], -0.5 * sol[1]
+        r2 = cx * cx + cy * cy - sol[2]
+        if r2 > 0:
+            r = math.sqrt(r2)
+            resid = np.abs(np.hypot(Q[:, 0] - end[0] - cx, Q[:, 1] - end[1] - cy) - r)
+            if r < 1e5 and resid.max() < 3.0 * noise + 1e-3:
+                # tangent at the end: perpendicular to the radius, along the travel
+                nx, ny = -cx / r, -cy / r  # unit vector centre -> end
+                tt = np.array([-ny, nx])
+                if tt @ t < 0:
+                    tt = -tt
+                if tt @ t < math.cos(math.radians(20.0)):
+                    return np.column_stack([end[0] + np.arange(0.5, _EXTEND + 1e-9, 0.5) * t[0],
+                                            end[1] + np.arange(0.5, _EXTEND + 1e-9, 0.5) * t[1]])
+                side = np.sign(tt[0] * cy - tt[1] * cx)  # centre on the left: turning left
+                kappa = float(np.clip(side / r, -kappa_limit, kappa_limit))
+                t = tt
+    u = np.arange(0.5, _EXTEND + 1e-9, 0.5)
+    psi0 = math.atan2(t[1], t[0])
+    if abs(kappa) < 1e-9:
+        return np.column_stack([end[0] + u * t[0], end[1] + u * t[1]])
+    return np.column_stack([end[0] + (np.sin(psi0 + kappa * u) - math.sin(psi0)) / kappa,
+                            end[1] - (np.cos(psi0 + kappa * u) - math.cos(psi0)) / kappa])
 
 
 def _clean_polyline(P: np.ndarray, min_sep: float) -> np.ndarray:

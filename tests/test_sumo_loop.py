@@ -1,0 +1,115 @@
+"""SUMO in the loop: real libsumo / TraCI, bundled networks."""
+
+import numpy as np
+import pytest
+
+from sumo_pf.app.paper import run_paper
+from sumo_pf.app.paper_sumo import run_paper_sumo
+from sumo_pf.app.run import RunRequest, run_sumo
+from sumo_pf.core.params import Scenario
+from sumo_pf.sumo.loop import EgoSelector, LoopOptions
+from sumo_pf.sumo.scenario import ScenarioFiles, bundled_config, bundled_networks_dir
+
+pytestmark = pytest.mark.sumo
+
+EGO_TYPE = """<vType id="ego_car" vClass="passenger" length="4.2" minGap="2" maxSpeed="30" speedFactor="1" speedDev="0"/>
+<vType id="car" vClass="passenger" length="4.5" minGap="2.5" maxSpeed="30" speedFactor="1" speedDev="0"/>"""
+
+
+def _routes(tmp_path, body):
+    f = tmp_path / "r.rou.xml"
+    f.write_text(f"<routes>\n{EGO_TYPE}\n{body}\n</routes>\n")
+    return f
+
+
+@pytest.mark.parametrize("name", ["circle", "varying"])
+def test_sumo_backend_reproduces_kinematic_backend(name):
+    scen = Scenario(duration=40.0)
+    for ctrl in ("offset", "rear-axle"):
+        _, kin = run_paper(name, controller=ctrl, scenario=scen, dt=0.05)
+        _, sumo = run_paper_sumo(name, controller=ctrl, scenario=scen, dt=0.05)
+        a, b = kin[0].result, sumo[0].result
+        assert len(a.t) == len(b.t)
+        # Same start (e0 = -10 m), same closed loop: the lane centre from the network is the
+        # paper path to < 1 mm, so the trajectories agree to centimetres.
+        assert b["e"][0, 0] == pytest.approx(-10.0, abs=1e-6)
+        assert np.abs(a["e"][:, 0] - b["e"][:, 0]).max() < 0.02
+        late = a.t > 20
+        assert np.abs(b["e"][late, 0]).max() == pytest.approx(np.abs(a["e"][late, 0]).max(), abs=5e-3)
+
+
+def test_ego_through_signalised_junctions_reaches_route_end(capfd):
+    files = ScenarioFiles.from_config(bundled_config("urban"))
+    req = RunRequest(files, EgoSelector(ids=frozenset({"ego"})), LoopOptions(), step_length=0.1)
+    res, frame = run_sumo(req, keep_rows=True)
+    (ego,) = res.egos
+    assert ego.completed and ego.end_reason == "arrived"
+    assert ego.rms_e < 0.1 and ego.max_abs_e < 0.5
+    assert frame.lane_id.str.startswith(":").any()  # it drove through internal junction lanes
+    assert frame.lane_id.nunique() >= 6
+    # The route has a left and a right turn: heading changes by about +-90 deg twice.
+    psi = np.unwrap(frame.psi.to_numpy())
+    assert abs(psi.max() - psi.min()) > np.radians(80)
+    err = capfd.readouterr().err
+    assert "Vehicle 'ego'" not in err, err  # SUMO raised no warning about the ego
+
+
+def test_follower_brakes_for_slow_ego(tmp_path):
+    net = bundled_networks_dir() / "paper" / "straight.net.xml"
+    routes = _routes(tmp_path, """
+<vehicle id="ego" type="ego_car" depart="0" departLane="3" departPos="60" departSpeed="8"><route edges="path"/></vehicle>
+<vehicle id="follower" type="car" depart="0" departLane="3" departPos="0" departSpeed="20"><route edges="path"/></vehicle>""")
+    files = ScenarioFiles.from_files(net, [routes])
+    opts = LoopOptions(longitudinal="constant", speed=8.0, end=40.0)
+    req = RunRequest(files, EgoSelector(ids=frozenset({"ego"})), opts, step_length=0.1,
+                     extra_args=("--collision.action", "warn", "--lanechange.duration", "0"),
+                     stop_when_egos_done=False)
+    from sumo_pf.sumo.backend import open_backend
+    from sumo_pf.sumo.loop import StepLoop
+    from sumo_pf.sumo.network import load_network
+
+    with open_backend("libsumo", req.sumo_args() + ["--lanechange-output", "/dev/null"]) as sim:
+        loop = StepLoop(sim, load_network(net), req.selector, opts)
+        speeds, gaps = [], []
+        while sim.time < 40.0:
+            loop.step()
+            if "follower" in sim.vehicle_ids() and "ego" in loop.egos:
+                sim.set_lane_change_mode("follower", 0)  # must stay behind, not overtake
+                lead = sim.get_leader("follower", 200.0)
+                if lead:
+                    speeds.append(sim.get_speed("follower"))
+                    gaps.append(lead[1])
+                assert not sim.colliding_ids()
+    assert speeds and min(gaps) > 0.0
+    assert speeds[-1] == pytest.approx(8.0, abs=0.3)  # it settled to the ego's true speed
+
+
+def test_several_egos_each_with_its_own_path(tmp_path):
+    net = bundled_networks_dir() / "paper" / "varying.net.xml"
+    routes = _routes(tmp_path, "\n".join(
+        f'<vehicle id="ego{i}" type="ego_car" depart="{2 * i}" departLane="{i}" departPos="0" departSpeed="15">'
+        f'<route edges="curve1 curve2 straight"/></vehicle>' for i in range(4)))
+    files = ScenarioFiles.from_files(net, [routes])
+    req = RunRequest(files, EgoSelector(types=frozenset({"ego_car"})), LoopOptions(end=200.0), step_length=0.1)
+    res, frame = run_sumo(req, keep_rows=True)
+    assert sorted(e.veh_id for e in res.egos) == [f"ego{i}" for i in range(4)]
+    for e in res.egos:
+        assert e.completed and e.max_abs_e < 0.05
+    # Each ego follows its own lane: lane centres 3.5 m apart, SUMO's lane offset stays ~0.
+    for i in range(4):
+        g = frame[frame.veh_id == f"ego{i}"]
+        assert set(g.lane_id.str.rsplit("_", n=1).str[-1].astype(int)) == {i}
+        assert g.lane_lat.abs().max() < 0.1
+
+
+def test_traci_and_libsumo_give_the_same_trajectory():
+    files = ScenarioFiles.from_config(bundled_config("roundabout"))
+    frames = []
+    for kind in ("libsumo", "traci"):
+        req = RunRequest(files, EgoSelector(ids=frozenset({"ego"})), LoopOptions(end=45.0), backend=kind,
+                         step_length=0.1, label=f"cmp_{kind}", stop_when_egos_done=False)
+        frames.append(run_sumo(req, keep_rows=True)[1])
+    a, b = frames
+    assert len(a) == len(b) > 100
+    for col in ("x", "y", "psi", "e", "gamma", "v"):
+        assert np.abs(a[col].to_numpy() - b[col].to_numpy()).max() < 1e-9, col
