@@ -69,7 +69,17 @@ def _user_errors() -> tuple[type[BaseException], ...]:
 
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
+    argv = list(sys.argv[1:] if argv is None else argv)
+    # Everything after a bare "--" is passed to SUMO untouched (argparse cannot keep an
+    # optional positional and a remainder apart).
+    extra: list[str] = []
+    if "--" in argv:
+        i = argv.index("--")
+        argv, extra = argv[:i], argv[i + 1:]
     args = parser.parse_args(argv)
+    if extra and not getattr(args, "accepts_sumo_args", False):
+        parser.error(f"extra SUMO options after '--' are only for 'run', got {' '.join(extra)}")
+    args.sumo_args = extra
     if not getattr(args, "command", None):
         parser.print_help()
         return 2

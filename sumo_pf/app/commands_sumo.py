@@ -50,8 +50,8 @@ def configure_run(p: argparse.ArgumentParser) -> None:
     g.add_argument("--gui", action="store_true", help="show sumo-gui (via TraCI)")
     p.add_argument("--out", default=None, help="per-step log (.csv or .parquet)")
     p.add_argument("--plot", default=None, help="figure of the ego runs (.png)")
-    p.add_argument("sumo_args", nargs=argparse.REMAINDER,
-                   help="after '--': extra SUMO options, passed through")
+    p.epilog = "Extra SUMO options go after '--', e.g.: sumo-pf run urban -- --seed 7 --tripinfo-output t.xml"
+    p.set_defaults(accepts_sumo_args=True)
 
 
 def _files(args):
@@ -112,7 +112,7 @@ def execute_run(args) -> int:
                            base=EgoConfig(vehicle, controller, gains, limits), overrides=overrides)
     options = LoopOptions(longitudinal=args.longitudinal, speed=args.speed, curve_cap=not args.no_curve_cap,
                           end=args.end, progress=True)
-    extra = tuple(a for a in (args.sumo_args or ()) if a != "--")
+    extra = tuple(args.sumo_args or ())
     req = RunRequest(files, selector, options, backend="gui" if args.gui else "traci" if args.traci else "libsumo",
                      step_length=args.step_length, begin=args.begin, extra_args=extra,
                      stop_when_egos_done=not args.keep_going)

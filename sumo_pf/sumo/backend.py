@@ -115,6 +115,13 @@ def sumo_binary(gui: bool = False) -> str:
     return str(path)
 
 
+def _libsumo_program() -> str:
+    try:
+        return sumo_binary()
+    except SumoError:
+        return "sumo"
+
+
 class SumoBackend:
     """A running SUMO simulation behind libsumo, socket TraCI or sumo-gui; use :func:`open_backend`.
 
@@ -206,7 +213,9 @@ class SumoBackend:
         self._removed_arrived: list[str] = []
         self._arrived: tuple[str, ...] = ()
         args = [str(a) for a in sumo_args]
-        cmd = [sumo_binary(gui=(kind == "gui"))] + args
+        # libsumo runs SUMO in this process and only uses cmd[0] as a program name, so it
+        # needs no eclipse-sumo wheel; TraCI and the GUI start the real binary.
+        cmd = [_libsumo_program() if kind == "libsumo" else sumo_binary(gui=(kind == "gui"))] + args
         if kind == "libsumo":
             import libsumo  # noqa: PLC0415 - imported only when used (big shared library)
 

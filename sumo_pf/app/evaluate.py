@@ -1,0 +1,646 @@
+"""Lane-centering evaluation on any SUMO network: the library behind ``sumo-pf evaluate``.
+
+For each network, ego routes are generated (random origin/destination pairs routed by
+sumolib, or taken from a route file) and every route is driven once per controller,
+each in its own SUMO run with the ego alone plus optional background traffic (the
+same seed and the same traffic for every controller). The per-step logs are reduced
+to one row per (run, segment class).
+
+Segment classes (a log row can be in several; ``all`` holds every row):
+
+* ``junction``: SUMO puts the ego on an internal lane (``lane_id`` starts with ``:``);
+* ``roundabout``: on an edge of a roundabout netconvert detected
+  (``net.getRoundabouts()``), or on an internal lane of one of its junctions;
+* ``straight``: path curvature |kappa| < 0.002 1/m (radius > 500 m), wherever it is;
+* ``curve``: |kappa| >= 0.002 1/m, and its bins by |kappa| [1/m]:
+  ``curve:<0.01`` (R 100-500 m), ``curve:0.01-0.05`` (R 20-100 m), ``curve:>0.05`` (R < 20 m:
+  turns at junctions, hairpins).
+
+Metrics (SI units; ``e`` against the controller's path, ``lane_lat`` SUMO's lateral offset
+from its lane centre): RMS / p95 / max of |e| and |lane_lat| [m]; RMS and max of the
+heading error |theta - theta0| [rad]; the comfort measures in the spirit of UN R79:
+lateral acceleration of the rear axle a = v^2 tan(gamma) / l [m/s^2] low-passed at
+0.5 Hz (2nd-order Butterworth, zero phase), and lateral jerk [m/s^3] as the 0.5 s moving
+average of its derivative (both computed on the whole run, then split by segment);
+steering angle [rad] and rate [rad/s]; ``completed`` (the ego reached its route end,
+never teleported nor removed).
+"""
+
+from __future__ import annotations
+
+import gzip
+import math
+import os
+import random
+import sys
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path as FsPath
+from typing import Iterable, Mapping, Sequence
+
+import numpy as np
+
+from ..sumo.errors import NetworkError, RouteError
+
+__all__ = ["EgoRoute", "EvalNetwork", "EvalOptions", "STRAIGHT_KAPPA", "CURVE_BINS", "METRIC_COLUMNS",
+           "resolve_network", "generate_routes", "routes_from_file", "write_route_file",
+           "comfort_signals", "segment_metrics", "evaluate", "summarize", "plot_evaluation"]
+
+STRAIGHT_KAPPA = 0.002
+"""|kappa| [1/m] below which a row counts as ``straight`` (radius > 500 m)."""
+
+CURVE_BINS: tuple[tuple[str, float, float], ...] = (
+    ("curve:<0.01", STRAIGHT_KAPPA, 0.01),
+    ("curve:0.01-0.05", 0.01, 0.05),
+    ("curve:>0.05", 0.05, math.inf),
+)
+"""Curvature bins [1/m] of the ``curve`` class: (name, lower bound incl., upper bound excl.)."""
+
+METRIC_COLUMNS: tuple[str, ...] = (
+    "n_samples", "duration", "seg_distance",
+    "rms_e", "p95_abs_e", "max_abs_e",
+    "rms_lane_lat", "p95_abs_lane_lat", "max_abs_lane_lat",
+    "rms_dtheta", "max_abs_dtheta",
+    "max_abs_a_lat", "p95_abs_a_lat", "max_abs_jerk", "p95_abs_jerk",
+    "max_abs_gamma", "max_gamma_rate", "p95_gamma_rate",
+    "x_max_e", "y_max_e",
+)
+"""Per-segment metric columns (see the module docstring for units)."""
+
+
+# --------------------------------------------------------------------------- networks
+@dataclass(frozen=True)
+class EvalNetwork:
+    """A network to evaluate on: display name and the .net.xml[.gz] file."""
+
+    name: str
+    net_file: FsPath
+
+
+def resolve_network(spec: str) -> EvalNetwork:
+    """A bundled name (``urban``, ``paper/circle``), a .sumocfg (its net-file) or a
+    .net.xml[.gz]; raises :class:`NetworkError` naming the file."""
+    from ..sumo.scenario import ScenarioFiles, bundled_config
+
+    p = FsPath(spec)
+    if p.suffix == ".sumocfg" or (p.exists() and p.suffix == ".cfg"):
+        files = ScenarioFiles.from_config(p)
+        return EvalNetwork(p.name[: -len(".sumocfg")] if p.name.endswith(".sumocfg") else p.stem,
+                           FsPath(files.net_file))
+    if p.name.endswith((".net.xml", ".net.xml.gz", ".xml", ".xml.gz")) or p.exists():
+        if not p.exists():
+            raise NetworkError(f"network file {p} does not exist")
+        if p.is_dir():
+            raise NetworkError(f"network {p} is a folder: give a .net.xml[.gz] or .sumocfg file")
+        name = p.name
+        for suf in (".net.xml.gz", ".net.xml", ".xml.gz", ".xml"):
+            if name.endswith(suf):
+                name = name[: -len(suf)]
+                break
+        return EvalNetwork(name, p.resolve())
+    files = ScenarioFiles.from_config(bundled_config(spec))
+    return EvalNetwork(spec, FsPath(files.net_file))
+
+
+# --------------------------------------------------------------------------- routes
+@dataclass(frozen=True)
+class EgoRoute:
+    """One ego route: id (``r0`` ...), edges, length [m], junctions crossed, source id."""
+
+    route_id: str
+    edges: tuple[str, ...]
+    length: float
+    n_junctions: int
+    source: str = "random"
+    via_roundabout: bool = False
+
+    @property
+    def vehicle_id(self) -> str:
+        return f"ego_{self.route_id}"
+
+
+def _drivable_edges(net, vclass: str) -> list:
+    return [e for e in net.getEdges(withInternal=False)
+            if e.getFunction() not in ("internal", "walkingarea", "crossing", "connector")
+            and e.allows(vclass) and any(l.allows(vclass) for l in e.getLanes())]
+
+
+def _is_u_turn(a, b) -> bool:
+    return a.getToNode() == b.getFromNode() and a.getFromNode() == b.getToNode()
+
+
+def _check_route(network, edges: Sequence) -> bool:
+    """No repeated edges, no U-turns, lane connections all along (the loop's lane path)."""
+    ids = [e.getID() for e in edges]
+    if len(set(ids)) != len(ids):
+        return False
+    if any(_is_u_turn(a, b) for a, b in zip(edges, edges[1:])):
+        return False
+    try:
+        network.lane_sequence(ids, 0)
+    except RouteError:
+        return False
+    return True
+
+
+def _path(net, a, b, vclass: str, max_cost: float):
+    try:
+        edges, cost = net.getShortestPath(a, b, maxCost=max_cost, vClass=vclass)
+    except Exception:  # sumolib raises on odd graphs; treat as unreachable
+        return None, math.inf
+    if not edges:
+        return None, math.inf
+    return list(edges), float(cost)
+
+
+def generate_routes(network, n: int, seed: int = 0, min_length: float = 300.0, max_length: float = 2000.0,
+                    min_junctions: int = 3, vclass: str = "passenger", max_tries: int | None = None,
+                    prefix: str = "r") -> list[EgoRoute]:
+    """``n`` random routes drivable by ``vclass`` on a :class:`~sumo_pf.sumo.network.RoadNetwork`.
+
+    Origin and destination edges are drawn at random among the edges allowing the
+    class and routed by sumolib's shortest path (length cost, at most ``max_length`` m);
+    a route is kept when it is ``min_length`` m or longer, crosses at least
+    ``min_junctions`` junctions, repeats no edge, makes no U-turn and has lane
+    connections all along. On a map with roundabouts every second route is made to
+    pass through one (via a random roundabout edge). Deterministic for a seed.
+    Raises :class:`RouteError` when the network has no such route.
+    """
+    net = network.net
+    rng = random.Random(seed)
+    edges = _drivable_edges(net, vclass)
+    if len(edges) < 2:
+        raise RouteError(f"network {network.file} has no edges a {vclass} may drive on "
+                         f"(found {len(edges)}): cannot build ego routes")
+    rb_edges = []
+    for rb in net.getRoundabouts():
+        for eid in rb.getEdges():
+            try:
+                e = net.getEdge(eid)
+            except KeyError:
+                continue
+            if e.allows(vclass):
+                rb_edges.append(e)
+    max_tries = max_tries or max(200, 60 * n)
+    out: list[EgoRoute] = []
+    seen: set[tuple[str, ...]] = set()
+    tries = 0
+    while len(out) < n and tries < max_tries:
+        tries += 1
+        a, b = rng.choice(edges), rng.choice(edges)
+        if a is b:
+            continue
+        via = rb_edges and len(out) % 2 == 0 and rng.random() < 0.9
+        if via:
+            m = rng.choice(rb_edges)
+            p1, c1 = _path(net, a, m, vclass, max_length)
+            p2, c2 = _path(net, m, b, vclass, max_length) if p1 else (None, math.inf)
+            if not p1 or not p2:
+                continue
+            route, cost = p1 + p2[1:], c1 + c2
+        else:
+            route, cost = _path(net, a, b, vclass, max_length)
+            if not route:
+                continue
+        length = sum(e.getLength() for e in route)
+        if length < min_length or length > max_length or len(route) - 1 < min_junctions:
+            continue
+        ids = tuple(e.getID() for e in route)
+        if ids in seen or not _check_route(network, route):
+            continue
+        seen.add(ids)
+        out.append(EgoRoute(f"{prefix}{len(out)}", ids, float(length), len(route) - 1, "random",
+                            bool(set(ids) & {e.getID() for e in rb_edges})))
+    if not out:
+        raise RouteError(f"network {network.file}: no drivable {vclass} route of {min_length:g}-{max_length:g} m "
+                         f"crossing >= {min_junctions} junctions found in {tries} tries (is the network "
+                         "connected? lower --min-length / --min-junctions)")
+    if len(out) < n:
+        print(f"sumo-pf: warning: network {network.file}: found only {len(out)} of {n} routes",
+              file=sys.stderr)
+    return out
+
+
+def _open_xml(path: FsPath):
+    if str(path).endswith(".gz"):
+        with gzip.open(path) as fh:
+            return ET.parse(fh).getroot()
+    return ET.parse(path).getroot()
+
+
+def routes_from_file(network, route_file: str | os.PathLike, vclass: str = "passenger") -> list[EgoRoute]:
+    """Ego routes from a SUMO route file: every ``<vehicle>`` (inline ``<route>`` or
+    ``route=`` id), every ``<trip>``/``<flow>`` with from/to (routed by sumolib), or,
+    with none of those, every top-level ``<route>``. Routes that do not fit the network
+    are skipped with a warning; none left raises :class:`RouteError`."""
+    path = FsPath(route_file)
+    if not path.exists():
+        raise RouteError(f"route file {path} does not exist")
+    try:
+        root = _open_xml(path)
+    except (ET.ParseError, OSError, EOFError) as exc:
+        raise RouteError(f"route file {path} is not valid XML: {exc}") from None
+    named = {r.get("id"): r.get("edges", "") for r in root.findall("route") if r.get("id")}
+    net = network.net
+    cands: list[tuple[str, list[str]]] = []
+    for el in root:
+        if el.tag == "vehicle":
+            inner = el.find("route")
+            edges = inner.get("edges", "") if inner is not None else named.get(el.get("route", ""), "")
+            cands.append((el.get("id", "?"), edges.split()))
+        elif el.tag in ("trip", "flow") and el.get("from") and el.get("to"):
+            try:
+                stops = [net.getEdge(el.get("from"))] + [net.getEdge(v) for v in el.get("via", "").split()] \
+                    + [net.getEdge(el.get("to"))]
+            except KeyError:
+                cands.append((el.get("id", "?"), []))
+                continue
+            route: list = [stops[0]]
+            for a, b in zip(stops, stops[1:]):
+                seg, _ = _path(net, a, b, vclass, math.inf)
+                if not seg:
+                    route = []
+                    break
+                route += seg[1:]
+            cands.append((el.get("id", "?"), [e.getID() for e in route]))
+        elif el.tag == "flow" and el.find("route") is not None:
+            cands.append((el.get("id", "?"), el.find("route").get("edges", "").split()))
+    if not cands:
+        cands = [(rid, edges.split()) for rid, edges in named.items()]
+    out: list[EgoRoute] = []
+    for src, ids in cands:
+        if not ids:
+            print(f"sumo-pf: warning: {path}: {src!r} has no route on {network.file}; skipped", file=sys.stderr)
+            continue
+        try:
+            network.lane_sequence(ids, 0)
+        except RouteError as exc:
+            print(f"sumo-pf: warning: {path}: {src!r} skipped: {exc}", file=sys.stderr)
+            continue
+        length = sum(net.getEdge(e).getLength() for e in ids)
+        out.append(EgoRoute(f"r{len(out)}", tuple(ids), float(length), len(ids) - 1, src))
+    if not out:
+        raise RouteError(f"route file {path} has no vehicle, trip or route drivable on {network.file}")
+    return out
+
+
+def _background(network, traffic: float, seed: int, n_flows: int = 8, vclass: str = "passenger"):
+    """Background flows [(edges, veh/h)] totalling ``traffic`` veh/h (routes like the ego's,
+    shorter ones allowed)."""
+    if traffic <= 0:
+        return []
+    try:
+        routes = generate_routes(network, n_flows, seed=seed + 7919, min_length=100.0, max_length=3000.0,
+                                 min_junctions=1, vclass=vclass, prefix="bg")
+    except RouteError:
+        return []
+    return [(r.edges, traffic / len(routes)) for r in routes]
+
+
+def write_route_file(path: str | os.PathLike, route: EgoRoute, depart: float = 0.0,
+                     background: Sequence[tuple[Sequence[str], float]] = (),
+                     background_end: float = 3600.0) -> FsPath:
+    """A SUMO route file with the ego ``ego_<route_id>`` (vType ``ego_car``, passenger,
+    like the bundled maps' ego) departing at ``depart`` [s] on the best lane, and
+    background flows (edges, veh/h) of vType ``car`` from t=0 to ``background_end`` [s]."""
+    path = FsPath(path)
+    lines = ['<?xml version="1.0" encoding="UTF-8"?>', "<!-- generated by sumo-pf evaluate -->", "<routes>",
+             '    <vType id="ego_car" vClass="passenger" length="4.2" minGap="2" maxSpeed="30" '
+             'speedFactor="1" speedDev="0" color="1,0,0"/>',
+             '    <vType id="car" vClass="passenger" length="4.5" minGap="2.5" maxSpeed="36" speedDev="0.1" '
+             'color="1,1,0"/>']
+    items: list[tuple[float, str]] = []
+    for i, (edges, vph) in enumerate(background):
+        items.append((0.0, f'    <flow id="bg{i}" begin="0" end="{background_end:g}" vehsPerHour="{vph:.6g}" '
+                           f'type="car" departLane="best" departSpeed="max">\n'
+                           f'        <route edges="{" ".join(edges)}"/>\n    </flow>'))
+    items.append((depart, f'    <vehicle id="{route.vehicle_id}" type="ego_car" depart="{depart:g}" '
+                          f'departLane="best">\n        <route edges="{" ".join(route.edges)}"/>\n    </vehicle>'))
+    items.sort(key=lambda it: it[0])
+    lines += [it[1] for it in items] + ["</routes>", ""]
+    path.parent.mkdir(parents=True, exist_ok=True)
+    path.write_text("\n".join(lines))
+    return path
+
+
+# --------------------------------------------------------------------------- metrics
+def _lowpass(x: np.ndarray, dt: float, fc: float = 0.5) -> np.ndarray:
+    """Zero-phase 2nd-order Butterworth low-pass at ``fc`` [Hz]; first-order
+    forward-backward filter when the signal is too short for it."""
+    if len(x) == 0:
+        return x
+    fs = 1.0 / dt
+    try:
+        from scipy.signal import butter, filtfilt
+
+        if fc < 0.5 * fs and len(x) > 12:
+            b, a = butter(2, fc / (0.5 * fs))
+            return filtfilt(b, a, x, padlen=min(len(x) - 1, 3 * max(len(a), len(b))))
+    except ImportError:  # pragma: no cover
+        pass
+    alpha = dt / (dt + 1.0 / (2 * math.pi * fc))
+    y = np.empty_like(x)
+    acc = x[0]
+    for i, v in enumerate(x):
+        acc += alpha * (v - acc)
+        y[i] = acc
+    acc = y[-1]
+    for i in range(len(y) - 1, -1, -1):
+        acc += alpha * (y[i] - acc)
+        y[i] = acc
+    return y
+
+
+def comfort_signals(t: np.ndarray, v: np.ndarray, gamma: np.ndarray, l: float,
+                    fc: float = 0.5, jerk_window: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
+    """Lateral acceleration of the rear axle a = v^2 tan(gamma)/l [m/s^2], low-passed at
+    ``fc`` [Hz], and jerk [m/s^3]: its derivative averaged over ``jerk_window`` [s]."""
+    t = np.asarray(t, float)
+    if len(t) < 2:
+        return np.zeros(len(t)), np.zeros(len(t))
+    dt = float(np.median(np.diff(t)))
+    a = np.asarray(v, float) ** 2 * np.tan(np.asarray(gamma, float)) / l
+    af = _lowpass(a, dt, fc)
+    j = np.gradient(af, t)
+    w = max(int(round(jerk_window / dt)), 1)
+    if w > 1 and len(j) >= w:
+        j = np.convolve(j, np.ones(w) / w, mode="same")
+    return af, j
+
+
+def _roundabout_lanes(net) -> frozenset[str]:
+    lanes: set[str] = set()
+    nodes: set[str] = set()
+    for rb in net.getRoundabouts():
+        nodes.update(rb.getNodes())
+        for eid in rb.getEdges():
+            try:
+                lanes.update(l.getID() for l in net.getEdge(eid).getLanes())
+            except KeyError:
+                pass
+    for e in net.getEdges(withInternal=True):
+        if e.getFunction() == "internal" and e.getID()[1:].rsplit("_", 1)[0] in nodes:
+            lanes.update(l.getID() for l in e.getLanes())
+    return frozenset(lanes)
+
+
+def _stats(mask: np.ndarray, sig: Mapping[str, np.ndarray], dt: float) -> dict[str, float]:
+    n = int(mask.sum())
+    out: dict[str, float] = {"n_samples": n}
+    if n == 0:
+        return {**out, **{c: math.nan for c in METRIC_COLUMNS if c != "n_samples"}}
+    ae, al = np.abs(sig["e"][mask]), np.abs(sig["lane_lat"][mask])
+    al = al[np.isfinite(al)]  # SUMO's reading off any lane is invalid (NaN here)
+    if len(al) == 0:
+        al = np.array([math.nan])
+    dth = np.abs(sig["dtheta"][mask])
+    aa, aj = np.abs(sig["a_lat"][mask]), np.abs(sig["jerk"][mask])
+    rate = np.abs(sig["gamma_rate"][mask])
+    i = int(np.argmax(ae))
+    out.update(
+        duration=n * dt, seg_distance=float(np.sum(sig["v"][mask]) * dt),
+        rms_e=float(np.sqrt(np.mean(ae**2))), p95_abs_e=float(np.percentile(ae, 95)), max_abs_e=float(ae.max()),
+        rms_lane_lat=float(np.sqrt(np.mean(al**2))), p95_abs_lane_lat=float(np.percentile(al, 95)),
+        max_abs_lane_lat=float(al.max()),
+        rms_dtheta=float(np.sqrt(np.mean(dth**2))), max_abs_dtheta=float(dth.max()),
+        max_abs_a_lat=float(aa.max()), p95_abs_a_lat=float(np.percentile(aa, 95)),
+        max_abs_jerk=float(aj.max()), p95_abs_jerk=float(np.percentile(aj, 95)),
+        max_abs_gamma=float(np.abs(sig["gamma"][mask]).max()), max_gamma_rate=float(rate.max()),
+        p95_gamma_rate=float(np.percentile(rate, 95)),
+        x_max_e=float(sig["x"][mask][i]), y_max_e=float(sig["y"][mask][i]),
+    )
+    return out
+
+
+def segment_metrics(frame, l: float, roundabout_lanes: Iterable[str] = ()) -> list[dict]:
+    """One dict per segment class present in one ego's log ``frame`` (SUMO_COLUMNS);
+    ``all`` always (NaN metrics when the log is empty). ``l``: wheelbase [m]."""
+    from ..core.model import wrap_angle
+
+    frame = frame.sort_values("t")
+    t = frame["t"].to_numpy(float)
+    dt = float(np.median(np.diff(t))) if len(t) > 1 else 0.0
+    gamma = frame["gamma"].to_numpy(float)
+    a_lat, jerk = comfort_signals(t, frame["v"].to_numpy(float), gamma, l)
+    rate = np.zeros(len(t))
+    if len(t) > 1:
+        rate[1:] = np.diff(gamma) / np.maximum(np.diff(t), 1e-9)
+    sig = {k: frame[k].to_numpy(float) for k in ("e", "lane_lat", "x", "y", "v", "kappa")}
+    # SUMO returns INVALID_DOUBLE_VALUE (about -2^30) when the vehicle is on no lane
+    sig["lane_lat"] = np.where(np.abs(sig["lane_lat"]) < 1e5, sig["lane_lat"], np.nan)
+    sig.update(dtheta=np.asarray(wrap_angle(frame["theta"].to_numpy(float) - frame["theta0"].to_numpy(float))),
+               a_lat=a_lat, jerk=jerk, gamma=gamma, gamma_rate=rate)
+    lane = frame["lane_id"].astype(str).to_numpy()
+    ak = np.abs(sig["kappa"])
+    rb = frozenset(roundabout_lanes)
+    masks: list[tuple[str, np.ndarray]] = [
+        ("all", np.ones(len(t), bool)),
+        ("straight", ak < STRAIGHT_KAPPA),
+        ("curve", ak >= STRAIGHT_KAPPA),
+    ]
+    masks += [(name, (ak >= lo) & (ak < hi)) for name, lo, hi in CURVE_BINS]
+    masks += [("junction", np.char.startswith(lane.astype(str), ":") if len(lane) else np.zeros(0, bool)),
+              ("roundabout", np.isin(lane, list(rb)) if rb else np.zeros(len(t), bool))]
+    rows = []
+    for name, m in masks:
+        if name != "all" and not m.any():
+            continue
+        rows.append({"segment": name, **_stats(m, sig, dt)})
+    return rows
+
+
+# --------------------------------------------------------------------------- the evaluation
+@dataclass(frozen=True)
+class EvalOptions:
+    """How each run is made. routes: random routes per network (ignored with
+    ``route_file``); seed: route choice and SUMO's seed; traffic: background veh/h;
+    min/max_length [m], min_junctions: random-route filters; step_length [s];
+    warmup [s]: ego departure when there is traffic (0 without); longitudinal /
+    speed [m/s]: as ``sumo-pf run``; end_margin [s]: a run ends at most
+    depart + end_margin + route length / 2 m/s."""
+
+    controllers: tuple[str, ...] = ("offset",)
+    routes: int = 5
+    route_file: str | None = None
+    seed: int = 0
+    traffic: float = 0.0
+    min_length: float = 300.0
+    max_length: float = 2000.0
+    min_junctions: int = 3
+    step_length: float = 0.1
+    warmup: float = 30.0
+    longitudinal: str = "sumo"
+    speed: float | None = None
+    curve_cap: bool = True
+    end_margin: float = 60.0
+    overrides: Mapping[str, float] = field(default_factory=dict)
+
+
+def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.PathLike,
+             progress: bool = True):
+    """Evaluate every controller on routes over every network; returns the tidy table
+    (pandas DataFrame, one row per run and segment class)."""
+    import pandas as pd
+
+    from ..core.params import Vehicle
+    from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
+    from ..sumo.network import load_network
+    from ..sumo.scenario import ScenarioFiles
+    from .run import RunRequest, run_sumo
+
+    work = FsPath(work_dir)
+    work.mkdir(parents=True, exist_ok=True)
+    nets = [resolve_network(n) for n in networks]
+    names = [n.name for n in nets]
+    if len(set(names)) != len(names):  # two files with one stem: keep them apart
+        nets = [EvalNetwork(f"{n.name}#{i}", n.net_file) for i, n in enumerate(nets)]
+    plan = []
+    vehicle = Vehicle(**{k: float(v) for k, v in options.overrides.items() if k in ("l", "d", "front_overhang")})
+    for en in nets:
+        network = load_network(en.net_file, vehicle)
+        if options.route_file:
+            routes = routes_from_file(network, options.route_file)
+        else:
+            routes = generate_routes(network, options.routes, options.seed, options.min_length,
+                                     options.max_length, options.min_junctions)
+        bg = _background(network, options.traffic, options.seed)
+        depart = options.warmup if bg else 0.0
+        rb = _roundabout_lanes(network.net)
+        safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in en.name)
+        for r in routes:
+            rf = write_route_file(work / safe / f"{r.route_id}.rou.xml", r, depart, bg)
+            for c in options.controllers:
+                plan.append((en, network, rb, r, rf, c, depart))
+    bar = None
+    if progress:
+        from tqdm import tqdm
+
+        bar = tqdm(total=len(plan), unit="run", file=sys.stderr, leave=False, delay=1.0)
+    rows = []
+    try:
+        for en, network, rb, r, rf, c, depart in plan:
+            ov = {**options.overrides, "controller": c}
+            selector = EgoSelector(ids=frozenset({r.vehicle_id}), use_params=False,
+                                   base=EgoConfig(controller=c), overrides=ov)
+            end = depart + options.end_margin + r.length / 2.0
+            lo = LoopOptions(longitudinal=options.longitudinal, speed=options.speed,
+                             curve_cap=options.curve_cap, end=end)
+            req = RunRequest(ScenarioFiles.from_files(en.net_file, [rf]), selector, lo, backend="libsumo",
+                             step_length=options.step_length,
+                             extra_args=("--seed", str(options.seed), "--no-warnings", "true"),
+                             label=f"eval_{r.route_id}_{c}")
+            base = {"net": en.name, "net_file": str(en.net_file), "route_id": r.route_id,
+                    "route_source": r.source, "controller": c, "route_length": r.length,
+                    "n_junctions": r.n_junctions, "via_roundabout": r.via_roundabout,
+                    "seed": options.seed, "traffic": options.traffic, "step_length": options.step_length}
+            try:
+                result, frame = run_sumo(req, keep_rows=True)
+            except Exception as exc:  # one failing run must not stop the evaluation
+                rows.append({**base, "segment": "all", **_stats(np.zeros(0, bool), {}, 0.0),
+                             "completed": False, "end_reason": f"error: {exc.__class__.__name__}: {exc}",
+                             "distance": 0.0, "wall_time": math.nan})
+                if bar is not None:
+                    bar.update(1)
+                continue
+            summ = {e.veh_id: e for e in result.egos}.get(r.vehicle_id)
+            l = float(ov.get("l", EgoConfig().vehicle.l))
+            ego_frame = frame[frame["veh_id"] == r.vehicle_id]
+            for seg in segment_metrics(ego_frame, l, rb):
+                rows.append({**base, **seg,
+                             "completed": bool(summ.completed) if summ else False,
+                             "end_reason": summ.end_reason if summ else "never driven",
+                             "distance": summ.distance if summ else 0.0, "wall_time": result.wall_time})
+            if bar is not None:
+                bar.update(1)
+    finally:
+        if bar is not None:
+            bar.close()
+    df = pd.DataFrame(rows)
+    lead = ["net", "route_id", "controller", "segment", "rms_e", "p95_abs_e", "max_abs_e", "completed"]
+    return df[lead + [c for c in df.columns if c not in lead]]
+
+
+def summarize(table):
+    """Per net x controller (segment ``all``): runs, median and max rms_e [m], max |e| [m],
+    completion rate."""
+    a = table[table["segment"] == "all"]
+    g = a.groupby(["net", "controller"], sort=False)
+    return g.agg(runs=("route_id", "size"), median_rms_e=("rms_e", "median"), max_rms_e=("rms_e", "max"),
+                 max_abs_e=("max_abs_e", "max"), median_rms_lane_lat=("rms_lane_lat", "median"),
+                 max_abs_jerk=("max_abs_jerk", "max"), completion_rate=("completed", "mean")).reset_index()
+
+
+def _draw_lanes(ax, net_file, bbox=None) -> None:
+    import sumolib
+    from matplotlib.collections import LineCollection
+
+    net = sumolib.net.readNet(str(net_file), withInternal=False)
+    segs = []
+    for edge in net.getEdges():
+        for lane in edge.getLanes():
+            xy = np.asarray(lane.getShape())
+            if bbox is not None:
+                x0, x1, y0, y1 = bbox
+                if xy[:, 0].max() < x0 or xy[:, 0].min() > x1 or xy[:, 1].max() < y0 or xy[:, 1].min() > y1:
+                    continue
+            segs.append(xy)
+    ax.add_collection(LineCollection(segs, colors="0.75", linewidths=0.6, zorder=1))
+    ax.autoscale_view()
+
+
+def plot_evaluation(table, plot_dir: str | os.PathLike, worst: int = 10) -> list[FsPath]:
+    """Figures into ``plot_dir``: ``rms_e.png`` (per network, rms_e distribution per
+    controller) and ``worst_<net>.png`` (the ``worst`` segments by max |e| on the map)."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    d = FsPath(plot_dir)
+    d.mkdir(parents=True, exist_ok=True)
+    files = []
+    a = table[(table["segment"] == "all") & table["rms_e"].notna()]
+    nets = list(dict.fromkeys(table["net"]))
+    fig, axes = plt.subplots(1, len(nets), figsize=(4.5 * len(nets), 4), squeeze=False)
+    for ax, net in zip(axes[0], nets):
+        sub = a[a["net"] == net]
+        ctrls = list(dict.fromkeys(sub["controller"]))
+        data = [sub[sub["controller"] == c]["rms_e"].to_numpy() for c in ctrls]
+        if ctrls:
+            ax.boxplot(data, showfliers=True)
+            ax.set_xticks(range(1, len(ctrls) + 1), ctrls, rotation=20)
+            for i, vals in enumerate(data, 1):
+                ax.plot(np.full(len(vals), i) + np.linspace(-0.08, 0.08, len(vals)), vals, "k.", ms=3)
+        ax.set_title(net)
+        ax.set_ylabel("rms |e| per run [m]")
+        ax.set_yscale("symlog", linthresh=0.01)
+        ax.grid(alpha=0.3)
+    fig.tight_layout()
+    f = d / "rms_e.png"
+    fig.savefig(f, dpi=110)
+    plt.close(fig)
+    files.append(f)
+    for net in nets:
+        sub = table[(table["net"] == net) & (table["segment"] != "all") & table["max_abs_e"].notna()]
+        if sub.empty:
+            continue
+        top = sub.sort_values("max_abs_e", ascending=False).head(worst)
+        fig, ax = plt.subplots(figsize=(8, 7))
+        _draw_lanes(ax, top["net_file"].iloc[0])
+        sc = ax.scatter(top["x_max_e"], top["y_max_e"], c=top["max_abs_e"], s=60, cmap="inferno_r",
+                        edgecolors="k", zorder=3)
+        for _, r in top.iterrows():
+            ax.annotate(f"{r['route_id']}/{r['controller']}\n{r['segment']} {r['max_abs_e']:.2f} m",
+                        (r["x_max_e"], r["y_max_e"]), fontsize=6, textcoords="offset points", xytext=(4, 4))
+        fig.colorbar(sc, ax=ax, label="max |e| in segment [m]")
+        ax.set_aspect("equal", adjustable="datalim")
+        ax.set_title(f"{net}: {len(top)} worst segments (location of max |e|)")
+        ax.set_xlabel("x [m]")
+        ax.set_ylabel("y [m]")
+        fig.tight_layout()
+        safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in net)
+        f = d / f"worst_{safe}.png"
+        fig.savefig(f, dpi=110)
+        plt.close(fig)
+        files.append(f)
+    return files
