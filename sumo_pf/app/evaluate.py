@@ -170,8 +170,8 @@ def generate_routes(network, n: int, seed: int = 0, min_length: float = 300.0, m
     rng = random.Random(seed)
     edges = _drivable_edges(net, vclass)
     if len(edges) < 2:
-        raise RouteError(f"network {network.file} has no edges a {vclass} may drive on "
-                         f"(found {len(edges)}): cannot build ego routes")
+        raise RouteError(f"network {network.file}: no drivable {vclass} route (only {len(edges)} edge(s) "
+                         f"allow {vclass}): cannot build ego routes")
     rb_edges = []
     for rb in net.getRoundabouts():
         for eid in rb.getEdges():
@@ -533,8 +533,9 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                     "route_source": r.source, "controller": c, "route_length": r.length,
                     "n_junctions": r.n_junctions, "via_roundabout": r.via_roundabout,
                     "seed": options.seed, "traffic": options.traffic, "step_length": options.step_length}
+            run_warnings: list[str] = []
             try:
-                result, frame = run_sumo(req, keep_rows=True)
+                result, frame = run_sumo(req, keep_rows=True, network=network, warn=run_warnings.append)
             except Exception as exc:  # one failing run must not stop the evaluation
                 rows.append({**base, "segment": "all", **_stats(np.zeros(0, bool), {}, 0.0),
                              "completed": False, "end_reason": f"error: {exc.__class__.__name__}: {exc}",
@@ -549,7 +550,8 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                 rows.append({**base, **seg,
                              "completed": bool(summ.completed) if summ else False,
                              "end_reason": summ.end_reason if summ else "never driven",
-                             "distance": summ.distance if summ else 0.0, "wall_time": result.wall_time})
+                             "distance": summ.distance if summ else 0.0, "wall_time": result.wall_time,
+                             "warnings": " | ".join(run_warnings)})
             if bar is not None:
                 bar.update(1)
     finally:
@@ -568,24 +570,6 @@ def summarize(table):
     return g.agg(runs=("route_id", "size"), median_rms_e=("rms_e", "median"), max_rms_e=("rms_e", "max"),
                  max_abs_e=("max_abs_e", "max"), median_rms_lane_lat=("rms_lane_lat", "median"),
                  max_abs_jerk=("max_abs_jerk", "max"), completion_rate=("completed", "mean")).reset_index()
-
-
-def _draw_lanes(ax, net_file, bbox=None) -> None:
-    import sumolib
-    from matplotlib.collections import LineCollection
-
-    net = sumolib.net.readNet(str(net_file), withInternal=False)
-    segs = []
-    for edge in net.getEdges():
-        for lane in edge.getLanes():
-            xy = np.asarray(lane.getShape())
-            if bbox is not None:
-                x0, x1, y0, y1 = bbox
-                if xy[:, 0].max() < x0 or xy[:, 0].min() > x1 or xy[:, 1].max() < y0 or xy[:, 1].min() > y1:
-                    continue
-            segs.append(xy)
-    ax.add_collection(LineCollection(segs, colors="0.75", linewidths=0.6, zorder=1))
-    ax.autoscale_view()
 
 
 def plot_evaluation(table, plot_dir: str | os.PathLike, worst: int = 10) -> list[FsPath]:
@@ -626,7 +610,9 @@ def plot_evaluation(table, plot_dir: str | os.PathLike, worst: int = 10) -> list
             continue
         top = sub.sort_values("max_abs_e", ascending=False).head(worst)
         fig, ax = plt.subplots(figsize=(8, 7))
-        _draw_lanes(ax, top["net_file"].iloc[0])
+        from .plots import _draw_network
+
+        _draw_network(ax, top["net_file"].iloc[0])
         sc = ax.scatter(top["x_max_e"], top["y_max_e"], c=top["max_abs_e"], s=60, cmap="inferno_r",
                         edgecolors="k", zorder=3)
         for _, r in top.iterrows():

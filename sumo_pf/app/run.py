@@ -5,7 +5,7 @@ from __future__ import annotations
 import hashlib
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
-from typing import Mapping, Sequence
+from typing import Callable, Mapping
 
 import numpy as np
 
@@ -13,7 +13,7 @@ from ..log import SUMO_COLUMNS, LogWriter, provenance
 from ..sumo.backend import open_backend
 from ..sumo.errors import EgoError
 from ..sumo.loop import EgoSelector, LoopOptions, RunResult, StepLoop
-from ..sumo.network import load_network
+from ..sumo.network import RoadNetwork, load_network
 from ..sumo.scenario import ScenarioFiles
 
 __all__ = ["RunRequest", "run_sumo", "file_sha256"]
@@ -72,13 +72,17 @@ class _Collector:
 
 
 def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool = False,
-             params: Mapping[str, object] | None = None) -> tuple[RunResult, object]:
+             params: Mapping[str, object] | None = None, network: RoadNetwork | None = None,
+             warn: Callable[[str], None] | None = None) -> tuple[RunResult, object]:
     """Run; returns the result and (if ``keep_rows``) the log as a DataFrame.
 
     The log streams to ``out`` as the run goes, so an interrupted run keeps what it
-    wrote; its metadata records versions, network hash and parameters.
+    wrote; its metadata records versions, network hash and parameters. ``network``:
+    an already loaded network of ``req.files.net_file`` (large maps take seconds to
+    read); ``warn``: where warnings go (default stderr; they are also in the result).
     """
-    network = load_network(req.files.net_file, req.selector.base.vehicle)
+    if network is None:
+        network = load_network(req.files.net_file, req.selector.base.vehicle)
     meta = provenance({**(params or {}), "sumo_args": req.sumo_args(), "backend": req.backend})
     meta["sumo.version"] = "1.28.0"
     meta["network.file"] = str(req.files.net_file)
@@ -94,7 +98,7 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
 
     try:
         with open_backend(req.backend, req.sumo_args(), label=req.label) as sim:
-            loop = StepLoop(sim, network, req.selector, req.options, sink=sink)
+            loop = StepLoop(sim, network, req.selector, req.options, sink=sink, warn=warn)
             result = loop.run(stop_when_egos_done=req.stop_when_egos_done)
             missing = loop.unseen(sorted(req.selector.ids))
     finally:

@@ -211,6 +211,7 @@ class SumoBackend:
         self._closed = True
         self._moves_pending = False
         self._removed_arrived: list[str] = []
+        self._subscribed: set[str] = set()
         self._arrived: tuple[str, ...] = ()
         args = [str(a) for a in sumo_args]
         # libsumo runs SUMO in this process and only uses cmd[0] as a program name, so it
@@ -382,6 +383,7 @@ class SumoBackend:
     def subscribe(self, veh_id: str, var_ids: Sequence[int]) -> None:
         """Subscribe vehicle variables (traci/libsumo constants) for every following step."""
         self._veh("subscribe", str(veh_id), [int(v) for v in var_ids])
+        self._subscribed.add(str(veh_id))
 
     def subscribe_ego(self, veh_id: str) -> None:
         """Subscribe :data:`EGO_VARIABLES` for an ego (results are available immediately)."""
@@ -496,7 +498,9 @@ class SumoBackend:
         # Measured (SUMO 1.28, libsumo): removing a vehicle that still has a variable
         # subscription makes the NEXT simulationStep fail with "Vehicle is not known";
         # unsubscribing first avoids it.
-        self._veh("unsubscribe", str(veh_id))
+        if str(veh_id) in self._subscribed:
+            self._veh("unsubscribe", str(veh_id))
+            self._subscribed.discard(str(veh_id))
         self._veh("remove", str(veh_id), code)
         if code == tc.REMOVE_ARRIVED:
             self._removed_arrived.append(str(veh_id))

@@ -1,0 +1,114 @@
+"""sumo-pf evaluate: route generation, segment metrics, runs on a bundled map, errors."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sumo_pf.app.cli import main
+from sumo_pf.app.evaluate import (EvalOptions, comfort_signals, evaluate, generate_routes, resolve_network,
+                                  routes_from_file, segment_metrics, summarize)
+from sumo_pf.sumo.errors import NetworkError, RouteError
+from sumo_pf.sumo.network import load_network
+from sumo_pf.sumo.scenario import bundled_config, bundled_networks_dir
+
+
+@pytest.fixture(scope="module")
+def roundabout_table(tmp_path_factory):
+    opts = EvalOptions(controllers=("offset", "pure-pursuit"), routes=2, seed=3, step_length=0.1)
+    return evaluate(["roundabout"], opts, tmp_path_factory.mktemp("eval"), progress=False)
+
+
+def test_table_columns_and_sane_values(roundabout_table):
+    t = roundabout_table
+    for c in ("net", "route_id", "controller", "segment", "rms_e", "p95_abs_e", "max_abs_e", "completed",
+              "rms_lane_lat", "max_abs_dtheta", "max_abs_a_lat", "max_abs_jerk", "max_gamma_rate",
+              "max_abs_gamma"):
+        assert c in t.columns, c
+    a = t[t.segment == "all"]
+    assert len(a) == 4  # 2 routes x 2 controllers
+    assert a.completed.all()
+    off = a[a.controller == "offset"]
+    assert (off.rms_e < 0.1).all() and (off.max_abs_e < 0.5).all()
+    pp = a[a.controller == "pure-pursuit"]
+    assert off.rms_e.median() < pp.rms_e.median()  # the paper's controller tracks tighter
+    segs = set(t.segment)
+    assert {"all", "straight", "curve", "junction", "roundabout"} <= segs
+    assert segs <= {"all", "straight", "curve", "junction", "roundabout",
+                    "curve:<0.01", "curve:0.01-0.05", "curve:>0.05"}
+    assert (t.p95_abs_e <= t.max_abs_e + 1e-12).all() and (t.rms_e <= t.max_abs_e + 1e-12).all()
+    assert (a.max_abs_jerk < 20).all() and (a.max_abs_a_lat < 6).all()
+    s = summarize(t)
+    assert set(s.controller) == {"offset", "pure-pursuit"} and (s.completion_rate == 1).all()
+
+
+def test_random_routes_are_long_valid_and_deterministic():
+    net = load_network(bundled_config("urban").parent / "urban.net.xml")
+    r1 = generate_routes(net, 4, seed=5)
+    r2 = generate_routes(net, 4, seed=5)
+    assert [r.edges for r in r1] == [r.edges for r in r2]
+    for r in r1:
+        assert r.length >= 300 and r.n_junctions >= 3 and len(set(r.edges)) == len(r.edges)
+        net.lane_sequence(r.edges, 0)  # connected lane by lane
+    rb = load_network(bundled_networks_dir() / "roundabout" / "roundabout.net.xml")
+    assert generate_routes(rb, 2, seed=1)[0].via_roundabout
+
+
+def test_routes_from_file_takes_the_vehicles():
+    d = bundled_networks_dir() / "urban"
+    net = load_network(d / "urban.net.xml")
+    routes = routes_from_file(net, d / "urban.rou.xml")
+    ego = [r for r in routes if r.source == "ego"]
+    assert ego and ego[0].edges == ("w1_c01", "c01_c11", "c11_c12", "c12_c22", "c22_e2")
+
+
+def test_comfort_filter_constant_turn_has_no_jerk():
+    t = np.arange(0, 20, 0.1)
+    a, j = comfort_signals(t, np.full(len(t), 10.0), np.full(len(t), 0.05), l=2.57)
+    assert np.allclose(a, 100 * math.tan(0.05) / 2.57) and np.abs(j).max() < 1e-9
+    # a step in steering: the 0.5 Hz filter spreads it, so the jerk stays bounded
+    g = np.where(t > 10, 0.05, 0.0)
+    a, j = comfort_signals(t, np.full(len(t), 10.0), g, l=2.57)
+    assert abs(a[-1] - 100 * math.tan(0.05) / 2.57) < 0.05 and np.abs(j).max() < 4.0
+
+
+def test_segment_metrics_classes():
+    n = 100
+    f = pd.DataFrame({"t": np.arange(n) * 0.1, "veh_id": "x", "x": np.arange(n), "y": 0.0, "psi": 0.0,
+                      "s": np.arange(n), "e": np.where(np.arange(n) < 50, 0.1, -0.3), "theta": 0.0,
+                      "theta0": 0.0, "kappa": np.where(np.arange(n) < 50, 0.0, 0.03), "gamma": 0.0,
+                      "gamma_ff": 0.0, "gamma_fb": 0.0, "v": 10.0,
+                      "lane_id": ["a_0"] * 50 + [":j_0_0"] * 50, "lane_lat": 0.0})
+    rows = {r["segment"]: r for r in segment_metrics(f, 2.57, roundabout_lanes={":j_0_0"})}
+    assert set(rows) == {"all", "straight", "curve", "curve:0.01-0.05", "junction", "roundabout"}
+    assert rows["straight"]["max_abs_e"] == pytest.approx(0.1)
+    assert rows["junction"]["rms_e"] == pytest.approx(0.3) and rows["junction"]["x_max_e"] == 50
+    assert rows["all"]["rms_e"] == pytest.approx(math.sqrt((0.01 + 0.09) / 2))
+
+
+def test_errors_name_the_file(tmp_path, capsys):
+    with pytest.raises(NetworkError, match="nope.net.xml"):
+        resolve_network(str(tmp_path / "nope.net.xml"))
+    bad = tmp_path / "bad.net.xml"
+    bad.write_text("<net><edge id=")
+    assert main(["evaluate", str(bad)]) == 2
+    err = capsys.readouterr().err.strip()
+    assert "bad.net.xml" in err and len(err.splitlines()) == 1
+    # a single straight road: no route crosses a junction
+    with pytest.raises(RouteError, match="no drivable"):
+        evaluate(["paper/straight"], EvalOptions(routes=1), tmp_path, progress=False)
+
+
+def test_cli_writes_table_and_figures(tmp_path, capsys):
+    out = tmp_path / "eval.csv"
+    rc = main(["evaluate", "roundabout", "--routes", "1", "--seed", "2", "--controller", "offset",
+               "--out", str(out), "--plot-dir", str(tmp_path / "fig")])
+    assert rc == 0
+    t = pd.read_csv(out)
+    assert list(t.columns[:8]) == ["net", "route_id", "controller", "segment", "rms_e", "p95_abs_e",
+                                   "max_abs_e", "completed"]
+    assert (tmp_path / "fig" / "rms_e.png").exists() and (tmp_path / "fig" / "worst_roundabout.png").exists()
+    assert "median_rms_e" in capsys.readouterr().out
