@@ -223,6 +223,7 @@ class StepLoop:
         self.warnings: list[str] = []
         self.steps = 0
         self._seen: set[str] = set()
+        self._t_last = 0.0  # last control time [s], for summaries after SUMO is gone
 
     def warn(self, msg: str) -> None:
         self.warnings.append(msg)
@@ -274,7 +275,7 @@ class StepLoop:
         self.done.append(EgoSummary(
             ego.veh_id, ego.cfg.controller, math.sqrt(st["sum_e2"] / n), st["max_e"], st["max_dtheta"],
             st["max_alat"], st["max_gamma_rate"], ego.distance, completed, reason, ego.depart_time,
-            self.sim.time))
+            self._t_last if self.sim.closed else self.sim.time))
         self.egos.pop(ego.veh_id, None)
 
     # -- longitudinal ------------------------------------------------------------
@@ -328,6 +329,7 @@ class StepLoop:
 
     def _control(self) -> None:
         sim, dt, t = self.sim, self.dt, self.sim.time
+        self._t_last = t
         egos = list(self.egos.values())
         states = sim.ego_states([e.veh_id for e in egos])
         rows: dict[str, list] = {k: [] for k in ("t", "veh_id", "x", "y", "psi", "s", "e", "theta", "theta0",
