@@ -19,6 +19,12 @@ from ..sumo.scenario import ScenarioFiles
 __all__ = ["RunRequest", "run_sumo", "file_sha256"]
 
 
+def _stderr_warning(msg: str) -> None:
+    import sys
+
+    print(f"sumo-pf: warning: {msg}", file=sys.stderr)
+
+
 def file_sha256(path: str | FsPath) -> str:
     h = hashlib.sha256()
     with open(path, "rb") as fh:
@@ -83,6 +89,11 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
     """
     if network is None:
         network = load_network(req.files.net_file, req.selector.base.vehicle)
+    if not network.has_internal:
+        (warn or _stderr_warning)(
+            f"network {req.files.net_file} has no internal junction lanes (built with --no-internal-links): "
+            "paths through junctions join the lane ends directly, rounded to what the vehicle can drive; "
+            "rebuild the network with internal links for SUMO's junction geometry")
     meta = provenance({**(params or {}), "sumo_args": req.sumo_args(), "backend": req.backend})
     meta["sumo.version"] = "1.28.0"
     meta["network.file"] = str(req.files.net_file)
@@ -111,6 +122,7 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
                        f"the end): check the route file's vehicle ids or raise --end"
                        + (f"; log so far kept in {out}" if out else ""))
     if not result.egos:
-        raise EgoError("no ego was driven: select egos with --ego ID, --ego-type TYPE or a "
+        types = f" (no vehicle of vType {', '.join(sorted(req.selector.types))} departed)" if req.selector.types else ""
+        raise EgoError(f"no ego was driven{types}: select egos with --ego ID, --ego-type TYPE or a "
                        "<param key=\"sumo_pf.controller\" value=\"offset\"/> on a vehicle or vType")
     return result, (collector.frame() if collector is not None else None)

@@ -63,6 +63,8 @@ class LanePath:
     path: Path
     pieces: tuple[LanePiece, ...]
     route: tuple[str, ...]
+    max_deviation: float = 0.0  # [m] largest distance of a lane-shape vertex from the path
+    deviation_s: float = 0.0  # [m] where on the path that is
     _starts: np.ndarray = field(repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
@@ -223,7 +225,8 @@ class RoadNetwork:
             s_guess = s0
             pieces.append(LanePiece(lane.getID(), lane.getEdge().getID(), lane.getIndex(),
                                     internal, s0, ri, float(lane.getSpeed())))
-        lp = LanePath(path, tuple(pieces), tuple(route))
+        dev, dev_s = _deviation(path, pts)
+        lp = LanePath(path, tuple(pieces), tuple(route), dev, dev_s)
         self._cache[key] = lp
         return lp
 
@@ -237,6 +240,18 @@ class RoadNetwork:
         start = max(end - self.lane_change_length, 0.0)
         w = _smoothstep5((u * la - start) / max(end - start, 1e-6))
         return pa + w[:, None] * (pb - pa)
+
+
+def _deviation(path: Path, pts: np.ndarray) -> tuple[float, float]:
+    """Largest distance [m] of the polyline vertices from the path, and its arc length.
+
+    Vertices are projected in order with warm starts from their chord arc length, so
+    a route passing the same place twice is measured against the right pass."""
+    chord = _polyline_arclength(pts)
+    guess = chord * (path.length / max(chord[-1], 1e-9))
+    pr = path.project(pts[:, 0], pts[:, 1], s_guess=guess, window=30.0)
+    i = int(np.argmax(np.abs(pr.e)))
+    return float(abs(pr.e[i])), float(pr.s[i])
 
 
 def load_network(file: str | os.PathLike, vehicle: Vehicle = Vehicle(), **kw) -> RoadNetwork:
