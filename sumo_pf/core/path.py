@@ -97,6 +97,60 @@ def _grid(length: float, ds: float) -> np.ndarray:
     return np.linspace(0.0, length, n + 1)
 
 
+def _hermite(S, X, Y, PSI, K, DK, H, s, i):
+    """Interpolate the sample table (S, X, Y, PSI, K, DK; H = segment lengths) on
+    segment i at (already clipped) s. Shared by Path and PathSet (same arithmetic)."""
+    h = H[i]
+    t = (s - S[i]) / h
+    t2 = t * t
+    t3 = t2 * t
+    t4 = t3 * t
+    t5 = t4 * t
+    p0, p1 = PSI[i], PSI[i + 1]
+    k0, k1 = K[i], K[i + 1]
+    c0, s0, c1, s1 = np.cos(p0), np.sin(p0), np.cos(p1), np.sin(p1)
+    # Quintic Hermite: value, h*tangent, h^2*kappa*normal at both ends -> C2.
+    H0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
+    H1 = t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
+    H2 = 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5)
+    H3 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5
+    H4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
+    H5 = 0.5 * (t3 - 2.0 * t4 + t5)
+    hh = h * h
+    x = (H0 * X[i] + H3 * X[i + 1] + h * (H1 * c0 + H4 * c1)
+         - hh * (H2 * k0 * s0 + H5 * k1 * s1))
+    y = (H0 * Y[i] + H3 * Y[i + 1] + h * (H1 * s0 + H4 * s1)
+         + hh * (H2 * k0 * c0 + H5 * k1 * c1))
+    psi = ((2 * t3 - 3 * t2 + 1) * p0 + (-2 * t3 + 3 * t2) * p1
+           + h * ((t3 - 2 * t2 + t) * k0 + (t3 - t2) * k1))
+    kappa = k0 + t * (k1 - k0)
+    dk = DK[i] + t * (DK[i + 1] - DK[i])
+    return x, y, psi, kappa, dk
+
+
+def _chord(S, X, Y, H, ax, ay, seg, lo_s, hi_s):
+    """Best chord point over candidate segments seg (n, m; -1 = none) of a sample
+    table; returns (s_init, dist2, segment) with the chord parameter restricted to [lo_s, hi_s]."""
+    valid = seg >= 0
+    sg = np.where(valid, seg, 0)
+    x0, y0 = X[sg], Y[sg]
+    dx, dy = X[sg + 1] - x0, Y[sg + 1] - y0
+    L2 = dx * dx + dy * dy
+    with np.errstate(invalid="ignore", divide="ignore"):
+        t = ((ax[:, None] - x0) * dx + (ay[:, None] - y0) * dy) / L2
+    t = np.where(L2 > 0.0, t, 0.0)
+    h = H[sg]
+    tlo = np.clip((lo_s[:, None] - S[sg]) / h, 0.0, 1.0)
+    thi = np.clip((hi_s[:, None] - S[sg]) / h, 0.0, 1.0)
+    t = np.clip(t, tlo, thi)
+    px, py = x0 + t * dx - ax[:, None], y0 + t * dy - ay[:, None]
+    d2 = np.where(valid, px * px + py * py, np.inf)
+    j = np.argmin(d2, axis=1)
+    r = np.arange(seg.shape[0])
+    k = sg[r, j]
+    return S[k] + t[r, j] * h[r, j], d2[r, j], k
+
+
 class Path:
     """Reference path: sample table plus C2 interpolation between samples.
 
@@ -215,32 +269,7 @@ class Path:
 
     def _eval_seg(self, s: np.ndarray, i: np.ndarray) -> tuple[np.ndarray, ...]:
         """Interpolate on segment i at (already clipped) s."""
-        h = self._h[i]
-        t = (s - self._s[i]) / h
-        t2 = t * t
-        t3 = t2 * t
-        t4 = t3 * t
-        t5 = t4 * t
-        p0, p1 = self._psi[i], self._psi[i + 1]
-        k0, k1 = self._kappa[i], self._kappa[i + 1]
-        c0, s0, c1, s1 = np.cos(p0), np.sin(p0), np.cos(p1), np.sin(p1)
-        # Quintic Hermite: value, h*tangent, h^2*kappa*normal at both ends -> C2.
-        H0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
-        H1 = t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
-        H2 = 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5)
-        H3 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5
-        H4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
-        H5 = 0.5 * (t3 - 2.0 * t4 + t5)
-        hh = h * h
-        x = (H0 * self._x[i] + H3 * self._x[i + 1] + h * (H1 * c0 + H4 * c1)
-             - hh * (H2 * k0 * s0 + H5 * k1 * s1))
-        y = (H0 * self._y[i] + H3 * self._y[i + 1] + h * (H1 * s0 + H4 * s1)
-             + hh * (H2 * k0 * c0 + H5 * k1 * c1))
-        psi = ((2 * t3 - 3 * t2 + 1) * p0 + (-2 * t3 + 3 * t2) * p1
-               + h * ((t3 - 2 * t2 + t) * k0 + (t3 - t2) * k1))
-        kappa = k0 + t * (k1 - k0)
-        dk = self._dkappa[i] + t * (self._dkappa[i + 1] - self._dkappa[i])
-        return x, y, psi, kappa, dk
+        return _hermite(self._s, self._x, self._y, self._psi, self._kappa, self._dkappa, self._h, s, i)
 
     def evaluate(self, s: ArrayLike) -> PathPoint:
         """Path state at arc lengths s [m] (any shape; clipped to [0, length])."""
@@ -258,24 +287,7 @@ class Path:
 
         Returns (s_init, dist2); the chord parameter is restricted to [lo_s, hi_s].
         """
-        valid = seg >= 0
-        sg = np.where(valid, seg, 0)
-        x0, y0 = self._x[sg], self._y[sg]
-        dx, dy = self._x[sg + 1] - x0, self._y[sg + 1] - y0
-        L2 = dx * dx + dy * dy
-        with np.errstate(invalid="ignore", divide="ignore"):
-            t = ((ax[:, None] - x0) * dx + (ay[:, None] - y0) * dy) / L2
-        t = np.where(L2 > 0.0, t, 0.0)
-        h = self._h[sg]
-        tlo = np.clip((lo_s[:, None] - self._s[sg]) / h, 0.0, 1.0)
-        thi = np.clip((hi_s[:, None] - self._s[sg]) / h, 0.0, 1.0)
-        t = np.clip(t, tlo, thi)
-        px, py = x0 + t * dx - ax[:, None], y0 + t * dy - ay[:, None]
-        d2 = np.where(valid, px * px + py * py, np.inf)
-        j = np.argmin(d2, axis=1)
-        r = np.arange(seg.shape[0])
-        k = sg[r, j]
-        return self._s[k] + t[r, j] * h[r, j], d2[r, j]
+        return _chord(self._s, self._x, self._y, self._h, ax, ay, seg, lo_s, hi_s)[:2]
 
     def _newton(self, ax, ay, s, lo_s, hi_s, iters: int = 6):
         """Refine foot points: solve (A - P(s)) . t(s) = 0 on the smooth curve."""

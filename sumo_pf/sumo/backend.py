@@ -462,6 +462,39 @@ class SumoBackend:
             raise self._fail(e, "vehicle.moveToXY", veh_id) from e
         self._moves_pending = True
 
+    def set_speed_move_xy(
+        self,
+        veh_ids: Sequence[str],
+        speeds: npt.ArrayLike,
+        edge_ids: Sequence[str],
+        lane_indices: Sequence[int],
+        x: npt.ArrayLike,
+        y: npt.ArrayLike,
+        angle_deg: npt.ArrayLike,
+        keep_route: int = KEEP_ROUTE | MAY_LEAVE_NETWORK,
+        match_threshold: float = 100.0,
+    ) -> None:
+        """Batched write-back: ``set_speed(id, v)`` then ``move_to_xy(...)`` for every vehicle,
+        in one loop (same calls, same order as one by one; arguments cast once)."""
+        if self._closed:
+            self._check_open("vehicle.moveToXY")
+        set_speed, move = self._vehicle.setSpeed, self._vehicle.moveToXY
+        kr, mt = int(keep_route), float(match_threshold)
+        vid = None
+        try:
+            for vid, v, e, ln, xx, yy, a in zip(veh_ids, np.asarray(speeds, dtype=float).tolist(), edge_ids,
+                                                 lane_indices, np.asarray(x, dtype=float).tolist(),
+                                                 np.asarray(y, dtype=float).tolist(),
+                                                 np.asarray(angle_deg, dtype=float).tolist()):
+                set_speed(vid, v)
+                move(vid, e, ln, xx, yy, a, kr, mt)
+        except self._errors as exc:
+            raise self._fail(exc, "vehicle.setSpeed/moveToXY", vid) from exc
+        except TypeError as exc:  # a non-str id / non-int lane slipped through
+            raise SumoError(f"set_speed_move_xy({vid!r}): bad argument type: {exc}") from exc
+        if len(veh_ids):
+            self._moves_pending = True
+
     def move_to(self, veh_id: str, lane_id: str, pos: float) -> None:
         """Place the front bumper at ``pos`` [m] along lane ``lane_id`` (lane centre)."""
         self._veh("moveTo", str(veh_id), str(lane_id), float(pos))

@@ -11,6 +11,15 @@ speed mode 0 and lane-change mode 0 once; each step ``setSpeed(v)`` so followers
 see the true speed, then ``moveToXY(keepRoute=3)`` with the lane hint of the path
 (bit 1 keeps the route index monotone on loops, bit 2 the exact lateral offset);
 at the route end the ego is removed as *arrived*.
+
+Vectorised (default, issue #5): the active egos live in arrays (``_Batch``, rebuilt
+when an ego comes or goes); their lane paths are concatenated in one
+:class:`~sumo_pf.core.pathset.PathSet`, so each step runs ONE warm-started projection
+for all egos, one controller call per (controller, vehicle) group, one
+``step_exact`` and one batched ``setSpeed`` + ``moveToXY`` loop. Calls that are per
+ego anyway (getLeader, getNextTLS, getFollowSpeed in longitudinal "sumo" mode) stay
+per ego, in the same order. ``StepLoop(..., vectorised=False)`` keeps the per-ego
+reference loop; both give the same trajectories (tests/test_loop_vectorised.py).
 """
 
 from __future__ import annotations
@@ -26,6 +35,7 @@ import numpy as np
 from ..core.controllers import Controller, Observation, make_controller
 from ..core.model import step_exact, wrap_angle
 from ..core.params import Gains, Limits, ParameterError, Vehicle
+from ..core.pathset import PathSet
 from .backend import KEEP_ROUTE, MAY_LEAVE_NETWORK, SumoBackend, SumoError
 from .conventions import bumper_to_point, compass_deg_to_math_rad, math_rad_to_compass_deg, point_to_bumper
 from .errors import EgoError
@@ -160,8 +170,104 @@ class _Ego:
     depart_time: float
     distance: float = 0.0
     last_gamma: float = 0.0
+    max_speed: float = math.inf
     stats: dict = field(default_factory=lambda: {"n": 0, "sum_e2": 0.0, "max_e": 0.0, "max_dtheta": 0.0,
                                                  "max_alat": 0.0, "max_gamma_rate": 0.0})
+
+
+_STAT_KEYS = ("n", "sum_e2", "max_e", "max_dtheta", "max_alat", "max_gamma_rate")
+
+
+class _Batch:
+    """The active egos as arrays (vectorised mode), in the order of ``StepLoop.egos``.
+
+    Rebuilt whenever an ego comes or goes; per step only arrays are touched. Lane
+    paths shared by egos are stored once (a :class:`PathSet`), so are envelopes.
+    """
+
+    def __init__(self, egos: list[_Ego], pathset: PathSet, lane_paths: list[LanePath],
+                 path_index: dict[int, int]) -> None:
+        self.egos = egos
+        self.ids = [e.veh_id for e in egos]
+        self.ids_arr = np.asarray(self.ids)
+        self.ps = pathset
+        self.pid = np.array([path_index[id(e.lane_path)] for e in egos], dtype=np.intp)
+        f = lambda get: np.array([get(e) for e in egos], dtype=float)  # noqa: E731
+        self.l = f(lambda e: e.cfg.vehicle.l)
+        self.d = f(lambda e: e.cfg.vehicle.d)
+        self.rtb = f(lambda e: e.cfg.vehicle.rear_to_bumper)
+        self.b_ahead = self.rtb - self.d
+        self.accel = f(lambda e: e.accel)
+        self.decel = f(lambda e: e.decel)
+        self.max_speed = f(lambda e: e.max_speed)
+        self.x = f(lambda e: e.x)
+        self.y = f(lambda e: e.y)
+        self.psi = f(lambda e: e.psi)
+        self.s = f(lambda e: e.s)
+        self.v = f(lambda e: e.v)
+        self.distance = f(lambda e: e.distance)
+        self.last_gamma = f(lambda e: e.last_gamma)
+        self.stats = {k: f(lambda e, k=k: e.stats[k]) for k in _STAT_KEYS}
+        self.e_abs = np.zeros(len(egos))  # last |e|: sizes the fast projection window
+        self.g = pathset.segment(self.pid, np.clip(self.s, 0.0, pathset.length[self.pid]))
+        # envelopes: one table per distinct array, indexed like the path samples
+        env_arrays: dict[int, int] = {}
+        chunks = []
+        off = 0
+        env_start = []
+        for e in egos:
+            k = id(e.envelope)
+            if k not in env_arrays:
+                env_arrays[k] = off
+                chunks.append(e.envelope)
+                off += len(e.envelope)
+            env_start.append(env_arrays[k])
+        self.env = np.concatenate(chunks)
+        self.env_shift = np.array(env_start, dtype=np.intp) - pathset.start[self.pid]
+        # lane pieces of every path, concatenated (for the moveToXY lane hint)
+        pieces = []
+        pstart = []
+        starts = []
+        for lp in lane_paths:
+            pstart.append(len(pieces))
+            pieces.extend(lp.pieces)
+            starts.append(lp._starts)
+        self.pieces = pieces
+        self.piece_edge = [p.edge_id for p in pieces]
+        self.piece_lane = [int(p.lane_index) for p in pieces]
+        self.piece_starts = np.concatenate(starts)
+        npieces = np.array([len(lp.pieces) for lp in lane_paths], dtype=np.intp)
+        B = pathset._B
+        self._pkey = self.piece_starts + np.repeat(np.arange(len(npieces)) * B, npieces)
+        self.p_lo = np.array(pstart, dtype=np.intp)[self.pid]
+        self.p_hi = self.p_lo + npieces[self.pid] - 1
+        # controller groups: (controller, vehicle) (and path for controllers that look at it)
+        groups: dict[tuple, list[int]] = {}
+        for i, e in enumerate(egos):
+            key = (e.controller, e.cfg.vehicle, id(e.lane_path) if e.controller.uses_path else None)
+            groups.setdefault(key, []).append(i)
+        self.groups = []
+        for (ctrl, veh, _), idx in groups.items():
+            sel = slice(None) if len(idx) == len(egos) else np.array(idx, dtype=np.intp)
+            path = egos[idx[0]].lane_path.path if ctrl.uses_path else None
+            self.groups.append((ctrl, veh, path, sel))
+
+    def piece_index(self, s: np.ndarray) -> np.ndarray:
+        """Exactly ``LanePath.piece_index`` of each ego's lane path, as global piece indices."""
+        B = self.ps._B
+        j = np.searchsorted(self._pkey, s + (self.pid * B), side="right") - 1
+        j = np.minimum(np.maximum(j, self.p_lo), self.p_hi)
+        return j - ((self.piece_starts[j] > s) & (j > self.p_lo))
+
+    def write_back(self) -> None:
+        """Copy the arrays into the _Ego objects (before the batch is dropped)."""
+        st = self.stats
+        for i, e in enumerate(self.egos):
+            e.x, e.y, e.psi = float(self.x[i]), float(self.y[i]), float(self.psi[i])
+            e.s, e.v = float(self.s[i]), float(self.v[i])
+            e.distance, e.last_gamma = float(self.distance[i]), float(self.last_gamma[i])
+            for k in _STAT_KEYS:
+                e.stats[k] = int(st[k][i]) if k == "n" else float(st[k][i])
 
 
 @dataclass(frozen=True)
@@ -210,8 +316,9 @@ class StepLoop:
     def __init__(self, sim: SumoBackend, network: RoadNetwork, selector: EgoSelector,
                  options: LoopOptions = LoopOptions(),
                  sink: Callable[[Mapping[str, object]], None] | None = None,
-                 warn: Callable[[str], None] | None = None) -> None:
+                 warn: Callable[[str], None] | None = None, vectorised: bool = True) -> None:
         self.sim = sim
+        self.vectorised = bool(vectorised)
         self.network = network
         self.selector = selector
         self.options = options
@@ -224,6 +331,11 @@ class StepLoop:
         self.steps = 0
         self._seen: set[str] = set()
         self._t_last = 0.0  # last control time [s], for summaries after SUMO is gone
+        self._env_cache: dict[tuple, np.ndarray] = {}
+        self._vec: _Batch | None = None  # arrays of the active egos (vectorised mode)
+        self._ps: PathSet | None = None
+        self._ps_index: dict[int, int] = {}
+        self._ps_lps: list[LanePath] = []
 
     def warn(self, msg: str) -> None:
         self.warnings.append(msg)
@@ -256,20 +368,32 @@ class StepLoop:
         v = self.options.speed if self.options.longitudinal == "constant" else sim.get_speed(veh_id)
         # SUMO mode anticipates lane speed limits (turns inside junctions are slower)
         # as SUMO's drivers do; constant mode is the paper's: only the curve cap.
-        lane_limits = (lp.speed_limits() * sim.get_speed_factor(veh_id)
-                       if self.options.longitudinal == "sumo" else None)
-        env = speed_envelope(lp.path, cfg.limits.a_lat_max if self.options.curve_cap else None,
-                             sim.get_decel(veh_id), lane_limits)
-        kmax = float(np.abs(lp.path.kappa).max())
-        if veh.d != 0 and kmax > 0.95 * veh.kappa_bar:
-            self.warn(f"ego {veh_id}: route curvature reaches {kmax:.3g} 1/m, near the vehicle's limit "
-                      f"kappa_bar={veh.kappa_bar:.3g} 1/m; the path is rounded to what it can drive")
+        sf = sim.get_speed_factor(veh_id) if self.options.longitudinal == "sumo" else None
+        a_lat = cfg.limits.a_lat_max if self.options.curve_cap else None
+        decel = sim.get_decel(veh_id)
+        env_key = (id(lp), a_lat, decel, sf)
+        env = self._env_cache.get(env_key)
+        if env is None:  # egos of one vType on one route share the envelope
+            lane_limits = lp.speed_limits() * sf if sf is not None else None
+            env = speed_envelope(lp.path, a_lat, decel, lane_limits)
+            env.setflags(write=False)
+            self._env_cache[env_key] = env
+        if lp.max_deviation > 0.3:
+            piece = lp.piece_at(lp.deviation_s)
+            self.warn(f"ego {veh_id}: near lane {piece.lane_id} (path s={lp.deviation_s:.0f} m) the lane geometry "
+                      f"has kinks or curvature beyond what the vehicle can drive (|kappa| <= "
+                      f"{self.network.kappa_limit:.3g} 1/m at 90% of gamma_max; kappa_bar={veh.kappa_bar:.3g} 1/m): "
+                      f"the path rounds it and leaves the lane centre by up to {lp.max_deviation:.2f} m there")
         sim.prepare_ego(veh_id)
         ego = _Ego(veh_id, cfg, make_controller(cfg.controller, cfg.gains, cfg.limits), lp, env,
-                   x, y, psi, s, float(v), sim.get_accel(veh_id), sim.get_decel(veh_id), sim.time)
+                   x, y, psi, s, float(v), sim.get_accel(veh_id), decel, sim.time)
+        if self.options.longitudinal == "sumo":
+            ego.max_speed = sim.get_max_speed(veh_id)
         self.egos[veh_id] = ego
+        self._sync_out()
 
     def _finish(self, ego: _Ego, reason: str, completed: bool) -> None:
+        self._sync_out()
         st = ego.stats
         n = max(st["n"], 1)
         self.done.append(EgoSummary(
@@ -280,28 +404,33 @@ class StepLoop:
 
     # -- longitudinal ------------------------------------------------------------
     def _speed(self, ego: _Ego) -> float:
-        sim, o, dt = self.sim, self.options, self.dt
+        o = self.options
         if o.longitudinal == "constant":
             v = float(o.speed)
         else:
-            v = min(ego.v + ego.accel * dt, sim.get_max_speed(ego.veh_id))
-            lead = sim.get_leader(ego.veh_id, o.leader_range)
-            if lead is not None:
-                lid, gap = lead
-                try:
-                    v = min(v, sim.get_follow_speed(ego.veh_id, ego.v, gap, sim.get_speed(lid),
-                                                    sim.get_decel(lid), lid))
-                except SumoError:
-                    pass  # the leader left during this step
-            for _tls, _idx, dist, state in sim.get_next_tls(ego.veh_id)[:1]:
-                # Like SUMO's drivers: stop for red/yellow only where a comfortable stop
-                # is still possible; past that point (or inside the junction) go on.
-                can_stop = ego.v**2 / (2.0 * ego.decel) <= dist - 0.5
-                if state in "rRyY" and dist < o.leader_range and can_stop:
-                    v = min(v, sim.get_stop_speed(ego.veh_id, ego.v, max(dist - 1.0, 0.0)))
-            v = max(v, ego.v - 2.0 * ego.decel * dt, 0.0)
+            v = self._sumo_speed(ego.veh_id, ego.v, ego.accel, ego.decel, ego.max_speed)
         v = min(v, float(np.interp(ego.s, ego.lane_path.path.s, ego.envelope)))
         return v
+
+    def _sumo_speed(self, veh_id: str, v0: float, accel: float, decel: float, max_speed: float) -> float:
+        """SUMO's car-following speed for the next step (before the curve/lane envelope)."""
+        sim, o, dt = self.sim, self.options, self.dt
+        v = min(v0 + accel * dt, max_speed)
+        lead = sim.get_leader(veh_id, o.leader_range)
+        if lead is not None:
+            lid, gap = lead
+            try:
+                v = min(v, sim.get_follow_speed(veh_id, v0, gap, sim.get_speed(lid),
+                                                sim.get_decel(lid), lid))
+            except SumoError:
+                pass  # the leader left during this step
+        for _tls, _idx, dist, state in sim.get_next_tls(veh_id)[:1]:
+            # Like SUMO's drivers: stop for red/yellow only where a comfortable stop
+            # is still possible; past that point (or inside the junction) go on.
+            can_stop = v0**2 / (2.0 * decel) <= dist - 0.5
+            if state in "rRyY" and dist < o.leader_range and can_stop:
+                v = min(v, sim.get_stop_speed(veh_id, v0, max(dist - 1.0, 0.0)))
+        return max(v, v0 - 2.0 * decel * dt, 0.0)
 
     # -- the step ----------------------------------------------------------------
     def step(self) -> None:
@@ -323,7 +452,10 @@ class StepLoop:
                     self.warn(f"ego {vid} {reason} at t={sim.time:.2f} s; its run ends, the others go on")
                 self._finish(self.egos[vid], reason, reason == "arrived")
         if self.egos:
-            self._control()
+            if self.vectorised:
+                self._control_batch()
+            else:
+                self._control()
         sim.step()
         self.steps += 1
 
@@ -380,6 +512,127 @@ class StepLoop:
                            float(math_rad_to_compass_deg(ego.psi)), self.options.keep_route)
         if self.sink is not None and rows["t"]:
             self.sink({k: np.asarray(v) for k, v in rows.items()})
+
+    # -- the vectorised step ----------------------------------------------------
+    def _sync_out(self) -> None:
+        """Write the batch arrays back into the _Ego objects and drop the batch."""
+        if self._vec is not None:
+            self._vec.write_back()
+            self._vec = None
+
+    def _batch(self) -> _Batch:
+        if self._vec is None:
+            egos = list(self.egos.values())
+            lps: dict[int, LanePath] = {}
+            for e in egos:
+                lps.setdefault(id(e.lane_path), e.lane_path)
+            ps = self._ps
+            if (ps is None or any(k not in self._ps_index for k in lps)
+                    or len(self._ps_index) > 2 * len(lps) + 8):
+                ps = PathSet([lp.path for lp in lps.values()])
+                self._ps = ps
+                self._ps_lps = list(lps.values())
+                self._ps_index = {k: i for i, k in enumerate(lps)}
+            self._vec = _Batch(egos, ps, self._ps_lps, self._ps_index)
+        return self._vec
+
+    def _control_batch(self) -> None:
+        """:meth:`_control` for all egos at once: one projection, one controller call per
+        (controller, vehicle) group, one step_exact, one batched write-back."""
+        sim, dt, t, o = self.sim, self.dt, self.sim.time, self.options
+        self._t_last = t
+        b = self._batch()
+        n = len(b.ids)
+        states = sim.ego_states(b.ids)
+        ps = b.ps
+        small = 2.0 * b.e_abs + np.abs(b.v) * dt + 1.0
+        s, e, _px, _py, ppsi, kap, _dk, g = ps.project(b.pid, b.x, b.y, b.s, small=small, hint=b.g)
+        L = ps.length[b.pid]
+        arr = (s + b.b_ahead >= L - 0.05) | (s >= L - 1e-6)
+        any_arr = bool(arr.any())
+        arrived: list[_Ego] = []
+        if o.longitudinal == "constant":
+            v_pre = np.full(n, float(o.speed))
+            for i in np.flatnonzero(arr):
+                sim.remove(b.ids[i], "arrived")
+                arrived.append(b.egos[i])
+        else:
+            v_pre = np.empty(n)
+            v0, acc, dec, vmax = b.v.tolist(), b.accel.tolist(), b.decel.tolist(), b.max_speed.tolist()
+            arr_l = arr.tolist()
+            for i, vid in enumerate(b.ids):
+                if arr_l[i]:
+                    sim.remove(vid, "arrived")
+                    arrived.append(b.egos[i])
+                    v_pre[i] = 0.0
+                else:
+                    v_pre[i] = self._sumo_speed(vid, v0[i], acc[i], dec[i], vmax[i])
+        # speed envelope, exactly np.interp(s, path.s, envelope) on the segment g
+        ei = g + b.env_shift
+        env = b.env
+        v_env = (env[ei + 1] - env[ei]) / ps.h[g] * (s - ps.s[g]) + env[ei]
+        v_next = np.minimum(v_pre, v_env)
+        theta = wrap_angle(b.psi - ppsi)
+        v_obs = np.maximum(v_next, 0.1)
+        if len(b.groups) == 1 and isinstance(b.groups[0][3], slice):
+            ctrl, veh, path, _ = b.groups[0]
+            st = ctrl.steer(Observation(b.x, b.y, b.psi, v_obs, s, e, theta, kap, path), veh)
+            gamma, gff, gfb, th0 = st.gamma, st.gamma_ff, st.gamma_fb, st.theta0
+        else:
+            gamma, gff, gfb, th0 = np.empty(n), np.empty(n), np.empty(n), np.empty(n)
+            for ctrl, veh, path, sel in b.groups:
+                st = ctrl.steer(Observation(b.x[sel], b.y[sel], b.psi[sel], v_obs[sel], s[sel], e[sel],
+                                            theta[sel], kap[sel], path), veh)
+                gamma[sel], gff[sel], gfb[sel], th0[sel] = st.gamma, st.gamma_ff, st.gamma_fb, st.theta0
+        keep = ~arr if any_arr else None
+        # statistics at time t (state before the step)
+        sts = b.stats
+        ae = np.abs(e)
+        n1 = sts["n"] + 1
+        new = {
+            "n": n1,
+            "sum_e2": sts["sum_e2"] + e * e,
+            "max_e": np.maximum(sts["max_e"], ae),
+            "max_dtheta": np.maximum(sts["max_dtheta"], np.abs(wrap_angle(theta - th0))),
+            "max_alat": np.maximum(sts["max_alat"], np.abs(b.v**2 * np.tan(b.last_gamma) / b.l)),
+            "max_gamma_rate": np.where(n1 > 1, np.maximum(sts["max_gamma_rate"],
+                                                          np.abs(gamma - b.last_gamma) / dt),
+                                       sts["max_gamma_rate"]),
+        }
+        if self.sink is not None and (keep is None or keep.any()):
+            lane_id = np.asarray(states.lane_id)
+            cols = (("t", np.full(n, t)), ("veh_id", b.ids_arr), ("x", b.x), ("y", b.y), ("psi", b.psi),
+                    ("s", s), ("e", e), ("theta", theta), ("theta0", th0), ("kappa", kap), ("gamma", gamma),
+                    ("gamma_ff", gff), ("gamma_fb", gfb), ("v", b.v), ("lane_id", lane_id),
+                    ("lane_lat", states.lateral_offset))
+            if keep is None:
+                self.sink(dict(cols))
+            else:
+                self.sink({k: v[keep] for k, v in cols})
+        # advance over the step with gamma held
+        dist = v_next * dt
+        x1, y1, psi1 = step_exact(b.x, b.y, b.psi, gamma, dist, b.l, b.d)
+        xb, yb = point_to_bumper(x1, y1, psi1, b.rtb, b.d)
+        ang = math_rad_to_compass_deg(psi1)
+        pj = b.piece_index(s + b.b_ahead)
+        if keep is None:
+            sim.set_speed_move_xy(b.ids, v_next, [b.piece_edge[j] for j in pj.tolist()],
+                                  [b.piece_lane[j] for j in pj.tolist()], xb, yb, ang, o.keep_route)
+            b.x, b.y, b.psi, b.v, b.last_gamma = x1, y1, psi1, v_next, gamma
+            b.distance = b.distance + dist
+            b.stats = new
+        else:
+            ik = np.flatnonzero(keep)
+            pjk = pj[ik].tolist()
+            sim.set_speed_move_xy([b.ids[i] for i in ik], v_next[ik], [b.piece_edge[j] for j in pjk],
+                                  [b.piece_lane[j] for j in pjk], xb[ik], yb[ik], ang[ik], o.keep_route)
+            b.x, b.y, b.psi = np.where(keep, x1, b.x), np.where(keep, y1, b.y), np.where(keep, psi1, b.psi)
+            b.v, b.last_gamma = np.where(keep, v_next, b.v), np.where(keep, gamma, b.last_gamma)
+            b.distance = np.where(keep, b.distance + dist, b.distance)
+            b.stats = {k: np.where(keep, new[k], sts[k]) for k in _STAT_KEYS}
+        b.s, b.g, b.e_abs = s, g, ae
+        for ego in arrived:
+            self._finish(ego, "arrived", True)
 
     # -- the run -----------------------------------------------------------------
     def run(self, stop_when_egos_done: bool = False) -> RunResult:

@@ -1,0 +1,106 @@
+"""The vectorised step loop reproduces the per-ego reference loop (issue #5)."""
+
+import numpy as np
+import pytest
+
+from sumo_pf.core.path import Path
+from sumo_pf.core.pathset import PathSet
+from sumo_pf.sumo.backend import open_backend
+from sumo_pf.sumo.loop import EgoSelector, LoopOptions, StepLoop
+from sumo_pf.sumo.network import load_network
+from sumo_pf.sumo.scenario import bundled_config, bundled_networks_dir, ScenarioFiles
+
+EGO_TYPE = """<vType id="ego_car" vClass="passenger" length="4.2" minGap="2" maxSpeed="30" speedFactor="1" speedDev="0"/>
+<vType id="ego_b" vClass="passenger" length="4.6" minGap="2" maxSpeed="25" speedFactor="1" speedDev="0">
+    <param key="sumo_pf.d" value="-0.5"/><param key="sumo_pf.k2" value="0.3"/>
+</vType>
+<vType id="ego_pp" vClass="passenger" length="4.2" minGap="2" maxSpeed="30" speedFactor="1" speedDev="0">
+    <param key="sumo_pf.controller" value="pure-pursuit"/>
+</vType>"""
+
+
+def test_pathset_projection_equals_path_project():
+    rng = np.random.default_rng(3)
+    paths = [Path.circle(200.0, 3000.0), Path.varying_curvature(), Path.straight(500.0), Path.circle(8.0, 200.0)]
+    ps = PathSet(paths)
+    n = 3000
+    pid = rng.integers(0, len(paths), n)
+    L = ps.length[pid]
+    s = rng.uniform(0.0, 1.0, n) * L
+    _, x, y, psi, _, _ = ps.evaluate(pid, s)
+    e = rng.normal(0.0, 2.0, n)
+    ax = x - e * np.sin(psi) + rng.normal(0.0, 0.3, n)
+    ay = y + e * np.cos(psi)
+    sg = np.clip(s + rng.normal(0.0, 1.5, n), 0.0, L)
+    for small in (None, 2.0):
+        out = ps.project(pid, ax, ay, sg, small=small)
+        for i in range(n):
+            ref = paths[pid[i]].project(ax[i:i + 1], ay[i:i + 1], s_guess=sg[i:i + 1])
+            assert abs(ref.s[0] - out[0][i]) < 1e-9 and abs(ref.e[0] - out[1][i]) < 1e-9
+            assert abs(ref.psi[0] - out[4][i]) < 1e-12 and ref.kappa[0] == pytest.approx(out[5][i], abs=1e-12)
+
+
+def _run(sumo_args, net, selector, opts, vectorised, steps):
+    rows = []
+    with open_backend("libsumo", sumo_args) as sim:
+        loop = StepLoop(sim, load_network(net), selector, opts, sink=rows.append, vectorised=vectorised)
+        for _ in range(steps):
+            if sim.min_expected_number() <= 0 and not loop.egos:
+                break
+            loop.step()
+        res = loop.run()
+    return rows, res
+
+
+def _compare(a, b):
+    ra, resa = a
+    rb, resb = b
+    assert len(ra) == len(rb) and ra
+    for x, y in zip(ra, rb):
+        assert list(x["veh_id"]) == list(y["veh_id"])
+        assert list(x["lane_id"]) == list(y["lane_id"])
+        for k in ("x", "y", "s", "e"):
+            assert np.max(np.abs(np.asarray(x[k], float) - np.asarray(y[k], float))) < 1e-9, k
+        for k in ("psi", "theta"):  # the same angle may be written -pi or +pi
+            d = np.asarray(x[k], float) - np.asarray(y[k], float)
+            assert np.max(np.abs((d + np.pi) % (2 * np.pi) - np.pi)) < 1e-9, k
+        for k in ("gamma", "v", "t", "kappa", "theta0", "gamma_ff", "gamma_fb", "lane_lat"):
+            assert np.max(np.abs(np.asarray(x[k], float) - np.asarray(y[k], float))) < 1e-9, k
+    sa = sorted(resa.egos, key=lambda e: e.veh_id)
+    sb = sorted(resb.egos, key=lambda e: e.veh_id)
+    assert [e.veh_id for e in sa] == [e.veh_id for e in sb]
+    for p, q in zip(sa, sb):
+        assert p.end_reason == q.end_reason and p.completed == q.completed
+        for f in ("rms_e", "max_abs_e", "max_abs_dtheta", "max_a_lat", "max_gamma_rate", "distance", "end_time"):
+            assert getattr(p, f) == pytest.approx(getattr(q, f), abs=1e-9), f
+
+
+@pytest.mark.parametrize("longitudinal", ["constant", "sumo"])
+def test_vectorised_loop_equals_per_ego_reference(tmp_path, longitudinal):
+    net = bundled_networks_dir() / "paper" / "varying.net.xml"
+    veh = []
+    types = ["ego_car", "ego_b", "ego_pp", "ego_car", "ego_b", "ego_car"]
+    for i, t in enumerate(types):
+        veh.append(f'<vehicle id="ego{i}" type="{t}" depart="{0.5 * i}" departLane="{i % 4}" departPos="{5 * (i // 4)}" '
+                   f'departSpeed="15"><route edges="curve1 curve2 straight"/></vehicle>')
+    routes = tmp_path / "r.rou.xml"
+    routes.write_text(f"<routes>\n{EGO_TYPE}\n" + "\n".join(veh) + "\n</routes>\n")
+    args = ["-n", str(net), "-r", str(routes), "--step-length", "0.1", "--no-step-log", "true",
+            "--no-warnings", "true", "--end", "40"]
+    sel = EgoSelector(types=frozenset({"ego_car", "ego_b", "ego_pp"}))
+    opts = (LoopOptions(longitudinal="constant", speed=15.0, initial_e=-1.0, end=40.0) if longitudinal == "constant"
+            else LoopOptions(end=40.0))
+    a = _run(args, net, sel, opts, False, 400)
+    b = _run(args, net, sel, opts, True, 400)
+    _compare(a, b)
+
+
+def test_vectorised_loop_equals_reference_urban_with_arrivals():
+    files = ScenarioFiles.from_config(bundled_config("urban"))
+    args = list(files.sumo_args) + ["--step-length", "0.1", "--no-step-log", "true", "--no-warnings", "true"]
+    sel = EgoSelector(ids=frozenset({"ego"}), types=frozenset({"car"}), use_params=True)
+    opts = LoopOptions(end=120.0)
+    a = _run(args, files.net_file, sel, opts, False, 1200)
+    b = _run(args, files.net_file, sel, opts, True, 1200)
+    _compare(a, b)
+    assert any(e.end_reason == "arrived" for e in a[1].egos)

@@ -1,0 +1,318 @@
+#!/usr/bin/env python3
+"""Benchmark of the step loop against a hand-written libsumo / TraCI floor (issue #5).
+
+Usage::
+
+    python tools/bench.py            # full run (several minutes)
+    python tools/bench.py --quick    # short version (1 repeat, fewer steps, no TraCI 100)
+
+Everything is built in a temp dir (netconvert / netgenerate of the eclipse-sumo wheel):
+a straight 10-lane road of 6 km (the scaling table: up to 1000 egos, 50 m apart per
+lane, constant 20 m/s) and a 20 000-lane grid (lane-path build times).
+
+Timed per configuration (backend, step length, number of egos), on the same network
+and demand, medians of ``--repeats`` fresh SUMO runs, after the egos were admitted:
+
+* floor: a minimal loop of raw libsumo / traci calls doing only what cannot be
+  avoided: read the subscribed state (the plugin's own subscription), setSpeed,
+  moveToXY with precomputed poses (the lane centre at 20 m/s), simulationStep;
+* plugin: ``StepLoop.step()`` with the offset controller, a log sink that drops
+  the rows (so the log columns are built), longitudinal "constant" (and "sumo");
+* before: the per-ego reference loop (``StepLoop(vectorised=False)``, the code
+  before issue #5), up to ``--before-max`` egos.
+
+Also: controller + projection + integration alone for 1000 egos (vectorised core
+cost), lane-path build times, and memory (tracemalloc over a long run: growth per step).
+"""
+from __future__ import annotations
+
+import argparse
+import contextlib
+import gc
+import io
+import math
+import os
+import resource
+import statistics
+import subprocess
+import sys
+import tempfile
+import time
+import tracemalloc
+from pathlib import Path as FsPath
+
+import numpy as np
+
+ROOT = FsPath(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from sumo_pf.core.controllers import Observation, OffsetController  # noqa: E402
+from sumo_pf.core.model import step_exact, wrap_angle  # noqa: E402
+from sumo_pf.core.params import Vehicle  # noqa: E402
+from sumo_pf.core.path import Path  # noqa: E402
+from sumo_pf.core.pathset import PathSet  # noqa: E402
+from sumo_pf.sumo.backend import EGO_VARIABLES, open_backend  # noqa: E402
+from sumo_pf.sumo.loop import EgoSelector, LoopOptions, StepLoop  # noqa: E402
+from sumo_pf.sumo.network import load_network  # noqa: E402
+
+LANES = 10
+ROAD = 6000.0
+SPACING = 50.0
+SPEED = 20.0
+
+
+def sumo_bin(name: str) -> str:
+    import sumo
+
+    return str(FsPath(sumo.SUMO_HOME) / "bin" / name)
+
+
+def build_straight(tmp: FsPath) -> FsPath:
+    (tmp / "s.nod.xml").write_text('<nodes><node id="a" x="0" y="0"/><node id="b" x="%g" y="0"/></nodes>\n' % ROAD)
+    (tmp / "s.edg.xml").write_text(
+        f'<edges><edge id="road" from="a" to="b" numLanes="{LANES}" speed="30"/></edges>\n')
+    net = tmp / "straight.net.xml"
+    subprocess.run([sumo_bin("netconvert"), "-n", str(tmp / "s.nod.xml"), "-e", str(tmp / "s.edg.xml"),
+                    "-o", str(net), "--offset.disable-normalization", "true"], check=True, capture_output=True)
+    return net
+
+
+def write_routes(tmp: FsPath, n: int) -> FsPath:
+    per_lane = int((ROAD - 1000.0) // SPACING)
+    if n > per_lane * LANES:
+        raise SystemExit(f"at most {per_lane * LANES} egos fit")
+    lines = ['<routes><vType id="ego" length="4.2" minGap="2" maxSpeed="30" speedFactor="1" speedDev="0">'
+             '<param key="sumo_pf.controller" value="offset"/></vType>']
+    for k in range(n):
+        lane, j = k % LANES, k // LANES
+        lines.append(f'<vehicle id="v{k}" type="ego" depart="0" departLane="{lane}" departPos="{10 + j * SPACING:g}" '
+                     f'departSpeed="{SPEED:g}"><route edges="road"/></vehicle>')
+    f = tmp / f"r{n}.rou.xml"
+    f.write_text("\n".join(lines) + "\n</routes>\n")
+    return f
+
+
+def sumo_args(net, routes, dt):
+    return ["-n", str(net), "-r", str(routes), "--step-length", repr(dt), "--no-step-log", "true",
+            "--no-warnings", "true", "--duration-log.disable", "true"]
+
+
+# --------------------------------------------------------------------- the floor
+def time_floor(kind, net, routes, dt, n, steps):
+    if kind == "libsumo":
+        import libsumo as conn
+
+        conn.start([sumo_bin("sumo")] + sumo_args(net, routes, dt))
+        close = conn.close
+    else:
+        import traci
+
+        with contextlib.redirect_stdout(io.StringIO()):  # traci prints " Retrying in 1 seconds"
+            traci.start([sumo_bin("sumo")] + sumo_args(net, routes, dt), label="floor")
+        conn = traci.getConnection("floor")
+        close = conn.close
+    try:
+        veh, sim = conn.vehicle, conn.simulation
+        sim.step()
+        ids = list(veh.getIDList())
+        assert len(ids) == n, (len(ids), n)
+        from traci import constants as tc
+
+        for v in ids:
+            veh.setSpeedMode(v, 0)
+            veh.setLaneChangeMode(v, 0)
+            veh.subscribe(v, list(EGO_VARIABLES))
+        sim.step()
+        res = veh.getAllSubscriptionResults()
+        start = {v: res[v][tc.VAR_POSITION] for v in ids}
+        lanes = {v: int(res[v][tc.VAR_LANE_ID].rsplit("_", 1)[1]) for v in ids}
+        # precomputed poses: the lane centre at SPEED
+        poses = [[(v, start[v][0] + SPEED * dt * (k + 1), start[v][1]) for v in ids] for k in range(steps)]
+        set_speed, move, read, step = veh.setSpeed, veh.moveToXY, veh.getAllSubscriptionResults, sim.step
+        t0 = time.perf_counter()
+        for k in range(steps):
+            res = read()
+            for v, x, y in poses[k]:
+                _ = res[v][tc.VAR_POSITION]
+                set_speed(v, SPEED)
+                move(v, "road", lanes[v], x, y, 90.0, 3, 100.0)
+            step()
+        wall = time.perf_counter() - t0
+    finally:
+        close()
+    return wall
+
+
+# -------------------------------------------------------------------- the plugin
+def make_loop(sim, net, longitudinal, vectorised, sink):
+    opts = (LoopOptions(longitudinal="constant", speed=SPEED) if longitudinal == "constant"
+            else LoopOptions(longitudinal="sumo"))
+    return StepLoop(sim, load_network(net), EgoSelector(types=frozenset({"ego"})), opts, sink=sink,
+                    vectorised=vectorised)
+
+
+def time_plugin(kind, net, routes, dt, n, steps, longitudinal="constant", vectorised=True):
+    with contextlib.redirect_stdout(io.StringIO()):  # traci prints " Retrying in 1 seconds"
+        sim = open_backend(kind, sumo_args(net, routes, dt), label="plugin")
+    with sim:
+        loop = make_loop(sim, net, longitudinal, vectorised, sink=lambda row: None)
+        for _ in range(3):  # insertion + admission (lane paths, envelopes) are not timed
+            loop.step()
+        assert len(loop.egos) == n, (len(loop.egos), n)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            loop.step()
+        wall = time.perf_counter() - t0
+        assert len(loop.egos) == n
+    return wall
+
+
+# ------------------------------------------------------------------- core cost
+def core_cost(n=1000, reps=200):
+    """Projection + controller + step_exact for n egos on a ring (vectorised), us per ego."""
+    path = Path.circle(200.0, 2 * math.pi * 200.0 * 3)
+    ps = PathSet([path])
+    veh = Vehicle()
+    ctrl = OffsetController()
+    pid = np.zeros(n, dtype=np.intp)
+    s = np.linspace(10.0, 3000.0, n)
+    _, x, y, psi, _, _ = ps.evaluate(pid, s)
+    x = x - 0.3 * np.sin(psi)
+    y = y + 0.3 * np.cos(psi)
+    v = np.full(n, SPEED)
+    dt = 0.1
+    g = ps.segment(pid, s)
+    e_abs = np.zeros(n)
+    t0 = time.perf_counter()
+    for _ in range(reps):
+        small = 2.0 * e_abs + v * dt + 1.0
+        s, e, _, _, ppsi, kap, _, g = ps.project(pid, x, y, s, small=small, hint=g)
+        theta = wrap_angle(psi - ppsi)
+        st = ctrl.steer(Observation(x, y, psi, v, s, e, theta, kap, None), veh)
+        x, y, psi = step_exact(x, y, psi, st.gamma, v * dt, veh.l, veh.d)
+        e_abs = np.abs(e)
+    vec = (time.perf_counter() - t0) / reps / n * 1e6
+    # the old way: one Path.project per ego on a 1-element array
+    t0 = time.perf_counter()
+    m = 50
+    for i in range(m):
+        path.project(np.array([x[i]]), np.array([y[i]]), s_guess=np.array([s[i]]))
+    one = (time.perf_counter() - t0) / m * 1e6
+    return vec, one
+
+
+# -------------------------------------------------------------- lane paths
+def lane_path_times(tmp: FsPath, quick: bool):
+    grid = 35 if quick else 50
+    net = tmp / "grid.net.xml"
+    subprocess.run([sumo_bin("netgenerate"), "--grid", "--grid.number", str(grid), "--grid.length", "100",
+                    "--default.lanenumber", "2", "-o", str(net), "--no-turnarounds", "true"],
+                   check=True, capture_output=True)
+    t0 = time.perf_counter()
+    rn = load_network(net)
+    t_load = time.perf_counter() - t0
+    edges = [e for e in rn.net.getEdges(withInternal=False)]
+    lanes = [(e.getID(), ln.getIndex()) for e in edges for ln in e.getLanes()]
+    t0 = time.perf_counter()
+    for eid, li in lanes:
+        rn.lane_path([eid], li)
+    t_all = time.perf_counter() - t0
+    # one long route corner to corner
+    a, b = edges[0], edges[-1]
+    route, _ = rn.net.getShortestPath(a, b)
+    rn2 = load_network(net)
+    t0 = time.perf_counter()
+    lp = rn2.lane_path([e.getID() for e in route], 0)
+    t_route = time.perf_counter() - t0
+    return dict(lanes=len(lanes), load=t_load, all=t_all, route=t_route, route_edges=len(route),
+                route_len=lp.length)
+
+
+# ----------------------------------------------------------------- memory
+def memory_check(net, tmp, n, steps, dt=0.1):
+    routes = write_routes(tmp, n)
+    tracemalloc.start()
+    with open_backend("libsumo", sumo_args(net, routes, dt)) as sim:
+        loop = make_loop(sim, net, "constant", True, sink=lambda row: None)
+        for _ in range(3):
+            loop.step()
+        marks = []
+        for k in range(steps):
+            loop.step()
+            if k in (steps // 5, steps - 1):
+                gc.collect()
+                marks.append(tracemalloc.get_traced_memory()[0])
+        peak = tracemalloc.get_traced_memory()[1]
+    tracemalloc.stop()
+    growth = (marks[1] - marks[0]) / max(steps - 1 - steps // 5, 1)
+    return dict(egos=n, steps=steps, at_20pct=marks[0], at_end=marks[1], growth_per_step=growth,
+                peak_traced=peak, maxrss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--quick", action="store_true", help="short version: 1 repeat, fewer steps")
+    ap.add_argument("--repeats", type=int, default=None, help="fresh SUMO runs per configuration (default 3)")
+    ap.add_argument("--steps", type=int, default=None, help="timed steps per run (default 200; quick 60)")
+    ap.add_argument("--egos", type=int, nargs="*", default=[1, 10, 100, 1000])
+    ap.add_argument("--dt", type=float, nargs="*", default=[0.1, 0.01])
+    ap.add_argument("--backends", nargs="*", default=["libsumo", "traci"])
+    ap.add_argument("--traci-max", type=int, default=100, help="largest ego count on TraCI (default 100)")
+    ap.add_argument("--before-max", type=int, default=100, help="largest ego count for the per-ego loop")
+    ap.add_argument("--no-sumo-mode", action="store_true", help="skip the longitudinal 'sumo' rows")
+    ap.add_argument("--no-lanes", action="store_true", help="skip the lane-path timing")
+    a = ap.parse_args(argv)
+    R = a.repeats or (1 if a.quick else 3)
+    steps = a.steps or (60 if a.quick else 200)
+    tmp = FsPath(tempfile.mkdtemp(prefix="sumo_pf_bench_"))
+    net = build_straight(tmp)
+    print(f"# sumo_pf bench: straight {LANES}-lane road {ROAD:g} m, egos {SPACING:g} m apart per lane at "
+          f"{SPEED:g} m/s; {steps} timed steps, median of {R} runs; tmp {tmp}")
+    print(f"# TraCI only up to {a.traci_max} egos (socket calls: 1000 egos take too long); "
+          f"per-ego 'before' loop only up to {a.before_max} egos")
+    hdr = f"{'backend':8} {'dt':>5} {'egos':>5} {'mode':16} {'us/ego/step':>12} {'x floor':>8} {'steps/s':>9} {'RTF':>9}"
+    print(hdr)
+    print("-" * len(hdr))
+    for kind in a.backends:
+        for dt in a.dt:
+            for n in a.egos:
+                if kind == "traci" and n > a.traci_max:
+                    continue
+                routes = write_routes(tmp, n)
+                modes = [("floor", None), ("plugin", ("constant", True))]
+                if not a.no_sumo_mode:
+                    modes.append(("plugin sumo-long", ("sumo", True)))
+                if n <= a.before_max:
+                    modes.append(("before (per-ego)", ("constant", False)))
+                res = {}
+                for _ in range(R):  # interleave the modes so drifts hit all alike
+                    for name, cfg in modes:
+                        if cfg is None:
+                            w = time_floor(kind, net, routes, dt, n, steps)
+                        else:
+                            w = time_plugin(kind, net, routes, dt, n, steps, *cfg)
+                        res.setdefault(name, []).append(w)
+                floor = statistics.median(res["floor"])
+                for name, _ in modes:
+                    w = statistics.median(res[name])
+                    sps = steps / w
+                    print(f"{kind:8} {dt:5g} {n:5d} {name:16} {w / steps / n * 1e6:12.2f} {w / floor:8.2f} "
+                          f"{sps:9.1f} {sps * dt:9.2f}", flush=True)
+    vec, one = core_cost()
+    print(f"\ncontroller + projection + integration, vectorised over 1000 egos: {vec:.2f} us/ego/step "
+          f"(one Path.project on a 1-element array: {one:.0f} us)")
+    if not a.no_lanes:
+        lp = lane_path_times(tmp, a.quick)
+        print(f"lane paths: {lp['lanes']} lanes (grid from netgenerate), every lane's path built in {lp['all']:.2f} s "
+              f"({lp['all'] / lp['lanes'] * 1e6:.0f} us/lane; reading the network with sumolib {lp['load']:.2f} s); "
+              f"one route of {lp['route_edges']} edges ({lp['route_len']:.0f} m): {lp['route'] * 1e3:.1f} ms")
+    mem = memory_check(net, tmp, 100, 500 if a.quick else 3000)
+    print(f"memory ({mem['egos']} egos, {mem['steps']} steps, libsumo, rows streamed to a null sink): "
+          f"traced {mem['at_20pct'] / 1e6:.2f} MB at 20% -> {mem['at_end'] / 1e6:.2f} MB at the end "
+          f"({mem['growth_per_step']:+.1f} B/step), traced peak {mem['peak_traced'] / 1e6:.2f} MB, "
+          f"process max RSS {mem['maxrss_mb']:.0f} MB")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
