@@ -217,9 +217,12 @@ class Path:
     def _trim(self, a: np.ndarray, b: np.ndarray, sa: float, sb: float) -> "Path | None":
         """The part between the closest points to a (near arc length sa) and b (near
         sb), with exact end samples; None if that span is degenerate."""
-        pa = self.project(np.array([a[0]]), np.array([a[1]]), s_guess=np.array([sa]), window=3.0)
-        pb = self.project(np.array([b[0]]), np.array([b[1]]), s_guess=np.array([sb]), window=3.0)
-        s0, s1 = float(pa.s[0]), float(pb.s[0])
+        # Both foot points at once; Newton from the known arc lengths suffices (the
+        # ends sit on the fitted curve within centimetres).
+        ax, ay = np.array([a[0], b[0]]), np.array([a[1], b[1]])
+        guess = np.array([sa, sb])
+        s0, s1 = self._newton(ax, ay, guess, np.maximum(guess - 3.0, 0.0),
+                              np.minimum(guess + 3.0, self.length))
         if not s1 - s0 > 1e-3:
             return None
         inner = self._s[(self._s > s0 + 1e-6) & (self._s < s1 - 1e-6)]
