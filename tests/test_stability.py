@@ -121,3 +121,19 @@ def test_gain_check_warns_and_suggests_stable_gains():
     assert ok.stable and not ok.messages and ok.notes  # paper gains: stable, Prop. 1 not met
     pos = check_gains(Gains(0.8, -2.0), VEH)
     assert pos.stable and any("positive feedback" in m for m in pos.messages)
+
+
+def test_vectorised_region_equals_scalar_conditions():
+    from sumo_pf.core.stability import amplification_peak_grid, stable_mask
+
+    k1 = np.linspace(-4, 4, 22)  # even count: no k1 = 0 (Gains refuses it)
+    k2 = np.linspace(-1.5, 1.5, 19)
+    K1, K2 = np.meshgrid(k1, k2)
+    for k0 in (0.0, 0.1):
+        mask = stable_mask(K1, K2, k0, VEH)
+        mm = amplification_peak_grid(K1, K2, k0, VEH)
+        for i in range(len(k2)):
+            for j in range(len(k1)):
+                g = Gains(K1[i, j], K2[i, j])
+                assert mask[i, j] == all(routh_hurwitz(g, k0, VEH).values())
+                assert math.isclose(mm[i, j], amplification_peak(g, k0, VEH, V)[0], rel_tol=1e-12)

@@ -67,49 +67,37 @@ def plot_paper(path, runs: Sequence, file: str, title: str = "") -> None:
 
 
 def plot_stability_region(vehicle, speed: float, kappa0: float, file: str,
-                          k1_range=(-4.0, 4.0), k2_range=(-1.5, 1.5), n: int = 241,
+                          k1_range=(-4.0, 4.0), k2_range=(-1.5, 1.5), n: int = 401,
                           marks: Sequence[tuple[str, float, float]] = ()) -> None:
     """Stable region of eq. ``stab_cond_nec_suff`` in the (k1, k2) plane for kappa0 = 0
-    (shaded), its boundary at kappa0, kappa_bar/2 and kappa_bar, and M_max contours."""
-    from ..core.params import Gains
-    from ..core.stability import amplification_peak, routh_hurwitz
+    (shaded) with M_max contours (eq. ``Mag_max``), and its boundary at kappa_bar/2,
+    kappa_bar and the given kappa0 (paper Fig. ``fig:stab_diag``)."""
+    from ..core.stability import amplification_peak_grid, stable_mask
 
     plt = _plt()
-    k1s = np.linspace(*k1_range, n)
-    k2s = np.linspace(*k2_range, n)
+    K1, K2 = np.meshgrid(np.linspace(*k1_range, n), np.linspace(*k2_range, n))
     fig, ax = plt.subplots(figsize=(7, 6))
+    base = stable_mask(K1, K2, 0.0, vehicle)
+    ax.contourf(K1, K2, base.astype(float), levels=[0.5, 1.5], colors=["#cde8f6"])
+    mm = np.where(base, amplification_peak_grid(K1, K2, 0.0, vehicle), np.nan)
+    cs = ax.contour(K1, K2, mm, levels=[0.5, 1, 2, 5, 10, 20], colors="gray", linewidths=0.7)
+    ax.clabel(cs, fontsize=7, fmt="M=%g")
     kb = vehicle.kappa_bar
-    styles = [(0.0, "k-"), (kb / 2, "--"), (kb, "-.")]
+    curves = [(0.0, "k", "solid"), (kb / 2, "orange", "dashed"), (kb, "gold", "dashdot")]
     if kappa0 not in (0.0, kb / 2, kb):
-        styles.append((kappa0, ":"))
-    for idx, (k0, ls) in enumerate(styles):
-        stab = np.zeros((n, n))
-        for i, k2 in enumerate(k2s):
-            for j, k1 in enumerate(k1s):
-                if k1 == 0:
-                    continue
-                stab[i, j] = all(routh_hurwitz(Gains(k1, k2), k0, vehicle).values())
-        if idx == 0:
-            ax.contourf(k1s, k2s, stab, levels=[0.5, 1.5], colors=["#cde8f6"])
-            mm = np.full((n, n), np.nan)
-            for i, k2 in enumerate(k2s):
-                for j, k1 in enumerate(k1s):
-                    if stab[i, j]:
-                        mm[i, j] = amplification_peak(Gains(k1, k2), k0, vehicle, speed)[0]
-            cs = ax.contour(k1s, k2s, mm, levels=[0.5, 1, 2, 5, 10, 20], colors="gray", linewidths=0.7)
-            ax.clabel(cs, fontsize=7, fmt="M=%g")
-        ax.contour(k1s, k2s, stab, levels=[0.5], linestyles=ls[-1] if ls != "k-" else "-",
-                   colors=["k", "orange", "gold", "purple"][idx])
-        ax.plot([], [], ls, color=["k", "orange", "gold", "purple"][idx],
-                label=f"boundary, kappa0={k0:.3g} 1/m")
+        curves.append((kappa0, "purple", "dotted"))
+    for k0, color, style in curves:
+        ax.contour(K1, K2, stable_mask(K1, K2, k0, vehicle).astype(float), levels=[0.5],
+                   colors=[color], linestyles=[style])
+        ax.plot([], [], color=color, linestyle=style, label=f"boundary, kappa0={k0:.3g} 1/m")
     if vehicle.d != 0:
-        ax.axvline(-vehicle.l / vehicle.d, color="k", ls="--", lw=0.8, label="k1 = -l/d")
+        ax.axvline(-vehicle.l / vehicle.d, color="k", ls="--", lw=0.8, label="k1 = -l/d (Claim 2)")
     for name, k1, k2 in marks:
         ax.plot(k1, k2, "o")
         ax.annotate(name, (k1, k2), textcoords="offset points", xytext=(4, 4))
     ax.set_xlabel("k1 [-]")
     ax.set_ylabel("k2 [1/m]")
-    ax.set_title(f"Stability region (l={vehicle.l:g} m, d={vehicle.d:g} m), M_max contours at kappa0=0")
+    ax.set_title(f"Stable gains (l={vehicle.l:g} m, d={vehicle.d:g} m); M_max contours at kappa0=0")
     ax.legend(loc="lower left", fontsize=8)
     fig.tight_layout()
     fig.savefig(file, dpi=110)

@@ -25,6 +25,8 @@ __all__ = [
     "prop1_k2_bound",
     "amplification",
     "amplification_peak",
+    "amplification_peak_grid",
+    "stable_mask",
     "k1_recommended",
     "GainReport",
     "check_gains",
@@ -39,10 +41,32 @@ def lambdas(kappa0: float, vehicle: Vehicle) -> tuple[float, float]:
     return lam1, lam2
 
 
-def _lambda3(gains: Gains, kappa0: float, vehicle: Vehicle) -> float:
+def _lambda3_k(k1, k2, kappa0: float, vehicle: Vehicle):
+    """lambda3 of eq. ``char_eqn``; k1, k2 may be arrays."""
     lam1, lam2 = lambdas(kappa0, vehicle)
-    k1, k2 = gains.k1, gains.k2
     return lam1 * lam2 * k1 * k2 - vehicle.d * kappa0**2 * lam2 * k1 - vehicle.l * kappa0**2
+
+
+def _lambda3(gains: Gains, kappa0: float, vehicle: Vehicle) -> float:
+    return _lambda3_k(gains.k1, gains.k2, kappa0, vehicle)
+
+
+def stable_mask(k1, k2, kappa0: float, vehicle: Vehicle) -> np.ndarray:
+    """eq. ``stab_cond_nec_suff`` over arrays of gains (e.g. a (k1, k2) grid)."""
+    k1, k2 = np.asarray(k1, dtype=float), np.asarray(k2, dtype=float)
+    lam1, _ = lambdas(kappa0, vehicle)
+    return (k1 * (lam1 + vehicle.d * k2) < 0.0) & (_lambda3_k(k1, k2, kappa0, vehicle) < 0.0)
+
+
+def amplification_peak_grid(k1, k2, kappa0: float, vehicle: Vehicle) -> np.ndarray:
+    """M_max of eq. ``Mag_max`` over arrays of gains (inf where the denominator vanishes)."""
+    k1, k2 = np.asarray(k1, dtype=float), np.asarray(k2, dtype=float)
+    lam1, lam2 = lambdas(kappa0, vehicle)
+    l, d = vehicle.l, vehicle.d
+    lam3 = _lambda3_k(k1, k2, kappa0, vehicle)
+    den = np.sqrt(2 * l * (lam3 + np.abs(lam3)) + lam2**2 * k1**2 * (lam1 + d * k2) ** 2)
+    with np.errstate(divide="ignore", invalid="ignore"):
+        return np.where(den > 0, d / lam1 * np.abs(l + d * lam2 * k1) / den, np.inf)
 
 
 def linear_model(gains: Gains, kappa0: float, vehicle: Vehicle, speed: float):
