@@ -128,6 +128,18 @@ def _hermite(S, X, Y, PSI, K, DK, H, s, i):
     return x, y, psi, kappa, dk
 
 
+def _foot_step(ax, ay, s, x, y, psi, k, lo_s, hi_s):
+    """One Newton step on (A - P(s)) . t(s) = 0 from the path point (x, y, psi, k) at s,
+    clipped to [lo_s, hi_s]. Shared by Path and PathSet."""
+    c, sn = np.cos(psi), np.sin(psi)
+    rx, ry = ax - x, ay - y
+    f = rx * c + ry * sn
+    e = -rx * sn + ry * c
+    # d/ds of f is -(1 - kappa e); keep the step sane inside the centre of curvature.
+    den = np.maximum(1.0 - k * e, 0.2)
+    return np.clip(s + f / den, lo_s, hi_s)
+
+
 def _chord(S, X, Y, H, ax, ay, seg, lo_s, hi_s):
     """Best chord point over candidate segments seg (n, m; -1 = none) of a sample
     table; returns (s_init, dist2, segment) with the chord parameter restricted to [lo_s, hi_s]."""
@@ -295,19 +307,12 @@ class Path:
     def _newton(self, ax, ay, s, lo_s, hi_s, iters: int = 6):
         """Refine foot points: solve (A - P(s)) . t(s) = 0 on the smooth curve."""
         for _ in range(iters):
-            i = self._segment(s)
-            x, y, psi, k, _ = self._eval_seg(s, i)
-            c, sn = np.cos(psi), np.sin(psi)
-            rx, ry = ax - x, ay - y
-            f = rx * c + ry * sn
-            e = -rx * sn + ry * c
-            # d/ds of f is -(1 - kappa e); keep the step sane inside the centre of curvature.
-            den = np.maximum(1.0 - k * e, 0.2)
-            s_new = np.clip(s + f / den, lo_s, hi_s)
-            if np.all(np.abs(s_new - s) < 1e-12):
-                s = s_new
-                break
+            x, y, psi, k, _ = self._eval_seg(s, self._segment(s))
+            s_new = _foot_step(ax, ay, s, x, y, psi, k, lo_s, hi_s)
+            done = np.all(np.abs(s_new - s) < 1e-12)
             s = s_new
+            if done:
+                break
         return s
 
     def _build_tree(self) -> None:

@@ -28,7 +28,7 @@ from typing import Sequence
 import numpy as np
 from scipy.ndimage import maximum_filter1d
 
-from .path import Path, _chord, _hermite
+from .path import Path, _chord, _foot_step, _hermite
 
 __all__ = ["PathSet"]
 
@@ -113,16 +113,11 @@ class PathSet:
         for _ in range(iters):
             g = self.walk(pid, s, g)
             x, y, psi, k, _ = self.eval_seg(s, g)
-            c, sn = np.cos(psi), np.sin(psi)
-            rx, ry = ax - x, ay - y
-            f = rx * c + ry * sn
-            e = -rx * sn + ry * c
-            den = np.maximum(1.0 - k * e, 0.2)
-            s_new = np.clip(s + f / den, lo_s, hi_s)
-            if np.all(np.abs(s_new - s) < 1e-12):
-                s = s_new
-                break
+            s_new = _foot_step(ax, ay, s, x, y, psi, k, lo_s, hi_s)
+            done = np.all(np.abs(s_new - s) < 1e-12)
             s = s_new
+            if done:
+                break
         return s
 
     def _search(self, pid, ax, ay, clo, chi, lo_s, hi_s):
