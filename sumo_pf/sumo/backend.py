@@ -583,6 +583,10 @@ class SumoBackend:
         """The vehicle's speed factor (multiplies lane speed limits)."""
         return float(self._veh("getSpeedFactor", str(veh_id)))
 
+    def get_lane_position(self, veh_id: str) -> float:
+        """Front bumper's distance along its lane [m]."""
+        return float(self._veh("getLanePosition", str(veh_id)))
+
     def get_lane_index(self, veh_id: str) -> int:
         return int(self._veh("getLaneIndex", str(veh_id)))
 

@@ -357,7 +357,10 @@ class StepLoop:
         psi = float(compass_deg_to_math_rad(sim.get_angle(veh_id)))
         x, y = bumper_to_point(xb, yb, psi, veh.rear_to_bumper, veh.d)
         x, y = float(x), float(y)
-        proj = lp.path.project(np.array([x]), np.array([y]), s_guess=np.array([0.0]), window=80.0)
+        # SUMO's lane position of the bumper tells where on the first lane A is, so a
+        # late or mid-edge departure is found without a global search.
+        s_hint = max(sim.get_lane_position(veh_id) - (veh.rear_to_bumper - veh.d), 0.0)
+        proj = lp.path.project(np.array([x]), np.array([y]), s_guess=np.array([s_hint]), window=30.0)
         s = float(proj.s[0])
         if self.options.initial_e is not None:
             p = lp.path.evaluate(np.array([s]))
