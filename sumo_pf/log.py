@@ -91,6 +91,9 @@ class LogWriter:
         if self.path.suffix.lower() == ".csv":
             meta_path = self.path.with_name(self.path.name + ".meta.json")
             meta_path.write_text(json.dumps(self.metadata, indent=1, sort_keys=True))
+            # The header at once: the file is readable from the start of a run.
+            pd.DataFrame(columns=list(columns)).to_csv(self.path, index=False)
+            self._csv_started = True
         elif self.path.exists():
             self.path.unlink()
 
@@ -133,7 +136,7 @@ class LogWriter:
         self.flush()
         if self._pq is not None:
             self._pq.close()
-        elif self.rows_written == 0:
+        elif self.rows_written == 0 and self.path.suffix.lower() != ".csv":
             # An empty run still leaves a readable file with the right columns.
             self._buf.append({c: np.array([], dtype=float) for c in self.columns})
             self._nbuf = 0

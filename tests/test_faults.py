@@ -20,20 +20,21 @@ def _start(tmp_path, out, *extra):
                             text=True)
 
 
-def _wait_for_rows(out, timeout=60.0):
-    # The writer flushes every 50 000 rows; wait until the ego has been driven a while.
+def _wait_for_file(out, timeout=120.0):
+    # A CSV log is created (header) when the run starts.
     t0 = time.time()
     while time.time() - t0 < timeout:
-        time.sleep(0.5)
-        if out.exists() and out.stat().st_size > 0:
+        time.sleep(0.2)
+        if out.exists():
             return
-    raise AssertionError("no log written")
+    raise AssertionError("the run did not start")
 
 
 def test_ctrl_c_flushes_a_readable_log(tmp_path):
     out = tmp_path / "run.csv"
     p = _start(tmp_path, out)
-    time.sleep(12.0)  # the ego departs at t = 15 s of simulated time
+    _wait_for_file(out)  # the run has started
+    time.sleep(8.0)  # the ego departs at t = 15 s of simulated time
     p.send_signal(signal.SIGINT)
     stdout, stderr = p.communicate(timeout=60)
     assert p.returncode == 130, stderr
@@ -46,7 +47,7 @@ def test_ctrl_c_flushes_a_readable_log(tmp_path):
 def test_sumo_dying_under_traci_is_a_clear_error_and_keeps_the_log(tmp_path):
     out = tmp_path / "run.parquet"
     p = _start(tmp_path, out, "--traci")
-    time.sleep(12.0)
+    time.sleep(14.0)
     kids = subprocess.run(["pgrep", "-P", str(p.pid)], capture_output=True, text=True).stdout.split()
     assert kids, "no SUMO child process found"
     for k in kids:

@@ -116,3 +116,26 @@ def test_traci_and_libsumo_give_the_same_trajectory():
     assert len(a) == len(b) > 100
     for col in ("x", "y", "psi", "e", "gamma", "v"):
         assert np.abs(a[col].to_numpy() - b[col].to_numpy()).max() < 1e-9, col
+
+
+def test_ego_removed_by_someone_else_is_recorded_and_the_others_go_on(tmp_path):
+    from sumo_pf.sumo.backend import open_backend
+    from sumo_pf.sumo.loop import StepLoop
+    from sumo_pf.sumo.network import load_network
+
+    net = bundled_networks_dir() / "paper" / "straight.net.xml"
+    routes = _routes(tmp_path, "\n".join(
+        f'<vehicle id="e{i}" type="ego_car" depart="0" departLane="{i}" departPos="0" departSpeed="20">'
+        f'<route edges="path"/></vehicle>' for i in range(3)))
+    files = ScenarioFiles.from_files(net, [routes])
+    req = RunRequest(files, EgoSelector(types=frozenset({"ego_car"})), LoopOptions(end=30.0), step_length=0.1)
+    with open_backend("libsumo", req.sumo_args()) as sim:
+        loop = StepLoop(sim, load_network(net), req.selector, req.options)
+        while sim.time < 30.0:
+            loop.step()
+            if abs(sim.time - 10.0) < 1e-6:
+                sim.remove("e1", "vaporized")  # as another client or a collision would
+        res = loop.run()
+    by_id = {e.veh_id: e for e in res.egos}
+    assert by_id["e1"].end_reason == "removed by SUMO" and not by_id["e1"].completed
+    assert by_id["e0"].distance > 500 and by_id["e2"].distance > 500

@@ -446,9 +446,12 @@ class StepLoop:
         arrived = set(sim.arrived_ids())
         teleported = set(sim.starting_teleport_ids())
         colliding = set(sim.colliding_ids())
-        present = set(sim.vehicle_ids()) if (arrived or teleported or colliding) else None
+        # An ego no longer in the network has left it, whatever removed it (teleport,
+        # collision, another TraCI client, SUMO itself); getIDList is live, unlike the
+        # subscription results, which are those of the last step.
+        present = set(sim.vehicle_ids()) if self.egos else set()
         for vid in list(self.egos):
-            if vid in teleported or vid in colliding or (present is not None and vid not in present):
+            if vid in teleported or vid in colliding or vid not in present:
                 reason = ("teleported" if vid in teleported else "collision" if vid in colliding
                           else "arrived" if vid in arrived else "removed by SUMO")
                 if reason != "arrived":
