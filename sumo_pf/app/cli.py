@@ -33,12 +33,7 @@ def build_parser() -> argparse.ArgumentParser:
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
     for cmd, (mod, help_) in COMMANDS.items():
-        try:
-            m = _module(mod)
-        except ModuleNotFoundError as exc:
-            if exc.name != f"sumo_pf.app.{mod}":
-                raise
-            continue
+        m = _module(mod)
         sp = sub.add_parser(cmd, help=help_, description=help_)
         sp.add_argument("--debug", action="store_true", help="show tracebacks on errors")
         getattr(m, f"configure_{cmd}")(sp)
@@ -50,21 +45,11 @@ def _user_errors() -> tuple[type[BaseException], ...]:
     from ..core.params import ParameterError
     from ..log import OutputError
 
-    errs: list[type[BaseException]] = [ParameterError, OutputError, FileNotFoundError,
-                                       PermissionError, IsADirectoryError]
-    try:
-        from ..core.path import PathError
+    from ..core.path import PathError
+    from ..sumo.errors import SumoPfError
 
-        errs.append(PathError)
-    except ImportError:
-        pass
-    try:
-        from ..sumo.errors import SumoPfError
-
-        errs.append(SumoPfError)
-    except ImportError:
-        pass
-    return tuple(errs)
+    return (ParameterError, OutputError, PathError, SumoPfError, FileNotFoundError,
+            PermissionError, IsADirectoryError)
 
 
 def main(argv: Sequence[str] | None = None) -> int:
