@@ -28,7 +28,10 @@ def _module(name: str):
 def build_parser() -> argparse.ArgumentParser:
     from .. import __version__
 
-    p = argparse.ArgumentParser(prog="sumo-pf", description=__doc__.split("\n")[0])
+    p = argparse.ArgumentParser(
+        prog="sumo-pf",
+        description="Real steering for Eclipse SUMO: the sensor-offset path-following controller "
+                    "(Qin & Li) driving ego vehicles; the paper's scenarios and analysis.")
     p.add_argument("--version", action="version", version=f"sumo-pf {__version__}")
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
