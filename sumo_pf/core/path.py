@@ -600,12 +600,12 @@ def _end_extension(P: np.ndarray, kappa_limit: float, noise: float) -> np.ndarra
                 tt = np.array([-ny, nx])
                 if tt @ t < 0:
                     tt = -tt
-                if tt @ t < math.cos(math.radians(20.0)):
-                    return np.column_stack([end[0] + np.arange(0.5, _EXTEND + 1e-9, 0.5) * t[0],
-                                            end[1] + np.arange(0.5, _EXTEND + 1e-9, 0.5) * t[1]])
-                side = np.sign(tt[0] * cy - tt[1] * cx)  # centre on the left: turning left
-                kappa = float(np.clip(side / r, -kappa_limit, kappa_limit))
-                t = tt
+                # A fit that disagrees with the last segment's direction is no arc:
+                # then continue straight along that segment.
+                if tt @ t >= math.cos(math.radians(20.0)):
+                    side = np.sign(tt[0] * cy - tt[1] * cx)  # centre on the left: turning left
+                    kappa = float(np.clip(side / r, -kappa_limit, kappa_limit))
+                    t = tt
     u = np.arange(0.5, _EXTEND + 1e-9, 0.5)
     psi0 = math.atan2(t[1], t[0])
     if abs(kappa) < 1e-9:
