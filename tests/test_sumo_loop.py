@@ -139,3 +139,29 @@ def test_ego_removed_by_someone_else_is_recorded_and_the_others_go_on(tmp_path):
     by_id = {e.veh_id: e for e in res.egos}
     assert by_id["e1"].end_reason == "removed by SUMO" and not by_id["e1"].completed
     assert by_id["e0"].distance > 500 and by_id["e2"].distance > 500
+
+
+def test_an_undrivable_route_leaves_that_ego_to_sumo_and_drives_the_others(tmp_path, monkeypatch):
+    from sumo_pf.sumo.errors import RouteError
+    from sumo_pf.sumo.network import RoadNetwork
+
+    real = RoadNetwork.lane_path
+
+    def picky(self, route, first_lane=0):
+        if first_lane == 1:  # as if e1's route had no lane connection sumolib could follow
+            raise RouteError("route edge 'path' has no connection to the next route edge")
+        return real(self, route, first_lane)
+
+    monkeypatch.setattr(RoadNetwork, "lane_path", picky)
+    net = bundled_networks_dir() / "paper" / "straight.net.xml"
+    routes = _routes(tmp_path, "\n".join(
+        f'<vehicle id="e{i}" type="ego_car" depart="0" departLane="{i}" departPos="0" departSpeed="20">'
+        f'<route edges="path"/></vehicle>' for i in range(3)))
+    req = RunRequest(ScenarioFiles.from_files(net, [routes]), EgoSelector(types=frozenset({"ego_car"})),
+                     LoopOptions(end=20.0), step_length=0.1)
+    warnings = []
+    res, _ = run_sumo(req, keep_rows=True, warn=warnings.append)
+    by_id = {e.veh_id: e for e in res.egos}
+    assert by_id["e1"].end_reason.startswith("not driven") and not by_id["e1"].completed
+    assert any("e1 is left to SUMO" in w for w in warnings)
+    assert by_id["e0"].distance > 300 and by_id["e2"].distance > 300

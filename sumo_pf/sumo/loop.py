@@ -38,7 +38,8 @@ from ..core.params import Gains, Limits, ParameterError, Vehicle
 from ..core.pathset import PathSet
 from .backend import KEEP_ROUTE, MAY_LEAVE_NETWORK, SumoBackend, SumoError
 from .conventions import bumper_to_point, compass_deg_to_math_rad, math_rad_to_compass_deg, point_to_bumper
-from .errors import EgoError
+from ..core.path import PathError
+from .errors import EgoError, RouteError
 from .network import LanePath, RoadNetwork
 
 __all__ = ["EgoConfig", "EgoSelector", "LoopOptions", "EgoSummary", "RunResult", "StepLoop",
@@ -352,7 +353,14 @@ class StepLoop:
         route = sim.get_route(veh_id)
         ridx = max(sim.get_route_index(veh_id), 0)
         lane_index = sim.get_lane_index(veh_id)
-        lp = self.network.lane_path(route[ridx:], lane_index)
+        try:
+            lp = self.network.lane_path(route[ridx:], lane_index)
+        except (RouteError, PathError) as exc:
+            # One undrivable route must not end the run for every other ego.
+            self.warn(f"ego {veh_id} is left to SUMO (not steered): {exc}")
+            self.done.append(EgoSummary(veh_id, cfg.controller, math.nan, math.nan, math.nan, math.nan,
+                                        math.nan, 0.0, False, f"not driven: {exc}", sim.time, sim.time))
+            return
         xb, yb = sim.get_position(veh_id)
         psi = float(compass_deg_to_math_rad(sim.get_angle(veh_id)))
         x, y = bumper_to_point(xb, yb, psi, veh.rear_to_bumper, veh.d)
