@@ -10,7 +10,7 @@ from ..core.path import Path
 from ..core.simulate import InitialState, SimulationResult, simulate_continuous, simulate_sampled
 from ..core.stability import k1_recommended
 
-__all__ = ["SCENARIOS", "DURATIONS", "PaperRun", "scenario_path", "run_paper"]
+__all__ = ["SCENARIOS", "DURATIONS", "PaperRun", "scenario_path", "paper_cases", "run_paper"]
 
 SCENARIOS: tuple[str, ...] = ("straight", "circle", "varying", "gains")
 DURATIONS: dict[str, float] = {"straight": 30.0, "circle": 60.0, "varying": 75.0, "gains": 75.0}
@@ -40,7 +40,8 @@ def scenario_path(name: str, scen: Scenario, duration: float) -> Path:
     raise ParameterError(f"unknown scenario {name!r}: choose one of {', '.join(SCENARIOS)}")
 
 
-def _cases(name: str, controller: str, gains: Gains, vehicle: Vehicle, compare: bool):
+def paper_cases(name: str, controller: str, gains: Gains, vehicle: Vehicle, compare: bool):
+    """The runs of a scenario: [(label, controller name, gains)]."""
     if name == "gains":
         # Fig. neg_pos_feedback: k1 = -l/d vs positive feedback k1 = 0.8, k2 = -2.
         return [
@@ -71,7 +72,7 @@ def run_paper(
     path = scenario_path(name, scenario, duration)
     init = InitialState(0.0, scenario.e0, scenario.theta0)
     runs = []
-    for label, ctrl_name, g in _cases(name, controller, gains, vehicle, compare):
+    for label, ctrl_name, g in paper_cases(name, controller, gains, vehicle, compare):
         ctrl = make_controller(ctrl_name, g, limits)
         if continuous:
             res = simulate_continuous(path, ctrl, vehicle, scenario.speed, init, duration)

@@ -12,7 +12,7 @@ import numpy as np
 
 from ..core.params import Gains, Limits, ParameterError, Scenario, Vehicle
 from ..core.simulate import SimulationResult
-from .paper import DURATIONS, PaperRun, _cases
+from .paper import DURATIONS, PaperRun, paper_cases
 
 __all__ = ["run_paper_sumo", "frame_to_result"]
 
@@ -57,7 +57,7 @@ def run_paper_sumo(
     duration = scenario.duration or DURATIONS.get(name, 60.0)
     runs = []
     path = None
-    for i, (label, ctrl_name, g) in enumerate(_cases(name, controller, gains, vehicle, compare)):
+    for i, (label, ctrl_name, g) in enumerate(paper_cases(name, controller, gains, vehicle, compare)):
         base = EgoConfig(vehicle, ctrl_name, g, limits)
         overrides = {"controller": ctrl_name, "k1": g.k1, "k2": g.k2, "l": vehicle.l, "d": vehicle.d,
                      "front_overhang": vehicle.front_overhang, "a_lat_max": limits.a_lat_max,
