@@ -2,7 +2,9 @@
 """Print the paper's figures on both backends side by side (README table).
 
 Usage: python tools/paper_table.py [--dt 0.01] [--scenarios straight circle varying gains]
-Late max |e| is max |e| for t >= 20 s (after the transient from e(0) = -10 m).
+Late max |e| is max |e| for t >= 20 s (after the transient from e(0) = -10 m). Continuous
+time is the paper's loop (the reference); kinematic dt and SUMO dt are the sampled-data loop
+without and with SUMO (same step), so their difference isolates what SUMO adds.
 """
 
 from __future__ import annotations
@@ -19,19 +21,21 @@ def main() -> None:
     ap.add_argument("--dt", type=float, default=0.01)
     ap.add_argument("--scenarios", nargs="+", default=["straight", "circle", "varying", "gains"])
     args = ap.parse_args()
-    print(f"| scenario | case | late max abs(e) kinematic [m] | late max abs(e) SUMO [m] | "
-          f"max abs(e_kin - e_sumo) [m] | settling kinematic / SUMO [s] |")
-    print("|---|---|---|---|---|---|")
+    print(f"| scenario | case | late max abs(e), continuous time [m] | kinematic, dt={args.dt:g} s [m] | "
+          f"SUMO, dt={args.dt:g} s [m] | max abs(e_kin - e_sumo) [m] | settling continuous / kinematic / SUMO [s] |")
+    print("|---|---|---|---|---|---|---|")
     for sc in args.scenarios:
         compare = sc != "gains"
+        _, cont = run_paper(sc, dt=None, compare=compare)
         _, kin = run_paper(sc, dt=args.dt, compare=compare)
         _, sumo = run_paper_sumo(sc, dt=args.dt, compare=compare)
-        for a, b in zip(kin, sumo):
-            ra, rb = summarize(a.result)[0], summarize(b.result)[0]
+        for c, a, b in zip(cont, kin, sumo):
+            rc, ra, rb = (summarize(x.result)[0] for x in (c, a, b))
             n = min(len(a.result.t), len(b.result.t))
             diff = abs(a.result["e"][:n, 0] - b.result["e"][:n, 0]).max()
-            print(f"| {sc} | {a.label} | {ra['late_max_abs_e']:.4g} | {rb['late_max_abs_e']:.4g} | "
-                  f"{diff:.3g} | {ra['settling_time']:.2f} / {rb['settling_time']:.2f} |")
+            print(f"| {sc} | {a.label} | {rc['late_max_abs_e']:.4g} | {ra['late_max_abs_e']:.4g} | "
+                  f"{rb['late_max_abs_e']:.4g} | {diff:.3g} | {rc['settling_time']:.2f} / "
+                  f"{ra['settling_time']:.2f} / {rb['settling_time']:.2f} |")
 
 
 if __name__ == "__main__":

@@ -36,16 +36,17 @@ def main(argv=None) -> int:
     ap.add_argument("--late", type=float, default=20.0, help="late window starts here [s] (default 20)")
     a = ap.parse_args(argv)
     print(f"late max |e| [m] for t > {a.late:g} s, kinematic backend (sumo-pf paper SCENARIO --dt DT --compare)")
-    print(f"{'scenario':9} {'controller':10} " + " ".join(f"{'dt=' + format(d, 'g'):>11}" for d in a.dt))
+    print(f"{'scenario':9} {'controller':10} {'continuous':>11} "
+          + " ".join(f"{'dt=' + format(d, 'g'):>11}" for d in a.dt))
     for name in ("circle", "varying"):
         vals: dict[str, list[float]] = {}
-        for dt in a.dt:
+        for dt in [None, *a.dt]:  # None: the paper's continuous-time loop, the reference
             _, runs = run_paper(name, dt=dt, compare=True)
             for run in runs:
                 vals.setdefault(run.controller, []).append(late_max(run, a.late))
         for ctrl, v in vals.items():
             print(f"{name:9} {ctrl:10} " + " ".join(f"{x:11.5f}" for x in v))
-            print(f"{'':9} {'  change':10} " + " ".join(f"{x - v[0]:+11.5f}" for x in v))
+            print(f"{'':9} {'  vs cont.':10} " + " ".join(f"{x - v[0]:+11.5f}" for x in v))
     return 0
 
 

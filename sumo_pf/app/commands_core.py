@@ -40,9 +40,10 @@ def configure_paper(p: argparse.ArgumentParser) -> None:
     add_vehicle_options(p)
     g = p.add_argument_group("scenario (paper Table tab:veh_param defaults)")
     g.add_argument("--speed", type=float, default=_S.speed, help="speed V [m/s] (default 20)")
-    g.add_argument("--dt", type=float, default=0.01, help="step length [s] (default 0.01)")
-    g.add_argument("--continuous", action="store_true",
-                   help="integrate in continuous time instead of a sampled-data loop (kinematic)")
+    g.add_argument("--dt", type=float, default=None,
+                   help="step length [s]: kinematic backend without --dt integrates the paper's "
+                        "continuous-time loop (logged every 0.01 s); with --dt, the sampled-data loop "
+                        "a SUMO step makes; sumo backend: SUMO's step length (default 0.01)")
     g.add_argument("--e0", type=float, default=_S.e0, help="initial lateral deviation [m] (default -10)")
     g.add_argument("--theta0", type=float, default=0.0, help="initial yaw angle error [deg] (default 0)")
     g.add_argument("--rho", type=float, default=_S.rho, help="circle radius [m] (default 200)")
@@ -64,7 +65,7 @@ def execute_paper(args) -> int:
     vehicle = vehicle_from_args(args)
     gains = gains_from_args(args)
     limits = limits_from_args(args)
-    if args.dt <= 0:
+    if args.dt is not None and args.dt <= 0:
         raise ParameterError(f"--dt must be > 0 s, got {args.dt:g}")
     scen = Scenario(rho=args.rho, e0=args.e0, theta0=math.radians(args.theta0),
                     speed=args.speed, duration=args.duration)
@@ -76,14 +77,15 @@ def execute_paper(args) -> int:
     if args.backend == "sumo":
         from .paper_sumo import run_paper_sumo
 
+        dt = 0.01 if args.dt is None else args.dt
         path, runs = run_paper_sumo(args.scenario, controller=controller, vehicle=vehicle,
-                                    gains=gains, limits=limits, scenario=scen, dt=args.dt,
+                                    gains=gains, limits=limits, scenario=scen, dt=dt,
                                     compare=args.compare, traci=args.traci)
     else:
+        dt = args.dt
         path, runs = run_paper(args.scenario, controller=controller, vehicle=vehicle, gains=gains,
-                               limits=limits, scenario=scen, dt=args.dt,
-                               continuous=args.continuous, compare=args.compare)
-    print(f"{args.scenario} ({args.backend}{', continuous' if args.continuous else f', dt={args.dt:g} s'}), "
+                               limits=limits, scenario=scen, dt=dt, compare=args.compare)
+    print(f"{args.scenario} ({args.backend}, {'continuous time' if dt is None else f'dt={dt:g} s'}), "
           f"l={vehicle.l:g} m, d={vehicle.d:g} m, V={scen.speed:g} m/s")
     print(f"{'case':<44} {'settle[s]':>9} {'late max|e|[m]':>15} {'final|e|[m]':>12} {'max|gamma|[deg]':>16}")
     for run in runs:
@@ -93,7 +95,7 @@ def execute_paper(args) -> int:
     if out is not None:
         meta = provenance({"command": "paper", "scenario": args.scenario, "backend": args.backend,
                            "vehicle": vehicle, "gains": gains, "limits": limits, "scenario_params": scen,
-                           "dt": args.dt, "continuous": args.continuous})
+                           "dt": dt})
         with LogWriter(out, metadata=meta) as w:
             for run in runs:
                 for row in run.result.rows():

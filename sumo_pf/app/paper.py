@@ -63,22 +63,26 @@ def run_paper(
     gains: Gains = Gains(),
     limits: Limits = Limits(),
     scenario: Scenario = Scenario(),
-    dt: float = 0.01,
-    continuous: bool = False,
+    dt: float | None = None,
     compare: bool = False,
 ) -> tuple[Path, list[PaperRun]]:
-    """Run a paper scenario on the kinematic backend; returns the path and the runs."""
+    """Run a paper scenario on the kinematic backend; returns the path and the runs.
+
+    dt None: the paper's closed loop in continuous time (gamma = gamma_des at every
+    instant, eq. ``steer_angle_track``), logged every 0.01 s; dt [s]: the sampled-data
+    loop a SUMO step makes (steering held over each step).
+    """
     duration = scenario.duration or DURATIONS.get(name, 60.0)
     path = scenario_path(name, scenario, duration)
     init = InitialState(0.0, scenario.e0, scenario.theta0)
     runs = []
     for label, ctrl_name, g in paper_cases(name, controller, gains, vehicle, compare):
         ctrl = make_controller(ctrl_name, g, limits)
-        if continuous:
-            res = simulate_continuous(path, ctrl, vehicle, scenario.speed, init, duration)
+        vid = ctrl_name if name != "gains" else f"k1={g.k1:.3g}"
+        if dt is None:
+            res = simulate_continuous(path, ctrl, vehicle, scenario.speed, init, duration, veh_id=vid)
         else:
-            res = simulate_sampled(path, ctrl, vehicle, scenario.speed, init, duration, dt,
-                                   veh_ids=[ctrl_name if name != "gains" else f"k1={g.k1:.3g}"])
+            res = simulate_sampled(path, ctrl, vehicle, scenario.speed, init, duration, dt, veh_ids=[vid])
         runs.append(PaperRun(label, ctrl_name, g, res))
     return path, runs
 

@@ -123,6 +123,7 @@ def simulate_continuous(
     output_dt: float = 0.01,
     rtol: float = 1e-9,
     atol: float = 1e-9,
+    veh_id: str = "veh0",
 ) -> SimulationResult:
     """Continuous-time closed loop, eq. ``EOM_gen_point`` with gamma = gamma_des.
 
@@ -160,7 +161,7 @@ def simulate_continuous(
     out = {"x": obs.x, "y": obs.y, "psi": obs.psi, "s": s, "e": e, "theta": obs.theta,
            "theta0": st.theta0, "kappa": p.kappa, "gamma": st.gamma, "gamma_ff": st.gamma_ff,
            "gamma_fb": st.gamma_fb, "v": np.full_like(s, V)}
-    return SimulationResult(sol.t, ("veh0",), {k: np.asarray(v)[:, None] for k, v in out.items()},
+    return SimulationResult(sol.t, (veh_id,), {k: np.asarray(v)[:, None] for k, v in out.items()},
                             meta={"mode": "continuous", "controller": controller.name})
 
 
