@@ -89,7 +89,7 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
     """
     if network is None:
         network = load_network(req.files.net_file, req.selector.base.vehicle)
-    if not network.has_internal:
+    if network.has_junction_links and not network.has_internal:
         (warn or _stderr_warning)(
             f"network {req.files.net_file} has no internal junction lanes (built with --no-internal-links): "
             "paths through junctions join the lane ends directly, rounded to what the vehicle can drive; "

@@ -123,6 +123,8 @@ class RoadNetwork:
         self.kappa_limit = kappa_limit if kappa_limit is not None else kappa_limit_for(vehicle)
         self._cache: dict[tuple, LanePath] = {}
         self.has_internal = any(e.getFunction() == "internal" for e in net.getEdges(withInternal=True))
+        # Junctions joining edges need internal lanes for their geometry; a lone road does not.
+        self.has_junction_links = any(e.getOutgoing() for e in net.getEdges(withInternal=False))
 
     # -- lookups with clear errors -------------------------------------------------
     def edge(self, edge_id: str):
