@@ -60,3 +60,25 @@ def test_ego_far_off_its_path_converges(tmp_path):
     late = frame[frame.t > 80]
     assert late.e.abs().max() < 0.05
     assert (late.lane_id == "path_3").all()  # SUMO has it back on the target lane
+
+
+def test_lane_change_targets_only_lanes_the_car_may_use(tmp_path):
+    from sumo_pf.sumo.network import load_network
+
+    (tmp_path / "n.nod.xml").write_text('<nodes><node id="n0" x="0" y="0"/><node id="n1" x="200" y="0"/>'
+                                        '<node id="n2" x="400" y="0"/></nodes>')
+    (tmp_path / "n.edg.xml").write_text(
+        '<edges><edge id="A" from="n0" to="n1" numLanes="3"><lane index="1" allow="bicycle"/></edge>'
+        '<edge id="B" from="n1" to="n2" numLanes="2"><lane index="1" allow="bicycle"/></edge></edges>')
+    (tmp_path / "n.con.xml").write_text(
+        '<connections><connection from="A" to="B" fromLane="0" toLane="0"/>'
+        '<connection from="A" to="B" fromLane="1" toLane="1"/></connections>')
+    net = tmp_path / "n.net.xml"
+    subprocess.run([_netconvert(), "-n", str(tmp_path / "n.nod.xml"), "-e", str(tmp_path / "n.edg.xml"),
+                    "-x", str(tmp_path / "n.con.xml"), "-o", str(net)], check=True, capture_output=True)
+    rn = load_network(net)
+    seq = rn.lane_sequence(["A", "B"], first_lane=2)  # lane A_2 has no link to B
+    lane, _, _, change = seq[0]
+    assert lane.getID() == "A_2" and change is not None
+    assert change.getID() == "A_0"  # not the nearer bicycle lane A_1
+    assert seq[-1][0].getID() == "B_0"

@@ -114,12 +114,13 @@ class RoadNetwork:
 
     def __init__(self, net, file: str, vehicle: Vehicle = Vehicle(),
                  lane_change_length: float = 60.0, lane_change_margin: float = 5.0,
-                 kappa_limit: float | None = None) -> None:
+                 kappa_limit: float | None = None, vclass: str = "passenger") -> None:
         self.net = net
         self.file = file
         self.vehicle = vehicle
         self.lane_change_length = lane_change_length
         self.lane_change_margin = lane_change_margin
+        self.vclass = vclass  # SUMO vehicle class whose lanes the paths may use
         self.kappa_limit = kappa_limit if kappa_limit is not None else kappa_limit_for(vehicle)
         self._cache: dict[tuple, LanePath] = {}
         self.has_internal = any(e.getFunction() == "internal" for e in net.getEdges(withInternal=True))
@@ -175,6 +176,10 @@ class RoadNetwork:
                 break
             nxt_edge = edges[i + 1]
             conns = [c for ln in edge.getLanes() for c in self._connections(ln, nxt_edge)]
+            # Only lanes the ego may use (OSM nets have bike, bus and sidewalk lanes); if
+            # none qualifies, keep all rather than refuse a route SUMO itself accepted.
+            usable = [c for c in conns if c.getFromLane().allows(self.vclass) and c.getToLane().allows(self.vclass)]
+            conns = usable or conns
             if not conns:
                 hint = ("it needs a U-turn or a missing connection" if nxt_edge.getToNode() == edge.getFromNode()
                         else "the edges are not connected")
