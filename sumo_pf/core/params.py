@@ -9,28 +9,32 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-__all__ = ["ParameterError", "Vehicle", "Gains", "Limits", "Scenario"]
+__all__ = ["ParameterError", "Vehicle", "Gains", "Limits", "Scenario", "finite_number", "positive_number"]
 
 
 class ParameterError(ValueError):
     """A parameter is outside its valid range; the message names it and the fix."""
 
 
-def _finite(name: str, value: float) -> float:
+def finite_number(name: str, value: float, error: type[ValueError] = ParameterError) -> float:
+    """``value`` as a finite float, else ``error`` naming ``name``."""
     try:
         v = float(value)
     except (TypeError, ValueError):
-        raise ParameterError(f"{name} must be a number, got {value!r}") from None
+        raise error(f"{name} must be a number, got {value!r}") from None
     if not math.isfinite(v):
-        raise ParameterError(f"{name} must be finite, got {value!r}")
+        raise error(f"{name} must be finite, got {value!r}")
     return v
 
 
-def _positive(name: str, value: float, unit: str) -> float:
-    v = _finite(name, value)
+def positive_number(name: str, value: float, unit: str = "",
+                    error: type[ValueError] = ParameterError) -> float:
+    """``value`` as a finite float > 0, else ``error`` naming ``name`` and its unit."""
+    v = finite_number(name, value, error)
     if v <= 0.0:
-        raise ParameterError(f"{name} must be > 0 {unit}, got {v:g}")
+        raise error(f"{name} must be > 0{' ' + unit if unit else ''}, got {v:g}")
     return v
+
 
 
 @dataclass(frozen=True)
@@ -50,20 +54,20 @@ class Vehicle:
     length: float = 4.2
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "l", _positive("wheelbase l", self.l, "m"))
-        object.__setattr__(self, "d", _finite("sensor offset d", self.d))
-        g = _finite("gamma_max", self.gamma_max)
+        object.__setattr__(self, "l", positive_number("wheelbase l", self.l, "m"))
+        object.__setattr__(self, "d", finite_number("sensor offset d", self.d))
+        g = finite_number("gamma_max", self.gamma_max)
         if not 0.0 < g < math.pi / 2:
             raise ParameterError(
                 f"gamma_max must be in (0, 90) deg, got {math.degrees(g):g} deg "
                 "(pass radians to Vehicle, degrees on the command line)"
             )
         object.__setattr__(self, "gamma_max", g)
-        oh = _finite("front_overhang", self.front_overhang)
+        oh = finite_number("front_overhang", self.front_overhang)
         if oh < 0.0:
             raise ParameterError(f"front_overhang must be >= 0 m, got {oh:g}")
         object.__setattr__(self, "front_overhang", oh)
-        length = _positive("vehicle length", self.length, "m")
+        length = positive_number("vehicle length", self.length, "m")
         if length < self.l + oh:
             raise ParameterError(
                 f"vehicle length {length:g} m is shorter than wheelbase + front overhang "
@@ -100,8 +104,8 @@ class Gains:
     k2: float = 0.02
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "k1", _finite("k1", self.k1))
-        object.__setattr__(self, "k2", _finite("k2", self.k2))
+        object.__setattr__(self, "k1", finite_number("k1", self.k1))
+        object.__setattr__(self, "k2", finite_number("k2", self.k2))
         if self.k1 == 0.0:
             raise ParameterError("k1 = 0 switches the feedback off: use k1 < 0 (e.g. k1 = -l/d)")
 
@@ -114,7 +118,7 @@ class Limits:
     a_lat_max: float = 4.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "a_lat_max", _positive("a_lat_max", self.a_lat_max, "m/s^2"))
+        object.__setattr__(self, "a_lat_max", positive_number("a_lat_max", self.a_lat_max, "m/s^2"))
 
 
 @dataclass(frozen=True)
@@ -137,17 +141,17 @@ class Scenario:
     straight_after: float = 500.0
 
     def __post_init__(self) -> None:
-        object.__setattr__(self, "rho", _positive("rho", self.rho, "m"))
-        object.__setattr__(self, "s_T", _positive("s_T", self.s_T, "m"))
+        object.__setattr__(self, "rho", positive_number("rho", self.rho, "m"))
+        object.__setattr__(self, "s_T", positive_number("s_T", self.s_T, "m"))
         if int(self.N) != self.N or self.N < 1:
             raise ParameterError(f"N must be a whole number >= 1, got {self.N!r}")
         object.__setattr__(self, "N", int(self.N))
-        object.__setattr__(self, "kappa_max", _finite("kappa_max", self.kappa_max))
-        object.__setattr__(self, "e0", _finite("e0", self.e0))
-        object.__setattr__(self, "theta0", _finite("theta0", self.theta0))
-        object.__setattr__(self, "speed", _positive("speed", self.speed, "m/s"))
+        object.__setattr__(self, "kappa_max", finite_number("kappa_max", self.kappa_max))
+        object.__setattr__(self, "e0", finite_number("e0", self.e0))
+        object.__setattr__(self, "theta0", finite_number("theta0", self.theta0))
+        object.__setattr__(self, "speed", positive_number("speed", self.speed, "m/s"))
         if self.duration is not None:
-            object.__setattr__(self, "duration", _positive("duration", self.duration, "s"))
+            object.__setattr__(self, "duration", positive_number("duration", self.duration, "s"))
         object.__setattr__(
-            self, "straight_after", _finite("straight_after", self.straight_after)
+            self, "straight_after", finite_number("straight_after", self.straight_after)
         )

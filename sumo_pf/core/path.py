@@ -25,6 +25,8 @@ from scipy.linalg import solveh_banded
 from scipy.ndimage import maximum_filter1d
 from scipy.spatial import cKDTree
 
+from .params import finite_number, positive_number
+
 __all__ = ["Path", "PathPoint", "Projection", "PathError"]
 
 ArrayLike = float | Sequence[float] | np.ndarray
@@ -73,23 +75,11 @@ def _readonly(a: np.ndarray) -> np.ndarray:
 
 
 def _pos_int(name: str, v: float) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise PathError(f"{name} must be a number, got {v!r}") from None
-    if not (math.isfinite(f) and f > 0.0):
-        raise PathError(f"{name} must be a finite number > 0, got {v!r}")
-    return f
+    return positive_number(name, v, error=PathError)
 
 
 def _finite(name: str, v: float) -> float:
-    try:
-        f = float(v)
-    except (TypeError, ValueError):
-        raise PathError(f"{name} must be a number, got {v!r}") from None
-    if not math.isfinite(f):
-        raise PathError(f"{name} must be finite, got {v!r}")
-    return f
+    return finite_number(name, v, error=PathError)
 
 
 def _grid(length: float, ds: float) -> np.ndarray:
