@@ -4,8 +4,6 @@ from __future__ import annotations
 
 import os
 
-import numpy as np
-import pandas as pd
 import pytest
 
 from sumo_pf.app import batch

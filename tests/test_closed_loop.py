@@ -8,7 +8,7 @@ from scipy.optimize import brentq
 
 from sumo_pf.app.paper import run_paper
 from sumo_pf.core.controllers import gamma_sat, make_controller, wrapper
-from sumo_pf.core.params import Gains, Limits, Scenario, Vehicle
+from sumo_pf.core.params import Gains, Limits, Vehicle
 from sumo_pf.core.path import Path
 from sumo_pf.core.simulate import InitialState, simulate_continuous, simulate_sampled, summarize
 from sumo_pf.core.stability import eigenvalues

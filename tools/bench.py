@@ -31,7 +31,6 @@ import contextlib
 import gc
 import io
 import math
-import os
 import resource
 import statistics
 import subprocess

@@ -452,7 +452,6 @@ def simulate(spec: RunSpec):
     row per ego). Raises on failure."""
     from ..sumo.errors import NetworkError
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
-    from ..sumo.network import load_network
     from ..sumo.scenario import ScenarioFiles
     from .evaluate import segment_metrics
     from .run import RunRequest, run_sumo

@@ -6,7 +6,6 @@ import argparse
 import json
 import math
 
-import numpy as np
 
 from ..core.params import ParameterError, Scenario
 from ..core.stability import (
