@@ -256,9 +256,51 @@ def _deviation(path: Path, pts: np.ndarray) -> tuple[float, float]:
     a route passing the same place twice is measured against the right pass."""
     chord = _polyline_arclength(pts)
     guess = chord * (path.length / max(chord[-1], 1e-9))
+    line = _line_of(path)
+    if line is not None:
+        fast = _line_deviation(line, pts, guess, 30.0)
+        if fast is not None:
+            return fast
     pr = path.project(pts[:, 0], pts[:, 1], s_guess=guess, window=30.0)
     i = int(np.argmax(np.abs(pr.e)))
     return float(abs(pr.e[i])), float(pr.s[i])
+
+
+def _line_of(path: Path) -> tuple[float, float, float, float, float] | None:
+    """(x0, y0, cos psi, sin psi, length) [m] when the path is exactly one straight
+    segment (what ``Path.from_polyline`` returns for a straight lane), else None.
+
+    Its quintic Hermite interpolation is then the line itself (zero curvature, equal
+    headings, end points one length apart along the heading)."""
+    if len(path) != 2:
+        return None
+    k, dk, psi = path.kappa, path.dkappa, path.psi
+    if k[0] != 0.0 or k[1] != 0.0 or dk[0] != 0.0 or dk[1] != 0.0 or psi[0] != psi[1]:
+        return None
+    x0, y0, L = float(path.x[0]), float(path.y[0]), path.length
+    c, sn = math.cos(float(psi[0])), math.sin(float(psi[0]))
+    if abs(path.x[1] - x0 - L * c) > 1e-12 * max(L, 1.0) or abs(path.y[1] - y0 - L * sn) > 1e-12 * max(L, 1.0):
+        return None
+    return x0, y0, c, sn, L
+
+
+def _line_deviation(line: tuple[float, float, float, float, float], pts: np.ndarray,
+                    guess: np.ndarray, window: float) -> tuple[float, float] | None:
+    """``_deviation`` against a straight path in closed form: the same windowed
+    projection as ``Path.project`` (foot point = the clipped along-track coordinate,
+    e = the cross-track coordinate, which on a line does not depend on s). None when
+    a foot point sits on a window edge: then project's lost-warm-start logic decides."""
+    x0, y0, c, sn, L = line
+    rx, ry = pts[:, 0] - x0, pts[:, 1] - y0
+    sg = np.clip(guess, 0.0, L)
+    lo, hi = np.maximum(sg - window, 0.0), np.minimum(sg + window, L)
+    s = np.clip(rx * c + ry * sn, lo, hi)
+    tol = 1e-9 * max(L, 1.0)
+    if np.any(((s <= lo + tol) & (lo > 0.0)) | ((s >= hi - tol) & (hi < L))):
+        return None
+    e = np.abs(ry * c - rx * sn)
+    i = int(np.argmax(e))
+    return float(e[i]), float(s[i])
 
 
 def load_network(file: str | os.PathLike, vehicle: Vehicle = Vehicle(), **kw) -> RoadNetwork:
