@@ -165,3 +165,40 @@ def test_an_undrivable_route_leaves_that_ego_to_sumo_and_drives_the_others(tmp_p
     assert by_id["e1"].end_reason.startswith("not driven") and not by_id["e1"].completed
     assert any("e1 is left to SUMO" in w for w in warnings)
     assert by_id["e0"].distance > 300 and by_id["e2"].distance > 300
+
+
+def test_write_back_auto_equals_route_match_and_keeps_the_route_index(capfd):
+    """'auto' places the ego with SUMO's local match only where it equals the route match:
+    the ego's own trajectory is the same either way, SUMO puts it on the same lanes, and
+    on a looped route (the paper circle: three laps of q0..q3) SUMO's route index still
+    counts the laps."""
+    from sumo_pf.sumo.backend import open_backend
+    from sumo_pf.sumo.loop import StepLoop, unique_route_pieces
+    from sumo_pf.sumo.network import load_network
+
+    files = ScenarioFiles.from_config(bundled_config("urban"))
+    runs = {m: run_sumo(RunRequest(files, EgoSelector(ids=frozenset({"ego"})), LoopOptions(write_back=m),
+                                   step_length=0.1), keep_rows=True) for m in ("route", "auto")}
+    (a,), (b,) = runs["route"][0].egos, runs["auto"][0].egos
+    assert a.rms_e == b.rms_e and a.max_abs_e == b.max_abs_e and a.distance == b.distance
+    fa, fb = runs["route"][1], runs["auto"][1]
+    assert len(fa) == len(fb)
+    assert (fa.lane_id.to_numpy() == fb.lane_id.to_numpy()).mean() > 0.99
+    assert "Vehicle 'ego'" not in capfd.readouterr().err
+
+    net = bundled_networks_dir() / "paper" / "circle.net.xml"
+    rn = load_network(net)
+    lp = rn.lane_path(["q0", "q1", "q2", "q3"] * 3, 0)
+    assert not unique_route_pieces(lp).any()  # every edge is visited three times
+    lp1 = rn.lane_path(["q0", "q1", "q2", "q3"], 0)
+    u = unique_route_pieces(lp1)
+    assert u[[p.route_index < 3 for p in lp1.pieces]].all() and not u[[p.route_index == 3 for p in lp1.pieces]].any()
+    sumocfg = bundled_networks_dir() / "paper" / "circle.sumocfg"
+    with open_backend("libsumo", ["-c", str(sumocfg), "--no-step-log", "true"]) as sim:
+        loop = StepLoop(sim, rn, EgoSelector(), LoopOptions(longitudinal="constant", speed=20.0, write_back="auto"))
+        idx = []
+        while len(idx) < 2000 and (sim.min_expected_number() > 0 or loop.egos):
+            loop.step()
+            if loop.egos:
+                idx.append(sim.get_route_index(next(iter(loop.egos))))
+    assert np.all(np.diff(idx) >= 0) and max(idx) >= 5  # past the first lap, never back

@@ -47,6 +47,9 @@ def configure_run(p: argparse.ArgumentParser) -> None:
     g.add_argument("--keep-going", action="store_true",
                    help="run to the end of the scenario instead of stopping once the egos are done")
     g.add_argument("--traci", action="store_true", help="socket TraCI instead of libsumo")
+    g.add_argument("--write-back", choices=("auto", "route"), default="auto",
+                   help="how poses reach SUMO: 'auto' (default) matches locally where that is exact, "
+                        "'route' always matches against the whole route (slower on long curvy routes)")
     g.add_argument("--gui", action="store_true", help="show sumo-gui (via TraCI)")
     p.add_argument("--out", default=None, help="per-step log (.csv or .parquet)")
     p.add_argument("--plot", default=None, help="figure of the ego runs (.png)")
@@ -111,7 +114,7 @@ def execute_run(args) -> int:
                            use_params=not args.no_param_egos,
                            base=EgoConfig(vehicle, controller, gains, limits), overrides=overrides)
     options = LoopOptions(longitudinal=args.longitudinal, speed=args.speed, curve_cap=not args.no_curve_cap,
-                          end=args.end, progress=True)
+                          end=args.end, write_back=args.write_back, progress=True)
     extra = tuple(args.sumo_args or ())
     req = RunRequest(files, selector, options, backend="gui" if args.gui else "traci" if args.traci else "libsumo",
                      step_length=args.step_length, begin=args.begin, extra_args=extra,

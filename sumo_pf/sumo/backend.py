@@ -471,23 +471,27 @@ class SumoBackend:
         x: npt.ArrayLike,
         y: npt.ArrayLike,
         angle_deg: npt.ArrayLike,
-        keep_route: int = KEEP_ROUTE | MAY_LEAVE_NETWORK,
-        match_threshold: float = 100.0,
+        keep_route: int | Sequence[int] = KEEP_ROUTE | MAY_LEAVE_NETWORK,
+        match_threshold: float | Sequence[float] = 100.0,
     ) -> None:
         """Batched write-back: ``set_speed(id, v)`` then ``move_to_xy(...)`` for every vehicle,
-        in one loop (same calls, same order as one by one; arguments cast once)."""
+        in one loop (same calls, same order as one by one; arguments cast once).
+        keep_route / match_threshold [m]: one value for all, or one per vehicle."""
         if self._closed:
             self._check_open("vehicle.moveToXY")
         set_speed, move = self._vehicle.setSpeed, self._vehicle.moveToXY
-        kr, mt = int(keep_route), float(match_threshold)
+        n = len(veh_ids)
+        kr = [int(keep_route)] * n if np.ndim(keep_route) == 0 else np.asarray(keep_route, dtype=int).tolist()
+        mt = ([float(match_threshold)] * n if np.ndim(match_threshold) == 0
+              else np.asarray(match_threshold, dtype=float).tolist())
         vid = None
         try:
-            for vid, v, e, ln, xx, yy, a in zip(veh_ids, np.asarray(speeds, dtype=float).tolist(), edge_ids,
-                                                 lane_indices, np.asarray(x, dtype=float).tolist(),
-                                                 np.asarray(y, dtype=float).tolist(),
-                                                 np.asarray(angle_deg, dtype=float).tolist()):
+            for vid, v, e, ln, xx, yy, a, k, m in zip(veh_ids, np.asarray(speeds, dtype=float).tolist(), edge_ids,
+                                                       lane_indices, np.asarray(x, dtype=float).tolist(),
+                                                       np.asarray(y, dtype=float).tolist(),
+                                                       np.asarray(angle_deg, dtype=float).tolist(), kr, mt):
                 set_speed(vid, v)
-                move(vid, e, ln, xx, yy, a, kr, mt)
+                move(vid, e, ln, xx, yy, a, k, m)
         except self._errors as exc:
             raise self._fail(exc, "vehicle.setSpeed/moveToXY", vid) from exc
         except TypeError as exc:  # a non-str id / non-int lane slipped through

@@ -43,7 +43,7 @@ from .errors import EgoError, RouteError
 from .network import LanePath, RoadNetwork
 
 __all__ = ["EgoConfig", "EgoSelector", "LoopOptions", "EgoSummary", "RunResult", "StepLoop",
-           "PARAM_PREFIX", "speed_envelope"]
+           "PARAM_PREFIX", "WRITE_BACK_MODES", "FREE_MATCH_MAX_E", "speed_envelope", "unique_route_pieces"]
 
 PARAM_PREFIX = "sumo_pf."
 _PARAM_KEYS = ("controller", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "k1", "k2")
@@ -118,7 +118,13 @@ class LoopOptions:
     the vType's model) or "constant" (``speed`` [m/s], the paper); curve_cap: keep
     v <= sqrt(a_lat_max/|kappa|) with a braking preview; initial_e / initial_theta:
     move each ego to this lateral deviation [m] / yaw error [rad] at departure;
-    end: stop at this simulation time [s] (None: when SUMO has nothing left).
+    end: stop at this simulation time [s] (None: when SUMO has nothing left);
+    write_back: how the pose reaches SUMO (all by ``moveToXY`` with the lane hint):
+    "route" matches it against the whole route every step (keepRoute 3: always
+    right, but SUMO's cost grows with route length x lane shape points), "auto"
+    (default) uses the local match (keepRoute 2, 5 m search radius) wherever that
+    gives the same answer (an edge the route visits once and not its last, the
+    ego within ``FREE_MATCH_MAX_E`` of its path) and "route" elsewhere.
     """
 
     longitudinal: str = "sumo"
@@ -127,15 +133,42 @@ class LoopOptions:
     initial_e: float | None = None
     initial_theta: float = 0.0
     end: float | None = None
-    keep_route: int = KEEP_ROUTE | MAY_LEAVE_NETWORK
+    write_back: str = "auto"
     leader_range: float = 150.0
     progress: bool = False
 
     def __post_init__(self) -> None:
+        if self.write_back not in WRITE_BACK_MODES:
+            raise ParameterError(f"write_back must be one of {', '.join(WRITE_BACK_MODES)}, got {self.write_back!r}")
         if self.longitudinal not in ("sumo", "constant"):
             raise ParameterError("longitudinal must be 'sumo' or 'constant'")
         if self.longitudinal == "constant" and (self.speed is None or self.speed <= 0):
             raise ParameterError("constant longitudinal mode needs speed > 0 m/s (the paper assumes V > 0)")
+
+
+#: Write-back modes of :class:`LoopOptions`.
+WRITE_BACK_MODES = ("auto", "route")
+#: "auto" write-back: largest |e| [m] for the local match (beyond, the route match).
+FREE_MATCH_MAX_E = 2.0
+_ROUTE_KR, _ROUTE_MT = KEEP_ROUTE | MAY_LEAVE_NETWORK, 100.0  # keepRoute 3: matched on the route
+_FREE_KR, _FREE_MT = MAY_LEAVE_NETWORK, 5.0  # keepRoute 2: nearest lane within 5 m, hint preferred
+
+
+def unique_route_pieces(lane_path: LanePath) -> np.ndarray:
+    """Per piece: may SUMO's local match (keepRoute 2) place the ego there?
+
+    Yes where the route visits the piece's edge (internal lanes: the edge before)
+    only once: there it sets the same route index as the route match, while on a
+    second visit it picks the first one (measured: looped routes). Not on the last
+    edge: near the route's end SUMO no longer counts that edge as on the route and
+    replaces the route (measured: "emergency stop at the end of lane")."""
+    route = lane_path.route
+    counts: dict[str, int] = {}
+    for e in route:
+        counts[e] = counts.get(e, 0) + 1
+    last = len(route) - 1
+    return np.array([counts[route[p.route_index]] == 1 and p.route_index < last for p in lane_path.pieces],
+                    dtype=bool)
 
 
 def speed_envelope(path, a_lat_max: float | None, decel: float, limits=None,
@@ -236,6 +269,7 @@ class _Batch:
         self.pieces = pieces
         self.piece_edge = [p.edge_id for p in pieces]
         self.piece_lane = [int(p.lane_index) for p in pieces]
+        self.piece_unique = np.concatenate([unique_route_pieces(lp) for lp in lane_paths])
         self.piece_starts = np.concatenate(starts)
         npieces = np.array([len(lp.pieces) for lp in lane_paths], dtype=np.intp)
         B = pathset._B
@@ -331,6 +365,7 @@ class StepLoop:
         self.warnings: list[str] = []
         self.steps = 0
         self._seen: set[str] = set()
+        self._unique: dict[int, tuple] = {}  # id(lane path) -> (lane path, unique_route_pieces)
         self._t_last = 0.0  # last control time [s], for summaries after SUMO is gone
         self._env_cache: dict[tuple, np.ndarray] = {}
         self._vec: _Batch | None = None  # arrays of the active egos (vectorised mode)
@@ -520,12 +555,32 @@ class StepLoop:
             ego.distance += v_next * dt
             ego.x, ego.y, ego.psi, ego.v, ego.last_gamma = float(x1), float(y1), float(psi1), v_next, gamma
             xb, yb = point_to_bumper(ego.x, ego.y, ego.psi, veh.rear_to_bumper, veh.d)
-            piece = ego.lane_path.piece_at(ego.s + b_ahead)
+            j = int(ego.lane_path.piece_index(ego.s + b_ahead))
+            piece = ego.lane_path.pieces[j]
+            kr, mt = self._match(bool(self._unique_pieces(ego.lane_path)[j]), abs(e))
             sim.set_speed(ego.veh_id, v_next)
             sim.move_to_xy(ego.veh_id, piece.edge_id, piece.lane_index, float(xb), float(yb),
-                           float(math_rad_to_compass_deg(ego.psi)), self.options.keep_route)
+                           float(math_rad_to_compass_deg(ego.psi)), kr, mt)
         if self.sink is not None and rows["t"]:
             self.sink({k: np.asarray(v) for k, v in rows.items()})
+
+    def _unique_pieces(self, lp: LanePath) -> np.ndarray:
+        hit = self._unique.get(id(lp))
+        if hit is None or hit[0] is not lp:
+            hit = self._unique[id(lp)] = (lp, unique_route_pieces(lp))
+        return hit[1]
+
+    def _match(self, unique, abs_e):
+        """(keepRoute, matchThreshold [m]) of the write-back, per ego (arrays) or for one."""
+        if self.options.write_back == "route":
+            free = np.zeros(np.shape(abs_e), dtype=bool)
+        else:
+            free = np.asarray(unique) & (np.asarray(abs_e) < FREE_MATCH_MAX_E)
+        kr = np.where(free, _FREE_KR, _ROUTE_KR)
+        mt = np.where(free, _FREE_MT, _ROUTE_MT)
+        if kr.ndim == 0:
+            return int(kr), float(mt)
+        return kr, mt
 
     # -- the vectorised step ----------------------------------------------------
     def _sync_out(self) -> None:
@@ -629,9 +684,10 @@ class StepLoop:
         xb, yb = point_to_bumper(x1, y1, psi1, b.rtb, b.d)
         ang = math_rad_to_compass_deg(psi1)
         pj = b.piece_index(s + b.b_ahead)
+        kr, mt = self._match(b.piece_unique[pj], ae)
         if keep is None:
             sim.set_speed_move_xy(b.ids, v_next, [b.piece_edge[j] for j in pj.tolist()],
-                                  [b.piece_lane[j] for j in pj.tolist()], xb, yb, ang, o.keep_route)
+                                  [b.piece_lane[j] for j in pj.tolist()], xb, yb, ang, kr, mt)
             b.x, b.y, b.psi, b.v, b.last_gamma = x1, y1, psi1, v_next, gamma
             b.distance = b.distance + dist
             b.stats = new
@@ -639,7 +695,7 @@ class StepLoop:
             ik = np.flatnonzero(keep)
             pjk = pj[ik].tolist()
             sim.set_speed_move_xy([b.ids[i] for i in ik], v_next[ik], [b.piece_edge[j] for j in pjk],
-                                  [b.piece_lane[j] for j in pjk], xb[ik], yb[ik], ang[ik], o.keep_route)
+                                  [b.piece_lane[j] for j in pjk], xb[ik], yb[ik], ang[ik], kr[ik], mt[ik])
             b.x, b.y, b.psi = np.where(keep, x1, b.x), np.where(keep, y1, b.y), np.where(keep, psi1, b.psi)
             b.v, b.last_gamma = np.where(keep, v_next, b.v), np.where(keep, gamma, b.last_gamma)
             b.distance = np.where(keep, b.distance + dist, b.distance)
