@@ -21,8 +21,10 @@ and demand, medians of ``--repeats`` fresh SUMO runs, after the egos were admitt
 * before: the per-ego reference loop (``StepLoop(vectorised=False)``, the code
   before issue #5), up to ``--before-max`` egos.
 
-Also: controller + projection + integration alone for 1000 egos (vectorised core
-cost), lane-path build times, and memory (tracemalloc over a long run: growth per step).
+Also: a curvy ring (SUMO's moveToXY map matching costs with the number of lane shape
+points; the floor with keepRoute 3 and 2 against the plugin's write-back modes "route"
+and "auto"), controller + projection + integration alone for 1000 egos (vectorised
+core cost), lane-path build times, and memory (tracemalloc over a long run).
 """
 from __future__ import annotations
 
@@ -166,6 +168,116 @@ def time_plugin(kind, net, routes, dt, n, steps, longitudinal="constant", vector
     return wall
 
 
+# ------------------------------------------------------------ curvy ring: write-back
+RING_R, RING_EDGES, RING_POINTS = 200.0, 80, 20
+
+
+def build_ring(tmp: FsPath, n: int) -> tuple[FsPath, FsPath]:
+    """3-lane ring (radius RING_R, RING_EDGES arcs of RING_POINTS shape points); n egos,
+    each on a route of RING_EDGES - 1 distinct edges starting on its own edge."""
+    nodes, eds = [], []
+    E = RING_EDGES
+    for k in range(E):
+        a = 2 * math.pi * k / E
+        nodes.append(f'<node id="n{k}" x="{RING_R * math.cos(a):.4f}" y="{RING_R * math.sin(a):.4f}" '
+                     'type="priority"/>')
+        t = np.linspace(a, 2 * math.pi * (k + 1) / E, RING_POINTS)
+        shape = " ".join(f"{RING_R * math.cos(u):.4f},{RING_R * math.sin(u):.4f}" for u in t)
+        eds.append(f'<edge id="e{k}" from="n{k}" to="n{(k + 1) % E}" numLanes="3" speed="30" shape="{shape}"/>')
+    (tmp / "ring.nod.xml").write_text("<nodes>" + "".join(nodes) + "</nodes>\n")
+    (tmp / "ring.edg.xml").write_text("<edges>" + "".join(eds) + "</edges>\n")
+    net = tmp / "ring.net.xml"
+    subprocess.run([sumo_bin("netconvert"), "-n", str(tmp / "ring.nod.xml"), "-e", str(tmp / "ring.edg.xml"),
+                    "-o", str(net), "--no-turnarounds", "true", "--offset.disable-normalization", "true"],
+                   check=True, capture_output=True)
+    if n > 3 * (E // 2):
+        raise SystemExit(f"at most {3 * (E // 2)} egos fit on the ring")
+    lines = ['<routes><vType id="ego" length="4.2" minGap="2" maxSpeed="30" speedFactor="1" speedDev="0"/>']
+    for i in range(n):
+        k0 = 2 * (i // 3)
+        route = " ".join(f"e{(k0 + j) % E}" for j in range(E - 1))
+        lines.append(f'<vehicle id="v{i}" type="ego" depart="0" departLane="{i % 3}" departPos="5" '
+                     f'departSpeed="{SPEED:g}"><route edges="{route}"/></vehicle>')
+    rou = tmp / f"ring{n}.rou.xml"
+    rou.write_text("\n".join(lines) + "\n</routes>\n")
+    return net, rou
+
+
+def time_ring_floor(net, routes, dt, n, steps, keep_route, threshold):
+    """The floor on the ring: read the subscribed state, setSpeed, moveToXY of the lane
+    centre at SPEED (precomputed), step; keepRoute / matchThreshold as given."""
+    import libsumo as conn
+    from traci import constants as tc
+
+    conn.start([sumo_bin("sumo")] + sumo_args(net, routes, dt))
+    try:
+        veh, sim = conn.vehicle, conn.simulation
+        sim.step()
+        ids = list(veh.getIDList())
+        assert len(ids) == n, (len(ids), n)
+        for v in ids:
+            veh.setSpeedMode(v, 0)
+            veh.setLaneChangeMode(v, 0)
+            veh.subscribe(v, list(EGO_VARIABLES))
+        sim.step()
+        res = veh.getAllSubscriptionResults()
+        poses = [[] for _ in range(steps)]
+        for v in ids:
+            x, y = res[v][tc.VAR_POSITION]
+            r, phi = math.hypot(x, y), math.atan2(y, x)
+            lane = int(res[v][tc.VAR_LANE_ID].rsplit("_", 1)[1])
+            for k in range(steps):
+                p = phi + SPEED * dt * (k + 1) / r
+                edge = f"e{int((p % (2 * math.pi)) // (2 * math.pi / RING_EDGES))}"
+                ang = (90.0 - math.degrees(p + math.pi / 2)) % 360.0
+                poses[k].append((v, edge, lane, r * math.cos(p), r * math.sin(p), ang))
+        set_speed, move, read, step = veh.setSpeed, veh.moveToXY, veh.getAllSubscriptionResults, sim.step
+        t0 = time.perf_counter()
+        for k in range(steps):
+            res = read()
+            for v, edge, lane, x, y, ang in poses[k]:
+                _ = res[v][tc.VAR_POSITION]
+                set_speed(v, SPEED)
+                move(v, edge, lane, x, y, ang, keep_route, threshold)
+            step()
+        return time.perf_counter() - t0
+    finally:
+        conn.close()
+
+
+def time_ring_plugin(net, routes, dt, n, steps, write_back):
+    with open_backend("libsumo", sumo_args(net, routes, dt)) as sim:
+        loop = StepLoop(sim, load_network(net), EgoSelector(types=frozenset({"ego"})),
+                        LoopOptions(longitudinal="constant", speed=SPEED, write_back=write_back),
+                        sink=lambda row: None)
+        for _ in range(3):
+            loop.step()
+        assert len(loop.egos) == n, (len(loop.egos), n)
+        t0 = time.perf_counter()
+        for _ in range(steps):
+            loop.step()
+        return time.perf_counter() - t0
+
+
+def ring_table(tmp: FsPath, n: int, steps: int, repeats: int, dt: float = 0.1) -> None:
+    net, routes = build_ring(tmp, n)
+    modes = [("floor keepRoute 3", lambda: time_ring_floor(net, routes, dt, n, steps, 3, 100.0)),
+             ("floor keepRoute 2, 5 m", lambda: time_ring_floor(net, routes, dt, n, steps, 2, 5.0)),
+             ("plugin write-back route", lambda: time_ring_plugin(net, routes, dt, n, steps, "route")),
+             ("plugin write-back auto", lambda: time_ring_plugin(net, routes, dt, n, steps, "auto"))]
+    res: dict[str, list] = {}
+    for _ in range(repeats):
+        for name, fn in modes:
+            res.setdefault(name, []).append(fn())
+    base = statistics.median(res["floor keepRoute 3"])
+    print(f"\n# curvy ring: 3 lanes, R {RING_R:g} m, {RING_EDGES} edges x {RING_POINTS} shape points, {n} egos on "
+          f"{RING_EDGES - 1}-edge routes, dt {dt:g} s, libsumo")
+    print(f"{'mode':26} {'us/ego/step':>12} {'x floor kr3':>12} {'steps/s':>9}")
+    for name, _ in modes:
+        w = statistics.median(res[name])
+        print(f"{name:26} {w / steps / n * 1e6:12.2f} {w / base:12.2f} {steps / w:9.1f}", flush=True)
+
+
 # ------------------------------------------------------------------- core cost
 def core_cost(n=1000, reps=200):
     """Projection + controller + step_exact for n egos on a ring (vectorised), us per ego."""
@@ -260,6 +372,7 @@ def main(argv=None) -> int:
     ap.add_argument("--before-max", type=int, default=100, help="largest ego count for the per-ego loop")
     ap.add_argument("--no-sumo-mode", action="store_true", help="skip the longitudinal 'sumo' rows")
     ap.add_argument("--no-lanes", action="store_true", help="skip the lane-path timing")
+    ap.add_argument("--no-ring", action="store_true", help="skip the curvy-ring write-back table")
     a = ap.parse_args(argv)
     R = a.repeats or (1 if a.quick else 3)
     steps = a.steps or (60 if a.quick else 200)
@@ -297,6 +410,8 @@ def main(argv=None) -> int:
                     sps = steps / w
                     print(f"{kind:8} {dt:5g} {n:5d} {name:16} {w / steps / n * 1e6:12.2f} {w / floor:8.2f} "
                           f"{sps:9.1f} {sps * dt:9.2f}", flush=True)
+    if not a.no_ring:
+        ring_table(tmp, 100, steps, R)
     vec, one = core_cost()
     print(f"\ncontroller + projection + integration, vectorised over 1000 egos: {vec:.2f} us/ego/step "
           f"(one Path.project on a 1-element array: {one:.0f} us)")
