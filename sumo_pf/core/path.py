@@ -84,6 +84,8 @@ def _finite(name: str, v: float) -> float:
 
 def _grid(length: float, ds: float) -> np.ndarray:
     n = max(int(math.ceil(length / ds - 1e-9)), 1)
+    if n == 1:  # what linspace gives for 2 points, without its per-call overhead
+        return np.array([0.0, length])
     return np.linspace(0.0, length, n + 1)
 
 
@@ -270,7 +272,8 @@ class Path:
     # --------------------------------------------------------------- evaluation
     def _segment(self, s: np.ndarray) -> np.ndarray:
         i = np.searchsorted(self._s, s, side="right") - 1
-        return np.clip(i, 0, self._s.size - 2)
+        # = np.clip(i, 0, n - 2); maximum/minimum skip np.clip's per-call Python overhead
+        return np.minimum(np.maximum(i, 0), self._s.size - 2)
 
     def _eval_seg(self, s: np.ndarray, i: np.ndarray) -> tuple[np.ndarray, ...]:
         """Interpolate on segment i at (already clipped) s."""
@@ -525,6 +528,10 @@ class Path:
         a, b = P[0], P[-1]
         d = b - a
         L = float(math.hypot(*d))
+        if P.shape[0] == 2:
+            # Two distinct vertices (most SUMO lanes): the test below always passes
+            # (along = [0, L], off = [0, ~1e-16 L]), so skip its array work.
+            return cls.straight(L, a[0], a[1], math.atan2(d[1] / L, d[0] / L), ds=max(ds, L))
         # Fast path: everything within the noise of the end-to-end chord, in order.
         if L > 0.0:
             tx, ty = d / L
@@ -606,6 +613,8 @@ def _end_extension(P: np.ndarray, kappa_limit: float, noise: float) -> np.ndarra
 
 def _clean_polyline(P: np.ndarray, min_sep: float) -> np.ndarray:
     """Drop near-duplicate vertices and out-and-back spikes (turn > 150 deg)."""
+    if P.shape[0] == 2 and np.hypot(P[1, 0] - P[0, 0], P[1, 1] - P[0, 1]) > min_sep:
+        return P.copy()  # what the loop below returns for two distinct vertices, sooner
     P_end = P[-1].copy()
     for _ in range(P.shape[0] + 1):
         d = np.hypot(*np.diff(P, axis=0).T)

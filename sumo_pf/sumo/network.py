@@ -207,32 +207,34 @@ class RoadNetwork:
         seq = self.lane_sequence(route, first_lane)
         chunks: list[np.ndarray] = []
         meta: list[tuple] = []
+        chords: list[np.ndarray] = []  # each chunk's cumulative chord length [m]
         for lane, ri, internal, change in seq:
             pts = np.asarray(lane.getShape(), dtype=float)
             if change is not None:
                 pts = self._blend(pts, np.asarray(change.getShape(), dtype=float))
                 lane = change  # the edge is left on the target lane
-            if len(pts) < 2 or _polyline_arclength(pts)[-1] < 1e-6:
+            if len(pts) < 2:
+                continue
+            chord = _polyline_arclength(pts)
+            if chord[-1] < 1e-6:
                 continue
             meta.append((lane, ri, internal, len(chunks)))
             chunks.append(pts)
+            chords.append(chord)
         if not chunks:
             raise RouteError(f"route {list(route)} has no drivable lane geometry in {self.file}")
-        pts = np.concatenate(chunks)
+        if len(chunks) > 1:
+            pts = np.concatenate(chunks)
+            chord = _polyline_arclength(pts)  # of the joined polyline (joins included)
+        else:
+            pts, chord = chunks[0], chords[0]
         path = Path.from_polyline(pts, self.kappa_limit)
-        pieces = []
-        s_guess = 0.0
-        for lane, ri, internal, ci in meta:
-            x0, y0 = chunks[ci][0]
-            if ci == 0:
-                s0 = 0.0
-            else:
-                pr = path.project(np.array([x0]), np.array([y0]), s_guess=np.array([s_guess]), window=60.0)
-                s0 = float(pr.s[0])
-            s_guess = s0
-            pieces.append(LanePiece(lane.getID(), lane.getEdge().getID(), lane.getIndex(),
-                                    internal, s0, ri, float(lane.getSpeed())))
-        dev, dev_s = _deviation(path, pts)
+        first = np.cumsum([0] + [len(c) for c in chunks[:-1]])  # each chunk's first vertex in pts
+        starts = _piece_starts(path, pts[first], chord[first] * (path.length / max(chord[-1], 1e-9)))
+        pieces = [LanePiece(lane.getID(), lane.getEdge().getID(), lane.getIndex(),
+                            internal, float(s0), ri, float(lane.getSpeed()))
+                  for (lane, ri, internal, _), s0 in zip(meta, starts)]
+        dev, dev_s = _deviation(path, pts, chord)
         lp = LanePath(path, tuple(pieces), tuple(route), dev, dev_s)
         self._cache[key] = lp
         return lp
@@ -249,12 +251,45 @@ class RoadNetwork:
         return pa + w[:, None] * (pb - pa)
 
 
-def _deviation(path: Path, pts: np.ndarray) -> tuple[float, float]:
+def _piece_starts(path: Path, xy: np.ndarray, guess: np.ndarray, window: float = 60.0,
+                  rounds: int = 3) -> np.ndarray:
+    """Arc lengths s0 [m] of the pieces' first vertices xy (n, 2); the first is 0.
+
+    Defined sequentially: piece j is projected with a ``window`` around s0 of piece
+    j-1, so a route passing one place twice finds the right pass. Computed as a
+    fixed point with one vectorised projection per round: project every start around
+    the previous start's current estimate (first round: ``guess``, the chord estimate);
+    when the results reproduce the estimates (1e-9 m) they are the sequential answer
+    (by induction from s0 = 0). Each round settles at least one more piece; after
+    ``rounds`` the rest is done piece by piece as before."""
+    n = len(xy)
+    s = np.zeros(n)
+    if n == 1:
+        return s
+    c = np.asarray(guess, dtype=float).copy()
+    c[0] = 0.0
+    for _ in range(rounds):
+        r = path.project(xy[1:, 0], xy[1:, 1], s_guess=c[:-1], window=window).s
+        bad = np.flatnonzero(np.abs(r - c[1:]) > 1e-9)
+        c[1:] = r
+        if bad.size == 0:
+            return c
+    # r[j] is right while every estimate before it was: piece 1 + bad[0] is settled
+    # (its guess was), the pieces after it are not.
+    s[: 2 + bad[0]] = c[: 2 + bad[0]]
+    for j in range(2 + int(bad[0]), n):
+        s[j] = float(path.project(xy[j:j + 1, 0], xy[j:j + 1, 1], s_guess=s[j - 1:j], window=window).s[0])
+    return s
+
+
+def _deviation(path: Path, pts: np.ndarray, chord: np.ndarray | None = None) -> tuple[float, float]:
     """Largest distance [m] of the polyline vertices from the path, and its arc length.
 
     Vertices are projected in order with warm starts from their chord arc length, so
-    a route passing the same place twice is measured against the right pass."""
-    chord = _polyline_arclength(pts)
+    a route passing the same place twice is measured against the right pass.
+    chord: the polyline's cumulative chord length [m], if already known."""
+    if chord is None:
+        chord = _polyline_arclength(pts)
     guess = chord * (path.length / max(chord[-1], 1e-9))
     line = _line_of(path)
     if line is not None:
