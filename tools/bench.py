@@ -78,17 +78,27 @@ def build_straight(tmp: FsPath) -> FsPath:
     return net
 
 
-def write_routes(tmp: FsPath, n: int) -> FsPath:
+def write_routes(tmp: FsPath, n: int, background: int = 0) -> FsPath:
+    """n egos (ids v0..), 50 m apart per lane; ``background`` SUMO-driven cars (ids b0..)
+    50 m apart per lane, starting 200 m ahead of the egos, same speed."""
     per_lane = int((ROAD - 1000.0) // SPACING)
-    if n > per_lane * LANES:
-        raise SystemExit(f"at most {per_lane * LANES} egos fit")
+    if n > per_lane * LANES or background > per_lane * LANES:
+        raise SystemExit(f"at most {per_lane * LANES} egos (and as many background cars) fit")
     lines = ['<routes><vType id="ego" length="4.2" minGap="2" maxSpeed="30" speedFactor="1" speedDev="0">'
-             '<param key="sumo_pf.controller" value="offset"/></vType>']
+             '<param key="sumo_pf.controller" value="offset"/></vType>'
+             '<vType id="car" length="4.2" minGap="2" maxSpeed="30" speedFactor="1" speedDev="0" sigma="0"/>']
     for k in range(n):
         lane, j = k % LANES, k // LANES
         lines.append(f'<vehicle id="v{k}" type="ego" depart="0" departLane="{lane}" departPos="{10 + j * SPACING:g}" '
                      f'departSpeed="{SPEED:g}"><route edges="road"/></vehicle>')
-    f = tmp / f"r{n}.rou.xml"
+    start = 10 + SPACING * math.ceil(n / LANES) + 200.0
+    if background and start + (background // LANES) * SPACING > ROAD - 500.0:
+        raise SystemExit("the background traffic does not fit behind the egos: fewer egos or cars")
+    for k in range(background):
+        lane, j = k % LANES, k // LANES
+        lines.append(f'<vehicle id="b{k}" type="car" depart="0" departLane="{lane}" '
+                     f'departPos="{start + j * SPACING:g}" departSpeed="{SPEED:g}"><route edges="road"/></vehicle>')
+    f = tmp / f"r{n}_{background}.rou.xml"
     f.write_text("\n".join(lines) + "\n</routes>\n")
     return f
 
@@ -115,7 +125,7 @@ def time_floor(kind, net, routes, dt, n, steps):
     try:
         veh, sim = conn.vehicle, conn.simulation
         sim.step()
-        ids = list(veh.getIDList())
+        ids = [v for v in veh.getIDList() if v.startswith("v")]  # the egos, not the background
         assert len(ids) == n, (len(ids), n)
         from traci import constants as tc
 
@@ -373,6 +383,8 @@ def main(argv=None) -> int:
     ap.add_argument("--no-sumo-mode", action="store_true", help="skip the longitudinal 'sumo' rows")
     ap.add_argument("--no-lanes", action="store_true", help="skip the lane-path timing")
     ap.add_argument("--no-ring", action="store_true", help="skip the curvy-ring write-back table")
+    ap.add_argument("--background", type=int, default=1000,
+                    help="SUMO-driven cars of the in-traffic table (default 1000; 0 skips it)")
     a = ap.parse_args(argv)
     R = a.repeats or (1 if a.quick else 3)
     steps = a.steps or (60 if a.quick else 200)
@@ -410,6 +422,19 @@ def main(argv=None) -> int:
                     sps = steps / w
                     print(f"{kind:8} {dt:5g} {n:5d} {name:16} {w / steps / n * 1e6:12.2f} {w / floor:8.2f} "
                           f"{sps:9.1f} {sps * dt:9.2f}", flush=True)
+    if a.background:
+        print(f"\n# in traffic: the egos among {a.background} SUMO-driven cars on the same road "
+              f"(libsumo, dt 0.1 s; the floor steps the same traffic)")
+        for n in (1, 10):
+            routes = write_routes(tmp, n, a.background)
+            res = {}
+            for _ in range(R):
+                res.setdefault("floor", []).append(time_floor("libsumo", net, routes, 0.1, n, steps))
+                res.setdefault("plugin", []).append(time_plugin("libsumo", net, routes, 0.1, n, steps))
+            fl, pl = statistics.median(res["floor"]), statistics.median(res["plugin"])
+            print(f"{n:5d} egos: floor {fl / steps * 1e6:9.1f} us/step, plugin {pl / steps * 1e6:9.1f} us/step "
+                  f"({pl / fl:.2f} x floor; plugin adds {(pl - fl) / steps / n * 1e6:.0f} us per ego and step)",
+                  flush=True)
     if not a.no_ring:
         ring_table(tmp, 100, steps, R)
     vec, one = core_cost()
