@@ -264,3 +264,134 @@ def test_sumo_runs_and_ego_arrives(cfg, tmp_path):
     assert "eleport" not in proc.stderr
     ids = [t.get("id") for t in ET.parse(trip).getroot().iter("tripinfo")]
     assert "ego" in ids, "ego must depart and arrive"
+
+
+# ------------------------------------- lane-path shortcuts against the general code
+def _sequential_starts(path, xy, guess, window=60.0, rounds=3):
+    """The original piece-start loop: each start projected around the previous one."""
+    s = [0.0]
+    for x, y in xy[1:]:
+        pr = path.project(np.array([x]), np.array([y]), s_guess=np.array([s[-1]]), window=window)
+        s.append(float(pr.s[0]))
+    return np.array(s)
+
+
+def _lane_path_jobs(name):
+    """(route, first lane) of a bundled network: its routes (lanes 0-2), every single
+    lane of every edge (internal too) and seeded shortest paths."""
+    import random
+
+    net = _net(next((NETWORKS / name).glob("*.net.xml")) if name in MAPS else PAPER / f"{name}.net.xml")
+    jobs = [((e.getID(),), ln.getIndex()) for e in net.getEdges(withInternal=True) for ln in e.getLanes()]
+    rou = NETWORKS / name / f"{name}.rou.xml" if name in MAPS else PAPER / f"{name}.rou.xml"
+    for r in ET.parse(rou).getroot().iter("route"):
+        jobs += [(tuple(r.get("edges").split()), li) for li in range(3)]
+    rng = random.Random(3)
+    edges = net.getEdges(withInternal=False)
+    for _ in range(15):
+        route, _ = net.getShortestPath(rng.choice(edges), rng.choice(edges))
+        if route:
+            jobs += [(tuple(e.getID() for e in route), li) for li in range(route[0].getLaneNumber())]
+    return jobs
+
+
+@pytest.mark.parametrize("name", MAPS + ["varying", "circle"])
+def test_lane_path_shortcuts_equal_general_code(name, monkeypatch):
+    """Closed-form straight deviation and the vectorised piece starts give what the
+    general projection (and the original piece-by-piece loop) gives, to 1e-9 m."""
+    from sumo_pf.core.path import PathError
+    from sumo_pf.sumo import network as N
+    from sumo_pf.sumo.errors import RouteError
+
+    file = NETWORKS / name / f"{name}.net.xml" if name in MAPS else PAPER / f"{name}.net.xml"
+    fast_net, slow_net = N.load_network(file), N.load_network(file)
+    jobs = _lane_path_jobs(name)
+    fast = {}
+    for job in jobs:
+        try:
+            fast[job] = fast_net.lane_path(list(job[0]), job[1])
+        except (RouteError, PathError) as exc:  # e.g. a sub-centimetre internal lane
+            fast[job] = str(exc)
+    monkeypatch.setattr(N, "_line_of", lambda path: None)
+    monkeypatch.setattr(N, "_piece_starts", _sequential_starts)
+    n_multi = n_straight = 0
+    for job in jobs:
+        try:
+            slow = slow_net.lane_path(list(job[0]), job[1])
+        except (RouteError, PathError) as exc:
+            assert fast[job] == str(exc)
+            continue
+        f = fast[job]
+        np.testing.assert_array_equal(f.path.s, slow.path.s)  # same smoothing input
+        assert [p.lane_id for p in f.pieces] == [p.lane_id for p in slow.pieces]
+        np.testing.assert_allclose([p.s_start for p in f.pieces], [p.s_start for p in slow.pieces],
+                                   rtol=0, atol=1e-9)
+        assert f.max_deviation == pytest.approx(slow.max_deviation, abs=1e-9)
+        if slow.max_deviation > 1e-6:  # below that the arg max is a tie among round-off values
+            assert f.deviation_s == pytest.approx(slow.deviation_s, abs=1e-6)
+        n_multi += len(f.pieces) > 2
+        n_straight += len(f.path) == 2
+    assert n_multi > 0 and (n_straight > 0 or name in ("circle", "varying"))
+
+
+def _noisy_line(rng, n, noise):
+    a = rng.uniform(-500, 500, 2)
+    psi = rng.uniform(-math.pi, math.pi)
+    t = np.array([math.cos(psi), math.sin(psi)])
+    along = np.sort(rng.uniform(0, rng.uniform(5, 400), n))
+    along[0] = 0.0
+    off = rng.uniform(-noise, noise, n)
+    off[0] = off[-1] = 0.0
+    pts = a + along[:, None] * t + off[:, None] * np.array([-t[1], t[0]])
+    dup = rng.integers(0, n)  # a near-duplicate vertex, which _clean_polyline drops
+    return np.insert(pts, dup + 1, pts[dup] + 1e-4, axis=0)
+
+
+def test_straight_deviation_closed_form_equals_projection():
+    """Nearly collinear multi-vertex lanes (within the 1 cm noise: one straight Path
+    segment) and exactly collinear ones: the closed form equals Path.project."""
+    from sumo_pf.core.path import Path
+    from sumo_pf.sumo import network as N
+
+    rng = np.random.default_rng(11)
+    hits = 0
+    for k in range(300):
+        pts = _noisy_line(rng, int(rng.integers(3, 40)), 0.01 if k % 3 else 0.0)
+        path = Path.from_polyline(pts, 0.19)
+        chord = N._polyline_arclength(pts)
+        guess = chord * (path.length / chord[-1])
+        pr = path.project(pts[:, 0], pts[:, 1], s_guess=guess, window=30.0)
+        i = int(np.argmax(np.abs(pr.e)))
+        line = N._line_of(path)
+        if line is None:
+            continue  # not within the noise of its chord: from_polyline smoothed it
+        got = N._line_deviation(line, pts, guess, 30.0)
+        assert got is not None
+        hits += 1
+        assert got[0] == pytest.approx(abs(pr.e[i]), abs=1e-9)
+        if got[0] > 1e-6:
+            assert got[1] == pytest.approx(pr.s[i], abs=1e-6)
+        np.testing.assert_allclose(N._deviation(path, pts), got, rtol=0, atol=1e-12)
+    assert hits > 250
+    # a guess far off the line's foot points: the windowed search would sit on a window
+    # edge, so the closed form declines and project's lost-warm-start logic decides
+    path = Path.from_polyline([[0.0, 0.0], [100.0, 0.0]], 0.19)
+    assert N._line_deviation(N._line_of(path), np.array([[0.0, 0.0], [100.0, 0.0]]),
+                             np.array([60.0, 40.0]), 30.0) is None
+    # a curved path is never taken for a line
+    assert N._line_of(Path.circle(50.0, 30.0)) is None
+
+
+def test_piece_starts_fallback_equals_sequential():
+    """A poor first guess (everything at 0) with a single round leaves the fixed point
+    unsettled: the piece-by-piece rest must still give the sequential answer."""
+    from sumo_pf.sumo import network as N
+
+    rn = N.load_network(PAPER / "varying.net.xml")  # the route comes back onto itself
+    route, lane = PAPER_NETS["varying"][0], TARGET
+    lp = rn.lane_path(route, lane)
+    xy = np.array([rn.lane(p.lane_id).getShape()[0] for p in lp.pieces])
+    ref = _sequential_starts(lp.path, xy, None)
+    for rounds, guess in ((1, np.zeros(len(xy))), (2, np.zeros(len(xy))), (3, ref + 50.0), (3, ref)):
+        np.testing.assert_allclose(N._piece_starts(lp.path, xy, guess, rounds=rounds), ref, rtol=0, atol=1e-9)
+    np.testing.assert_allclose([p.s_start for p in lp.pieces], ref, rtol=0, atol=1e-9)

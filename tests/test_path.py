@@ -362,3 +362,37 @@ def test_random_polylines_give_valid_paths(xy: np.ndarray, kl: float) -> None:
     # the projection of the path's own samples returns them
     pr = p.project(p.x, p.y, s_guess=p.s, window=1.0)
     assert np.max(np.abs(pr.e)) < 1e-6
+
+
+# ------------------------------------------------ fast paths equal the general code
+def _same_path(p: Path, q: Path) -> None:
+    for a, b in ((p.s, q.s), (p.x, q.x), (p.y, q.y), (p.psi, q.psi), (p.kappa, q.kappa), (p.dkappa, q.dkappa)):
+        assert a.shape == b.shape
+        np.testing.assert_allclose(a, b, rtol=0, atol=1e-9)
+
+
+def test_two_vertex_shortcut_equals_collinear_general_fast_path() -> None:
+    # 2 vertices skip the on-chord test; with an exact midpoint added, the same line comes
+    # out of the general straight test (and _clean_polyline's loop)
+    rng = np.random.default_rng(7)
+    for _ in range(200):
+        a = rng.uniform(-1e4, 1e4, 2)
+        b = a + rng.uniform(-300, 300, 2)
+        if math.hypot(*(b - a)) < 0.01:
+            continue
+        p2 = Path.from_polyline(np.array([a, b]), KL)
+        p3 = Path.from_polyline(np.array([a, 0.5 * (a + b), b]), KL)
+        assert len(p2) == 2
+        _same_path(p2, p3)
+    with pytest.raises(PathError, match="2 distinct"):
+        Path.from_polyline([[1.0, 2.0], [1.001, 2.0]], KL)  # the shortcut does not apply
+
+
+def test_segment_and_grid_shortcuts_equal_numpy() -> None:
+    from sumo_pf.core.path import _grid
+
+    p = Path.from_polyline(np.c_[np.linspace(0, 80, 9), 0.01 * np.linspace(0, 80, 9) ** 2], KL)
+    s = np.concatenate([np.linspace(-5, p.length + 5, 997), p.s])
+    np.testing.assert_array_equal(p._segment(s), np.clip(np.searchsorted(p.s, s, side="right") - 1, 0, len(p) - 2))
+    for L in (1e-3, 0.5, 7.25, 123.4):
+        np.testing.assert_array_equal(_grid(L, max(L, 0.5)), np.linspace(0.0, L, 2))
