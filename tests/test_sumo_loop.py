@@ -183,7 +183,9 @@ def test_write_back_auto_equals_route_match_and_keeps_the_route_index(capfd):
     assert a.rms_e == b.rms_e and a.max_abs_e == b.max_abs_e and a.distance == b.distance
     fa, fb = runs["route"][1], runs["auto"][1]
     assert len(fa) == len(fb)
-    assert (fa.lane_id.to_numpy() == fb.lane_id.to_numpy()).mean() > 0.99
+    # same lanes (also through the lane change: the hint switches lanes where the path crosses
+    # the lane boundary), up to a step at the boundary itself
+    assert (fa.lane_id.to_numpy() != fb.lane_id.to_numpy()).sum() <= 3
     assert "Vehicle 'ego'" not in capfd.readouterr().err
 
     net = bundled_networks_dir() / "paper" / "circle.net.xml"

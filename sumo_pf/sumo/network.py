@@ -208,16 +208,24 @@ class RoadNetwork:
         chunks: list[np.ndarray] = []
         meta: list[tuple] = []
         chords: list[np.ndarray] = []  # each chunk's cumulative chord length [m]
+        splits: list[tuple] = []  # lane changes: (meta index of the target lane, point, chord offset)
         for lane, ri, internal, change in seq:
             pts = np.asarray(lane.getShape(), dtype=float)
+            mid = None
             if change is not None:
-                pts = self._blend(pts, np.asarray(change.getShape(), dtype=float))
+                src = lane
+                pts, mid = self._blend(pts, np.asarray(change.getShape(), dtype=float))
                 lane = change  # the edge is left on the target lane
             if len(pts) < 2:
                 continue
             chord = _polyline_arclength(pts)
             if chord[-1] < 1e-6:
                 continue
+            if mid is not None:
+                # the path is in the source lane until it crosses the lane boundary (blend
+                # weight 1/2): that is the lane SUMO must be told (moveToXY lane hint)
+                meta.append((src, ri, internal, len(chunks)))
+                splits.append((len(meta), mid[0], mid[1]))
             meta.append((lane, ri, internal, len(chunks)))
             chunks.append(pts)
             chords.append(chord)
@@ -230,7 +238,11 @@ class RoadNetwork:
             pts, chord = chunks[0], chords[0]
         path = Path.from_polyline(pts, self.kappa_limit)
         first = np.cumsum([0] + [len(c) for c in chunks[:-1]])  # each chunk's first vertex in pts
-        starts = _piece_starts(path, pts[first], chord[first] * (path.length / max(chord[-1], 1e-9)))
+        ci = np.array([m[3] for m in meta], dtype=np.intp)
+        start_xy, start_chord = pts[first[ci]].copy(), chord[first[ci]].copy()
+        for j, xy, off in splits:
+            start_xy[j], start_chord[j] = xy, start_chord[j] + off
+        starts = _piece_starts(path, start_xy, start_chord * (path.length / max(chord[-1], 1e-9)))
         pieces = [LanePiece(lane.getID(), lane.getEdge().getID(), lane.getIndex(),
                             internal, float(s0), ri, float(lane.getSpeed()))
                   for (lane, ri, internal, _), s0 in zip(meta, starts)]
@@ -239,8 +251,9 @@ class RoadNetwork:
         self._cache[key] = lp
         return lp
 
-    def _blend(self, a: np.ndarray, b: np.ndarray) -> np.ndarray:
-        """Lane change from lane shape a to the parallel lane shape b on one edge."""
+    def _blend(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, float]]:
+        """Lane change from lane shape a to the parallel lane shape b on one edge; also
+        the blend's midpoint (where it crosses into b) and its distance along a [m]."""
         la = _polyline_arclength(a)[-1]
         n = max(int(la / 1.0) + 2, 8)
         u = np.linspace(0.0, 1.0, n)
@@ -248,7 +261,9 @@ class RoadNetwork:
         end = max(la - self.lane_change_margin, 0.6 * la)
         start = max(end - self.lane_change_length, 0.0)
         w = _smoothstep5((u * la - start) / max(end - start, 1e-6))
-        return pa + w[:, None] * (pb - pa)
+        um = np.array([0.5 * (start + end) / max(la, 1e-9)])
+        mid = 0.5 * (_resample(a, um)[0] + _resample(b, um)[0])
+        return pa + w[:, None] * (pb - pa), (mid, float(um[0] * la))
 
 
 def _piece_starts(path: Path, xy: np.ndarray, guess: np.ndarray, window: float = 60.0,
