@@ -40,6 +40,40 @@ def test_pathset_projection_equals_path_project():
             assert abs(ref.psi[0] - out[4][i]) < 1e-12 and ref.kappa[0] == pytest.approx(out[5][i], abs=1e-12)
 
 
+def test_scalar_projection_equals_vectorised():
+    """A few points (<= SCALAR_MAX) are projected on Python floats; the answer is the
+    vectorised one, also where it hands points back (hairpins, lost warm starts)."""
+    from sumo_pf.core.pathset import SCALAR_MAX
+
+    rng = np.random.default_rng(5)
+    paths = [Path.circle(200.0, 3000.0), Path.varying_curvature(), Path.straight(500.0), Path.circle(8.0, 200.0),
+             Path.from_polyline([[0, 0], [40, 0], [40, 6], [0, 6], [0, 12], [40, 12]], 0.2)]
+    ps = PathSet(paths)
+    n = 4000
+    pid = rng.integers(0, len(paths), n)
+    L = ps.length[pid]
+    s = rng.uniform(0.0, 1.0, n) * L
+    _, x, y, psi, _, _ = ps.evaluate(pid, s)
+    e = rng.normal(0.0, 1.5, n)
+    ax = x - e * np.sin(psi) + rng.normal(0.0, 0.3, n)
+    ay = y + e * np.cos(psi)
+    sg = np.clip(s + rng.normal(0.0, 1.0, n), 0.0, L)
+    hint = ps.segment(pid, sg)
+    small = 2.0 * np.abs(e) + 3.0
+    decided = covered = 0
+    for a in range(0, n, SCALAR_MAX):
+        sl = slice(a, a + int(rng.integers(1, SCALAR_MAX + 1)))
+        covered += sl.stop - sl.start
+        fast = ps.project(pid[sl], ax[sl], ay[sl], sg[sl], small=small[sl], hint=hint[sl])
+        ref = ps.project(pid[sl], ax[sl], ay[sl], sg[sl], small=small[sl])  # no hint: vectorised code
+        for f, r in zip(fast[:7], ref[:7]):
+            assert np.max(np.abs(f - r)) < 1e-9
+        assert np.array_equal(fast[7], ref[7])
+        decided += sum(ps._project_one(int(p), float(u), float(v), float(g), float(m), int(h)) is not None
+                       for p, u, v, g, m, h in zip(pid[sl], ax[sl], ay[sl], sg[sl], small[sl], hint[sl]))
+    assert 0.5 * covered < decided < covered  # both ways are exercised: floats mostly, some handed back
+
+
 def _run(sumo_args, net, selector, opts, vectorised, steps):
     rows = []
     with open_backend("libsumo", sumo_args) as sim:

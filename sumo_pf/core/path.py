@@ -89,9 +89,10 @@ def _grid(length: float, ds: float) -> np.ndarray:
     return np.linspace(0.0, length, n + 1)
 
 
-def _hermite(S, X, Y, PSI, K, DK, H, s, i):
+def _hermite(S, X, Y, PSI, K, DK, H, s, i, cos=np.cos, sin=np.sin):
     """Interpolate the sample table (S, X, Y, PSI, K, DK; H = segment lengths) on
-    segment i at (already clipped) s. Shared by Path and PathSet (same arithmetic)."""
+    segment i at (already clipped) s. Shared by Path and PathSet (same arithmetic);
+    with ``cos=math.cos, sin=math.sin`` it also runs on Python floats and lists."""
     h = H[i]
     t = (s - S[i]) / h
     t2 = t * t
@@ -100,7 +101,7 @@ def _hermite(S, X, Y, PSI, K, DK, H, s, i):
     t5 = t4 * t
     p0, p1 = PSI[i], PSI[i + 1]
     k0, k1 = K[i], K[i + 1]
-    c0, s0, c1, s1 = np.cos(p0), np.sin(p0), np.cos(p1), np.sin(p1)
+    c0, s0, c1, s1 = cos(p0), sin(p0), cos(p1), sin(p1)
     # Quintic Hermite: value, h*tangent, h^2*kappa*normal at both ends -> C2.
     H0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
     H1 = t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5

@@ -30,7 +30,11 @@ from scipy.ndimage import maximum_filter1d
 
 from .path import Path, _chord, _foot_step, _hermite
 
-__all__ = ["PathSet"]
+__all__ = ["PathSet", "SCALAR_MAX"]
+
+#: Up to this many points, :meth:`PathSet.project` works point by point on Python
+#: floats (measured: below ~8 points numpy's per-call overhead costs more than the loop).
+SCALAR_MAX = 8
 
 
 class PathSet:
@@ -137,6 +141,110 @@ class PathSet:
             s0[a:b], _, k0[a:b] = _chord(self.s, self.x, self.y, self.h, ax[a:b], ay[a:b], seg, clo[a:b], chi[a:b])
         return self._newton(pid, ax, ay, s0, lo_s, hi_s, g=k0)
 
+    def _seg1(self, p: int, s: float, g: int) -> int:
+        """Scalar :meth:`segment` of path p at s, walked from the nearby segment g."""
+        lo = int(self.start[p])
+        hi = lo + int(self.count[p]) - 2
+        g = min(max(g, lo), hi)
+        S = self.s
+        for _ in range(8):
+            if g < hi and S[g + 1] <= s:
+                g += 1
+            elif g > lo and S[g] > s:
+                g -= 1
+            else:
+                return g
+        return int(self.segment(np.array([p]), np.array([s]))[0])
+
+    def _project_one(self, p: int, ax: float, ay: float, s_guess: float, small: float, hint: int):
+        """:meth:`project` of one point with Python floats (numpy's per-call overhead
+        dominates for a handful of vehicles); None where the vectorised code must decide
+        (the small-window guard fails, or the warm start may be lost)."""
+        L = float(self.length[p])
+        win = self.window
+        sg = min(max(s_guess, 0.0), L)
+        lo_s, hi_s = max(sg - win, 0.0), min(sg + win, L)
+        lo_f, hi_f = max(sg - small, lo_s), min(sg + small, hi_s)
+        klo = self._seg1(p, lo_f, hint)
+        khi = self._seg1(p, hi_f, klo)
+        # local copies of the table rows around the window, as Python floats
+        a = max(klo - 2, int(self.start[p]))
+        b = min(khi + 4, int(self.start[p] + self.count[p]))
+        S, X, Y = self.s[a:b].tolist(), self.x[a:b].tolist(), self.y[a:b].tolist()
+        H = self.h[a:b].tolist()
+        best, s0, k0 = math.inf, 0.0, klo
+        for k in range(klo - a, khi - a + 1):  # chord search, as _chord (first minimum wins)
+            x0, y0 = X[k], Y[k]
+            dx, dy = X[k + 1] - x0, Y[k + 1] - y0
+            L2 = dx * dx + dy * dy
+            t = ((ax - x0) * dx + (ay - y0) * dy) / L2 if L2 > 0.0 else 0.0
+            h = H[k]
+            tlo = min(max((lo_f - S[k]) / h, 0.0), 1.0)
+            thi = min(max((hi_f - S[k]) / h, 0.0), 1.0)
+            t = min(max(t, tlo), thi)
+            px, py = x0 + t * dx - ax, y0 + t * dy - ay
+            d2 = px * px + py * py
+            if d2 < best:
+                best, s0, k0 = d2, S[k] + t * h, k + a
+        PSI, K, DK = self.psi[a:b].tolist(), self.kappa[a:b].tolist(), self.dkappa[a:b].tolist()
+        cos, sin = math.cos, math.sin
+        s, g = s0, k0
+        for _ in range(6):  # Newton, as _newton / _foot_step
+            g = self._seg1(p, s, g)
+            if not a <= g < b - 1:
+                return None
+            x, y, psi, k, _ = _hermite(S, X, Y, PSI, K, DK, H, s, g - a, cos, sin)
+            c, sn = cos(psi), sin(psi)
+            rx, ry = ax - x, ay - y
+            s_new = min(max(s + (rx * c + ry * sn) / max(1.0 - k * (-rx * sn + ry * c), 0.2), lo_s), hi_s)
+            done = abs(s_new - s) < 1e-12
+            s = s_new
+            if done:
+                break
+        g = self._seg1(p, s, hint)
+        if not a <= g < b - 1:
+            return None
+        px, py, psi, k, dk = _hermite(S, X, Y, PSI, K, DK, H, s, g - a, cos, sin)
+        # the guards of project(): same tests, any doubt goes to the vectorised code
+        tol = 1e-9 * max(L, 1.0)
+        cut_lo, cut_hi = lo_f > lo_s, hi_f < hi_s
+        if (cut_lo and s <= lo_f + tol) or (cut_hi and s >= hi_f - tol):
+            return None
+        if cut_lo or cut_hi:
+            a_out = min(s - lo_f if cut_lo else math.inf, hi_f - s if cut_hi else math.inf)
+            kl = float(self.kwin[g])
+            d = math.hypot(ax - px, ay - py)
+            ka = min(a_out, 2.0 * win) * kl
+            chord = 2.0 / max(kl, 1e-300) * math.sin(0.5 * ka) if kl > 0.0 else a_out
+            hm = float(self.hmax[p])
+            if not (kl * 2.0 * win <= math.pi and chord > 2.0 * d + 0.25 * hm * hm * kl + 1e-6):
+                return None
+        if (s <= lo_s + tol and lo_s > 0.0) or (s >= hi_s - tol and hi_s < L):
+            return None
+        e = -(ax - px) * sin(psi) + (ay - py) * cos(psi)
+        return s, e, px, py, psi, k, dk, g
+
+    def _project_small(self, pid, ax, ay, s_guess, small, hint, lost_ratio, lost_margin):
+        """:meth:`project` point by point (:meth:`_project_one`); the points it leaves
+        undecided go through the vectorised code together."""
+        n = pid.size
+        sgs = np.broadcast_to(np.asarray(s_guess, dtype=float), (n,)).tolist()
+        sms = np.broadcast_to(np.asarray(small, dtype=float), (n,)).tolist()
+        rows = [self._project_one(p, x, y, sg, sm, h) for p, x, y, sg, sm, h in
+                zip(pid.tolist(), ax.tolist(), ay.tolist(), sgs, sms, np.asarray(hint).tolist())]
+        undecided = [i for i, r in enumerate(rows) if r is None]
+        if len(undecided) == n:
+            return None
+        out = [np.array([r[j] if r is not None else 0.0 for r in rows]) for j in range(7)]
+        g = np.array([r[7] if r is not None else 0 for r in rows], dtype=np.intp)
+        if undecided:
+            iu = np.array(undecided, dtype=np.intp)
+            res = self.project(pid[iu], ax[iu], ay[iu], np.asarray(sgs)[iu], small=np.asarray(sms)[iu], hint=None,
+                               lost_ratio=lost_ratio, lost_margin=lost_margin)
+            for arr, val in zip(out + [g], res):
+                arr[iu] = val
+        return (*out, g)
+
     def project(self, pid: np.ndarray, ax: np.ndarray, ay: np.ndarray, s_guess: np.ndarray,
                 small: float | np.ndarray | None = None, *, hint: np.ndarray | None = None, lost_ratio: float = 2.0,
                 lost_margin: float = 1.0):
@@ -150,6 +258,10 @@ class PathSet:
         pid = np.asarray(pid, dtype=np.intp)
         ax = np.asarray(ax, dtype=float)
         ay = np.asarray(ay, dtype=float)
+        if small is not None and hint is not None and pid.size <= SCALAR_MAX:
+            out = self._project_small(pid, ax, ay, s_guess, small, hint, lost_ratio, lost_margin)
+            if out is not None:
+                return out
         L = self.length[pid]
         win = self.window
         sg = np.clip(np.asarray(s_guess, dtype=float), 0.0, L)
