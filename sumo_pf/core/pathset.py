@@ -33,8 +33,9 @@ from .path import Path, _chord, _foot_step, _hermite
 __all__ = ["PathSet", "SCALAR_MAX"]
 
 #: Up to this many points, :meth:`PathSet.project` works point by point on Python
-#: floats (measured: below ~8 points numpy's per-call overhead costs more than the loop).
-SCALAR_MAX = 8
+#: floats (measured: ~45 us per point against ~300 us for one vectorised call of up
+#: to ~30 points: the loop wins up to ~6).
+SCALAR_MAX = 6
 
 
 class PathSet:
