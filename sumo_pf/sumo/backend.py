@@ -61,6 +61,16 @@ EGO_VARIABLES: tuple[int, ...] = (
     tc.VAR_ROUTE_INDEX,
 )
 
+#: Simulation variables subscribed once and delivered with every step.
+_SIM_VARIABLES: tuple[int, ...] = (
+    tc.VAR_TIME,
+    tc.VAR_DEPARTED_VEHICLES_IDS,
+    tc.VAR_ARRIVED_VEHICLES_IDS,
+    tc.VAR_TELEPORT_STARTING_VEHICLES_IDS,
+    tc.VAR_TELEPORT_ENDING_VEHICLES_IDS,
+    tc.VAR_COLLIDING_VEHICLES_IDS,
+)
+
 _REMOVE_REASONS: dict[str, int] = {
     "arrived": tc.REMOVE_ARRIVED,
     "vaporized": tc.REMOVE_VAPORIZED,
@@ -261,6 +271,13 @@ class SumoBackend:
         self._vtype = self._conn.vehicletype
         self._lane = self._conn.lane
         self._step_length = float(self._simulation.getDeltaT())
+        # The per-step simulation facts come with the step's answer (one subscription)
+        # instead of one call each: over TraCI every call is a socket round trip.
+        try:
+            self._simulation.subscribe(list(_SIM_VARIABLES))
+        except self._errors as e:
+            raise self._fail(e, "simulation.subscribe", None) from e
+        self._sim_state: dict[int, Any] = {}
 
     # ----------------------------------------------------------------- lifecycle
     def __enter__(self) -> "SumoBackend":
@@ -313,11 +330,11 @@ class SumoBackend:
         self._check_open("simulationStep")
         try:
             self._simulation.step()
-            arrived = self._simulation.getArrivedIDList()
+            self._sim_state = self._simulation.getSubscriptionResults()
         except self._errors as e:
             raise self._fail(e, "simulationStep", None) from e
         self._moves_pending = False
-        self._arrived = tuple(self._removed_arrived) + tuple(arrived)
+        self._arrived = tuple(self._removed_arrived) + tuple(self._sim_state[tc.VAR_ARRIVED_VEHICLES_IDS])
         self._removed_arrived = []
 
     def _sim_get(self, name: str) -> Any:
@@ -327,10 +344,16 @@ class SumoBackend:
         except self._errors as e:
             raise self._fail(e, f"simulation.{name}", None) from e
 
+    def _sim_var(self, var: int, name: str) -> Any:
+        """A subscribed simulation variable of the last step (before the first step: asked)."""
+        self._check_open(f"simulation.{name}")
+        hit = self._sim_state.get(var)
+        return self._sim_get(name) if hit is None else hit
+
     @property
     def time(self) -> float:
         """Current simulation time [s]."""
-        return float(self._sim_get("getTime"))
+        return float(self._sim_var(tc.VAR_TIME, "getTime"))
 
     @property
     def step_length(self) -> float:
@@ -343,7 +366,7 @@ class SumoBackend:
 
     def departed_ids(self) -> list[str]:
         """Vehicles inserted in the last step."""
-        return list(self._sim_get("getDepartedIDList"))
+        return list(self._sim_var(tc.VAR_DEPARTED_VEHICLES_IDS, "getDepartedIDList"))
 
     def arrived_ids(self) -> list[str]:
         """Vehicles that arrived in the last step, including those removed with reason 'arrived' before it."""
@@ -352,15 +375,15 @@ class SumoBackend:
 
     def starting_teleport_ids(self) -> list[str]:
         """Vehicles that started a teleport in the last step."""
-        return list(self._sim_get("getStartingTeleportIDList"))
+        return list(self._sim_var(tc.VAR_TELEPORT_STARTING_VEHICLES_IDS, "getStartingTeleportIDList"))
 
     def ending_teleport_ids(self) -> list[str]:
         """Vehicles that ended a teleport in the last step."""
-        return list(self._sim_get("getEndingTeleportIDList"))
+        return list(self._sim_var(tc.VAR_TELEPORT_ENDING_VEHICLES_IDS, "getEndingTeleportIDList"))
 
     def colliding_ids(self) -> list[str]:
         """Vehicles involved in a collision in the last step."""
-        return list(self._sim_get("getCollidingVehiclesIDList"))
+        return list(self._sim_var(tc.VAR_COLLIDING_VEHICLES_IDS, "getCollidingVehiclesIDList"))
 
     def vehicle_ids(self) -> list[str]:
         """Vehicles currently in the network."""
