@@ -267,12 +267,12 @@ def test_sumo_runs_and_ego_arrives(cfg, tmp_path):
 
 
 # ------------------------------------- lane-path shortcuts against the general code
-def _sequential_starts(path, xy, guess, window=60.0, rounds=3):
-    """The original piece-start loop: each start projected around the previous one."""
+def _piece_by_piece_starts(path, xy, guess, window=60.0):
+    """Reference piece starts: each start projected alone around its own guess."""
     s = [0.0]
-    for x, y in xy[1:]:
-        pr = path.project(np.array([x]), np.array([y]), s_guess=np.array([s[-1]]), window=window)
-        s.append(float(pr.s[0]))
+    for (x, y), g in zip(xy[1:], guess[1:]):
+        pr = path.project(np.array([x]), np.array([y]), s_guess=np.array([g]), window=window)
+        s.append(max(float(pr.s[0]), s[-1]))
     return np.array(s)
 
 
@@ -313,7 +313,7 @@ def test_lane_path_shortcuts_equal_general_code(name, monkeypatch):
         except (RouteError, PathError) as exc:  # e.g. a sub-centimetre internal lane
             fast[job] = str(exc)
     monkeypatch.setattr(N, "_line_of", lambda path: None)
-    monkeypatch.setattr(N, "_piece_starts", _sequential_starts)
+    monkeypatch.setattr(N, "_piece_starts", _piece_by_piece_starts)
     n_multi = n_straight = 0
     for job in jobs:
         try:
@@ -382,16 +382,21 @@ def test_straight_deviation_closed_form_equals_projection():
     assert N._line_of(Path.circle(50.0, 30.0)) is None
 
 
-def test_piece_starts_fallback_equals_sequential():
-    """A poor first guess (everything at 0) with a single round leaves the fixed point
-    unsettled: the piece-by-piece rest must still give the sequential answer."""
+def test_piece_starts_on_a_route_that_comes_back_onto_itself():
+    """The paper's varying road closes on itself: its final straight starts where the
+    first curve starts. Each lane piece must start where its lane does along the
+    route (curve1 0, curve2 and straight after the lanes before them), not on the
+    other pass (a warm start from the previous piece found s = 0 for all three)."""
     from sumo_pf.sumo import network as N
 
-    rn = N.load_network(PAPER / "varying.net.xml")  # the route comes back onto itself
+    rn = N.load_network(PAPER / "varying.net.xml")
     route, lane = PAPER_NETS["varying"][0], TARGET
     lp = rn.lane_path(route, lane)
-    xy = np.array([rn.lane(p.lane_id).getShape()[0] for p in lp.pieces])
-    ref = _sequential_starts(lp.path, xy, None)
-    for rounds, guess in ((1, np.zeros(len(xy))), (2, np.zeros(len(xy))), (3, ref + 50.0), (3, ref)):
-        np.testing.assert_allclose(N._piece_starts(lp.path, xy, guess, rounds=rounds), ref, rtol=0, atol=1e-9)
-    np.testing.assert_allclose([p.s_start for p in lp.pieces], ref, rtol=0, atol=1e-9)
+    lengths = [N._polyline_arclength(np.asarray(rn.lane(p.lane_id).getShape(), float))[-1] for p in lp.pieces]
+    starts = np.array([p.s_start for p in lp.pieces])
+    np.testing.assert_allclose(starts, np.concatenate([[0.0], np.cumsum(lengths)[:-1]]), atol=0.5)
+    for p in lp.pieces:  # the path at s_start is the lane's first vertex
+        x0, y0 = rn.lane(p.lane_id).getShape()[0]
+        pt = lp.path.evaluate(p.s_start)
+        assert math.hypot(float(pt.x) - x0, float(pt.y) - y0) < 0.05
+    assert [lp.piece_at(s).lane_id for s in (10.0, 600.0, 1200.0)] == [p.lane_id for p in lp.pieces]

@@ -192,9 +192,7 @@ def test_write_back_auto_equals_route_match_and_keeps_the_route_index(capfd):
     rn = load_network(net)
     lp = rn.lane_path(["q0", "q1", "q2", "q3"] * 3, 0)
     assert not unique_route_pieces(lp).any()  # every edge is visited three times
-    lp1 = rn.lane_path(["q0", "q1", "q2", "q3"], 0)
-    u = unique_route_pieces(lp1)
-    assert u[[p.route_index < 3 for p in lp1.pieces]].all() and not u[[p.route_index == 3 for p in lp1.pieces]].any()
+    assert unique_route_pieces(rn.lane_path(["q0", "q1", "q2", "q3"], 0)).all()
     sumocfg = bundled_networks_dir() / "paper" / "circle.sumocfg"
     with open_backend("libsumo", ["-c", str(sumocfg), "--no-step-log", "true"]) as sim:
         loop = StepLoop(sim, rn, EgoSelector(), LoopOptions(longitudinal="constant", speed=20.0, write_back="auto"))

@@ -123,8 +123,9 @@ class LoopOptions:
     "route" matches it against the whole route every step (keepRoute 3: always
     right, but SUMO's cost grows with route length x lane shape points), "auto"
     (default) uses the local match (keepRoute 2, 5 m search radius) wherever that
-    gives the same answer (an edge the route visits once and not its last, the
-    ego within ``FREE_MATCH_MAX_E`` of its path) and "route" elsewhere.
+    gives the same answer (an edge the route visits once, the ego within
+    ``FREE_MATCH_MAX_E`` of its path, not within a step of the route's end) and
+    "route" elsewhere.
     """
 
     longitudinal: str = "sumo"
@@ -155,20 +156,15 @@ _FREE_KR, _FREE_MT = MAY_LEAVE_NETWORK, 5.0  # keepRoute 2: nearest lane within 
 
 
 def unique_route_pieces(lane_path: LanePath) -> np.ndarray:
-    """Per piece: may SUMO's local match (keepRoute 2) place the ego there?
+    """Per piece: does the route visit its edge (internal lanes: the edge before) once?
 
-    Yes where the route visits the piece's edge (internal lanes: the edge before)
-    only once: there it sets the same route index as the route match, while on a
-    second visit it picks the first one (measured: looped routes). Not on the last
-    edge: near the route's end SUMO no longer counts that edge as on the route and
-    replaces the route (measured: "emergency stop at the end of lane")."""
+    There SUMO's local match (keepRoute 2) sets the same route index as the route
+    match; on a second visit it picks the first one (measured: looped routes)."""
     route = lane_path.route
     counts: dict[str, int] = {}
     for e in route:
         counts[e] = counts.get(e, 0) + 1
-    last = len(route) - 1
-    return np.array([counts[route[p.route_index]] == 1 and p.route_index < last for p in lane_path.pieces],
-                    dtype=bool)
+    return np.array([counts[route[p.route_index]] == 1 for p in lane_path.pieces], dtype=bool)
 
 
 def speed_envelope(path, a_lat_max: float | None, decel: float, limits=None,
@@ -557,7 +553,8 @@ class StepLoop:
             xb, yb = point_to_bumper(ego.x, ego.y, ego.psi, veh.rear_to_bumper, veh.d)
             j = int(ego.lane_path.piece_index(ego.s + b_ahead))
             piece = ego.lane_path.pieces[j]
-            kr, mt = self._match(bool(self._unique_pieces(ego.lane_path)[j]), abs(e))
+            kr, mt = self._match(bool(self._unique_pieces(ego.lane_path)[j]), abs(e),
+                                 path.length - (ego.s + b_ahead), v_next * dt)
             sim.set_speed(ego.veh_id, v_next)
             sim.move_to_xy(ego.veh_id, piece.edge_id, piece.lane_index, float(xb), float(yb),
                            float(math_rad_to_compass_deg(ego.psi)), kr, mt)
@@ -570,12 +567,18 @@ class StepLoop:
             hit = self._unique[id(lp)] = (lp, unique_route_pieces(lp))
         return hit[1]
 
-    def _match(self, unique, abs_e):
-        """(keepRoute, matchThreshold [m]) of the write-back, per ego (arrays) or for one."""
+    def _match(self, unique, abs_e, to_end, step):
+        """(keepRoute, matchThreshold [m]) of the write-back, per ego (arrays) or for one.
+
+        to_end: path left ahead of the front bumper [m]; step: distance of this step [m].
+        Within a step (+5 m) of the route's end SUMO's local match no longer counts the
+        last edge as on the route and replaces the route (measured: "emergency stop at
+        the end of lane"), so the route match places the ego there."""
         if self.options.write_back == "route":
             free = np.zeros(np.shape(abs_e), dtype=bool)
         else:
-            free = np.asarray(unique) & (np.asarray(abs_e) < FREE_MATCH_MAX_E)
+            free = (np.asarray(unique) & (np.asarray(abs_e) < FREE_MATCH_MAX_E)
+                    & (np.asarray(to_end) > 2.0 * np.asarray(step) + 5.0))
         kr = np.where(free, _FREE_KR, _ROUTE_KR)
         mt = np.where(free, _FREE_MT, _ROUTE_MT)
         if kr.ndim == 0:
@@ -684,7 +687,7 @@ class StepLoop:
         xb, yb = point_to_bumper(x1, y1, psi1, b.rtb, b.d)
         ang = math_rad_to_compass_deg(psi1)
         pj = b.piece_index(s + b.b_ahead)
-        kr, mt = self._match(b.piece_unique[pj], ae)
+        kr, mt = self._match(b.piece_unique[pj], ae, L - (s + b.b_ahead), dist)
         if keep is None:
             sim.set_speed_move_xy(b.ids, v_next, [b.piece_edge[j] for j in pj.tolist()],
                                   [b.piece_lane[j] for j in pj.tolist()], xb, yb, ang, kr, mt)

@@ -266,35 +266,17 @@ class RoadNetwork:
         return pa + w[:, None] * (pb - pa), (mid, float(um[0] * la))
 
 
-def _piece_starts(path: Path, xy: np.ndarray, guess: np.ndarray, window: float = 60.0,
-                  rounds: int = 3) -> np.ndarray:
+def _piece_starts(path: Path, xy: np.ndarray, guess: np.ndarray, window: float = 60.0) -> np.ndarray:
     """Arc lengths s0 [m] of the pieces' first vertices xy (n, 2); the first is 0.
 
-    Defined sequentially: piece j is projected with a ``window`` around s0 of piece
-    j-1, so a route passing one place twice finds the right pass. Computed as a
-    fixed point with one vectorised projection per round: project every start around
-    the previous start's current estimate (first round: ``guess``, the chord estimate);
-    when the results reproduce the estimates (1e-9 m) they are the sequential answer
-    (by induction from s0 = 0). Each round settles at least one more piece; after
-    ``rounds`` the rest is done piece by piece as before."""
-    n = len(xy)
-    s = np.zeros(n)
-    if n == 1:
-        return s
-    c = np.asarray(guess, dtype=float).copy()
-    c[0] = 0.0
-    for _ in range(rounds):
-        r = path.project(xy[1:, 0], xy[1:, 1], s_guess=c[:-1], window=window).s
-        bad = np.flatnonzero(np.abs(r - c[1:]) > 1e-9)
-        c[1:] = r
-        if bad.size == 0:
-            return c
-    # r[j] is right while every estimate before it was: piece 1 + bad[0] is settled
-    # (its guess was), the pieces after it are not.
-    s[: 2 + bad[0]] = c[: 2 + bad[0]]
-    for j in range(2 + int(bad[0]), n):
-        s[j] = float(path.project(xy[j:j + 1, 0], xy[j:j + 1, 1], s_guess=s[j - 1:j], window=window).s[0])
-    return s
+    Each start is projected with a ``window`` around its own chord estimate ``guess``
+    (its arc length along the lane polylines, scaled to the path's length): that
+    tells the passes of a route that comes back onto itself apart, which a warm start
+    from the previous piece (the way before) did not once a lane is longer than the
+    window. Kept non-decreasing along the route."""
+    s = path.project(xy[:, 0], xy[:, 1], s_guess=np.asarray(guess, dtype=float), window=window).s.copy()
+    s[0] = 0.0
+    return np.maximum.accumulate(s)
 
 
 def _deviation(path: Path, pts: np.ndarray, chord: np.ndarray | None = None) -> tuple[float, float]:
