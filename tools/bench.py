@@ -15,7 +15,8 @@ and demand, medians of ``--repeats`` fresh SUMO runs, after the egos were admitt
 
 * floor: a minimal loop of raw libsumo / traci calls doing only what cannot be
   avoided: read the subscribed state (the plugin's own subscription), setSpeed,
-  moveToXY with precomputed poses (the lane centre at 20 m/s), simulationStep;
+  moveToXY with precomputed poses (the lane centre at 20 m/s; keepRoute 2, 5 m: the
+  call write-back "auto" makes there), simulationStep;
 * plugin: ``StepLoop.step()`` with the offset controller, a log sink that drops
   the rows (so the log columns are built), longitudinal "constant" (and "sumo");
 * before: the per-ego reference loop (``StepLoop(vectorised=False)``, the code
@@ -146,7 +147,7 @@ def time_floor(kind, net, routes, dt, n, steps):
             for v, x, y in poses[k]:
                 _ = res[v][tc.VAR_POSITION]
                 set_speed(v, SPEED)
-                move(v, "road", lanes[v], x, y, 90.0, 3, 100.0)
+                move(v, "road", lanes[v], x, y, 90.0, 2, 5.0)  # what write-back "auto" sends here
             step()
         wall = time.perf_counter() - t0
     finally:
