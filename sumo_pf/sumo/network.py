@@ -274,8 +274,10 @@ def _piece_starts(path: Path, xy: np.ndarray, guess: np.ndarray, window: float =
     tells the passes of a route that comes back onto itself apart, which a warm start
     from the previous piece (the way before) did not once a lane is longer than the
     window. Kept non-decreasing along the route."""
-    s = path.project(xy[:, 0], xy[:, 1], s_guess=np.asarray(guess, dtype=float), window=window).s.copy()
-    s[0] = 0.0
+    if len(xy) == 1:  # a single lane: nothing to project (most calls when every lane is built)
+        return np.zeros(1)
+    s = np.zeros(len(xy))
+    s[1:] = path.project(xy[1:, 0], xy[1:, 1], s_guess=np.asarray(guess[1:], dtype=float), window=window).s
     return np.maximum.accumulate(s)
 
 
