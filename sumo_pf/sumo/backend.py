@@ -191,8 +191,12 @@ class SumoBackend:
       index monotone 0..7; keepRoute 0 and 2 (with or without edge hint) map onto
       the FIRST occurrence of the edge: index 0..3, 0..3 and the released vehicle
       drives a whole extra lap (arrived after 22.2 s instead of 1.7 s).
-    * Cost per call (libsumo, in process, 3 runs): moveToXY 1.5-3 us whatever the
-      keepRoute (0/1/2) and hint (differences < 0.6 us, within run-to-run noise),
+    * Cost per call (libsumo, in process, 3 runs) on this small net: moveToXY 1.5-3 us
+      whatever the keepRoute (0/1/2) and hint (differences < 0.6 us, within noise); it
+      grows with the lane shape points SUMO scans: on a 3-lane ring with 400 points per
+      quarter and an 80-edge looped route keepRoute 3 costs ~3 ms (it scans the whole
+      route), keepRoute 2 with hints ~230 us, ~155 us with matchThreshold 5 m
+      (tools/writeback_study.py);
       moveTo(lane, pos) 0.35 us, setSpeed 0.26 us, getPosition 0.3-0.5 us,
       getSubscriptionResults (3 vars) 0.6-0.8 us; socket TraCI moveToXY ~27 us.
     * libsumo rejects numpy scalars: numpy.int64 lane index / numpy.float32 x ->
@@ -210,7 +214,9 @@ class SumoBackend:
     once ``set_speed_mode(id, 0)`` and ``set_lane_change_mode(id, 0)``; each step
     ``set_speed(id, v_true)`` then ``move_to_xy(id, edge, lane, x_b, y_b, angle,
     keep_route=1 | 2)`` (bit 0 keeps the route index monotone on loops, bit 1 keeps
-    the exact lateral offset); at the end of the route ``remove(id, "arrived")``.
+    the exact lateral offset) - or ``keep_route=2`` with a 5 m threshold where that
+    gives the same answer (see ``LoopOptions.write_back``); at the end of the route
+    ``remove(id, "arrived")``.
     """
 
     def __init__(self, kind: BackendKind, sumo_args: Sequence[str], label: str = "sumo_pf") -> None:
