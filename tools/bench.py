@@ -110,6 +110,20 @@ def sumo_args(net, routes, dt):
 
 
 # --------------------------------------------------------------------- the floor
+def prepare_floor(veh, sim, n):
+    """Insert, then set up the n egos (ids v...) like the plugin does: speed mode 0,
+    no lane changes, its subscription. Returns (ids, subscription results)."""
+    sim.step()
+    ids = [v for v in veh.getIDList() if v.startswith("v")]  # the egos, not the background
+    assert len(ids) == n, (len(ids), n)
+    for v in ids:
+        veh.setSpeedMode(v, 0)
+        veh.setLaneChangeMode(v, 0)
+        veh.subscribe(v, list(EGO_VARIABLES))
+    sim.step()
+    return ids, veh.getAllSubscriptionResults()
+
+
 def time_floor(kind, net, routes, dt, n, steps):
     if kind == "libsumo":
         import libsumo as conn
@@ -125,17 +139,9 @@ def time_floor(kind, net, routes, dt, n, steps):
         close = conn.close
     try:
         veh, sim = conn.vehicle, conn.simulation
-        sim.step()
-        ids = [v for v in veh.getIDList() if v.startswith("v")]  # the egos, not the background
-        assert len(ids) == n, (len(ids), n)
         from traci import constants as tc
 
-        for v in ids:
-            veh.setSpeedMode(v, 0)
-            veh.setLaneChangeMode(v, 0)
-            veh.subscribe(v, list(EGO_VARIABLES))
-        sim.step()
-        res = veh.getAllSubscriptionResults()
+        ids, res = prepare_floor(veh, sim, n)
         start = {v: res[v][tc.VAR_POSITION] for v in ids}
         lanes = {v: int(res[v][tc.VAR_LANE_ID].rsplit("_", 1)[1]) for v in ids}
         # precomputed poses: the lane centre at SPEED
@@ -223,15 +229,7 @@ def time_ring_floor(net, routes, dt, n, steps, keep_route, threshold):
     conn.start([sumo_bin("sumo")] + sumo_args(net, routes, dt))
     try:
         veh, sim = conn.vehicle, conn.simulation
-        sim.step()
-        ids = list(veh.getIDList())
-        assert len(ids) == n, (len(ids), n)
-        for v in ids:
-            veh.setSpeedMode(v, 0)
-            veh.setLaneChangeMode(v, 0)
-            veh.subscribe(v, list(EGO_VARIABLES))
-        sim.step()
-        res = veh.getAllSubscriptionResults()
+        ids, res = prepare_floor(veh, sim, n)
         poses = [[] for _ in range(steps)]
         for v in ids:
             x, y = res[v][tc.VAR_POSITION]
