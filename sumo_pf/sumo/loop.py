@@ -8,9 +8,11 @@ the written pose is logged beside it (``lane_id``, ``lane_lat``).
 
 Write-back recipe (measured, see :class:`~sumo_pf.sumo.backend.SumoBackend`):
 speed mode 0 and lane-change mode 0 once; each step ``setSpeed(v)`` so followers
-see the true speed, then ``moveToXY(keepRoute=3)`` with the lane hint of the path
-(bit 1 keeps the route index monotone on loops, bit 2 the exact lateral offset);
-at the route end the ego is removed as *arrived*.
+see the true speed, then ``moveToXY`` with the lane hint of the path: keepRoute 2
+(local match within 5 m, exact x/y) where that equals the route match, keepRoute 3
+(route match: keeps the route index monotone on loops, but scans the whole route)
+elsewhere (``LoopOptions.write_back``, tools/writeback_study.py); at the route end
+the ego is removed as *arrived*.
 
 Vectorised (default, issue #5): the active egos live in arrays (``_Batch``, rebuilt
 when an ego comes or goes); their lane paths are concatenated in one
