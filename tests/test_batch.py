@@ -112,6 +112,7 @@ def test_dead_worker_is_recorded_as_failed(tmp_path, monkeypatch):
     ({"maps": ["urban"], "grid": {"k1": [0.0]}}, "k1 = 0"),
     ({"maps": ["urban"], "grid": {"k2": ["x"]}}, "grid.k2: expected a finite number"),
     ({"maps": [{"path": "urban", "egoz": ["a"]}]}, r"maps\[0\].*'egoz'"),
+    ({"maps": ["urban"], "settings": {"write_back": "fast"}}, "settings.write_back: must be one of auto, route"),
 ])
 def test_study_validation_names_the_key(data, match):
     with pytest.raises(StudyError, match=match):
@@ -126,6 +127,12 @@ def test_yaml_study_and_grid_expansion(tmp_path):
     specs = expand_study(st, tmp_path)
     assert len(specs) == 2 * 2 * 2 * 3 and len({s.run_id for s in specs}) == len(specs)
     assert all(s.longitudinal == "constant" and s.param("speed") == 8 for s in specs)
+    assert all(s.write_back == "auto" for s in specs)
+    # a non-default write-back is a different run (its own id), the default keeps its ids
+    (tmp_path / "r.yaml").write_text((tmp_path / "s.yaml").read_text() + "settings:\n  write_back: route\n")
+    specs_r = expand_study(load_study(tmp_path / "r.yaml"), tmp_path)
+    assert all(s.write_back == "route" for s in specs_r)
+    assert not {s.run_id for s in specs_r} & {s.run_id for s in specs}
     with pytest.raises(StudyError, match="not valid TOML"):
         (tmp_path / "b.toml").write_text("maps = [")
         load_study(tmp_path / "b.toml")

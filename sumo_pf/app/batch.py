@@ -54,7 +54,7 @@ _EGO_KEYS = ("k1", "k2", "d", "l", "front_overhang", "gamma_max", "a_lat_max")
 
 SETTINGS_KEYS: tuple[str, ...] = ("step_length", "end", "routes", "route_seed", "min_route_length",
                                   "max_route_length", "min_junctions", "traffic", "warmup", "longitudinal",
-                                  "curve_cap", "speed", "scale")
+                                  "curve_cap", "speed", "scale", "write_back")
 _TOP_KEYS = ("name", "maps", "controllers", "seeds", "grid", "settings", "description")
 _MAP_KEYS = ("name", "path", "egos")
 
@@ -88,7 +88,8 @@ class Settings:
     """Fixed for the whole study: step_length [s], end [s] (None: the config's, or for a
     bare network depart + 60 s + route length / 2 m/s), routes per bare network,
     route_seed, min/max_route_length [m], min_junctions, traffic [veh/h], warmup [s],
-    longitudinal ("sumo" / "constant"), curve_cap, speed [m/s], scale [-]."""
+    longitudinal ("sumo" / "constant"), curve_cap, speed [m/s], scale [-],
+    write_back ("auto" / "route": see :class:`~sumo_pf.sumo.loop.LoopOptions`)."""
 
     step_length: float = 0.1
     end: float | None = None
@@ -103,6 +104,7 @@ class Settings:
     curve_cap: bool = True
     speed: float | None = None
     scale: float | None = None
+    write_back: str = "auto"
 
 
 @dataclass(frozen=True)
@@ -223,6 +225,12 @@ def parse_study(data: Mapping[str, Any], source: str = "<study>", base_dir: str 
             if v not in ("sumo", "constant"):
                 raise StudyError(f"{where}: must be 'sumo' or 'constant', got {v!r}")
             kw[k] = v
+        elif k == "write_back":
+            from ..sumo.loop import WRITE_BACK_MODES
+
+            if v not in WRITE_BACK_MODES:
+                raise StudyError(f"{where}: must be one of {', '.join(WRITE_BACK_MODES)}, got {v!r}")
+            kw[k] = v
         elif k == "curve_cap":
             if not isinstance(v, bool):
                 raise StudyError(f"{where}: must be true or false, got {v!r}")
@@ -313,6 +321,7 @@ class RunSpec:
     longitudinal: str
     curve_cap: bool
     prepare_error: str = ""
+    write_back: str = "auto"
 
     def param(self, key: str, default: float | None = None) -> float | None:
         return dict(self.params).get(key, default)
@@ -366,9 +375,11 @@ def expand_study(study: Study, out_dir: str | os.PathLike) -> list[RunSpec]:
             ident = {"map": m.name, "route": t["key"], "controller": c, "seed": seed,
                      "params": sorted(params.items()), "step_length": step, "end": t["end"],
                      "longitudinal": s.longitudinal, "curve_cap": s.curve_cap, "egos": list(t["egos"])}
+            if s.write_back != "auto":  # run ids of the default stay as they were
+                ident["write_back"] = s.write_back
             specs.append(RunSpec(_run_id(ident), m.name, t["route_id"], c, int(seed),
                                  tuple(sorted(params.items())), t["net_file"], tuple(args), tuple(t["egos"]),
-                                 step, t["end"], s.longitudinal, s.curve_cap, t.get("error", "")))
+                                 step, t["end"], s.longitudinal, s.curve_cap, t.get("error", ""), s.write_back))
     ids = [sp.run_id for sp in specs]
     if len(set(ids)) != len(ids):  # identical runs listed twice (e.g. a repeated grid value)
         seen: set[str] = set()
@@ -463,7 +474,8 @@ def simulate(spec: RunSpec):
     selector = EgoSelector(ids=frozenset(spec.ego_ids), use_params=not spec.ego_ids,
                            base=EgoConfig(controller=spec.controller), overrides=overrides)
     speed = spec.param("speed")
-    options = LoopOptions(longitudinal=spec.longitudinal, speed=speed, curve_cap=spec.curve_cap, end=spec.end)
+    options = LoopOptions(longitudinal=spec.longitudinal, speed=speed, curve_cap=spec.curve_cap, end=spec.end,
+                          write_back=spec.write_back)
     extra = ["--seed", str(spec.seed), "--no-warnings", "true"]
     if spec.param("scale") is not None:
         extra += ["--scale", repr(float(spec.param("scale")))]

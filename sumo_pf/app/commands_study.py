@@ -42,6 +42,8 @@ def configure_evaluate(p: argparse.ArgumentParser) -> None:
     g.add_argument("--longitudinal", choices=("sumo", "constant"), default="sumo",
                    help="SUMO's car-following speed (default) or constant --speed")
     g.add_argument("--speed", type=float, default=None, help="constant speed [m/s]")
+    g.add_argument("--write-back", choices=("auto", "route"), default="auto",
+                   help="how poses reach SUMO (as sumo-pf run; default auto)")
     g.add_argument("--work-dir", default=None, metavar="DIR",
                    help="where the generated route files go (default: a temporary folder)")
     p.add_argument("--out", default=None, metavar="FILE", help="tidy table (.parquet or .csv)")
@@ -81,7 +83,8 @@ def execute_evaluate(args) -> int:
     opts = EvalOptions(controllers=controllers, routes=args.routes, route_file=args.route_file, seed=args.seed,
                        traffic=args.traffic, min_length=args.min_length, max_length=args.max_length,
                        min_junctions=args.min_junctions, step_length=args.step_length,
-                       longitudinal=args.longitudinal, speed=args.speed, overrides=_overrides(args))
+                       longitudinal=args.longitudinal, speed=args.speed, write_back=args.write_back,
+                       overrides=_overrides(args))
     with tempfile.TemporaryDirectory(prefix="sumo_pf_eval_") as tmp:
         work = FsPath(args.work_dir) if args.work_dir else FsPath(tmp)
         table = evaluate(args.nets, opts, work)

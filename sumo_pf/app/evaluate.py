@@ -456,7 +456,7 @@ class EvalOptions:
     ``route_file``); seed: route choice and SUMO's seed; traffic: background veh/h;
     min/max_length [m], min_junctions: random-route filters; step_length [s];
     warmup [s]: ego departure when there is traffic (0 without); longitudinal /
-    speed [m/s]: as ``sumo-pf run``; end_margin [s]: a run ends at most
+    speed [m/s], write_back: as ``sumo-pf run``; end_margin [s]: a run ends at most
     depart + end_margin + route length / 2 m/s."""
 
     controllers: tuple[str, ...] = ("offset",)
@@ -472,6 +472,7 @@ class EvalOptions:
     longitudinal: str = "sumo"
     speed: float | None = None
     curve_cap: bool = True
+    write_back: str = "auto"
     end_margin: float = 60.0
     overrides: Mapping[str, float] = field(default_factory=dict)
 
@@ -524,7 +525,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                                    base=EgoConfig(controller=c), overrides=ov)
             end = depart + options.end_margin + r.length / 2.0
             lo = LoopOptions(longitudinal=options.longitudinal, speed=options.speed,
-                             curve_cap=options.curve_cap, end=end)
+                             curve_cap=options.curve_cap, end=end, write_back=options.write_back)
             req = RunRequest(ScenarioFiles.from_files(en.net_file, [rf]), selector, lo, backend="libsumo",
                              step_length=options.step_length,
                              extra_args=("--seed", str(options.seed), "--no-warnings", "true"),
