@@ -229,8 +229,8 @@ class PathSet:
         """:meth:`project` point by point (:meth:`_project_one`); the points it leaves
         undecided go through the vectorised code together."""
         n = pid.size
-        sgs = np.broadcast_to(np.asarray(s_guess, dtype=float), (n,)).tolist()
-        sms = np.broadcast_to(np.asarray(small, dtype=float), (n,)).tolist()
+        sgs = [float(s_guess)] * n if np.ndim(s_guess) == 0 else np.asarray(s_guess, dtype=float).tolist()
+        sms = [float(small)] * n if np.ndim(small) == 0 else np.asarray(small, dtype=float).tolist()
         rows = [self._project_one(p, x, y, sg, sm, h) for p, x, y, sg, sm, h in
                 zip(pid.tolist(), ax.tolist(), ay.tolist(), sgs, sms, np.asarray(hint).tolist())]
         undecided = [i for i, r in enumerate(rows) if r is None]
