@@ -230,6 +230,9 @@ def test_traci_sumo_killed_raises_connection_lost(scenario: list[str]) -> None:
         with pytest.raises(SumoConnectionLost):
             for _ in range(3):
                 sim.step()
+        # every later call names the cause (not just "closed"), whichever call it is
+        with pytest.raises(SumoConnectionLost, match="SUMO connection lost during"):
+            sim.get_next_tls("ego")
     finally:
         sim.close()
     assert sim.closed

@@ -225,6 +225,7 @@ class SumoBackend:
         self.kind: BackendKind = kind
         self.label = str(label)
         self._closed = True
+        self._lost = ""  # why SUMO was lost, once it was
         self._moves_pending = False
         self._removed_arrived: list[str] = []
         self._subscribed: set[str] = set()
@@ -323,11 +324,14 @@ class SumoBackend:
         what = f"{call}({obj_id!r})" if obj_id is not None else call
         if isinstance(e, self._fatal):
             self.close()  # release the connection / traci label; errors of a dead SUMO are swallowed
-            return SumoConnectionLost(f"SUMO connection lost during {what} [{self.kind}]: {e}")
+            self._lost = f"SUMO connection lost during {what} [{self.kind}]: {e}"
+            return SumoConnectionLost(self._lost)
         return SumoError(f"{what} failed [{self.kind}]: {e}")
 
     def _check_open(self, call: str) -> None:
         if self._closed:
+            if self._lost:  # every later call names the cause, not just "closed"
+                raise SumoConnectionLost(f"{call}: {self._lost}")
             raise SumoConnectionLost(f"{call}: the SUMO simulation ({self.kind}, {self.label!r}) is closed")
 
     # ---------------------------------------------------------------- simulation

@@ -38,7 +38,7 @@ from ..core.controllers import Controller, Observation, make_controller
 from ..core.model import step_exact, wrap_angle
 from ..core.params import Gains, Limits, ParameterError, Vehicle
 from ..core.pathset import PathSet
-from .backend import KEEP_ROUTE, MAY_LEAVE_NETWORK, SumoBackend, SumoError
+from .backend import KEEP_ROUTE, MAY_LEAVE_NETWORK, SumoBackend, SumoConnectionLost, SumoError
 from .conventions import bumper_to_point, compass_deg_to_math_rad, math_rad_to_compass_deg, point_to_bumper
 from ..core.path import PathError
 from .errors import EgoError, RouteError
@@ -466,6 +466,8 @@ class StepLoop:
             try:
                 v = min(v, sim.get_follow_speed(veh_id, v0, gap, sim.get_speed(lid),
                                                 sim.get_decel(lid), lid))
+            except SumoConnectionLost:
+                raise  # SUMO is gone: not a leader that left
             except SumoError:
                 pass  # the leader left during this step
         for _tls, _idx, dist, state in sim.get_next_tls(veh_id)[:1]:
