@@ -173,7 +173,7 @@ def test_write_back_auto_equals_route_match_and_keeps_the_route_index(capfd):
     on a looped route (the paper circle: three laps of q0..q3) SUMO's route index still
     counts the laps."""
     from sumo_pf.sumo.backend import open_backend
-    from sumo_pf.sumo.loop import StepLoop, unique_route_pieces
+    from sumo_pf.sumo.loop import StepLoop
     from sumo_pf.sumo.network import load_network
 
     files = ScenarioFiles.from_config(bundled_config("urban"))
@@ -191,8 +191,8 @@ def test_write_back_auto_equals_route_match_and_keeps_the_route_index(capfd):
     net = bundled_networks_dir() / "paper" / "circle.net.xml"
     rn = load_network(net)
     lp = rn.lane_path(["q0", "q1", "q2", "q3"] * 3, 0)
-    assert not unique_route_pieces(lp).any()  # every edge is visited three times
-    assert unique_route_pieces(rn.lane_path(["q0", "q1", "q2", "q3"], 0)).all()
+    assert not lp.single_visit.any()  # every edge is visited three times
+    assert rn.lane_path(["q0", "q1", "q2", "q3"], 0).single_visit.all()
     sumocfg = bundled_networks_dir() / "paper" / "circle.sumocfg"
     with open_backend("libsumo", ["-c", str(sumocfg), "--no-step-log", "true"]) as sim:
         loop = StepLoop(sim, rn, EgoSelector(), LoopOptions(longitudinal="constant", speed=20.0, write_back="auto"))

@@ -45,7 +45,7 @@ from .errors import EgoError, RouteError
 from .network import LanePath, RoadNetwork
 
 __all__ = ["EgoConfig", "EgoSelector", "LoopOptions", "EgoSummary", "RunResult", "StepLoop",
-           "PARAM_PREFIX", "WRITE_BACK_MODES", "FREE_MATCH_MAX_E", "speed_envelope", "unique_route_pieces"]
+           "PARAM_PREFIX", "WRITE_BACK_MODES", "FREE_MATCH_MAX_E", "speed_envelope"]
 
 PARAM_PREFIX = "sumo_pf."
 _PARAM_KEYS = ("controller", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "k1", "k2")
@@ -157,18 +157,6 @@ _ROUTE_KR, _ROUTE_MT = KEEP_ROUTE | MAY_LEAVE_NETWORK, 100.0  # keepRoute 3: mat
 _FREE_KR, _FREE_MT = MAY_LEAVE_NETWORK, 5.0  # keepRoute 2: nearest lane within 5 m, hint preferred
 
 
-def unique_route_pieces(lane_path: LanePath) -> np.ndarray:
-    """Per piece: does the route visit its edge (internal lanes: the edge before) once?
-
-    There SUMO's local match (keepRoute 2) sets the same route index as the route
-    match; on a second visit it picks the first one (measured: looped routes)."""
-    route = lane_path.route
-    counts: dict[str, int] = {}
-    for e in route:
-        counts[e] = counts.get(e, 0) + 1
-    return np.array([counts[route[p.route_index]] == 1 for p in lane_path.pieces], dtype=bool)
-
-
 def speed_envelope(path, a_lat_max: float | None, decel: float, limits=None,
                    v_max: float = 70.0) -> np.ndarray:
     """Speed cap [m/s] at the path samples, reachable by braking at ``decel`` [m/s^2]:
@@ -267,7 +255,7 @@ class _Batch:
         self.pieces = pieces
         self.piece_edge = [p.edge_id for p in pieces]
         self.piece_lane = [int(p.lane_index) for p in pieces]
-        self.piece_unique = np.concatenate([unique_route_pieces(lp) for lp in lane_paths])
+        self.piece_unique = np.concatenate([lp.single_visit for lp in lane_paths])
         self.piece_starts = np.concatenate(starts)
         npieces = np.array([len(lp.pieces) for lp in lane_paths], dtype=np.intp)
         B = pathset._B
@@ -363,7 +351,6 @@ class StepLoop:
         self.warnings: list[str] = []
         self.steps = 0
         self._seen: set[str] = set()
-        self._unique: dict[int, tuple] = {}  # id(lane path) -> (lane path, unique_route_pieces)
         self._t_last = 0.0  # last control time [s], for summaries after SUMO is gone
         self._env_cache: dict[tuple, np.ndarray] = {}
         self._vec: _Batch | None = None  # arrays of the active egos (vectorised mode)
@@ -557,7 +544,7 @@ class StepLoop:
             xb, yb = point_to_bumper(ego.x, ego.y, ego.psi, veh.rear_to_bumper, veh.d)
             j = int(ego.lane_path.piece_index(ego.s + b_ahead))
             piece = ego.lane_path.pieces[j]
-            kr, mt = self._match(bool(self._unique_pieces(ego.lane_path)[j]), abs(e),
+            kr, mt = self._match(bool(ego.lane_path.single_visit[j]), abs(e),
                                  path.length - (ego.s + b_ahead), v_next * dt)
             sim.set_speed(ego.veh_id, v_next)
             sim.move_to_xy(ego.veh_id, piece.edge_id, piece.lane_index, float(xb), float(yb),
@@ -565,15 +552,12 @@ class StepLoop:
         if self.sink is not None and rows["t"]:
             self.sink({k: np.asarray(v) for k, v in rows.items()})
 
-    def _unique_pieces(self, lp: LanePath) -> np.ndarray:
-        hit = self._unique.get(id(lp))
-        if hit is None or hit[0] is not lp:
-            hit = self._unique[id(lp)] = (lp, unique_route_pieces(lp))
-        return hit[1]
-
     def _match(self, unique, abs_e, to_end, step):
         """(keepRoute, matchThreshold [m]) of the write-back, per ego (arrays) or for one.
 
+        unique: the piece's edge is visited once (``LanePath.single_visit``): there SUMO's
+        local match (keepRoute 2) sets the route match's route index; on a second visit
+        it picks the first one (measured: looped routes).
         to_end: path left ahead of the front bumper [m]; step: distance of this step [m].
         Within a step (+5 m) of the route's end SUMO's local match no longer counts the
         last edge as on the route and replaces the route (measured: "emergency stop at

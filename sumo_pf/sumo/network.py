@@ -66,9 +66,16 @@ class LanePath:
     max_deviation: float = 0.0  # [m] largest distance of a lane-shape vertex from the path
     deviation_s: float = 0.0  # [m] where on the path that is
     _starts: np.ndarray = field(repr=False, compare=False, default=None)
+    #: per piece: does the route visit its edge (internal lanes: the edge before) only once?
+    single_visit: np.ndarray = field(repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_starts", np.array([p.s_start for p in self.pieces]))
+        counts: dict[str, int] = {}
+        for e in self.route:
+            counts[e] = counts.get(e, 0) + 1
+        object.__setattr__(self, "single_visit", np.array(
+            [counts[self.route[p.route_index]] == 1 for p in self.pieces], dtype=bool))
 
     def piece_index(self, s) -> np.ndarray:
         """Index into ``pieces`` of the lane at path arc length s [m] (vectorised)."""
