@@ -5,6 +5,7 @@ from __future__ import annotations
 
 import argparse
 import importlib
+import logging
 import sys
 from typing import Sequence
 
@@ -55,6 +56,17 @@ def _user_errors() -> tuple[type[BaseException], ...]:
             PermissionError, IsADirectoryError)
 
 
+def _show_library_logs(level: int) -> None:
+    """Library records (logger ``sumo_pf``) go to stderr as ``sumo-pf: message``."""
+    lib = logging.getLogger("sumo_pf")
+    if not any(getattr(h, "_sumo_pf_cli", False) for h in lib.handlers):
+        h = logging.StreamHandler(sys.stderr)
+        h.setFormatter(logging.Formatter("sumo-pf: %(message)s"))
+        h._sumo_pf_cli = True  # type: ignore[attr-defined]
+        lib.addHandler(h)
+    lib.setLevel(level)
+
+
 def main(argv: Sequence[str] | None = None) -> int:
     parser = build_parser()
     argv = list(sys.argv[1:] if argv is None else argv)
@@ -71,6 +83,7 @@ def main(argv: Sequence[str] | None = None) -> int:
     if not getattr(args, "command", None):
         parser.print_help()
         return 2
+    _show_library_logs(getattr(args, "log_level", logging.WARNING))
     try:
         return int(args._execute(args) or 0)
     except KeyboardInterrupt:

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import argparse
+import logging
 import math
 
 from ..core.params import ParameterError
@@ -54,7 +55,8 @@ def configure_run(p: argparse.ArgumentParser) -> None:
     p.add_argument("--out", default=None, help="per-step log (.csv or .parquet)")
     p.add_argument("--plot", default=None, help="figure of the ego runs (.png)")
     p.epilog = "Extra SUMO options go after '--', e.g.: sumo-pf run urban -- --seed 7 --tripinfo-output t.xml"
-    p.set_defaults(accepts_sumo_args=True)
+    # run reports each ego's start and end on stderr (library INFO records)
+    p.set_defaults(accepts_sumo_args=True, log_level=logging.INFO)
 
 
 def _files(args):

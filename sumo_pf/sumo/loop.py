@@ -26,6 +26,7 @@ reference loop; both give the same trajectories (tests/test_loop_vectorised.py).
 
 from __future__ import annotations
 
+import logging
 import math
 import sys
 import time
@@ -48,6 +49,7 @@ __all__ = ["EgoConfig", "EgoSelector", "LoopOptions", "EgoSummary", "RunResult",
            "PARAM_PREFIX", "WRITE_BACK_MODES", "FREE_MATCH_MAX_E", "speed_envelope"]
 
 PARAM_PREFIX = "sumo_pf."
+_log = logging.getLogger(__name__)
 _PARAM_KEYS = ("controller", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "k1", "k2")
 
 
@@ -127,7 +129,8 @@ class LoopOptions:
     (default) uses the local match (keepRoute 2, 5 m search radius) wherever that
     gives the same answer (an edge the route visits once, the ego within
     ``FREE_MATCH_MAX_E`` of its path, not within a step of the route's end) and
-    "route" elsewhere.
+    "route" elsewhere. progress: a bar on a terminal, else (a log) an INFO record every
+    ``progress_interval`` [s] of simulated time.
     """
 
     longitudinal: str = "sumo"
@@ -139,6 +142,7 @@ class LoopOptions:
     write_back: str = "auto"
     leader_range: float = 150.0
     progress: bool = False
+    progress_interval: float = 10.0
 
     def __post_init__(self) -> None:
         if self.write_back not in WRITE_BACK_MODES:
@@ -147,6 +151,8 @@ class LoopOptions:
             raise ParameterError("longitudinal must be 'sumo' or 'constant'")
         if self.longitudinal == "constant" and (self.speed is None or self.speed <= 0):
             raise ParameterError("constant longitudinal mode needs speed > 0 m/s (the paper assumes V > 0)")
+        if not self.progress_interval > 0:
+            raise ParameterError(f"progress_interval must be > 0 s, got {self.progress_interval!r}")
 
 
 #: Write-back modes of :class:`LoopOptions`.
@@ -422,6 +428,7 @@ class StepLoop:
             ego.max_speed = sim.get_max_speed(veh_id)
         self.egos[veh_id] = ego
         self._sync_out()
+        _log.info("t=%.2f s: ego %s steered (controller %s, d=%.3g m)", sim.time, veh_id, cfg.controller, veh.d)
 
     def _finish(self, ego: _Ego, reason: str, completed: bool) -> None:
         self._sync_out()
@@ -432,6 +439,7 @@ class StepLoop:
             st["max_alat"], st["max_gamma_rate"], ego.distance, completed, reason, ego.depart_time,
             self._t_last if self.sim.closed else self.sim.time))
         self.egos.pop(ego.veh_id, None)
+        _log.info("t=%.2f s: ego %s done (%s)", self.done[-1].end_time, ego.veh_id, reason)
 
     # -- longitudinal ------------------------------------------------------------
     def _speed(self, ego: _Ego) -> float:
@@ -703,14 +711,17 @@ class StepLoop:
         t0 = time.perf_counter()
         o = self.options
         bar = None
-        if o.progress and o.end is not None:
+        next_report = math.inf
+        if o.progress and sys.stderr.isatty():
             try:
                 from tqdm import tqdm
 
-                bar = tqdm(total=round((o.end - self.sim.time) / self.dt), unit="step",
-                           file=sys.stderr, leave=False, mininterval=0.5, delay=3.0)
+                total = round((o.end - self.sim.time) / self.dt) if o.end is not None else None
+                bar = tqdm(total=total, unit="step", file=sys.stderr, leave=False, mininterval=0.5, delay=3.0)
             except ImportError:  # pragma: no cover
                 bar = None
+        elif o.progress:  # a log, not a terminal: one line per progress_interval of simulated time
+            next_report = self.sim.time + o.progress_interval
         try:
             while True:
                 if o.end is not None and self.sim.time >= o.end - 1e-9:
@@ -723,6 +734,9 @@ class StepLoop:
                 self.step()
                 if bar is not None:
                     bar.update(1)
+                elif self.sim.time >= next_report - 1e-9:
+                    next_report += o.progress_interval
+                    _log.info("t=%.1f s: %d ego(s) steered, %d done", self.sim.time, len(self.egos), len(self.done))
         finally:
             if bar is not None:
                 bar.close()
