@@ -12,12 +12,15 @@ import json
 import os
 import platform
 from pathlib import Path as FsPath
-from typing import Mapping
+from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
-import pandas as pd
 
-__all__ = ["CORE_COLUMNS", "SUMO_COLUMNS", "LogWriter", "OutputError", "check_writable", "provenance"]
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = ["CORE_COLUMNS", "SUMO_COLUMNS", "LogWriter", "LogCollector", "LogTee", "OutputError",
+           "check_writable", "provenance"]
 
 CORE_COLUMNS: tuple[str, ...] = (
     "t", "veh_id", "x", "y", "psi", "s", "e", "theta", "theta0",
@@ -27,8 +30,42 @@ CORE_COLUMNS: tuple[str, ...] = (
 of path), theta = psi - psi_D [rad], theta0 [rad], kappa [1/m] at D, gamma and its
 parts [rad], v [m/s] of the rear axle."""
 
-SUMO_COLUMNS: tuple[str, ...] = CORE_COLUMNS + ("lane_id", "lane_lat")
-"""Plus SUMO's lane id and SUMO's own lateral lane position [m] (>0 left)."""
+SUMO_COLUMNS: tuple[str, ...] = CORE_COLUMNS + (
+    "lane_id", "lane_lat",
+)
+"""Plus SUMO's lane id and SUMO's own lateral lane position [m] (>0 left). The one list of
+the SUMO loop's columns: the loop's row (:meth:`sumo_pf.sumo.loop.StepLoop.control`) names
+every value, the sinks write these."""
+
+
+class LogCollector:
+    """A sink that keeps the rows in memory; :meth:`to_pandas` gives the per-step log."""
+
+    def __init__(self, columns: tuple[str, ...] = SUMO_COLUMNS) -> None:
+        self.columns = columns
+        self.rows: list[Mapping[str, object]] = []
+
+    def __call__(self, row: Mapping[str, object]) -> None:
+        self.rows.append(row)
+
+    def to_pandas(self) -> "pd.DataFrame":
+        import pandas as pd
+
+        if not self.rows:
+            return pd.DataFrame(columns=list(self.columns))
+        return pd.DataFrame({c: np.concatenate([np.atleast_1d(np.asarray(r[c])) for r in self.rows])
+                             for c in self.columns})
+
+
+class LogTee:
+    """A sink passing each row to several sinks (e.g. a LogWriter and a LogCollector)."""
+
+    def __init__(self, *sinks: Any) -> None:
+        self.sinks = [s for s in sinks if s is not None]
+
+    def __call__(self, row: Mapping[str, object]) -> None:
+        for s in self.sinks:
+            s(row)
 
 
 class OutputError(OSError):
@@ -91,6 +128,8 @@ class LogWriter:
         if self.path.suffix.lower() == ".csv":
             meta_path = self.path.with_name(self.path.name + ".meta.json")
             meta_path.write_text(json.dumps(self.metadata, indent=1, sort_keys=True))
+            import pandas as pd
+
             # The header at once: the file is readable from the start of a run.
             pd.DataFrame(columns=list(columns)).to_csv(self.path, index=False)
             self._csv_started = True
@@ -109,6 +148,8 @@ class LogWriter:
     def flush(self) -> None:
         if not self._buf:
             return
+        import pandas as pd
+
         df = pd.DataFrame({c: np.concatenate([b[c] for b in self._buf]) for c in self.columns})
         self._buf.clear()
         self._nbuf = 0

@@ -1,4 +1,4 @@
-"""The vectorised step loop reproduces the per-ego reference loop (issue #5)."""
+"""The step loop (one vectorised step) reproduces the per-ego reference loop (issues #5, #14)."""
 
 import numpy as np
 import pytest
@@ -7,6 +7,8 @@ from sumo_pf.core.path import Path
 from sumo_pf.core.pathset import PathSet
 from sumo_pf.sumo.backend import open_backend
 from sumo_pf.sumo.loop import EgoSelector, LoopOptions, StepLoop
+
+from reference_loop import ReferenceLoop
 from sumo_pf.sumo.network import load_network
 from sumo_pf.sumo.scenario import bundled_config, bundled_networks_dir, ScenarioFiles
 
@@ -74,10 +76,11 @@ def test_scalar_projection_equals_vectorised():
     assert 0.5 * covered < decided < covered  # both ways are exercised: floats mostly, some handed back
 
 
-def _run(sumo_args, net, selector, opts, vectorised, steps):
+def _run(sumo_args, net, selector, opts, reference, steps):
     rows = []
     with open_backend("libsumo", sumo_args) as sim:
-        loop = StepLoop(sim, load_network(net), selector, opts, sink=rows.append, vectorised=vectorised)
+        cls = ReferenceLoop if reference else StepLoop
+        loop = cls(sim, load_network(net), selector, opts, sink=rows.append)
         for _ in range(steps):
             if sim.min_expected_number() <= 0 and not loop.egos:
                 break
@@ -124,8 +127,8 @@ def test_vectorised_loop_equals_per_ego_reference(tmp_path, longitudinal):
     sel = EgoSelector(types=frozenset({"ego_car", "ego_b", "ego_pp"}))
     opts = (LoopOptions(longitudinal="constant", speed=15.0, initial_e=-1.0, end=40.0) if longitudinal == "constant"
             else LoopOptions(end=40.0))
-    a = _run(args, net, sel, opts, False, 400)
-    b = _run(args, net, sel, opts, True, 400)
+    a = _run(args, net, sel, opts, True, 400)
+    b = _run(args, net, sel, opts, False, 400)
     _compare(a, b)
 
 
@@ -134,7 +137,7 @@ def test_vectorised_loop_equals_reference_urban_with_arrivals():
     args = list(files.sumo_args) + ["--step-length", "0.1", "--no-step-log", "true", "--no-warnings", "true"]
     sel = EgoSelector(ids=frozenset({"ego"}), types=frozenset({"car"}), use_params=True)
     opts = LoopOptions(end=120.0)
-    a = _run(args, files.net_file, sel, opts, False, 1200)
-    b = _run(args, files.net_file, sel, opts, True, 1200)
+    a = _run(args, files.net_file, sel, opts, True, 1200)
+    b = _run(args, files.net_file, sel, opts, False, 1200)
     _compare(a, b)
     assert any(e.end_reason == "arrived" for e in a[1].egos)

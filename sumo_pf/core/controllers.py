@@ -8,7 +8,7 @@ Equation names are the paper's labels. Signs: ``e > 0`` when A is left of the pa
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Protocol
+from typing import TYPE_CHECKING, Callable, Mapping, Protocol, runtime_checkable
 
 import numpy as np
 
@@ -28,6 +28,11 @@ __all__ = [
     "PurePursuitController",
     "StanleyController",
     "CONTROLLER_NAMES",
+    "CONTROLLERS",
+    "ENTRY_POINT_GROUP",
+    "controller_names",
+    "controller_name",
+    "is_controller",
     "make_controller",
     "gamma_sat",
     "wrapper",
@@ -67,9 +72,22 @@ class Steering:
     theta0: np.ndarray
 
 
+@runtime_checkable
 class Controller(Protocol):
-    name: str
-    uses_path: bool
+    """A lateral controller: ONE vectorised call per step for vehicles sharing a Vehicle.
+
+    ``steer(obs, vehicle)`` gets the :class:`Observation` arrays (one entry per vehicle;
+    build it with :func:`sumo_pf.core.pipeline.observe` in your own loop) and returns a
+    :class:`Steering` of the same length [rad]. ``name`` labels results; ``uses_path``:
+    True if ``steer`` reads ``obs.path`` (then vehicles are grouped by path). Both are
+    read-only here, so frozen dataclasses (and plain class attributes) satisfy it.
+    """
+
+    @property
+    def name(self) -> str: ...
+
+    @property
+    def uses_path(self) -> bool: ...
 
     def steer(self, obs: Observation, vehicle: Vehicle) -> Steering: ...
 
@@ -253,21 +271,70 @@ class StanleyController:
         return _finish(zero, fb, zero, vehicle)
 
 
-CONTROLLER_NAMES: tuple[str, ...] = ("offset", "rear-axle", "linear", "pure-pursuit", "stanley")
+#: A controller law by name: factory(gains, limits) -> Controller. Adding a law is one entry.
+ControllerFactory = Callable[[Gains, Limits], Controller]
+
+CONTROLLERS: Mapping[str, ControllerFactory] = {
+    "offset": lambda g, lim: OffsetController(g, lim),
+    "rear-axle": lambda g, lim: RearAxleController(g, lim),
+    "linear": lambda g, lim: LinearController(g, lim),
+    "pure-pursuit": lambda g, lim: PurePursuitController(limits=lim),
+    "stanley": lambda g, lim: StanleyController(limits=lim),
+}
+
+#: The built-in names (entry points add more: :func:`controller_names`).
+CONTROLLER_NAMES: tuple[str, ...] = tuple(CONTROLLERS)
+
+#: Entry-point group through which installed packages add controllers: each entry point
+#: names a factory ``f(gains, limits) -> Controller`` (e.g. a controller class taking
+#: them) or a Controller object.
+ENTRY_POINT_GROUP = "sumo_pf.controllers"
 
 
-def make_controller(name: str, gains: Gains = Gains(), limits: Limits = Limits()) -> Controller:
-    """Controller by its CLI name (one of ``CONTROLLER_NAMES``)."""
-    if name == "offset":
-        return OffsetController(gains, limits)
-    if name == "rear-axle":
-        return RearAxleController(gains, limits)
-    if name == "linear":
-        return LinearController(gains, limits)
-    if name == "pure-pursuit":
-        return PurePursuitController(limits=limits)
-    if name == "stanley":
-        return StanleyController(limits=limits)
-    raise ParameterError(
-        f"unknown controller {name!r}: choose one of {', '.join(CONTROLLER_NAMES)}"
-    )
+def _entry_points() -> dict[str, object]:
+    from importlib.metadata import entry_points
+
+    return {ep.name: ep for ep in entry_points(group=ENTRY_POINT_GROUP)}
+
+
+def controller_names() -> tuple[str, ...]:
+    """Built-in names, then those of installed packages (entry-point group ``sumo_pf.controllers``)."""
+    return CONTROLLER_NAMES + tuple(sorted(n for n in _entry_points() if n not in CONTROLLERS))
+
+
+def is_controller(obj: object) -> bool:
+    """True if ``obj`` satisfies the :class:`Controller` protocol (has steer, name, uses_path)."""
+    return not isinstance(obj, type) and isinstance(obj, Controller)
+
+
+def make_controller(name: "str | Controller", gains: Gains = Gains(), limits: Limits = Limits()) -> Controller:
+    """Controller by name (built-in, or from an installed package's entry point), or
+    ``name`` itself when it already is a :class:`Controller` object."""
+    if not isinstance(name, str):
+        if is_controller(name):
+            return name
+        raise ParameterError(f"controller {name!r} is neither a name nor an object with steer(obs, vehicle), "
+                             "name and uses_path (the Controller protocol)")
+    factory = CONTROLLERS.get(name)
+    if factory is not None:
+        return factory(gains, limits)
+    ep = _entry_points().get(name)
+    if ep is None:
+        raise ParameterError(
+            f"unknown controller {name!r}: choose one of {', '.join(controller_names())} "
+            f"(or install a package that registers it in the entry-point group {ENTRY_POINT_GROUP!r})"
+        )
+    try:
+        target = ep.load()  # type: ignore[attr-defined]
+    except Exception as exc:  # a broken third-party package: say which one
+        raise ParameterError(f"controller {name!r} ({ep.value}): cannot be loaded: {exc}") from None  # type: ignore[attr-defined]
+    ctrl = target if is_controller(target) else target(gains, limits)
+    if not is_controller(ctrl):
+        raise ParameterError(f"controller {name!r} ({ep.value}) does not give an object with steer(obs, vehicle), "  # type: ignore[attr-defined]
+                             "name and uses_path (the Controller protocol)")
+    return ctrl  # type: ignore[no-any-return]
+
+
+def controller_name(ctrl: "str | Controller") -> str:
+    """The label of a controller (its ``name``, or the name it was made from)."""
+    return ctrl if isinstance(ctrl, str) else str(getattr(ctrl, "name", type(ctrl).__name__))

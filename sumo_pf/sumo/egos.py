@@ -1,0 +1,371 @@
+"""The ego registry: which vehicles are egos, their parameters, admission and removal.
+
+:class:`EgoSelector` chooses egos (by id, vType, or ``sumo_pf.*`` params in the route
+file) and resolves each one's :class:`EgoConfig`; :class:`EgoRegistry` admits a
+departed ego (its lane-true path, its start on it, its speed cap, SUMO's control handed
+over), keeps the active ones and lays them out as arrays (:class:`EgoArrays`) for the
+vectorised step, and removes them.
+"""
+
+from __future__ import annotations
+
+import logging
+import math
+from dataclasses import dataclass, field
+from typing import Callable, Hashable, Iterator, Mapping
+
+import numpy as np
+import numpy.typing as npt
+
+from ..core.controllers import Controller, controller_name, make_controller
+from ..core.model import wrap_angle
+from ..core.params import Gains, Limits, ParameterError, Vehicle
+from ..core.path import PathError
+from ..core.pathset import PathSet
+from ..core.pipeline import ControllerGroup
+from .backend import SumoBackend
+from .conventions import bumper_to_point, compass_deg_to_math_rad
+from .errors import EgoError, RouteError
+from .longitudinal import LongitudinalPolicy, SpeedCaps, SpeedInputs
+from .network import LanePath, RoadNetwork
+from .stats import empty_stats
+
+__all__ = ["EgoConfig", "EgoSelector", "Ego", "EgoRegistry", "EgoArrays", "NotDriven", "PARAM_PREFIX",
+           "PARAM_KEYS"]
+
+_log = logging.getLogger(__name__)
+
+PARAM_PREFIX = "sumo_pf."
+#: Route-file parameters ``sumo_pf.KEY`` (see :class:`EgoSelector`).
+PARAM_KEYS = ("controller", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "k1", "k2")
+
+FloatArray = npt.NDArray[np.float64]
+
+
+@dataclass(frozen=True)
+class EgoConfig:
+    """Everything one ego is driven with; ``controller``: a name (built-in or registered by
+    an entry point) or any :class:`~sumo_pf.core.controllers.Controller` object."""
+
+    vehicle: Vehicle = Vehicle()
+    controller: "str | Controller" = "offset"
+    gains: Gains = Gains()
+    limits: Limits = Limits()
+
+
+@dataclass(frozen=True)
+class EgoSelector:
+    """Which vehicles are egos: by id, by vType, or by a ``sumo_pf.controller`` param on
+    the vehicle or its vType in the route file.
+
+    Parameters come from ``<param key="sumo_pf.KEY" value=.../>`` on the vType, then the
+    vehicle (more specific wins), then ``overrides`` (the command line wins, so sweeps
+    can override a route file). KEY: controller, l, d, front_overhang [m],
+    gamma_max [deg], a_lat_max [m/s^2], k1, k2.
+    """
+
+    ids: frozenset[str] = frozenset()
+    types: frozenset[str] = frozenset()
+    use_params: bool = True
+    base: EgoConfig = EgoConfig()
+    overrides: Mapping[str, "float | str | Controller"] = field(default_factory=dict)
+
+    def is_ego(self, sim: SumoBackend, veh_id: str, type_id: str) -> bool:
+        if veh_id in self.ids or type_id in self.types:
+            return True
+        if not self.use_params:
+            return False
+        key = PARAM_PREFIX + "controller"
+        return bool(sim.get_param(veh_id, key) or sim.get_type_param(type_id, key))
+
+    def config(self, sim: SumoBackend, veh_id: str, type_id: str, length: float) -> EgoConfig:
+        """The ego's configuration (raises EgoError naming the ego and the bad parameter)."""
+        vals: dict[str, object] = {}
+        for getter, oid in ((sim.get_type_param, type_id), (sim.get_param, veh_id)):
+            for k in PARAM_KEYS:
+                v = getter(oid, PARAM_PREFIX + k)
+                if v:
+                    vals[k] = v
+        vals.update(self.overrides)
+        b = self.base
+        try:
+            def num(k: str, default: float) -> float:
+                return float(vals[k]) if k in vals else default  # type: ignore[arg-type]
+
+            gmax = math.radians(num("gamma_max", 0.0)) if "gamma_max" in vals else b.vehicle.gamma_max
+            vehicle = Vehicle(l=num("l", b.vehicle.l), d=num("d", b.vehicle.d), gamma_max=gmax,
+                              front_overhang=num("front_overhang", b.vehicle.front_overhang),
+                              length=max(length, 1e-3))
+            ctrl = vals.get("controller", b.controller)
+            cfg = EgoConfig(vehicle=vehicle, controller=ctrl if not isinstance(ctrl, str) else str(ctrl),  # type: ignore[arg-type]
+                            gains=Gains(num("k1", b.gains.k1), num("k2", b.gains.k2)),
+                            limits=Limits(num("a_lat_max", b.limits.a_lat_max)))
+            make_controller(cfg.controller, cfg.gains, cfg.limits)
+        except (ValueError, TypeError, ParameterError) as exc:
+            raise EgoError(f"ego {veh_id!r} (vType {type_id!r}): bad sumo_pf parameter: {exc}") from None
+        return cfg
+
+
+@dataclass
+class Ego:
+    """One admitted ego: its configuration, controller, lane path and speed envelope, its
+    vehicle data from SUMO, and its state (sensor point A [m], heading [rad], foot point
+    s [m], speed v [m/s], distance [m], last gamma [rad], statistics accumulators)."""
+
+    veh_id: str
+    cfg: EgoConfig
+    controller: Controller
+    lane_path: LanePath
+    envelope: FloatArray
+    x: float
+    y: float
+    psi: float
+    s: float
+    v: float
+    accel: float
+    decel: float
+    depart_time: float
+    distance: float = 0.0
+    last_gamma: float = 0.0
+    max_speed: float = math.inf
+    stats: dict[str, float] = field(default_factory=empty_stats)
+
+    @property
+    def controller_label(self) -> str:
+        return controller_name(self.controller)
+
+
+class NotDriven(Exception):
+    """An ego that cannot be driven (its route has no drivable lane path): left to SUMO."""
+
+    def __init__(self, veh_id: str, controller: str, reason: str) -> None:
+        super().__init__(reason)
+        self.veh_id, self.controller, self.reason = veh_id, controller, reason
+
+
+def _group_key(ctrl: Controller) -> Hashable:
+    try:
+        hash(ctrl)
+        return ctrl
+    except TypeError:  # a user's mutable controller: one group per object
+        return ("id", id(ctrl))
+
+
+class EgoArrays:
+    """The active egos as arrays, in registry order; rebuilt whenever an ego comes or goes.
+
+    Lane paths shared by egos are stored once (a :class:`PathSet`), so are envelopes; the
+    lane pieces of every path are concatenated (for the moveToXY lane hint); egos are
+    grouped by (controller, vehicle) (and path, for controllers that look at it).
+    """
+
+    def __init__(self, egos: list[Ego], pathset: PathSet, lane_paths: list[LanePath],
+                 path_index: dict[int, int]) -> None:
+        self.egos = egos
+        self.ids = [e.veh_id for e in egos]
+        self.ids_arr = np.asarray(self.ids)
+        self.ps = pathset
+        self.pid = np.array([path_index[id(e.lane_path)] for e in egos], dtype=np.intp)
+
+        def f(get: Callable[[Ego], float]) -> FloatArray:
+            return np.array([get(e) for e in egos], dtype=float)
+
+        self.l = f(lambda e: e.cfg.vehicle.l)
+        self.d = f(lambda e: e.cfg.vehicle.d)
+        self.rtb = f(lambda e: e.cfg.vehicle.rear_to_bumper)
+        self.b_ahead = self.rtb - self.d
+        self.accel = f(lambda e: e.accel)
+        self.decel = f(lambda e: e.decel)
+        self.max_speed = f(lambda e: e.max_speed)
+        self.x = f(lambda e: e.x)
+        self.y = f(lambda e: e.y)
+        self.psi = f(lambda e: e.psi)
+        self.s = f(lambda e: e.s)
+        self.v = f(lambda e: e.v)
+        self.distance = f(lambda e: e.distance)
+        self.last_gamma = f(lambda e: e.last_gamma)
+        self.e_abs = np.zeros(len(egos))  # last |e|: sizes the fast projection window
+        self.g = pathset.segment(self.pid, np.clip(self.s, 0.0, pathset.length[self.pid]))
+        # envelopes: one table per distinct array, indexed like the path samples
+        env_arrays: dict[int, int] = {}
+        chunks = []
+        off = 0
+        env_start = []
+        for e in egos:
+            k = id(e.envelope)
+            if k not in env_arrays:
+                env_arrays[k] = off
+                chunks.append(e.envelope)
+                off += len(e.envelope)
+            env_start.append(env_arrays[k])
+        self.env = np.concatenate(chunks)
+        self.env_shift = np.array(env_start, dtype=np.intp) - pathset.start[self.pid]
+        # lane pieces of every path, concatenated (for the moveToXY lane hint)
+        pieces = []
+        pstart = []
+        starts = []
+        for lp in lane_paths:
+            pstart.append(len(pieces))
+            pieces.extend(lp.pieces)
+            starts.append(lp._starts)
+        self.piece_edge = [p.edge_id for p in pieces]
+        self.piece_lane = [int(p.lane_index) for p in pieces]
+        self.piece_unique = np.concatenate([lp.single_visit for lp in lane_paths])
+        self.piece_starts = np.concatenate(starts)
+        npieces = np.array([len(lp.pieces) for lp in lane_paths], dtype=np.intp)
+        B = pathset._B
+        self._pkey = self.piece_starts + np.repeat(np.arange(len(npieces)) * B, npieces)
+        self.p_lo = np.array(pstart, dtype=np.intp)[self.pid]
+        self.p_hi = self.p_lo + npieces[self.pid] - 1
+        groups: dict[tuple[Hashable, Vehicle, int | None], list[int]] = {}
+        for i, e in enumerate(egos):
+            key = (_group_key(e.controller), e.cfg.vehicle, id(e.lane_path) if e.controller.uses_path else None)
+            groups.setdefault(key, []).append(i)
+        self.groups: list[ControllerGroup] = []
+        for idx in groups.values():
+            sel: slice | npt.NDArray[np.intp] = (slice(None) if len(idx) == len(egos)
+                                                 else np.array(idx, dtype=np.intp))
+            e0 = egos[idx[0]]
+            self.groups.append(ControllerGroup(e0.controller, e0.cfg.vehicle,
+                                               e0.lane_path.path if e0.controller.uses_path else None, sel))
+
+    def __len__(self) -> int:
+        return len(self.ids)
+
+    def speed_inputs(self) -> SpeedInputs:
+        return SpeedInputs(self.ids, self.v, self.accel, self.decel, self.max_speed)
+
+    def piece_index(self, s: FloatArray) -> npt.NDArray[np.intp]:
+        """Exactly ``LanePath.piece_index`` of each ego's lane path, as global piece indices."""
+        B = self.ps._B
+        j = np.searchsorted(self._pkey, s + (self.pid * B), side="right") - 1
+        j = np.minimum(np.maximum(j, self.p_lo), self.p_hi)
+        out: npt.NDArray[np.intp] = j - ((self.piece_starts[j] > s) & (j > self.p_lo))
+        return out
+
+    def store(self, stats: list[dict[str, float]]) -> None:
+        """Copy the arrays into the Ego records (before the arrays are dropped)."""
+        for i, e in enumerate(self.egos):
+            e.x, e.y, e.psi = float(self.x[i]), float(self.y[i]), float(self.psi[i])
+            e.s, e.v = float(self.s[i]), float(self.v[i])
+            e.distance, e.last_gamma = float(self.distance[i]), float(self.last_gamma[i])
+            e.stats = stats[i]
+
+
+class EgoRegistry:
+    """The egos of a run: admission (selection, parameters, lane path, start), the active
+    ones in admission order, removal, and the arrays view of the active ones."""
+
+    def __init__(self, sim: SumoBackend, network: RoadNetwork, selector: EgoSelector,
+                 longitudinal: LongitudinalPolicy, caps: SpeedCaps, curve_cap: bool = True,
+                 initial_e: float | None = None, initial_theta: float = 0.0,
+                 warn: Callable[[str], None] | None = None) -> None:
+        self.sim = sim
+        self.network = network
+        self.selector = selector
+        self.longitudinal = longitudinal
+        self.caps = caps
+        self.curve_cap = curve_cap
+        self.initial_e = initial_e
+        self.initial_theta = initial_theta
+        self._warn = warn or (lambda m: _log.warning("%s", m))
+        self.active: dict[str, Ego] = {}
+        self.seen: set[str] = set()
+        self._arrays: EgoArrays | None = None
+        self._ps: PathSet | None = None
+        self._ps_index: dict[int, int] = {}
+        self._ps_lps: list[LanePath] = []
+
+    def __contains__(self, veh_id: object) -> bool:
+        return veh_id in self.active
+
+    def __iter__(self) -> Iterator[str]:
+        return iter(self.active)
+
+    def __len__(self) -> int:
+        return len(self.active)
+
+    def unseen(self, ids: "list[str] | frozenset[str]") -> list[str]:
+        """Which of ``ids`` never departed."""
+        return [i for i in ids if i not in self.seen]
+
+    # -- admission ---------------------------------------------------------------
+    def admit(self, veh_id: str) -> Ego | None:
+        """Admit a departed vehicle if it is an ego (None if not; raises :class:`NotDriven`
+        when its route cannot be driven, :class:`EgoError` on bad parameters)."""
+        self.seen.add(veh_id)
+        sim = self.sim
+        type_id = sim.get_type(veh_id)
+        if not self.selector.is_ego(sim, veh_id, type_id):
+            return None
+        cfg = self.selector.config(sim, veh_id, type_id, sim.get_length(veh_id))
+        veh = cfg.vehicle
+        route = sim.get_route(veh_id)
+        ridx = max(sim.get_route_index(veh_id), 0)
+        lane_index = sim.get_lane_index(veh_id)
+        try:
+            lp = self.network.lane_path(route[ridx:], lane_index)
+        except (RouteError, PathError) as exc:
+            # One undrivable route must not end the run for every other ego.
+            raise NotDriven(veh_id, controller_name(cfg.controller), str(exc)) from None
+        xb, yb = sim.get_position(veh_id)
+        psi = float(compass_deg_to_math_rad(sim.get_angle(veh_id)))
+        xa, ya = bumper_to_point(xb, yb, psi, veh.rear_to_bumper, veh.d)
+        x, y = float(xa), float(ya)
+        # SUMO's lane position of the bumper tells where on the first lane A is, so a
+        # late or mid-edge departure is found without a global search.
+        s_hint = max(sim.get_lane_position(veh_id) - (veh.rear_to_bumper - veh.d), 0.0)
+        proj = lp.path.project(np.array([x]), np.array([y]), s_guess=np.array([s_hint]), window=30.0)
+        s = float(proj.s[0])
+        if self.initial_e is not None:
+            p = lp.path.evaluate(np.array([s]))
+            e0 = self.initial_e
+            x = float(p.x[0] - e0 * math.sin(p.psi[0]))
+            y = float(p.y[0] + e0 * math.cos(p.psi[0]))
+            psi = float(wrap_angle(p.psi[0] + self.initial_theta))
+        adm = self.longitudinal.admit(sim, veh_id)
+        decel = sim.get_decel(veh_id)
+        env = self.caps.envelope(lp, cfg.limits.a_lat_max if self.curve_cap else None, decel, adm.speed_factor)
+        if lp.max_deviation > 0.3:
+            piece = lp.piece_at(lp.deviation_s)
+            self._warn(f"ego {veh_id}: near lane {piece.lane_id} (path s={lp.deviation_s:.0f} m) the lane geometry "
+                       f"has kinks or curvature beyond what the vehicle can drive (|kappa| <= "
+                       f"{self.network.kappa_limit:.3g} 1/m at 90% of gamma_max; kappa_bar={veh.kappa_bar:.3g} 1/m): "
+                       f"the path rounds it and leaves the lane centre by up to {lp.max_deviation:.2f} m there")
+        sim.prepare_ego(veh_id)
+        ego = Ego(veh_id, cfg, make_controller(cfg.controller, cfg.gains, cfg.limits), lp, env,
+                  x, y, psi, s, float(adm.v0), sim.get_accel(veh_id), decel, sim.time, max_speed=adm.max_speed)
+        self.active[veh_id] = ego
+        self._arrays = None  # the set changed (the caller stored the arrays' state before)
+        return ego
+
+    def remove(self, veh_id: str) -> Ego | None:
+        """Take an ego out of the active set (its record, state stored, or None)."""
+        return self.active.pop(veh_id, None)
+
+    # -- the arrays view -----------------------------------------------------------
+    def arrays(self) -> EgoArrays:
+        """The active egos as arrays (built on first use after a change)."""
+        if self._arrays is None:
+            egos = list(self.active.values())
+            lps: dict[int, LanePath] = {}
+            for e in egos:
+                lps.setdefault(id(e.lane_path), e.lane_path)
+            ps = self._ps
+            if (ps is None or any(k not in self._ps_index for k in lps)
+                    or len(self._ps_index) > 2 * len(lps) + 8):
+                ps = PathSet([lp.path for lp in lps.values()])
+                self._ps = ps
+                self._ps_lps = list(lps.values())
+                self._ps_index = {k: i for i, k in enumerate(lps)}
+            self._arrays = EgoArrays(egos, ps, self._ps_lps, self._ps_index)
+        return self._arrays
+
+    @property
+    def has_arrays(self) -> bool:
+        return self._arrays is not None
+
+    def drop_arrays(self) -> EgoArrays | None:
+        """Forget the arrays view (the caller stores its state first); returns it."""
+        a, self._arrays = self._arrays, None
+        return a

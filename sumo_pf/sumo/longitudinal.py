@@ -1,0 +1,183 @@
+"""Longitudinal policy: each active ego's speed over the next step.
+
+A policy is any object with the two calls of :class:`LongitudinalPolicy`:
+``admit(sim, veh_id)`` once per ego (its initial speed and what its speed cap needs),
+then each step ``speeds(sim, egos, dt, arriving, remove) -> v`` [m/s] for the active
+egos (arrays in the loop's ego order). Built in: :class:`SumoCarFollowing` (SUMO's own
+car-following speed of the vType: leader and red lights) and :class:`ConstantSpeed`
+(the paper's V). Another policy (e.g. SUMO's own driver via getSpeedWithoutTraCI)
+slots in by implementing the same two calls.
+
+The curve cap (:class:`SpeedCaps`) applies to every policy: v <= the braking envelope of
+sqrt(a_lat_max/|kappa|) (and the lane limits in SUMO mode) along the ego's path.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+from typing import TYPE_CHECKING, Callable, Protocol, Sequence
+
+import numpy as np
+import numpy.typing as npt
+
+from ..core.params import ParameterError
+from ..core.speed import speed_envelope
+from .backend import SumoBackend, SumoConnectionLost, SumoError
+
+if TYPE_CHECKING:
+    from ..core.pathset import PathSet
+    from .network import LanePath
+
+__all__ = ["LongitudinalPolicy", "SpeedInputs", "Admitted", "SumoCarFollowing", "ConstantSpeed",
+           "SpeedCaps", "make_longitudinal", "LONGITUDINAL_MODES"]
+
+FloatArray = npt.NDArray[np.float64]
+
+LONGITUDINAL_MODES = ("sumo", "constant")
+
+
+@dataclass(frozen=True)
+class Admitted:
+    """What a policy reads at admission: initial speed v0 [m/s], the vehicle's speed factor
+    (lane limits times it cap the speed; None: no lane limits), max speed [m/s]."""
+
+    v0: float
+    speed_factor: float | None
+    max_speed: float
+
+
+@dataclass(frozen=True)
+class SpeedInputs:
+    """The active egos as the policy sees them (loop order): ids, last speed v [m/s],
+    comfortable accel / decel [m/s^2], max speed [m/s]."""
+
+    ids: Sequence[str]
+    v: FloatArray
+    accel: FloatArray
+    decel: FloatArray
+    max_speed: FloatArray
+
+
+class LongitudinalPolicy(Protocol):
+    def admit(self, sim: SumoBackend, veh_id: str) -> Admitted:
+        """Read what the policy needs of a new ego."""
+        ...
+
+    def speeds(self, sim: SumoBackend, egos: SpeedInputs, dt: float, arriving: npt.NDArray[np.bool_],
+               remove: Callable[[int], None]) -> FloatArray:
+        """Speed [m/s] over the next step of each ego (before the speed cap).
+
+        ``arriving`` egos reached their path's end: call ``remove(i)`` for each of them
+        (it takes the ego out of SUMO); a policy that asks SUMO ego by ego does so in ego
+        order, so that the egos behind see the traffic they would see one by one."""
+        ...
+
+
+@dataclass(frozen=True)
+class ConstantSpeed:
+    """The paper's longitudinal model: every ego at ``speed`` [m/s] (> 0)."""
+
+    speed: float
+
+    def __post_init__(self) -> None:
+        if not (self.speed is not None and self.speed > 0):
+            raise ParameterError("constant longitudinal mode needs speed > 0 m/s (the paper assumes V > 0)")
+
+    def admit(self, sim: SumoBackend, veh_id: str) -> Admitted:
+        return Admitted(float(self.speed), None, math.inf)
+
+    def speeds(self, sim: SumoBackend, egos: SpeedInputs, dt: float, arriving: npt.NDArray[np.bool_],
+               remove: Callable[[int], None]) -> FloatArray:
+        for i in np.flatnonzero(arriving):
+            remove(int(i))
+        return np.full(len(egos.ids), float(self.speed))
+
+
+@dataclass(frozen=True)
+class SumoCarFollowing:
+    """SUMO's car-following speed through the vType's own model: free acceleration up to
+    max speed, ``getFollowSpeed`` behind a leader within ``leader_range`` [m], and
+    ``getStopSpeed`` before a red/yellow light that can still be stopped for
+    comfortably; never braking harder than twice the comfortable decel."""
+
+    leader_range: float = 150.0
+
+    def admit(self, sim: SumoBackend, veh_id: str) -> Admitted:
+        # SUMO mode anticipates lane speed limits (turns inside junctions are slower) as
+        # SUMO's drivers do.
+        return Admitted(sim.get_speed(veh_id), sim.get_speed_factor(veh_id), sim.get_max_speed(veh_id))
+
+    def speeds(self, sim: SumoBackend, egos: SpeedInputs, dt: float, arriving: npt.NDArray[np.bool_],
+               remove: Callable[[int], None]) -> FloatArray:
+        out = np.empty(len(egos.ids))
+        v0, acc, dec, vmax = egos.v.tolist(), egos.accel.tolist(), egos.decel.tolist(), egos.max_speed.tolist()
+        arr = arriving.tolist()
+        for i, vid in enumerate(egos.ids):
+            if arr[i]:
+                remove(i)
+                out[i] = 0.0
+            else:
+                out[i] = self.speed(sim, vid, v0[i], acc[i], dec[i], vmax[i], dt)
+        return out
+
+    def speed(self, sim: SumoBackend, veh_id: str, v0: float, accel: float, decel: float, max_speed: float,
+              dt: float) -> float:
+        """One ego's car-following speed [m/s] for the next step."""
+        v = min(v0 + accel * dt, max_speed)
+        lead = sim.get_leader(veh_id, self.leader_range)
+        if lead is not None:
+            lid, gap = lead
+            try:
+                v = min(v, sim.get_follow_speed(veh_id, v0, gap, sim.get_speed(lid), sim.get_decel(lid), lid))
+            except SumoConnectionLost:
+                raise  # SUMO is gone: not a leader that left
+            except SumoError:
+                pass  # the leader left during this step
+        for _tls, _idx, dist, state in sim.get_next_tls(veh_id)[:1]:
+            # Like SUMO's drivers: stop for red/yellow only where a comfortable stop
+            # is still possible; past that point (or inside the junction) go on.
+            can_stop = v0**2 / (2.0 * decel) <= dist - 0.5
+            if state in "rRyY" and dist < self.leader_range and can_stop:
+                v = min(v, sim.get_stop_speed(veh_id, v0, max(dist - 1.0, 0.0)))
+        return max(v, v0 - 2.0 * decel * dt, 0.0)
+
+
+def make_longitudinal(mode: str, speed: float | None = None, leader_range: float = 150.0) -> LongitudinalPolicy:
+    """The built-in policy by name: "sumo" or "constant" (with ``speed`` [m/s])."""
+    if mode == "sumo":
+        return SumoCarFollowing(leader_range)
+    if mode == "constant":
+        return ConstantSpeed(speed)  # type: ignore[arg-type]
+    raise ParameterError(f"longitudinal must be one of {', '.join(LONGITUDINAL_MODES)}, got {mode!r}")
+
+
+class SpeedCaps:
+    """The speed envelope of each (lane path, a_lat_max, decel, speed factor), computed once
+    and shared by the egos of one vType on one route; :meth:`cap` applies it per step."""
+
+    def __init__(self) -> None:
+        self._cache: dict[tuple[int, float | None, float, float | None], FloatArray] = {}
+
+    def envelope(self, lane_path: "LanePath", a_lat_max: float | None, decel: float,
+                 speed_factor: float | None) -> FloatArray:
+        """Speed cap [m/s] at the path samples (read-only array)."""
+        key = (id(lane_path), a_lat_max, decel, speed_factor)
+        env = self._cache.get(key)
+        if env is None:
+            limits = lane_path.speed_limits() * speed_factor if speed_factor is not None else None
+            env = speed_envelope(lane_path.path, a_lat_max, decel, limits)
+            env.setflags(write=False)
+            self._cache[key] = env
+        return env
+
+    @staticmethod
+    def cap(v: FloatArray, env: FloatArray, env_shift: npt.NDArray[np.intp], ps: "PathSet", s: FloatArray,
+            g: npt.NDArray[np.intp]) -> FloatArray:
+        """min(v, envelope at s): exactly ``np.interp(s, path.s, envelope)`` on segment g of
+        the PathSet; ``env``: the envelopes concatenated, ``env_shift``: per ego, its
+        envelope's offset minus its path's start in the PathSet."""
+        ei = g + env_shift
+        v_env = (env[ei + 1] - env[ei]) / ps.h[g] * (s - ps.s[g]) + env[ei]
+        out: FloatArray = np.minimum(v, v_env)
+        return out

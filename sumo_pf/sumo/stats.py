@@ -1,0 +1,115 @@
+"""Per-ego run statistics: accumulated per step as arrays, summarised when an ego ends.
+
+No SUMO calls here; :class:`EgoSummary` and :class:`RunResult` are what a run returns.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import asdict, dataclass, field
+from typing import TYPE_CHECKING, Any
+
+import numpy as np
+import numpy.typing as npt
+
+from ..core.model import wrap_angle
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+__all__ = ["EgoSummary", "RunResult", "TrackStats", "STAT_KEYS", "summarise", "not_driven"]
+
+FloatArray = npt.NDArray[np.float64]
+
+#: Accumulated per ego: steps, sum of e^2 [m^2], max |e| [m], max |theta - theta0| [rad],
+#: max lateral acceleration of R [m/s^2], max steering rate [rad/s].
+STAT_KEYS = ("n", "sum_e2", "max_e", "max_dtheta", "max_alat", "max_gamma_rate")
+
+
+def empty_stats() -> dict[str, float]:
+    """One ego's accumulators before its first step."""
+    return {k: 0.0 for k in STAT_KEYS}
+
+
+@dataclass(frozen=True)
+class EgoSummary:
+    """Per-ego results: RMS and max |e| [m], max |theta - theta0| [rad], max lateral
+    acceleration of R [m/s^2], max steering rate [rad/s], distance [m], completed,
+    why it ended, departure and end time [s]."""
+
+    veh_id: str
+    controller: str
+    rms_e: float
+    max_abs_e: float
+    max_abs_dtheta: float
+    max_a_lat: float
+    max_gamma_rate: float
+    distance: float
+    completed: bool
+    end_reason: str
+    depart_time: float
+    end_time: float
+
+
+@dataclass
+class RunResult:
+    """What a run produced: per-ego summaries, steps, wall time [s], simulated time [s],
+    the log rows written, the warnings issued."""
+
+    egos: list[EgoSummary]
+    steps: int
+    wall_time: float
+    sim_time: float
+    rows_written: int = 0
+    warnings: list[str] = field(default_factory=list)
+
+    def to_pandas(self) -> "pd.DataFrame":
+        """The per-ego summaries, one row each."""
+        import pandas as pd
+
+        return pd.DataFrame([asdict(e) for e in self.egos], columns=list(EgoSummary.__dataclass_fields__))
+
+
+class TrackStats:
+    """The accumulators of the active egos as arrays (one entry per ego)."""
+
+    def __init__(self, per_ego: list[dict[str, float]]) -> None:
+        self.arrays: dict[str, FloatArray] = {
+            k: np.array([st[k] for st in per_ego], dtype=float) for k in STAT_KEYS}
+
+    def update(self, e: FloatArray, theta: FloatArray, theta0: FloatArray, v: FloatArray, last_gamma: FloatArray,
+               gamma: FloatArray, l: FloatArray, dt: float, keep: npt.NDArray[np.bool_] | None = None) -> None:
+        """Add one step at time t (the state before the step; v, last_gamma: the last step's
+        speed [m/s] and steering [rad]); ``keep``: only these egos count (None: all)."""
+        a = self.arrays
+        n1 = a["n"] + 1
+        new = {
+            "n": n1,
+            "sum_e2": a["sum_e2"] + e * e,
+            "max_e": np.maximum(a["max_e"], np.abs(e)),
+            "max_dtheta": np.maximum(a["max_dtheta"], np.abs(wrap_angle(theta - theta0))),
+            "max_alat": np.maximum(a["max_alat"], np.abs(v**2 * np.tan(last_gamma) / l)),
+            "max_gamma_rate": np.where(n1 > 1, np.maximum(a["max_gamma_rate"], np.abs(gamma - last_gamma) / dt),
+                                       a["max_gamma_rate"]),
+        }
+        self.arrays = new if keep is None else {k: np.where(keep, new[k], a[k]) for k in STAT_KEYS}
+
+    def per_ego(self) -> list[dict[str, float]]:
+        """The accumulators back as one dict per ego."""
+        n = len(self.arrays["n"])
+        return [{k: (int(self.arrays[k][i]) if k == "n" else float(self.arrays[k][i])) for k in STAT_KEYS}
+                for i in range(n)]
+
+
+def summarise(veh_id: str, controller: str, st: dict[str, Any], distance: float, completed: bool, reason: str,
+              depart_time: float, end_time: float) -> EgoSummary:
+    """An ego's summary from its accumulators."""
+    n = max(st["n"], 1)
+    return EgoSummary(veh_id, controller, math.sqrt(st["sum_e2"] / n), st["max_e"], st["max_dtheta"],
+                      st["max_alat"], st["max_gamma_rate"], distance, completed, reason, depart_time, end_time)
+
+
+def not_driven(veh_id: str, controller: str, reason: str, t: float) -> EgoSummary:
+    """The summary of an ego left to SUMO (its route could not be driven)."""
+    nan = math.nan
+    return EgoSummary(veh_id, controller, nan, nan, nan, nan, nan, 0.0, False, f"not driven: {reason}", t, t)
