@@ -3,26 +3,27 @@
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+import logging
+from dataclasses import dataclass
 from pathlib import Path as FsPath
-from typing import Callable, Mapping
+from typing import TYPE_CHECKING, Callable, Mapping
 
-import numpy as np
-
-from ..log import SUMO_COLUMNS, LogWriter, provenance
+from ..log import provenance
+from ..sumo.attach import attach
 from ..sumo.backend import open_backend
+from ..sumo.egos import EgoSelector
 from ..sumo.errors import EgoError
-from ..sumo.loop import EgoSelector, LoopOptions, RunResult, StepLoop
+from ..sumo.loop import LoopOptions
 from ..sumo.network import RoadNetwork, load_network
 from ..sumo.scenario import ScenarioFiles
+from ..sumo.stats import RunResult
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["RunRequest", "run_sumo", "file_sha256"]
-
-
-def _stderr_warning(msg: str) -> None:
-    import sys
-
-    print(f"sumo-pf: warning: {msg}", file=sys.stderr)
 
 
 def file_sha256(path: str | FsPath) -> str:
@@ -60,37 +61,21 @@ class RunRequest:
         return args + list(self.extra_args)
 
 
-@dataclass
-class _Collector:
-    """Keeps log rows in memory (for plots and the paper comparison)."""
-
-    rows: list = field(default_factory=list)
-
-    def __call__(self, row: Mapping[str, object]) -> None:
-        self.rows.append(row)
-
-    def frame(self):
-        import pandas as pd
-
-        if not self.rows:
-            return pd.DataFrame(columns=list(SUMO_COLUMNS))
-        return pd.DataFrame({c: np.concatenate([np.atleast_1d(r[c]) for r in self.rows]) for c in SUMO_COLUMNS})
-
-
 def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool = False,
              params: Mapping[str, object] | None = None, network: RoadNetwork | None = None,
-             warn: Callable[[str], None] | None = None) -> tuple[RunResult, object]:
+             warn: Callable[[str], None] | None = None) -> "tuple[RunResult, pd.DataFrame | None]":
     """Run; returns the result and (if ``keep_rows``) the log as a DataFrame.
 
-    The log streams to ``out`` as the run goes, so an interrupted run keeps what it
-    wrote; its metadata records versions, network hash and parameters. ``network``:
-    an already loaded network of ``req.files.net_file`` (large maps take seconds to
-    read); ``warn``: where warnings go (default stderr; they are also in the result).
+    A thin user of :func:`sumo_pf.attach`: start SUMO, attach, step to the end. The log
+    streams to ``out`` as the run goes, so an interrupted run keeps what it wrote; its
+    metadata records versions, network hash and parameters. ``network``: an already loaded
+    network of ``req.files.net_file`` (large maps take seconds to read); ``warn``: where
+    warnings go (default: logger ``sumo_pf``; they are also in the result).
     """
     if network is None:
         network = load_network(req.files.net_file, req.selector.base.vehicle)
     if network.has_junction_links and not network.has_internal:
-        (warn or _stderr_warning)(
+        (warn or _log.warning)(
             f"network {req.files.net_file} has no internal junction lanes (built with --no-internal-links): "
             "paths through junctions join the lane ends directly, rounded to what the vehicle can drive; "
             "rebuild the network with internal links for SUMO's junction geometry")
@@ -98,25 +83,12 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
     meta["sumo.version"] = "1.28.0"
     meta["network.file"] = str(req.files.net_file)
     meta["network.sha256"] = file_sha256(req.files.net_file)
-    writer = LogWriter(out, SUMO_COLUMNS, meta) if out else None
-    collector = _Collector() if keep_rows else None
-
-    def sink(row):
-        if writer is not None:
-            writer.append(row)
-        if collector is not None:
-            collector(row)
-
-    try:
-        with open_backend(req.backend, req.sumo_args(), label=req.label) as sim:
-            loop = StepLoop(sim, network, req.selector, req.options, sink=sink, warn=warn)
-            result = loop.run(stop_when_egos_done=req.stop_when_egos_done)
-            missing = loop.unseen(sorted(req.selector.ids))
-    finally:
-        if writer is not None:
-            writer.close()
-    if writer is not None:
-        result.rows_written = writer.rows_written
+    with open_backend(req.backend, req.sumo_args(), label=req.label) as sim:  # type: ignore[arg-type]
+        steering = attach(sim, selector=req.selector, options=req.options, network=network, out=out,
+                          metadata=meta, keep_log=keep_rows, warn=warn,
+                          stop_when_egos_done=req.stop_when_egos_done)
+        result = steering.run(progress=req.options.progress)
+        missing = steering.unseen(sorted(req.selector.ids))
     if missing:
         raise EgoError(f"ego vehicle(s) {', '.join(missing)} never departed (unknown id, or departing after "
                        f"the end): check the route file's vehicle ids or raise --end"
@@ -125,4 +97,4 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
         types = f" (no vehicle of vType {', '.join(sorted(req.selector.types))} departed)" if req.selector.types else ""
         raise EgoError(f"no ego was driven{types}: select egos with --ego ID, --ego-type TYPE or a "
                        "<param key=\"sumo_pf.controller\" value=\"offset\"/> on a vehicle or vType")
-    return result, (collector.frame() if collector is not None else None)
+    return result, (steering.to_pandas() if keep_rows else None)

@@ -23,6 +23,7 @@ from sumo_pf.sumo.errors import SumoPfError
 
 __all__ = [
     "BackendKind",
+    "StepListener",
     "SumoError",
     "SumoConnectionLost",
     "VehicleStates",
@@ -39,6 +40,9 @@ __all__ = [
 ]
 
 BackendKind = Literal["libsumo", "traci", "gui"]
+
+#: Base class of TraCI step listeners (traci's; libsumo uses the same class).
+StepListener = traci.StepListener
 
 #: moveToXY keepRoute bits (SUMO 1.28 source/doc, behaviour measured, see SumoBackend):
 KEEP_ROUTE = 1  #: bit 0: map onto the vehicle's route edges only (from the current route index on)
@@ -272,19 +276,74 @@ class SumoBackend:
             except self._errors as e:
                 raise SumoConnectionLost(f"could not start {cmd[0]} via TraCI (label {self.label!r}): {e}") from e
             self._close_fn = self._conn.close
+        self.owns_simulation = True
+        self._bind(subscribe=True)
+
+    def _bind(self, subscribe: bool) -> None:
         self._closed = False
+        self._stepped = False
         self._vehicle = self._conn.vehicle
         self._simulation = self._conn.simulation
         self._vtype = self._conn.vehicletype
         self._lane = self._conn.lane
-        self._step_length = float(self._simulation.getDeltaT())
-        # The per-step simulation facts come with the step's answer (one subscription)
-        # instead of one call each: over TraCI every call is a socket round trip.
+        self._sim_state: dict[int, Any] = {}
         try:
-            self._simulation.subscribe(list(_SIM_VARIABLES))
+            self._step_length = float(self._simulation.getDeltaT())
+            # The per-step simulation facts come with the step's answer (one subscription)
+            # instead of one call each: over TraCI every call is a socket round trip. Not
+            # on an adopted connection: it would replace the user's own simulation subscription.
+            if subscribe:
+                self._simulation.subscribe(list(_SIM_VARIABLES))
         except self._errors as e:
             raise self._fail(e, "simulation.subscribe", None) from e
-        self._sim_state: dict[int, Any] = {}
+        self._sim_subscribed = subscribe
+
+    @classmethod
+    def adopt(cls, connection: Any, label: str | None = None) -> "SumoBackend":
+        """A backend on a simulation the caller already runs: the ``traci`` module (its
+        current connection), a ``traci.Connection`` (any label) or the ``libsumo`` module.
+
+        It never starts, steps on its own, or closes that simulation (:meth:`close` only
+        lets go of it); simulation facts are asked by call, not subscribed, so the caller's
+        own simulation subscription stays as it is."""
+        if isinstance(connection, SumoBackend):
+            return connection
+        self = cls.__new__(cls)
+        self._lost = ""
+        self._moves_pending = False
+        self._removed_arrived = []
+        self._subscribed = set()
+        self._arrived = ()
+        self.owns_simulation = False
+        is_libsumo = getattr(connection, "isLibsumo", None)
+        if getattr(connection, "__name__", "") == "libsumo" or (callable(is_libsumo) and is_libsumo()
+                                                              and not isinstance(connection, traci.connection.Connection)):
+            self.kind = "libsumo"
+            self.label = "libsumo" if label is None else str(label)
+            self._errors = (connection.TraCIException, connection.FatalTraCIError)
+            self._fatal = (connection.FatalTraCIError,)
+            if not connection.simulation.isLoaded():
+                raise SumoConnectionLost("libsumo has no simulation loaded: call libsumo.start([...]) first")
+            self._conn = connection
+        else:
+            self.kind = "traci"
+            self._errors = (traci.connection.TraCIException, traci.connection.FatalTraCIError, OSError, EOFError)
+            self._fatal = (traci.connection.FatalTraCIError, OSError, EOFError)
+            if isinstance(connection, traci.connection.Connection):
+                conn = connection
+            elif getattr(connection, "__name__", "") == "traci" and hasattr(connection, "getConnection"):
+                try:
+                    conn = traci.connection.check()  # the module's current connection
+                except traci.connection.FatalTraCIError:
+                    raise SumoConnectionLost("traci is not connected: call traci.start([...]) first") from None
+            else:
+                raise SumoError(f"cannot attach to {connection!r}: pass the traci module, a traci.Connection "
+                                "(traci.getConnection(label)) or the libsumo module")
+            self._conn = conn
+            self.label = str(label if label is not None else getattr(conn, "_label", "traci"))
+        self._close_fn = lambda: None
+        self._bind(subscribe=False)
+        return self
 
     # ----------------------------------------------------------------- lifecycle
     def __enter__(self) -> "SumoBackend":
@@ -309,6 +368,8 @@ class SumoBackend:
         if self._closed:
             return
         self._closed = True
+        if not self.owns_simulation:
+            return  # an adopted simulation is the caller's to close
         if self.kind == "libsumo" and self._moves_pending:
             # Measured: closing with a pending moveToXY poisons the next libsumo simulation.
             try:
@@ -338,14 +399,56 @@ class SumoBackend:
     def step(self) -> None:
         """Advance one simulation step (moveToXY / setSpeed of this step take effect now)."""
         self._check_open("simulationStep")
+        self._stepped = False
         try:
-            self._simulation.step()
-            self._sim_state = self._simulation.getSubscriptionResults()
+            self._simulation.step()  # step listeners (sumo_pf.attach) run inside this call
         except self._errors as e:
             raise self._fail(e, "simulationStep", None) from e
+        if not self._stepped:
+            self.after_step()
+
+    def after_step(self) -> None:
+        """Take in a simulation step made by anyone (this backend or the caller's own
+        ``simulationStep``): the step's simulation facts and arrivals. Called once per step
+        (by :meth:`step`, or by a step listener before it reads anything)."""
+        self._check_open("simulation.getSubscriptionResults")
+        try:
+            self._sim_state = self._simulation.getSubscriptionResults() if self._sim_subscribed else {}
+            arrived = self._sim_var(tc.VAR_ARRIVED_VEHICLES_IDS, "getArrivedIDList")
+        except self._errors as e:
+            raise self._fail(e, "simulation.getSubscriptionResults", None) from e
+        self._stepped = True
         self._moves_pending = False
-        self._arrived = tuple(self._removed_arrived) + tuple(self._sim_state[tc.VAR_ARRIVED_VEHICLES_IDS])
+        self._arrived = tuple(self._removed_arrived) + tuple(arrived)
         self._removed_arrived = []
+
+    def add_step_listener(self, listener: Any) -> int:
+        """Register a ``traci.StepListener``: its ``step(t)`` runs after every simulation
+        step of this connection, whoever calls it (traci and libsumo alike)."""
+        self._check_open("addStepListener")
+        lid = self._conn.addStepListener(listener)
+        if lid is None:
+            raise SumoError(f"{self.kind} refused the step listener {listener!r} (not a traci.StepListener)")
+        return int(lid)
+
+    def remove_step_listener(self, listener_id: int) -> None:
+        """Unregister a step listener (also after SUMO closed: libsumo keeps its listeners
+        for the next simulation of the process)."""
+        try:
+            self._conn.removeStepListener(int(listener_id))
+        except Exception:  # noqa: BLE001 - a connection torn down mid-way: nothing left to remove
+            pass
+
+    def get_option(self, name: str) -> str:
+        """The value of a SUMO option of the running simulation (e.g. 'net-file', absolute path)."""
+        return str(self._sim_get_arg("getOption", str(name)))
+
+    def _sim_get_arg(self, name: str, *args: Any) -> Any:
+        self._check_open(f"simulation.{name}")
+        try:
+            return getattr(self._simulation, name)(*args)
+        except self._errors as e:
+            raise self._fail(e, f"simulation.{name}", None) from e
 
     def _sim_get(self, name: str) -> Any:
         self._check_open(f"simulation.{name}")
@@ -554,6 +657,25 @@ class SumoBackend:
         self.set_speed_mode(veh_id, SPEED_MODE_ALL_CHECKS_OFF)
         self.set_lane_change_mode(veh_id, LANE_CHANGE_MODE_OFF)
         self.subscribe_ego(veh_id)
+
+    def get_speed_mode(self, veh_id: str) -> int:
+        """Speed-mode bitset of the vehicle."""
+        return int(self._veh("getSpeedMode", str(veh_id)))
+
+    def get_lane_change_mode(self, veh_id: str) -> int:
+        """Lane-change-mode bitset of the vehicle."""
+        return int(self._veh("getLaneChangeMode", str(veh_id)))
+
+    def release_ego(self, veh_id: str, speed_mode: int = SPEED_MODE_DEFAULT, lane_change_mode: int = 1621) -> None:
+        """Hand an ego back to SUMO: its speed mode and lane-change mode (the ones it had),
+        ``setSpeed(-1)`` (SUMO's own speed), and no more state subscription. A moveToXY
+        already sent still applies at the next step; after it SUMO drives."""
+        self.set_speed(veh_id, -1.0)
+        self.set_speed_mode(veh_id, speed_mode)
+        self.set_lane_change_mode(veh_id, lane_change_mode)
+        if str(veh_id) in self._subscribed:
+            self._veh("unsubscribe", str(veh_id))
+            self._subscribed.discard(str(veh_id))
 
     def set_route(self, veh_id: str, edge_ids: Sequence[str]) -> None:
         """Replace the route; the first edge must be the current one."""

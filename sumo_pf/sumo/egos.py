@@ -129,6 +129,8 @@ class Ego:
     last_gamma: float = 0.0
     max_speed: float = math.inf
     stats: dict[str, float] = field(default_factory=empty_stats)
+    speed_mode: int = 31  #: SUMO's speed mode before admission (restored when handed back)
+    lane_change_mode: int = 1621  #: SUMO's lane-change mode before admission
 
     @property
     def controller_label(self) -> str:
@@ -332,9 +334,11 @@ class EgoRegistry:
                        f"has kinks or curvature beyond what the vehicle can drive (|kappa| <= "
                        f"{self.network.kappa_limit:.3g} 1/m at 90% of gamma_max; kappa_bar={veh.kappa_bar:.3g} 1/m): "
                        f"the path rounds it and leaves the lane centre by up to {lp.max_deviation:.2f} m there")
+        modes = sim.get_speed_mode(veh_id), sim.get_lane_change_mode(veh_id)
         sim.prepare_ego(veh_id)
         ego = Ego(veh_id, cfg, make_controller(cfg.controller, cfg.gains, cfg.limits), lp, env,
-                  x, y, psi, s, float(adm.v0), sim.get_accel(veh_id), decel, sim.time, max_speed=adm.max_speed)
+                  x, y, psi, s, float(adm.v0), sim.get_accel(veh_id), decel, sim.time, max_speed=adm.max_speed,
+                  speed_mode=modes[0], lane_change_mode=modes[1])
         self.active[veh_id] = ego
         self._arrays = None  # the set changed (the caller stored the arrays' state before)
         return ego

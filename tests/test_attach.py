@@ -1,0 +1,150 @@
+"""sumo_pf.attach on the user's own simulation (issue #14): a plain TraCI / libsumo script
+drives the ego exactly as `sumo-pf run` does; custom controllers; detach hands back."""
+
+import subprocess
+import sys
+from pathlib import Path as FsPath
+
+import numpy as np
+import pandas as pd
+import pytest
+
+import sumo_pf
+from sumo_pf.app.run import RunRequest, run_sumo
+from sumo_pf.core.controllers import OffsetController, Steering as SteeringCommand
+from sumo_pf.core.params import Vehicle
+from sumo_pf.sumo.egos import EgoConfig, EgoSelector
+from sumo_pf.sumo.loop import LoopOptions
+from sumo_pf.sumo.scenario import ScenarioFiles, bundled_config
+
+pytestmark = pytest.mark.sumo
+
+ROOT = FsPath(__file__).resolve().parents[1]
+EXAMPLE = ROOT / "examples" / "attach_traci.py"
+ANGLES = ("psi", "theta")
+
+
+def _same(a: pd.DataFrame, b: pd.DataFrame) -> float:
+    """Largest difference over the float columns (angles modulo 2 pi); same rows, ids, lanes."""
+    assert list(a.columns) == list(b.columns) == list(sumo_pf.SUMO_COLUMNS)
+    assert len(a) == len(b) > 100
+    assert (a.veh_id.to_numpy() == b.veh_id.to_numpy()).all()
+    assert (a.lane_id.to_numpy() == b.lane_id.to_numpy()).all()
+    worst = 0.0
+    for c in a.columns:
+        if a[c].dtype.kind == "f":
+            d = a[c].to_numpy() - b[c].to_numpy()
+            if c in ANGLES:
+                d = (d + np.pi) % (2 * np.pi) - np.pi
+            worst = max(worst, float(np.abs(d).max()))
+    return worst
+
+
+def _run_log(cfg, end=None, d=1.5, kind="libsumo"):
+    files = ScenarioFiles.from_config(cfg)
+    sel = EgoSelector(ids=frozenset({"ego"}), base=EgoConfig(controller="offset"),
+                      overrides={"d": d, "controller": "offset"})
+    req = RunRequest(files, sel, LoopOptions(end=end), backend=kind, label=f"run_{kind}",
+                     stop_when_egos_done=end is None)
+    res, frame = run_sumo(req, keep_rows=True)
+    return res, frame
+
+
+@pytest.mark.parametrize("kind", ["traci", "libsumo"])
+def test_a_plain_traci_script_drives_the_ego_like_sumo_pf_run(tmp_path, kind):
+    """The README snippet as a script (examples/attach_traci.py), the bundled urban map
+    (traffic lights, turns, background traffic), 60 s: the same log as `run` to 1e-9."""
+    out = tmp_path / "log.parquet"
+    cmd = [sys.executable, str(EXAMPLE), "--end", "60", "--out", str(out)] + (["--libsumo"] if kind == "libsumo" else [])
+    done = subprocess.run(cmd, capture_output=True, text=True, timeout=600, cwd=tmp_path)
+    assert done.returncode == 0, done.stderr
+    assert "ego: rms|e|" in done.stdout
+    script = pd.read_parquet(out)
+    _, frame = _run_log(bundled_config("urban"), end=60.0, kind=kind)
+    assert _same(script, frame) < 1e-9
+    assert script.t.max() > 55.0 and script.lane_id.str.startswith(":").any()
+
+
+class HoldLane:
+    """A user's own controller (not a sumo_pf class): the paper's law with the feedback
+    halved, counting its calls; satisfies the Controller protocol by plain attributes."""
+
+    name = "hold-lane"
+    uses_path = False
+
+    def __init__(self):
+        self.calls = 0
+        self.inner = OffsetController()
+
+    def steer(self, obs, vehicle):
+        self.calls += 1
+        st = self.inner.steer(obs, vehicle)
+        gamma = np.clip(st.gamma_ff + 0.5 * st.gamma_fb, -vehicle.gamma_max, vehicle.gamma_max)
+        return SteeringCommand(gamma, st.gamma_ff, 0.5 * st.gamma_fb, st.theta0)
+
+
+def test_custom_controller_object_drives_an_ego_and_detach_hands_it_back():
+    import libsumo
+
+    cfg = bundled_config("paper/circle")
+    libsumo.start(["sumo", "-c", str(cfg), "--no-step-log", "true"])
+    try:
+        ctrl = HoldLane()
+        steering = sumo_pf.attach(libsumo, egos=["ego"], controller=ctrl, d=1.0, initial_e=-2.0,
+                                  longitudinal="constant", speed=20.0)
+        for _ in range(400):  # 20 s
+            libsumo.simulationStep()
+        log = steering.to_pandas()
+        assert ctrl.calls == len(log) > 300
+        assert set(log.veh_id) == {"ego"}
+        # it steers the ego onto the path from e0 = -2 m (right of it): |e| falls, e stays <= 0 early
+        e = log.e.to_numpy()
+        assert e[0] == pytest.approx(-2.0, abs=1e-6) and abs(e[-1]) < 0.1
+        # the log is the controller's: gamma_fb is half the paper law's feedback
+        assert np.allclose(log.gamma, np.clip(log.gamma_ff + log.gamma_fb, -Vehicle().gamma_max, Vehicle().gamma_max))
+        res = steering.detach()
+        (s,) = res.egos
+        assert s.controller == "hold-lane" and s.end_reason == "detached" and not s.completed
+        assert libsumo.vehicle.getSpeedMode("ego") == 31 and libsumo.vehicle.getLaneChangeMode("ego") == 1621
+        n = ctrl.calls
+        for _ in range(20):  # handed back: SUMO drives, the controller is not called any more
+            libsumo.simulationStep()
+        assert ctrl.calls == n and "ego" in libsumo.vehicle.getIDList()
+        assert libsumo.vehicle.getSpeed("ego") > 0
+    finally:
+        libsumo.close()
+
+
+def test_attach_to_a_labelled_connection_without_listener_fallback(tmp_path):
+    """A labelled traci.Connection, listen=False: control() after each step gives the
+    same log as the listener (the roundabout, 30 s)."""
+    import traci
+
+    cfg = bundled_config("roundabout")
+    logs = []
+    for listen in (True, False):
+        label = f"user_{listen}"
+        traci.start(["sumo", "-c", str(cfg), "--no-step-log", "true", "--end", "30"], label=label)
+        conn = traci.getConnection(label)
+        try:
+            steering = sumo_pf.attach(conn, egos=["ego"], listen=listen)
+            while conn.simulation.getTime() < 29.0 - 1e-9:
+                conn.simulationStep()
+                if not listen:
+                    steering.control()
+            logs.append(steering.to_pandas())
+            steering.detach()
+        finally:
+            conn.close()
+    assert _same(*logs) == 0.0
+
+
+def test_attach_needs_a_running_simulation():
+    import traci
+
+    from sumo_pf.sumo.backend import SumoConnectionLost, SumoError
+
+    with pytest.raises(SumoConnectionLost, match="traci.start"):
+        sumo_pf.attach(traci, egos=["ego"])
+    with pytest.raises(SumoError, match="pass the traci module"):
+        sumo_pf.attach(object(), egos=["ego"])
