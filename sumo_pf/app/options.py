@@ -9,7 +9,7 @@ import argparse
 import math
 import sys
 
-from ..core.controllers import CONTROLLER_NAMES
+from ..core.controllers import CONTROLLER_NAMES, ENTRY_POINT_GROUP, controller_names
 from ..core.params import Gains, Limits, Vehicle
 from ..core.stability import check_gains
 
@@ -32,14 +32,26 @@ def add_vehicle_options(p: argparse.ArgumentParser) -> None:
                    help=f"front axle to front bumper [m] (default {_D.front_overhang})")
 
 
+def controller_arg(name: str) -> str:
+    """A controller name: built-in, or registered by an installed package (entry points)."""
+    if name in CONTROLLER_NAMES:
+        return name
+    names = controller_names()
+    if name not in names:
+        raise argparse.ArgumentTypeError(f"unknown controller {name!r} (choose from {', '.join(names)})")
+    return name
+
+
 def add_controller_options(p: argparse.ArgumentParser, multiple: bool = False) -> None:
     g = p.add_argument_group("controller")
+    names = (f"{', '.join(CONTROLLER_NAMES)}, or one an installed package registers "
+             f"(entry-point group {ENTRY_POINT_GROUP})")
     if multiple:
-        g.add_argument("--controller", action="append", choices=CONTROLLER_NAMES, default=None,
-                       help="controller (repeatable; default offset)")
+        g.add_argument("--controller", action="append", type=controller_arg, default=None, metavar="NAME",
+                       help=f"controller (repeatable; default offset): {names}")
     else:
-        g.add_argument("--controller", choices=CONTROLLER_NAMES, default=None,
-                       help="controller (default offset)")
+        g.add_argument("--controller", type=controller_arg, default=None, metavar="NAME",
+                       help=f"controller (default offset): {names}")
     g.add_argument("--k1", type=float, default=None, help=f"gain k1 [-] (default {_G.k1})")
     g.add_argument("--k2", type=float, default=None, help=f"gain k2 [1/m] (default {_G.k2})")
     g.add_argument("--a-lat-max", type=float, default=None, metavar="MPS2",
