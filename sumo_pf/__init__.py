@@ -69,7 +69,23 @@ _EXPORTS: dict[str, str] = {
 #: exported under another name: the controllers' output type (Steering is attach's result)
 _RENAMED = {"SteeringCommand": "Steering"}
 
-__all__ = ["__version__", *sorted(_EXPORTS)]
+__all__ = [
+    "__version__",
+    # attach to a running simulation, and what it returns
+    "attach", "Steering", "RunResult", "EgoSummary", "SUMO_COLUMNS", "CORE_COLUMNS", "LogWriter",
+    # ego selection, loop options, the SUMO seam
+    "EgoSelector", "EgoConfig", "LoopOptions", "StepLoop", "SumoBackend", "open_backend", "bundled_config",
+    # parameters
+    "Vehicle", "Gains", "Limits", "Scenario", "ParameterError",
+    # controllers and the lateral pipeline
+    "Controller", "Observation", "SteeringCommand", "OffsetController", "RearAxleController",
+    "LinearController", "PurePursuitController", "StanleyController", "make_controller", "controller_names",
+    "observe", "LateralPipeline", "Stage",
+    # paths and networks
+    "Path", "PathError", "load_network", "RoadNetwork",
+    # analysis
+    "simulate_sampled", "simulate_continuous",
+]
 
 
 def __getattr__(name: str) -> Any:

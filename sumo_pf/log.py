@@ -121,7 +121,7 @@ class LogWriter:
         self.chunk_rows = chunk_rows
         self._buf: list[dict[str, np.ndarray]] = []
         self._nbuf = 0
-        self._pq = None
+        self._pq: Any = None
         self._csv_started = False
         self.rows_written = 0
         self._closed = False

@@ -56,12 +56,22 @@ def _user_errors() -> tuple[type[BaseException], ...]:
             PermissionError, IsADirectoryError)
 
 
+class _CliFormatter(logging.Formatter):
+    """``sumo-pf: message``, and ``sumo-pf: warning: message`` for warnings and errors."""
+
+    def format(self, record: logging.LogRecord) -> str:
+        msg = record.getMessage()
+        if record.levelno >= logging.WARNING:
+            return f"sumo-pf: {record.levelname.lower()}: {msg}"
+        return f"sumo-pf: {msg}"
+
+
 def _show_library_logs(level: int) -> None:
     """Library records (logger ``sumo_pf``) go to stderr as ``sumo-pf: message``."""
     lib = logging.getLogger("sumo_pf")
     if not any(getattr(h, "_sumo_pf_cli", False) for h in lib.handlers):
         h = logging.StreamHandler(sys.stderr)
-        h.setFormatter(logging.Formatter("sumo-pf: %(message)s"))
+        h.setFormatter(_CliFormatter())
         h._sumo_pf_cli = True  # type: ignore[attr-defined]
         lib.addHandler(h)
     lib.setLevel(level)

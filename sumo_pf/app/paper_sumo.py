@@ -8,6 +8,8 @@ also exercises lane geometry, moveToXY write-back and SUMO's mapping.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
 
 from ..core.params import Gains, Limits, ParameterError, Scenario, Vehicle
@@ -19,7 +21,7 @@ __all__ = ["run_paper_sumo", "frame_to_result"]
 _FIELDS = ("x", "y", "psi", "s", "e", "theta", "theta0", "kappa", "gamma", "gamma_ff", "gamma_fb", "v")
 
 
-def frame_to_result(frame, controller: str, veh_id: str = "ego") -> SimulationResult:
+def frame_to_result(frame: Any, controller: str, veh_id: str = "ego") -> SimulationResult:
     """One ego's rows of a SUMO log as a SimulationResult, time from its first row."""
     g = frame[frame.veh_id == veh_id].sort_values("t")
     if g.empty:
@@ -40,9 +42,10 @@ def run_paper_sumo(
     dt: float = 0.01,
     compare: bool = False,
     traci: bool = False,
-):
+) -> tuple[Any, list[PaperRun]]:
     """Run a paper scenario in SUMO; returns (reference Path of the first run, runs)."""
-    from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
+    from ..sumo.egos import EgoConfig, EgoSelector
+    from ..sumo.loop import LoopOptions
     from ..sumo.network import load_network
     from ..sumo.scenario import ScenarioFiles, bundled_config
     from .run import RunRequest, run_sumo
@@ -76,14 +79,6 @@ def run_paper_sumo(
         runs.append(PaperRun(label, ctrl_name, g, res))
         if path is None:
             net = load_network(files.net_file, vehicle)
-            path = net.lane_path(_route_of(files), 3).path
+            path = net.lane_path(files.vehicle_route("ego"), 3).path
     return path, runs
 
-
-def _route_of(files) -> list[str]:
-    import xml.etree.ElementTree as ET
-
-    cfg = ET.parse(files.config).getroot()
-    rf = cfg.find(".//route-files").get("value").split(",")[0]
-    root = ET.parse(files.config.parent / rf).getroot()
-    return root.find(".//vehicle[@id='ego']/route").get("edges").split()

@@ -8,9 +8,10 @@ Equation names are the paper's labels. Signs: ``e > 0`` when A is left of the pa
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import TYPE_CHECKING, Callable, Mapping, Protocol, runtime_checkable
+from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, runtime_checkable
 
 import numpy as np
+import numpy.typing as npt
 
 from .model import move_along_axis, wrap_angle
 from .params import Gains, Limits, ParameterError, Vehicle
@@ -92,38 +93,38 @@ class Controller(Protocol):
     def steer(self, obs: Observation, vehicle: Vehicle) -> Steering: ...
 
 
-def gamma_sat(v, vehicle: Vehicle, limits: Limits) -> np.ndarray:
+def gamma_sat(v: npt.ArrayLike, vehicle: Vehicle, limits: Limits) -> Any:
     """Maximum allowable feedback steering angle, eq. ``max_allow_steer_ang`` [rad]."""
-    v = np.maximum(np.abs(np.asarray(v, dtype=float)), 1e-6)
-    return np.minimum(vehicle.gamma_max, np.arctan(limits.a_lat_max * vehicle.l / v**2))
+    va = np.maximum(np.abs(np.asarray(v, dtype=float)), 1e-6)
+    return np.minimum(vehicle.gamma_max, np.arctan(limits.a_lat_max * vehicle.l / va**2))
 
 
-def wrapper(x, g_sat):
+def wrapper(x: Any, g_sat: Any) -> Any:
     """Saturating wrapper g(x) of eq. ``satfunction``; g'(0) = 1, |g| < g_sat."""
     k = 2.0 * g_sat / np.pi
     return k * np.arctan(x / k)
 
 
-def _dkappa_clip(kappa, vehicle: Vehicle):
+def _dkappa_clip(kappa: Any, vehicle: Vehicle) -> Any:
     # The path builder keeps |kappa| < kappa_bar; clip again so a user-made path can
     # never make sqrt(1 - (d kappa)^2) undefined.
     lim = vehicle.kappa_bar if vehicle.d != 0 else np.inf
     return np.clip(kappa, -lim, lim)
 
 
-def feedforward(kappa, vehicle: Vehicle):
+def feedforward(kappa: npt.ArrayLike, vehicle: Vehicle) -> Any:
     """Feedforward steering for point A on curvature kappa, eq. ``steer_controller_ff_sum``."""
     k = _dkappa_clip(np.asarray(kappa, dtype=float), vehicle)
     return np.arctan(vehicle.l * k / np.sqrt(1.0 - (vehicle.d * k) ** 2))
 
 
-def theta0_desired(kappa, vehicle: Vehicle):
+def theta0_desired(kappa: npt.ArrayLike, vehicle: Vehicle) -> Any:
     """Desired yaw angle error, eq. ``theta0_des`` [rad]."""
     k = _dkappa_clip(np.asarray(kappa, dtype=float), vehicle)
     return -np.arcsin(vehicle.d * k)
 
 
-def _finish(ff, fb, theta0, vehicle: Vehicle) -> Steering:
+def _finish(ff: Any, fb: Any, theta0: Any, vehicle: Vehicle) -> Steering:
     # The actuator cannot exceed gamma_max; ff + fb can near kappa_bar.
     gamma = np.clip(ff + fb, -vehicle.gamma_max, vehicle.gamma_max)
     return Steering(gamma=gamma, gamma_ff=ff, gamma_fb=fb, theta0=theta0)
@@ -187,7 +188,7 @@ class LinearController:
         return _finish(ff, fb, th0, vehicle)
 
 
-def _path_point(path, s):
+def _path_point(path: "Path", s: Any) -> tuple[Any, Any, Any, Any]:
     p = path.evaluate(s)
     return p.x, p.y, p.psi, p.kappa
 
@@ -332,7 +333,7 @@ def make_controller(name: "str | Controller", gains: Gains = Gains(), limits: Li
     if not is_controller(ctrl):
         raise ParameterError(f"controller {name!r} ({ep.value}) does not give an object with steer(obs, vehicle), "  # type: ignore[attr-defined]
                              "name and uses_path (the Controller protocol)")
-    return ctrl  # type: ignore[no-any-return]
+    return ctrl  # type: ignore[no-any-return, unused-ignore]
 
 
 def controller_name(ctrl: "str | Controller") -> str:

@@ -7,19 +7,26 @@ vectorised over vehicles.
 
 from __future__ import annotations
 
+from typing import Any
+
 import numpy as np
+import numpy.typing as npt
+
+FloatArray = npt.NDArray[np.float64]
 
 __all__ = ["wrap_angle", "rates", "step_exact", "move_along_axis"]
 
 
-def wrap_angle(a):
-    """Wrap angles [rad] to [-pi, pi) (the paper's generalised theta_D)."""
+def wrap_angle(a: npt.ArrayLike) -> Any:
+    """Wrap angles [rad] to [-pi, pi) (the paper's generalised theta_D); a float array
+    (0-d for a scalar)."""
     return (np.asarray(a, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
 
 
-def rates(t: float, state, gamma, V, l: float, d: float) -> np.ndarray:
+def rates(t: float, state: npt.ArrayLike, gamma: npt.ArrayLike, V: Any, l: float,
+          d: float) -> FloatArray:
     """Right-hand side of eq. ``EOM_xy``: d/dt (x_A, y_A, psi). Shape (3, ...)."""
-    x, y, psi = state
+    x, y, psi = np.asarray(state, dtype=float)
     tg = np.tan(gamma)
     c, s = np.cos(psi), np.sin(psi)
     return np.array(
@@ -27,12 +34,13 @@ def rates(t: float, state, gamma, V, l: float, d: float) -> np.ndarray:
     )
 
 
-def move_along_axis(x, y, psi, distance):
+def move_along_axis(x: Any, y: Any, psi: Any, distance: Any) -> tuple[Any, Any]:
     """Point ``distance`` [m] further forward along the vehicle axis (negative: back)."""
     return x + distance * np.cos(psi), y + distance * np.sin(psi)
 
 
-def step_exact(x, y, psi, gamma, distance, l: float, d: float):
+def step_exact(x: npt.ArrayLike, y: npt.ArrayLike, psi: npt.ArrayLike, gamma: npt.ArrayLike,
+               distance: Any, l: Any, d: Any) -> tuple[Any, Any, Any]:
     """Advance point A over a step with gamma held, R travelling ``distance`` [m].
 
     With gamma constant, R moves on a circle of radius l/tan(gamma) whatever the

@@ -23,7 +23,7 @@ full-window search. Pure numpy + scipy.
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Any, Sequence
 
 import numpy as np
 from scipy.ndimage import maximum_filter1d
@@ -87,7 +87,8 @@ class PathSet:
         hi = lo + self.count[pid] - 2
         g = np.minimum(np.maximum(g, lo), hi)
         # rounding of the shifted keys can count one sample too many (never too few)
-        return g - ((self.s[g] > s) & (g > lo))
+        out: np.ndarray = g - ((self.s[g] > s) & (g > lo))
+        return out
 
     def walk(self, pid: np.ndarray, s: np.ndarray, g: np.ndarray) -> np.ndarray:
         """Same as :meth:`segment`, started from a nearby segment g (a few steps of a
@@ -103,17 +104,20 @@ class PathSet:
             g = g + step
         return self.segment(pid, s)
 
-    def eval_seg(self, s: np.ndarray, g: np.ndarray):
+    def eval_seg(self, s: np.ndarray, g: np.ndarray) -> tuple[Any, Any, Any, Any, Any]:
         """(x, y, psi, kappa, dkappa) at local arc length s on global segment g."""
-        return _hermite(self.s, self.x, self.y, self.psi, self.kappa, self.dkappa, self.h, s, g)
+        out: tuple[Any, Any, Any, Any, Any] = _hermite(self.s, self.x, self.y, self.psi, self.kappa, self.dkappa,
+                                                       self.h, s, g)
+        return out
 
-    def evaluate(self, pid: np.ndarray, s: np.ndarray):
+    def evaluate(self, pid: np.ndarray, s: np.ndarray) -> tuple[Any, ...]:
         """Path state at s (clipped to [0, length]) on path pid; returns (s, x, y, psi, kappa, dkappa)."""
         s = np.clip(s, 0.0, self.length[pid])
         return (s, *self.eval_seg(s, self.segment(pid, s)))
 
     # ------------------------------------------------------------- projection
-    def _newton(self, pid, ax, ay, s, lo_s, hi_s, iters: int = 6, g=None):
+    def _newton(self, pid: Any, ax: Any, ay: Any, s: Any, lo_s: Any, hi_s: Any, iters: int = 6,
+                g: Any = None) -> Any:
         g = self.segment(pid, s) if g is None else g
         for _ in range(iters):
             g = self.walk(pid, s, g)
@@ -125,7 +129,7 @@ class PathSet:
                 break
         return s
 
-    def _search(self, pid, ax, ay, clo, chi, lo_s, hi_s):
+    def _search(self, pid: Any, ax: Any, ay: Any, clo: Any, chi: Any, lo_s: Any, hi_s: Any) -> Any:
         """Chord search over [clo, chi], Newton clipped to [lo_s, hi_s]."""
         n = ax.size
         lo, hi = self.segment(pid, clo), self.segment(pid, chi)
@@ -157,7 +161,8 @@ class PathSet:
                 return g
         return int(self.segment(np.array([p]), np.array([s]))[0])
 
-    def _project_one(self, p: int, ax: float, ay: float, s_guess: float, small: float, hint: int):
+    def _project_one(self, p: int, ax: float, ay: float, s_guess: float, small: float,
+                     hint: int) -> tuple[Any, ...] | None:
         """:meth:`project` of one point with Python floats (numpy's per-call overhead
         dominates for a handful of vehicles); None where the vectorised code must decide
         (the small-window guard fails, or the warm start may be lost)."""
@@ -225,7 +230,8 @@ class PathSet:
         e = -(ax - px) * sin(psi) + (ay - py) * cos(psi)
         return s, e, px, py, psi, k, dk, g
 
-    def _project_small(self, pid, ax, ay, s_guess, small, hint, lost_ratio, lost_margin):
+    def _project_small(self, pid: Any, ax: Any, ay: Any, s_guess: Any, small: Any, hint: Any,
+                       lost_ratio: float, lost_margin: float) -> tuple[Any, ...] | None:
         """:meth:`project` point by point (:meth:`_project_one`); the points it leaves
         undecided go through the vectorised code together."""
         n = pid.size
@@ -248,7 +254,7 @@ class PathSet:
 
     def project(self, pid: np.ndarray, ax: np.ndarray, ay: np.ndarray, s_guess: np.ndarray,
                 small: float | np.ndarray | None = None, *, hint: np.ndarray | None = None, lost_ratio: float = 2.0,
-                lost_margin: float = 1.0):
+                lost_margin: float = 1.0) -> tuple[Any, ...]:
         """Warm-started projection of points (ax, ay) on paths pid, like
         ``Path.project(x, y, s_guess, window=self.window)`` per point.
 

@@ -10,15 +10,15 @@ gamma over the step ``dt`` and advance with the exact arc of
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Sequence
+from typing import Any, Iterator, Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
 
-from .controllers import Controller, Observation
+from .controllers import Controller, Observation, Steering
 from .model import step_exact, wrap_angle
 from .params import Vehicle
-from .path import Path
+from .path import Path, Projection
 
 __all__ = ["InitialState", "SimulationResult", "simulate_continuous", "simulate_sampled", "summarize"]
 
@@ -50,12 +50,12 @@ class SimulationResult:
     t: np.ndarray
     veh_ids: tuple[str, ...]
     data: dict[str, np.ndarray]
-    meta: dict = field(default_factory=dict)
+    meta: dict[str, Any] = field(default_factory=dict)
 
     def __getitem__(self, name: str) -> np.ndarray:
         return self.t if name == "t" else self.data[name]
 
-    def to_pandas(self):
+    def to_pandas(self) -> Any:
         import pandas as pd
 
         n_t, n_v = len(self.t), len(self.veh_ids)
@@ -63,14 +63,14 @@ class SimulationResult:
         cols.update({k: self.data[k].reshape(-1) for k in _LOG_FIELDS})
         return pd.DataFrame(cols)
 
-    def rows(self):
+    def rows(self) -> Iterator[dict[str, Any]]:
         """Per-step mappings for a streaming :class:`~sumo_pf.log.LogWriter`."""
         ids = np.array(self.veh_ids)
         for i, t in enumerate(self.t):
             yield {"t": t, "veh_id": ids, **{k: self.data[k][i] for k in _LOG_FIELDS}}
 
 
-def _observe(path: Path, x, y, psi, v, s_guess) -> tuple[Observation, object]:
+def _observe(path: Path, x: Any, y: Any, psi: Any, v: Any, s_guess: Any) -> tuple[Observation, Projection]:
     proj = path.project(x, y, s_guess=s_guess)
     theta = wrap_angle(psi - proj.psi)
     obs = Observation(x=x, y=y, psi=psi, v=v, s=proj.s, e=proj.e, theta=theta,
@@ -132,7 +132,7 @@ def simulate_continuous(
     """
     l, d, V = vehicle.l, vehicle.d, float(speed)
 
-    def steering(s, e, th):
+    def steering(s: Any, e: Any, th: Any) -> tuple[Steering, Any, Observation]:
         p = path.evaluate(np.atleast_1d(s))
         x = p.x - e * np.sin(p.psi)
         y = p.y + e * np.cos(p.psi)
@@ -141,7 +141,7 @@ def simulate_continuous(
                           theta=wrap_angle(np.atleast_1d(th)), kappa=p.kappa, path=path)
         return controller.steer(obs, vehicle), p, obs
 
-    def rhs(t, z):
+    def rhs(t: float, z: Any) -> list[Any]:
         s, e, th = z
         st, p, _ = steering(s, e, th)
         tg = np.tan(st.gamma[0])
@@ -165,7 +165,7 @@ def simulate_continuous(
                             meta={"mode": "continuous", "controller": controller.name})
 
 
-def summarize(result: SimulationResult, late_start: float = 20.0, tol: float = 0.05) -> list[dict]:
+def summarize(result: SimulationResult, late_start: float = 20.0, tol: float = 0.05) -> list[dict[str, Any]]:
     """Per vehicle: settling time (|e| <= tol [m] from then on) [s], max |e| for
     t >= late_start [s], final |e| [m], max |gamma| [rad]."""
     rows = []

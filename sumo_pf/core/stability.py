@@ -11,10 +11,14 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 
 from .params import Gains, Vehicle
+
+FloatArray = npt.NDArray[np.float64]
 
 __all__ = [
     "lambdas",
@@ -41,35 +45,36 @@ def lambdas(kappa0: float, vehicle: Vehicle) -> tuple[float, float]:
     return lam1, lam2
 
 
-def _lambda3_k(k1, k2, kappa0: float, vehicle: Vehicle):
+def _lambda3_k(k1: Any, k2: Any, kappa0: float, vehicle: Vehicle) -> Any:
     """lambda3 of eq. ``char_eqn``; k1, k2 may be arrays."""
     lam1, lam2 = lambdas(kappa0, vehicle)
     return lam1 * lam2 * k1 * k2 - vehicle.d * kappa0**2 * lam2 * k1 - vehicle.l * kappa0**2
 
 
 def _lambda3(gains: Gains, kappa0: float, vehicle: Vehicle) -> float:
-    return _lambda3_k(gains.k1, gains.k2, kappa0, vehicle)
+    return float(_lambda3_k(gains.k1, gains.k2, kappa0, vehicle))
 
 
-def stable_mask(k1, k2, kappa0: float, vehicle: Vehicle) -> np.ndarray:
+def stable_mask(k1: npt.ArrayLike, k2: npt.ArrayLike, kappa0: float, vehicle: Vehicle) -> Any:
     """eq. ``stab_cond_nec_suff`` over arrays of gains (e.g. a (k1, k2) grid)."""
-    k1, k2 = np.asarray(k1, dtype=float), np.asarray(k2, dtype=float)
+    a1, a2 = np.asarray(k1, dtype=float), np.asarray(k2, dtype=float)
     lam1, _ = lambdas(kappa0, vehicle)
-    return (k1 * (lam1 + vehicle.d * k2) < 0.0) & (_lambda3_k(k1, k2, kappa0, vehicle) < 0.0)
+    return (a1 * (lam1 + vehicle.d * a2) < 0.0) & (_lambda3_k(a1, a2, kappa0, vehicle) < 0.0)
 
 
-def amplification_peak_grid(k1, k2, kappa0: float, vehicle: Vehicle) -> np.ndarray:
+def amplification_peak_grid(k1: npt.ArrayLike, k2: npt.ArrayLike, kappa0: float, vehicle: Vehicle) -> Any:
     """M_max of eq. ``Mag_max`` over arrays of gains (inf where the denominator vanishes)."""
-    k1, k2 = np.asarray(k1, dtype=float), np.asarray(k2, dtype=float)
+    a1, a2 = np.asarray(k1, dtype=float), np.asarray(k2, dtype=float)
     lam1, lam2 = lambdas(kappa0, vehicle)
     l, d = vehicle.l, vehicle.d
-    lam3 = _lambda3_k(k1, k2, kappa0, vehicle)
-    den = np.sqrt(2 * l * (lam3 + np.abs(lam3)) + lam2**2 * k1**2 * (lam1 + d * k2) ** 2)
+    lam3 = _lambda3_k(a1, a2, kappa0, vehicle)
+    den = np.sqrt(2 * l * (lam3 + np.abs(lam3)) + lam2**2 * a1**2 * (lam1 + d * a2) ** 2)
     with np.errstate(divide="ignore", invalid="ignore"):
-        return np.where(den > 0, d / lam1 * np.abs(l + d * lam2 * k1) / den, np.inf)
+        return np.where(den > 0, d / lam1 * np.abs(l + d * lam2 * a1) / den, np.inf)
 
 
-def linear_model(gains: Gains, kappa0: float, vehicle: Vehicle, speed: float):
+def linear_model(gains: Gains, kappa0: float, vehicle: Vehicle,
+                 speed: float) -> tuple[FloatArray, FloatArray, FloatArray]:
     """(A, B, C) of eq. ``lin_model``: state (e~, theta~), input dkappa/dt, output e~."""
     lam1, lam2 = lambdas(kappa0, vehicle)
     l, d, V = vehicle.l, vehicle.d, speed
@@ -85,7 +90,7 @@ def linear_model(gains: Gains, kappa0: float, vehicle: Vehicle, speed: float):
     return A, B, C
 
 
-def eigenvalues(gains: Gains, kappa0: float, vehicle: Vehicle, speed: float) -> np.ndarray:
+def eigenvalues(gains: Gains, kappa0: float, vehicle: Vehicle, speed: float) -> Any:
     """Eigenvalues [1/s] of the reduced linear model."""
     return np.linalg.eigvals(linear_model(gains, kappa0, vehicle, speed)[0])
 
@@ -116,7 +121,7 @@ def prop1_conditions(gains: Gains, vehicle: Vehicle) -> dict[str, bool]:
     return out
 
 
-def amplification(omega, gains: Gains, kappa0: float, vehicle: Vehicle, speed: float):
+def amplification(omega: npt.ArrayLike, gains: Gains, kappa0: float, vehicle: Vehicle, speed: float) -> Any:
     """M(omega) = |G(j omega)|, curvature variation [1/m] to lateral deviation [m]."""
     lam1, lam2 = lambdas(kappa0, vehicle)
     l, d, V = vehicle.l, vehicle.d, speed
@@ -129,7 +134,7 @@ def amplification(omega, gains: Gains, kappa0: float, vehicle: Vehicle, speed: f
     return np.sqrt(num / den)
 
 
-def amplification_peak(gains: Gains, kappa0: float, vehicle: Vehicle, speed: float):
+def amplification_peak(gains: Gains, kappa0: float, vehicle: Vehicle, speed: float) -> tuple[float, float]:
     """(M_max [m*m], omega_m [rad/s]) of eq. ``Mag_max``."""
     lam1, lam2 = lambdas(kappa0, vehicle)
     l, d, V = vehicle.l, vehicle.d, speed

@@ -239,7 +239,7 @@ class SumoBackend:
         # needs no eclipse-sumo wheel; TraCI and the GUI start the real binary.
         cmd = [_libsumo_program() if kind == "libsumo" else sumo_binary(gui=(kind == "gui"))] + args
         if kind == "libsumo":
-            import libsumo  # noqa: PLC0415 - imported only when used (big shared library)
+            import libsumo
 
             self._errors: tuple[type[BaseException], ...] = (libsumo.TraCIException, libsumo.FatalTraCIError)
             self._fatal: tuple[type[BaseException], ...] = (libsumo.FatalTraCIError,)
@@ -316,8 +316,8 @@ class SumoBackend:
         self._arrived = ()
         self.owns_simulation = False
         is_libsumo = getattr(connection, "isLibsumo", None)
-        if getattr(connection, "__name__", "") == "libsumo" or (callable(is_libsumo) and is_libsumo()
-                                                              and not isinstance(connection, traci.connection.Connection)):
+        if getattr(connection, "__name__", "") == "libsumo" or (
+                callable(is_libsumo) and is_libsumo() and not isinstance(connection, traci.connection.Connection)):
             self.kind = "libsumo"
             self.label = "libsumo" if label is None else str(label)
             self._errors = (connection.TraCIException, connection.FatalTraCIError)
@@ -436,7 +436,7 @@ class SumoBackend:
         for the next simulation of the process)."""
         try:
             self._conn.removeStepListener(int(listener_id))
-        except Exception:  # noqa: BLE001 - a connection torn down mid-way: nothing left to remove
+        except Exception:
             pass
 
     def get_option(self, name: str) -> str:
@@ -617,9 +617,8 @@ class SumoBackend:
             self._check_open("vehicle.moveToXY")
         set_speed, move = self._vehicle.setSpeed, self._vehicle.moveToXY
         n = len(veh_ids)
-        kr = [int(keep_route)] * n if np.ndim(keep_route) == 0 else np.asarray(keep_route, dtype=int).tolist()
-        mt = ([float(match_threshold)] * n if np.ndim(match_threshold) == 0
-              else np.asarray(match_threshold, dtype=float).tolist())
+        kr = np.broadcast_to(np.asarray(keep_route, dtype=int), (n,)).tolist()
+        mt = np.broadcast_to(np.asarray(match_threshold, dtype=float), (n,)).tolist()
         vid = None
         try:
             for vid, v, e, ln, xx, yy, a, k, m in zip(veh_ids, np.asarray(speeds, dtype=float).tolist(), edge_ids,

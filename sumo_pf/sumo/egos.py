@@ -12,7 +12,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Callable, Hashable, Iterator, Mapping
+from typing import Any, Callable, Hashable, Iterator, Mapping, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -148,7 +148,7 @@ class NotDriven(Exception):
 def _group_key(ctrl: Controller) -> Hashable:
     try:
         hash(ctrl)
-        return ctrl
+        return cast(Hashable, ctrl)
     except TypeError:  # a user's mutable controller: one group per object
         return ("id", id(ctrl))
 
@@ -203,7 +203,7 @@ class EgoArrays:
         self.env = np.concatenate(chunks)
         self.env_shift = np.array(env_start, dtype=np.intp) - pathset.start[self.pid]
         # lane pieces of every path, concatenated (for the moveToXY lane hint)
-        pieces = []
+        pieces: list[Any] = []
         pstart = []
         starts = []
         for lp in lane_paths:

@@ -230,10 +230,10 @@ class StepLoop:
         # write-back of the pose after the step, then the new state
         pj = b.piece_index(s + b.b_ahead)
         kr, mt = self.writeback.match(b.piece_unique[pj], np.abs(e), L - (s + b.b_ahead), dist)
-        ik = slice(None) if keep is None else np.flatnonzero(keep)
+        ik = np.arange(n) if keep is None else np.flatnonzero(keep)
+        ids = b.ids if keep is None else [b.ids[i] for i in ik.tolist()]
         pjk = pj[ik].tolist()
-        self.writeback.write(sim, b.ids if keep is None else [b.ids[i] for i in ik], v_next[ik],
-                             [b.piece_edge[j] for j in pjk], [b.piece_lane[j] for j in pjk],
+        self.writeback.write(sim, ids, v_next[ik], [b.piece_edge[j] for j in pjk], [b.piece_lane[j] for j in pjk],
                              out.x1[ik], out.y1[ik], out.psi1[ik], b.rtb[ik], b.d[ik], kr[ik], mt[ik])
         if keep is None:
             b.x, b.y, b.psi, b.v, b.last_gamma = out.x1, out.y1, out.psi1, v_next, gamma

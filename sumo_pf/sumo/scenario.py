@@ -57,7 +57,7 @@ class ScenarioFiles:
         el = root.find(".//net-file")
         if el is None or not el.get("value"):
             raise NetworkError(f"SUMO config {cfg} names no <net-file>: add one or use --net/--routes")
-        net = (cfg.parent / el.get("value").split(",")[0].strip()).resolve()
+        net = (cfg.parent / (el.get("value") or "").split(",")[0].strip()).resolve()
         if not net.exists():
             raise NetworkError(f"network {net} named by {cfg} does not exist")
         for rf in root.findall(".//route-files"):
@@ -78,3 +78,20 @@ class ScenarioFiles:
         if routes:
             args += ["-r", ",".join(str(r) for r in routes)]
         return cls(net.resolve(), tuple(args), None)
+
+    def vehicle_route(self, veh_id: str) -> list[str]:
+        """Edge ids of vehicle ``veh_id``'s route in the config's first route file."""
+        import xml.etree.ElementTree as ET
+
+        if self.config is None:
+            raise NetworkError("vehicle_route needs a scenario made from a .sumocfg")
+        rf_el = ET.parse(self.config).getroot().find(".//route-files")
+        rf = (rf_el.get("value") if rf_el is not None else None) or ""
+        if not rf:
+            raise NetworkError(f"SUMO config {self.config} names no <route-files>")
+        root = ET.parse(self.config.parent / rf.split(",")[0].strip()).getroot()
+        el = root.find(f".//vehicle[@id='{veh_id}']/route")
+        edges = el.get("edges") if el is not None else None
+        if not edges:
+            raise NetworkError(f"no vehicle {veh_id!r} with a <route> in {rf}")
+        return edges.split()
