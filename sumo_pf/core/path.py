@@ -26,6 +26,7 @@ from scipy.ndimage import maximum_filter1d
 from scipy.spatial import cKDTree
 
 from .params import finite_number, positive_number
+from .reference import ReferenceError, reference_line
 
 __all__ = ["Path", "PathPoint", "Projection", "PathError"]
 
@@ -503,8 +504,20 @@ class Path:
         return cls.from_curvature(kf, s_end + straight_after, x0, y0, psi0, ds, dkappa_fn=dkf)
 
     @classmethod
+    def from_lanes(cls, xy: ArrayLike, kappa_limit: float, *, noise: float = 0.01,
+                   ds: float = 0.5) -> "Path":
+        """Lane-true C2 path through a polyline (a route's lane centres), |kappa| <= kappa_limit.
+
+        Where the polyline is drivable the path passes within 2 cm of its vertices;
+        sharper spots are left locally by the least kappa_limit needs (a position-
+        deviation QP solved with OSQP) and the path comes back: see
+        :mod:`sumo_pf.core.reference`. Same arguments as :meth:`from_polyline`.
+        """
+        return cls.from_polyline(xy, kappa_limit, noise=noise, ds=ds, _lane_true=True)
+
+    @classmethod
     def from_polyline(cls, xy: ArrayLike, kappa_limit: float, *, noise: float = 0.01,
-                      ds: float = 0.5, max_iter: int = 60) -> "Path":
+                      ds: float = 0.5, max_iter: int = 60, _lane_true: bool = False) -> "Path":
         """Smooth C2 path through a polyline (e.g. a SUMO lane shape), |kappa| <= kappa_limit.
 
         xy: (n, 2) vertices [m]; kappa_limit [1/m]: hard bound on |kappa| everywhere;
@@ -547,7 +560,7 @@ class Path:
         ext_b = _end_extension(P, kl, noise)
         if ext_a is not None or ext_b is not None:
             parts = ([ext_a[::-1]] if ext_a is not None else []) + [P] + ([ext_b] if ext_b is not None else [])
-            out = _polyline_samples(np.concatenate(parts), kl, noise, ds, max_iter)
+            out = (_lane_samples if _lane_true else _polyline_samples)(np.concatenate(parts), kl, noise, ds, max_iter)
             if out is not None:
                 full = cls._raw(*out)
                 la = _EXTEND if ext_a is not None else 0.0
@@ -555,7 +568,7 @@ class Path:
                 trimmed = full._trim(P[0], P[-1], la, full.length - lb)
                 if trimmed is not None:
                     return trimmed
-        out = _polyline_samples(P, kl, noise, ds, max_iter)
+        out = (_lane_samples if _lane_true else _polyline_samples)(P, kl, noise, ds, max_iter)
         if out is None:
             # Unreachable in practice (the smoothing tends to a straight fit); keep the
             # hard curvature guarantee anyway with the end-to-end chord.
@@ -637,6 +650,16 @@ def _clean_polyline(P: np.ndarray, min_sep: float) -> np.ndarray:
         first = np.flatnonzero(spike)[0] + 1
         P = np.delete(P, first, axis=0)
     return P
+
+
+def _lane_samples(P: np.ndarray, kl: float, noise: float, ds: float, _max_iter: int = 0):
+    """Sample table (s, x, y, psi, kappa, dkappa) of the lane-true reference line of P
+    (:func:`sumo_pf.core.reference.reference_line`), or None when it has none."""
+    try:
+        r = reference_line(P, kl, noise=noise, ds=ds)
+    except ReferenceError:
+        return None
+    return r.s, r.x, r.y, r.psi, r.kappa, r.dkappa
 
 
 def _diff1(Z: np.ndarray, h: float) -> np.ndarray:

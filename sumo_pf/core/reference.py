@@ -1,0 +1,427 @@
+"""Lane-true reference lines: a polyline (a route's lane centres) turned into a smooth
+curve that stays on it wherever a vehicle can drive it, and leaves it by the least
+the curvature limit needs where it cannot.
+
+Two parts, both on points resampled at a uniform step h along the polyline:
+
+1. **On the lanes** (everywhere): a Whittaker smoother (discrete cubic smoothing
+   spline, one banded Cholesky) with a small local bandwidth that only removes the
+   shape's centimetre rounding. Where the fit is farther than ``tolerance`` from the
+   polyline while its curvature is within the limit, the bandwidth is halved there and
+   the fit repeated: drivable geometry is followed to within the tolerance.
+2. **Departures** (only around spots where that fit is sharper than ``kappa_limit``,
+   e.g. a junction's internal lane tighter than the car can turn): in a window around
+   the spot, the FEM position-deviation smoother of Apollo's reference-line module
+   (``fem_pos_deviation_smoother``), a quadratic program solved with OSQP:
+
+       minimise   sum_i (n_i . (p_i - r_i))^2 + mu sum_i |D3 p_i|^2
+       subject to |n_i . D2 p_i| <= l_i^2 kappa_limit   (curvature)
+                  |n_i . (p_i - r_i)| <= max_departure  (bounded deviation)
+                  p = the on-lane fit at the window's first and last three points,
+
+   with r the polyline points, D2/D3 second/third differences, n_i the normals and
+   l_i the spacing of the previous solution G (p_i = G_i + l n_i: one unknown per
+   point). As in Apollo's SQP variant the curvature constraint is linearised about
+   the previous solution, which is respaced uniformly by arc length after each QP;
+   a few QPs converge (change < 3 mm). The |D3 p|^2 term (bandwidth ~1.2 m) gives a
+   continuous curvature onset. A window whose departure reaches its own border is
+   widened. Nothing outside the windows changes.
+
+Pure numpy + scipy + osqp.
+"""
+
+from __future__ import annotations
+
+import math
+from dataclasses import dataclass
+
+import numpy as np
+from scipy import sparse
+from scipy.interpolate import Akima1DInterpolator, CubicSpline
+from scipy.linalg import solveh_banded
+from scipy.ndimage import maximum_filter1d
+
+__all__ = ["Departure", "ReferenceLine", "ReferenceError", "reference_line"]
+
+
+class ReferenceError(ValueError):
+    """The polyline cannot be turned into a reference line (message names the fix)."""
+
+
+@dataclass(frozen=True)
+class Departure:
+    """Where the reference line leaves the polyline by more than the tolerance.
+
+    s_start, s_end, s_max: arc lengths on the reference line [m]; max_deviation [m]:
+    largest distance from the polyline there; needed_radius [m]: the tightest radius
+    of the polyline's own geometry there (1 / its largest |curvature|)."""
+
+    s_start: float
+    s_end: float
+    s_max: float
+    max_deviation: float
+    needed_radius: float
+
+
+@dataclass(frozen=True)
+class ReferenceLine:
+    """Sample table (s, x, y, psi, kappa, dkappa) of the reference line and its departures."""
+
+    s: np.ndarray
+    x: np.ndarray
+    y: np.ndarray
+    psi: np.ndarray
+    kappa: np.ndarray
+    dkappa: np.ndarray
+    departures: tuple[Departure, ...] = ()
+
+
+# ----------------------------------------------------------------- resampling
+def _resample(P: np.ndarray, ds: float, kl: float) -> tuple[np.ndarray, float]:
+    """Uniform points along the polyline P (box-filtered: the mean of the polyline over
+    each cell, so dense noisy vertices are averaged), ends pinned; and the step h [m]."""
+    u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+    U = float(u[-1])
+    m = max(int(math.ceil(U / min(ds, 0.5, 0.1 / kl, max(U / 40.0, 0.05)))) + 1, 5)
+    uu = np.linspace(0.0, U, m)
+    seg_u = np.diff(u)
+    cum = np.concatenate([np.zeros((1, 2)), np.cumsum(0.5 * (P[1:] + P[:-1]) * seg_u[:, None], axis=0)])
+    edges = np.clip(np.concatenate([[0.0], 0.5 * (uu[1:] + uu[:-1]), [U]]), 0.0, U)
+    k = np.clip(np.searchsorted(u, edges, side="right") - 1, 0, seg_u.size - 1)
+    t = (edges - u[k])[:, None]
+    F = cum[k] + t * P[k] + 0.5 * t * t * (P[k + 1] - P[k]) / seg_u[k, None]
+    X = np.diff(F, axis=0) / np.diff(edges)[:, None]
+    if P.shape[0] >= 3 and np.max(seg_u) > 4.0 * (uu[1] - uu[0]):
+        # sparse vertices sample a curve: follow the curve through them (Akima: local,
+        # no ringing at kinks), not their chords; keep the cell means where they are dense
+        ak = Akima1DInterpolator(u, P, axis=0, method="makima")(uu)
+        dirs = np.arctan2(*np.diff(P, axis=0).T[::-1])
+        turn = np.abs(np.angle(np.exp(1j * np.diff(dirs))))  # at the inner vertices
+        smooth_v = np.concatenate([[True], turn < math.radians(15.0), [True]])
+        js = np.clip(np.searchsorted(u, uu, side="right") - 1, 0, seg_u.size - 1)
+        curve = (seg_u[js] > 2.0) & smooth_v[js] & smooth_v[js + 1]
+        X = np.where(curve[:, None], ak, X)
+    X[0], X[-1] = P[0], P[-1]
+    # vertex spacing at each point (sets the smoothing bandwidth of sparse shapes)
+    iseg = np.clip(np.searchsorted(u, uu, side="right") - 1, 0, seg_u.size - 1)
+    return X, float(uu[1] - uu[0]), seg_u[iseg], np.clip(np.round(u / (uu[1] - uu[0])).astype(int), 0, m - 1)
+
+
+def _curvature(Z: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """(d1, d2, kappa) of points Z on a uniform parameter step h (central differences,
+    2nd-order one-sided at the ends)."""
+    d1 = np.empty_like(Z)
+    d1[1:-1] = (Z[2:] - Z[:-2]) / (2.0 * h)
+    d1[0] = (-3.0 * Z[0] + 4.0 * Z[1] - Z[2]) / (2.0 * h)
+    d1[-1] = (3.0 * Z[-1] - 4.0 * Z[-2] + Z[-3]) / (2.0 * h)
+    d2 = np.empty_like(Z)
+    d2[1:-1] = (Z[2:] - 2.0 * Z[1:-1] + Z[:-2]) / (h * h)
+    d2[0] = (2.0 * Z[0] - 5.0 * Z[1] + 4.0 * Z[2] - Z[3]) / (h * h)
+    d2[-1] = (2.0 * Z[-1] - 5.0 * Z[-2] + 4.0 * Z[-3] - Z[-4]) / (h * h)
+    sp2 = d1[:, 0] ** 2 + d1[:, 1] ** 2
+    with np.errstate(divide="ignore", invalid="ignore"):
+        kap = (d1[:, 0] * d2[:, 1] - d1[:, 1] * d2[:, 0]) / sp2**1.5
+    kap = np.where(np.isfinite(kap) & (sp2 > 1e-8), kap, np.inf)
+    return d1, d2, kap
+
+
+def _dtd_bands(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Bands of D^T D for the (m-2) x m second-difference matrix D."""
+    i = np.arange(m)
+    main = (i <= m - 3) * 1.0 + ((i >= 1) & (i <= m - 2)) * 4.0 + (i >= 2) * 1.0
+    j = np.arange(m - 1)
+    off1 = -2.0 * (j <= m - 3) - 2.0 * ((j >= 1) & (j <= m - 2))
+    off2 = np.ones(max(m - 2, 0))
+    return main, off1, off2
+
+
+def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noise: float,
+                 tolerance: float, P: np.ndarray, iv: np.ndarray) -> np.ndarray:
+    """Whittaker fit of X that removes the rounding noise and passes within ``tolerance``
+    of every vertex P (nearest sample iv) wherever its curvature stays below the limit
+    (bandwidth halved locally there). Between sparse vertices it is the smooth curve
+    they sample, not their chords."""
+    m = X.shape[0]
+    U = h * (m - 1)
+    b_noise = max(1.0, 100.0 * noise)  # [m]: averages SUMO's 1 cm rounding over >= 4 points
+    b_loc = np.clip(0.35 * vertex_gap, b_noise, max(4.0, b_noise))
+    b_loc = np.minimum(b_loc, max(U / 4.0, h))
+    b_ref = float(min(b_noise, max(U / 4.0, h)))
+    lam = (b_ref / h) ** 4
+    w = (b_ref / b_loc) ** 4
+    w_max = (b_ref / max(h, 0.25)) ** 4  # bandwidth >= 1 sample
+    w[0] *= 10.0
+    w[-1] *= 10.0
+    main, off1, off2 = _dtd_bands(m)
+    ab = np.zeros((3, m))
+    ab[0, 2:] = lam * off2
+    ab[1, 1:] = lam * off1
+    target = 0.97 * kl
+    for _ in range(6):
+        ab[2, :] = w + lam * main
+        Z = solveh_banded(ab, w[:, None] * X, lower=False, check_finite=False)
+        _, _, kap = _curvature(Z, h)
+        dev = np.zeros(m)
+        dev[iv] = _distance(Z, P, 3, np.clip(iv, 0, m - 2))
+        tight = (dev > tolerance) & (np.abs(kap) < 0.8 * target) & (w < w_max)
+        if not np.any(tight):
+            break
+        b_now = h * (lam / w) ** 0.25
+        rad = max(int(math.ceil(2.0 * float(np.max(b_now[tight])) / h)), 1)
+        grow = maximum_filter1d(np.where(tight, 16.0, 1.0), size=min(2 * rad + 1, 2 * m + 1), mode="nearest")
+        w = np.minimum(w * grow, np.maximum(w_max, w))
+    return Z
+
+
+# ----------------------------------------------------------------- departures (QP)
+def _diff_matrix(n: int, order: int) -> sparse.csr_matrix:
+    coef = {2: [1.0, -2.0, 1.0], 3: [-1.0, 3.0, -3.0, 1.0]}[order]
+    rows = n - order
+    return sparse.diags(coef, list(range(order + 1)), shape=(rows, n), format="csr")
+
+
+def _guide(R: np.ndarray, Zb: np.ndarray, h: float, kl: float) -> np.ndarray | None:
+    """A first guess for the window: R smoothed (fixed ends = Zb's first/last three
+    points) until its radius is >= 1 / (1.5 kappa_limit), so the normals the QP moves
+    the points along do not cross within the departure."""
+    n = R.shape[0]
+    main, off1, off2 = _dtd_bands(n)
+    w = np.ones(n)
+    w[[0, 1, 2, -3, -2, -1]] = 1e8
+    target = R.copy()
+    target[:3], target[-3:] = Zb[:3], Zb[-3:]
+    for b in (1.0, 2.0, 4.0, 8.0, 16.0, 32.0, 64.0):
+        lam = (b / h) ** 4
+        ab = np.zeros((3, n))
+        ab[0, 2:] = lam * off2
+        ab[1, 1:] = lam * off1
+        ab[2, :] = w + lam * main
+        G = solveh_banded(ab, w[:, None] * target, lower=False, check_finite=False)
+        _, _, k = _curvature(G, h)
+        if np.all(np.abs(k[3:-3]) <= 1.5 * kl):
+            return G
+    return None
+
+
+def _osqp(P, q, A, lo, hi) -> np.ndarray | None:
+    """OSQP's solution, or None. A loose ADMM tolerance followed by OSQP's polishing
+    (an exact solve on the active set it found) is as exact and far faster here; if
+    polishing fails, the ADMM is run to a tight tolerance."""
+    import osqp
+
+    for eps in (1e-3, 1e-6):
+        solver = osqp.OSQP()
+        solver.setup(P, q, A, lo, hi, verbose=False, eps_abs=eps, eps_rel=eps, max_iter=20000,
+                     polishing=True, rho=1.0)
+        res = solver.solve()
+        ok = res.info.status_val in (1, 2) and res.x is not None and np.all(np.isfinite(res.x))
+        if ok and (res.info.status_polish == 1 or eps < 1e-3):
+            return np.asarray(res.x)
+    return None
+
+
+def _uniform(G: np.ndarray) -> np.ndarray:
+    """G with its points between the three fixed ones at each end respaced uniformly
+    by arc length (so the second differences measure curvature at one spacing)."""
+    inner = G[2:-2]
+    c = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(inner, axis=0).T))])
+    u = np.linspace(0.0, c[-1], len(inner))
+    out = G.copy()
+    out[2:-2] = CubicSpline(c, inner, axis=0)(u)  # not on the chords: they cut the curve
+    return out
+
+
+def _frame(G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+    """Unit normals (n, 2) of the points G and their spacing at each interior point (n - 2,)."""
+    d = np.empty_like(G)
+    d[1:-1] = G[2:] - G[:-2]
+    d[0], d[-1] = G[1] - G[0], G[-1] - G[-2]
+    d /= np.maximum(np.hypot(*d.T), 1e-12)[:, None]
+    chord = np.hypot(*np.diff(G, axis=0).T)
+    return np.column_stack([-d[:, 1], d[:, 0]]), 0.5 * (chord[1:] + chord[:-1])
+
+
+def _solve_window(R: np.ndarray, Zb: np.ndarray, h: float, kl: float, sharp: float,
+                  bound: float) -> np.ndarray | None:
+    """FEM position-deviation QP on the window points R (n, 2) (the polyline), the first
+    and last three points fixed to the on-lane fit Zb's. Sequential: each QP moves the
+    points of the previous solution G along its normals by l (p = G + l n), with the
+    curvature and sharpness bounds on the normal parts of D2 p, D3 p at G's spacing
+    (Apollo's fem_pos_deviation SQP, linearised the same way). None: no solution."""
+    n = R.shape[0]
+    G = _guide(R, Zb, h, kl)
+    if G is None:
+        return None
+    D2, D3 = _diff_matrix(n, 2), _diff_matrix(n, 3)
+    mu = 200.0  # |D3 p|^2 weight: bandwidth h mu^(1/6) ~ 1.2 m, a smooth curvature onset
+    fixed = np.zeros(n, bool)
+    fixed[[0, 1, 2, -3, -2, -1]] = True
+    eye = sparse.identity(n, format="csc")
+    for _ in range(6):
+        nrm, ell = _frame(G)
+        # normal part of the second difference at the interior points j = i + 1:
+        # n_j . (D2 G)_j + (n_j . n_i) l_i - 2 l_j + (n_j . n_k) l_k, k = i + 2
+        c2 = 0.995 * ell**2 * kl
+        a0 = np.einsum("ij,ij->i", nrm[1:-1], nrm[:-2]) / c2
+        a2 = np.einsum("ij,ij->i", nrm[1:-1], nrm[2:]) / c2
+        A2 = sparse.diags([a0, -2.0 / c2, a2], [0, 1, 2], shape=(n - 2, n))
+        b2 = np.einsum("ij,ij->i", nrm[1:-1], G[2:] - 2.0 * G[1:-1] + G[:-2])
+        off = np.einsum("ij,ij->i", nrm, G - R)  # lateral offset of G from the polyline
+        Bx, By = D3 @ sparse.diags(nrm[:, 0]), D3 @ sparse.diags(nrm[:, 1])
+        P = (eye + mu * (Bx.T @ Bx + By.T @ By)).tocsc()
+        q = off + mu * (Bx.T @ (D3 @ G[:, 0]) + By.T @ (D3 @ G[:, 1]))
+        lb = np.where(fixed, 0.0, -bound - off)
+        ub = np.where(fixed, 0.0, bound - off)
+        A = sparse.vstack([A2, eye], format="csc")
+        lo = np.concatenate([(-c2 - b2) / c2, lb])
+        hi = np.concatenate([(c2 - b2) / c2, ub])
+        res = _osqp(P, q, A, lo, hi)
+        if res is None:
+            return None
+        l = res
+        G = _uniform(G + l[:, None] * nrm)
+        if float(np.max(np.abs(l))) < 3e-3:
+            break
+    return G
+
+
+def _distance(X: np.ndarray, Z: np.ndarray, k: int, near: np.ndarray | None = None) -> np.ndarray:
+    """Distance [m] of each point Z[i] from the polyline through X, searched over its
+    segments near[i] - k .. near[i] + k (default near[i] = i: Z[i] was built from X[i])."""
+    m = X.shape[0]
+    A, AB = X[:-1], np.diff(X, axis=0)
+    L2 = np.maximum(np.einsum("ij,ij->i", AB, AB), 1e-18)
+    i = np.arange(Z.shape[0]) if near is None else near
+    best = np.full(Z.shape[0], np.inf)
+    for j in range(-k, k + 1):
+        g = np.clip(i + j, 0, m - 2)
+        r = Z - A[g]
+        t = np.clip(np.einsum("ij,ij->i", r, AB[g]) / L2[g], 0.0, 1.0)
+        best = np.minimum(best, np.hypot(*(r - t[:, None] * AB[g]).T))
+    return best
+
+
+def _windows(bad: np.ndarray, margin: int, m: int) -> list[list[int]]:
+    """Index windows [a, b] covering runs of ``bad`` with ``margin`` points each side, merged."""
+    idx = np.flatnonzero(bad)
+    out: list[list[int]] = []
+    for i in idx:
+        a, b = max(i - margin, 0), min(i + margin, m - 1)
+        if out and a <= out[-1][1]:
+            out[-1][1] = max(out[-1][1], b)
+        else:
+            out.append([a, b])
+    return out
+
+
+def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, sharp: float, bound: float,
+            tolerance: float) -> np.ndarray:
+    """Replace the fit Z by the QP solution around every spot sharper than the limit."""
+    m = X.shape[0]
+    _, _, kap = _curvature(Z, h)
+    bad = np.abs(kap) > 0.97 * kl
+    bad[:3] = bad[-3:] = False
+    if not np.any(bad):
+        return Z
+    Z = Z.copy()
+    margin_m = max(3.0 / kl, 10.0)
+    pending = _windows(bad, int(math.ceil(margin_m / h)), m)
+    done: list[tuple[int, int]] = []
+    for a, b in pending:
+        grow = 0
+        while True:
+            a0, b0 = max(a, 0), min(b, m - 1)
+            if b0 - a0 < 8:
+                break
+            R, Zb = X[a0:b0 + 1], Z[a0:b0 + 1]
+            sol = _solve_window(R, Zb, h, kl, sharp, bound)
+            if sol is None:
+                break
+            dev = _distance(R, sol, int(math.ceil(4.0 / h)))
+            edge = max(int(0.15 * (b0 - a0)), 3)
+            at_border = max(dev[3:edge].max(initial=0.0), dev[-edge:-3].max(initial=0.0)) > tolerance
+            if at_border and grow < 3 and (a0 > 0 or b0 < m - 1):
+                span = b0 - a0
+                a, b = a0 - span // 2, b0 + span // 2
+                grow += 1
+                continue
+            Z[a0:b0 + 1] = sol
+            done.append((a0, b0))
+            break
+    return Z
+
+
+# ----------------------------------------------------------------- the reference line
+def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds: float = 0.5,
+                   tolerance: float = 0.02, transition_length: float = 3.0,
+                   max_departure: float | None = None) -> ReferenceLine:
+    """Reference line of the polyline P (n, 2) [m] with |kappa| <= kappa_limit [1/m].
+
+    noise [m]: rounding of the vertices; ds [m]: sample step; tolerance [m]: distance
+    kept from the polyline where it is drivable; transition_length [m]: curvature goes
+    from 0 to kappa_limit over at least this length in a departure (dkappa/ds bound);
+    max_departure [m]: hard bound on the deviation in a departure (default 4 / kappa_limit).
+    """
+    P = np.asarray(P, dtype=float)
+    if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] < 2:
+        raise ReferenceError(f"reference_line: P must have shape (n >= 2, 2), got {P.shape}")
+    kl = float(kappa_limit)
+    if not kl > 0.0:
+        raise ReferenceError(f"reference_line: kappa_limit must be > 0 1/m, got {kappa_limit!r}")
+    bound = float(max_departure) if max_departure is not None else 4.0 / kl
+    sharp = kl / float(transition_length)
+    X, h, gap, iv = _resample(P, ds, kl)
+    Z = _on_lane_fit(X, h, gap, kl, noise, tolerance, P, iv)
+    Z = _depart(X, Z, h, kl, sharp, bound, tolerance)
+    d1, _, kap = _curvature(Z, h)
+    kap = np.where(np.isfinite(kap), kap, 0.0)
+    chord = np.hypot(*np.diff(Z, axis=0).T)
+    kmid = 0.5 * (kap[1:] + kap[:-1])
+    ds_arc = chord * (1.0 + (chord * kmid) ** 2 / 24.0)
+    if np.any(ds_arc <= 0.0):
+        raise ReferenceError("reference_line: the polyline folds onto itself: drop its repeated vertices")
+    s = np.concatenate([[0.0], np.cumsum(ds_arc)])
+    # heading and curvature of the C2 spline through the points at their arc lengths:
+    # consistent with the positions between samples (the Path's Hermite interpolation)
+    cs = CubicSpline(s, Z, axis=0, bc_type="natural")
+    v, a = cs(s, 1), cs(s, 2)
+    psi = np.unwrap(np.arctan2(v[:, 1], v[:, 0]))
+    with np.errstate(divide="ignore", invalid="ignore"):
+        ks = (v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) / np.hypot(*v.T) ** 3
+    # the ends: the spline's natural condition is not the geometry's, keep the differences'
+    ks[[0, -1]] = kap[[0, -1]]
+    kap = np.clip(np.where(np.isfinite(ks), ks, kap), -kl, kl)
+    dk = np.gradient(kap, s, edge_order=2) if s.size > 2 else np.zeros_like(s)
+    return ReferenceLine(s, Z[:, 0], Z[:, 1], psi, kap, dk, _departures(X, Z, s, h, kl, noise, tolerance))
+
+
+def _departures(X, Z, s, h, kl, noise, tolerance) -> tuple[Departure, ...]:
+    dev = _distance(X, Z, int(math.ceil(4.0 / h)))
+    off = dev > tolerance + noise
+    if not np.any(off):
+        return ()
+    # the polyline's own curvature (noise-level smoothing only) gives the needed radius
+    _, _, kx = _curvature(_box(X, max(int(round(1.0 / h)), 1)), h)
+    out = []
+    idx = np.flatnonzero(off)
+    cuts = np.flatnonzero(np.diff(idx) > max(int(2.0 / h), 1))
+    for grp in np.split(idx, cuts + 1):
+        a, b = int(grp[0]), int(grp[-1])
+        j = a + int(np.argmax(dev[a:b + 1]))
+        lo, hi = max(a - int(5.0 / h), 0), min(b + int(5.0 / h), len(s) - 1)
+        kk = np.abs(kx[lo:hi + 1])
+        kk = kk[np.isfinite(kk)]
+        kmax = float(kk.max()) if kk.size else 0.0
+        out.append(Departure(float(s[a]), float(s[b]), float(s[j]), float(dev[j]),
+                             1.0 / kmax if kmax > 0 else math.inf))
+    return tuple(out)
+
+
+def _box(X: np.ndarray, k: int) -> np.ndarray:
+    """Moving average over 2k+1 points (ends kept)."""
+    if X.shape[0] < 2 * k + 3:
+        return X
+    c = np.cumsum(np.vstack([np.zeros((1, 2)), X]), axis=0)
+    Y = X.copy()
+    Y[k:-k] = (c[2 * k + 1:] - c[:-2 * k - 1]) / (2 * k + 1)
+    return Y

@@ -1,0 +1,81 @@
+"""Lane-true reference lines (sumo_pf.core.reference): on the lane where it is drivable,
+the least departure the curvature limit needs where it is not."""
+
+from __future__ import annotations
+
+import math
+
+import numpy as np
+import pytest
+
+from sumo_pf.core.params import Vehicle
+from sumo_pf.core.path import Path
+from sumo_pf.core.reference import reference_line
+
+VEH = Vehicle()
+R_VEH = 1.0 / VEH.kappa_bar  # the vehicle's minimum radius (point A) [m]
+# the path's curvature limit: 90 % of gamma_max (sumo_pf.sumo.network.kappa_limit_for)
+_t = math.tan(0.9 * VEH.gamma_max)
+KL = _t / math.sqrt(VEH.l**2 + VEH.d**2 * _t**2)
+
+
+def _bend(r: float, turn: float, lead: float = 60.0, step: float = 0.5) -> np.ndarray:
+    """Straight, a left arc of radius r [m] turning ``turn`` [rad], straight; vertices every ``step`` m
+    (as netconvert writes a curved edge's shape)."""
+    pts = [(x, 0.0) for x in np.arange(-lead, 0.0, step)]
+    pts += [(r * math.sin(a), r * (1 - math.cos(a))) for a in np.arange(0.0, turn, step / r)]
+    cx, cy = r * math.sin(turn), r * (1 - math.cos(turn))
+    pts += [(cx + u * math.cos(turn), cy + u * math.sin(turn)) for u in np.arange(0.0, lead + 1e-9, step)]
+    return np.array(pts)
+
+
+def _vertex_distance(p: Path, P: np.ndarray) -> np.ndarray:
+    """Distance [m] of each vertex from the path (windowed projection along the route)."""
+    chord = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+    guess = chord * p.length / chord[-1]
+    return np.abs(p.project(P[:, 0], P[:, 1], s_guess=guess, window=20.0).e)
+
+
+def _true_kappa(p: Path) -> np.ndarray:
+    """Curvature of the path's positions themselves (finite differences at 5 cm)."""
+    q = p.evaluate(np.arange(0.0, p.length, 0.05))
+    psi = np.unwrap(np.arctan2(np.diff(q.y), np.diff(q.x)))
+    return np.diff(psi) / 0.05
+
+
+def test_hairpin_of_1p5_min_radius_is_followed_on_its_centre_line() -> None:
+    P = _bend(1.5 * R_VEH, math.pi)
+    p = Path.from_lanes(P, KL)
+    assert _vertex_distance(p, P).max() <= 0.02
+    assert np.max(np.abs(p.kappa)) <= KL
+    assert p.length == pytest.approx(120.0 + 1.5 * R_VEH * math.pi, rel=2e-3)  # nothing dropped
+
+
+@pytest.mark.parametrize("turn_deg", [90.0, 120.0])
+def test_sharp_bend_is_left_by_at_most_the_inner_tangent_arc(turn_deg: float) -> None:
+    r, turn = 0.8 * R_VEH, math.radians(turn_deg)
+    P = _bend(r, turn)
+    p = Path.from_lanes(P, KL)
+    dev = _vertex_distance(p, P)
+    # the arc of the path's least radius 1/KL tangent to both straights leaves the drawn
+    # arc (same tangents, radius r) by (1/KL - r)(1/cos(turn/2) - 1) at the apex; the
+    # least-deviation path may do better (it can also swing wide), never worse.
+    inner = (1.0 / KL - r) * (1.0 / math.cos(turn / 2) - 1.0)
+    assert dev.max() <= inner + 0.02
+    assert dev.max() > 0.05  # a radius below the limit cannot be driven on the line
+    # the curvature bound holds on the positions themselves, not only on the stored kappa
+    assert np.max(np.abs(_true_kappa(p))) <= KL * 1.05
+    # local: more than 25 m from the bend the path is on the lane
+    far = np.hypot(P[:, 0] - r * math.sin(turn / 2), P[:, 1] - r * (1 - math.cos(turn / 2))) > 25.0
+    assert dev[far].max() <= 0.02
+
+
+def test_departures_are_reported_with_the_needed_radius() -> None:
+    r = 0.8 * R_VEH
+    ref = reference_line(_bend(r, math.radians(120.0)), KL)
+    assert len(ref.departures) == 1
+    d = ref.departures[0]
+    assert d.needed_radius == pytest.approx(r, rel=0.1)
+    assert 0.05 < d.max_deviation <= (1 / KL - r) + 0.02
+    straight = reference_line(_bend(3.0 * R_VEH, math.radians(90.0)), KL)
+    assert straight.departures == ()
