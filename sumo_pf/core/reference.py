@@ -203,21 +203,70 @@ def _guide(R: np.ndarray, Zb: np.ndarray, h: float, kl: float) -> np.ndarray | N
     return None
 
 
-def _osqp(P, q, A, lo, hi) -> np.ndarray | None:
-    """OSQP's solution, or None. A loose ADMM tolerance followed by OSQP's polishing
-    (an exact solve on the active set it found) is as exact and far faster here; if
-    polishing fails, the ADMM is run to a tight tolerance."""
-    import osqp
+def _pattern(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]):
+    """CSC structure (indices, indptr) of distinct entries (rows, cols) and the order
+    that maps values given in (rows, cols) order to CSC data order."""
+    M = sparse.csc_matrix((np.arange(1.0, rows.size + 1.0), (rows, cols)), shape=shape)
+    return M.indices, M.indptr, M.data.astype(np.intp) - 1
 
-    for eps in (1e-3, 1e-6):
-        solver = osqp.OSQP()
-        solver.setup(P, q, A, lo, hi, verbose=False, eps_abs=eps, eps_rel=eps, max_iter=20000,
-                     polishing=True, rho=1.0)
-        res = solver.solve()
-        ok = res.info.status_val in (1, 2) and res.x is not None and np.all(np.isfinite(res.x))
-        if ok and (res.info.status_polish == 1 or eps < 1e-3):
-            return np.asarray(res.x)
-    return None
+
+class _WindowQP:
+    """The position-deviation QP of one window with a fixed sparsity pattern, so the
+    SQP re-solves update OSQP's numbers instead of setting it up again."""
+
+    def __init__(self, n: int, mu: float) -> None:
+        self.n, self.mu = n, mu
+        D3 = _diff_matrix(n, 3)
+        M = (D3.T @ D3).todia()
+        # upper band of D3^T D3 (offsets 0..3): M_k[r] = (D3^T D3)[r, r + k]
+        self.M = [np.asarray((D3.T @ D3).diagonal(k)) for k in range(4)]
+        del M
+        pr, pc, pk = [], [], []
+        for k in range(4):
+            r = np.arange(n - k)
+            pr.append(r), pc.append(r + k), pk.append(np.full(n - k, k))
+        self.p_rows, self.p_cols, self.p_k = np.concatenate(pr), np.concatenate(pc), np.concatenate(pk)
+        self.p_idx, self.p_ptr, self.p_perm = _pattern(self.p_rows, self.p_cols, (n, n))
+        i = np.arange(n - 2)
+        a_rows = np.concatenate([i, i, i, n - 2 + np.arange(n)])
+        a_cols = np.concatenate([i, i + 1, i + 2, np.arange(n)])
+        self.a_idx, self.a_ptr, self.a_perm = _pattern(a_rows, a_cols, (2 * n - 2, n))
+        self.D3 = D3
+        self.solver = None
+
+    def solve(self, nrm: np.ndarray, c2: np.ndarray, q: np.ndarray, lo: np.ndarray,
+              hi: np.ndarray) -> np.ndarray | None:
+        """Solve with normals nrm (n, 2), curvature bounds c2 (n - 2,), linear cost q and
+        constraint bounds lo, hi (rows: scaled normal second differences, then l)."""
+        import osqp
+
+        n = self.n
+        dots = np.einsum("ij,ij->i", nrm[self.p_rows], nrm[self.p_cols])
+        pv = self.mu * np.concatenate([self.M[k] for k in range(4)]) * dots
+        pv[: n] += 1.0
+        a0 = np.einsum("ij,ij->i", nrm[1:-1], nrm[:-2]) / c2
+        a2 = np.einsum("ij,ij->i", nrm[1:-1], nrm[2:]) / c2
+        av = np.concatenate([a0, -2.0 / c2, a2, np.ones(n)])
+        Px, Ax = pv[self.p_perm], av[self.a_perm]
+        if self.solver is None:
+            P = sparse.csc_matrix((Px, self.p_idx, self.p_ptr), shape=(n, n))
+            A = sparse.csc_matrix((Ax, self.a_idx, self.a_ptr), shape=(2 * n - 2, n))
+            self.solver = osqp.OSQP()
+            self.solver.setup(P, q, A, lo, hi, verbose=False, eps_abs=1e-3, eps_rel=1e-3,
+                              max_iter=20000, polishing=True, rho=1.0)
+        else:
+            self.solver.update(Px=Px, Ax=Ax, q=q, l=lo, u=hi)
+        # A loose ADMM tolerance followed by OSQP's polishing (an exact solve on the
+        # active set it found) is as exact and far faster here; if polishing fails,
+        # the ADMM runs to a tight tolerance.
+        res = self.solver.solve(raise_error=False)
+        if res.info.status_polish != 1:
+            self.solver.update_settings(eps_abs=1e-6, eps_rel=1e-6)
+            res = self.solver.solve(raise_error=False)
+            self.solver.update_settings(eps_abs=1e-3, eps_rel=1e-3)
+        if res.info.status_val not in (1, 2) or res.x is None or not np.all(np.isfinite(res.x)):
+            return None
+        return np.asarray(res.x)
 
 
 def _uniform(G: np.ndarray) -> np.ndarray:
@@ -227,7 +276,9 @@ def _uniform(G: np.ndarray) -> np.ndarray:
     c = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(inner, axis=0).T))])
     u = np.linspace(0.0, c[-1], len(inner))
     out = G.copy()
-    out[2:-2] = CubicSpline(c, inner, axis=0)(u)  # not on the chords: they cut the curve
+    # the points move by a small part of a step: linear interpolation cuts the curve by
+    # (shift * h * kappa / 2), sub-millimetre, and the next QP corrects it
+    out[2:-2] = np.column_stack([np.interp(u, c, inner[:, 0]), np.interp(u, c, inner[:, 1])])
     return out
 
 
@@ -252,33 +303,27 @@ def _solve_window(R: np.ndarray, Zb: np.ndarray, h: float, kl: float, sharp: flo
     G = _guide(R, Zb, h, kl)
     if G is None:
         return None
-    D2, D3 = _diff_matrix(n, 2), _diff_matrix(n, 3)
     mu = 200.0  # |D3 p|^2 weight: bandwidth h mu^(1/6) ~ 1.2 m, a smooth curvature onset
     fixed = np.zeros(n, bool)
     fixed[[0, 1, 2, -3, -2, -1]] = True
-    eye = sparse.identity(n, format="csc")
+    qp = _WindowQP(n, mu)
+    D3 = qp.D3
     for _ in range(6):
         nrm, ell = _frame(G)
         # normal part of the second difference at the interior points j = i + 1:
         # n_j . (D2 G)_j + (n_j . n_i) l_i - 2 l_j + (n_j . n_k) l_k, k = i + 2
         c2 = 0.995 * ell**2 * kl
-        a0 = np.einsum("ij,ij->i", nrm[1:-1], nrm[:-2]) / c2
-        a2 = np.einsum("ij,ij->i", nrm[1:-1], nrm[2:]) / c2
-        A2 = sparse.diags([a0, -2.0 / c2, a2], [0, 1, 2], shape=(n - 2, n))
         b2 = np.einsum("ij,ij->i", nrm[1:-1], G[2:] - 2.0 * G[1:-1] + G[:-2])
         off = np.einsum("ij,ij->i", nrm, G - R)  # lateral offset of G from the polyline
-        Bx, By = D3 @ sparse.diags(nrm[:, 0]), D3 @ sparse.diags(nrm[:, 1])
-        P = (eye + mu * (Bx.T @ Bx + By.T @ By)).tocsc()
-        q = off + mu * (Bx.T @ (D3 @ G[:, 0]) + By.T @ (D3 @ G[:, 1]))
+        d3g = np.column_stack([D3 @ G[:, 0], D3 @ G[:, 1]])
+        q = off + mu * (nrm[:, 0] * (D3.T @ d3g[:, 0]) + nrm[:, 1] * (D3.T @ d3g[:, 1]))
         lb = np.where(fixed, 0.0, -bound - off)
         ub = np.where(fixed, 0.0, bound - off)
-        A = sparse.vstack([A2, eye], format="csc")
         lo = np.concatenate([(-c2 - b2) / c2, lb])
         hi = np.concatenate([(c2 - b2) / c2, ub])
-        res = _osqp(P, q, A, lo, hi)
-        if res is None:
+        l = qp.solve(nrm, c2, q, lo, hi)
+        if l is None:
             return None
-        l = res
         G = _uniform(G + l[:, None] * nrm)
         if float(np.max(np.abs(l))) < 3e-3:
             break
@@ -337,7 +382,7 @@ def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, sharp: float, bou
             sol = _solve_window(R, Zb, h, kl, sharp, bound)
             if sol is None:
                 break
-            dev = _distance(R, sol, int(math.ceil(4.0 / h)))
+            dev = _distance(R, sol, int(math.ceil(2.0 / h)))
             edge = max(int(0.15 * (b0 - a0)), 3)
             at_border = max(dev[3:edge].max(initial=0.0), dev[-edge:-3].max(initial=0.0)) > tolerance
             if at_border and grow < 3 and (a0 > 0 or b0 < m - 1):

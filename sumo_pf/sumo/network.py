@@ -243,7 +243,7 @@ class RoadNetwork:
             chord = _polyline_arclength(pts)  # of the joined polyline (joins included)
         else:
             pts, chord = chunks[0], chords[0]
-        path = Path.from_polyline(pts, self.kappa_limit)
+        path = Path.from_lanes(pts, self.kappa_limit)
         first = np.cumsum([0] + [len(c) for c in chunks[:-1]])  # each chunk's first vertex in pts
         ci = np.array([m[3] for m in meta], dtype=np.intp)
         start_xy, start_chord = pts[first[ci]].copy(), chord[first[ci]].copy()
