@@ -27,8 +27,10 @@ CORE_COLUMNS: tuple[str, ...] = (
 of path), theta = psi - psi_D [rad], theta0 [rad], kappa [1/m] at D, gamma and its
 parts [rad], v [m/s] of the rear axle."""
 
-SUMO_COLUMNS: tuple[str, ...] = CORE_COLUMNS + ("lane_id", "lane_lat")
-"""Plus SUMO's lane id and SUMO's own lateral lane position [m] (>0 left)."""
+SUMO_COLUMNS: tuple[str, ...] = CORE_COLUMNS + ("lane_id", "lane_lat", "lane_dev", "path_dev")
+"""Plus SUMO's lane id and SUMO's own lateral lane position [m] (>0 left); lane_dev [m]:
+signed distance (>0 left) of A from the centre line of the lane the route means
+(network lane polylines); path_dev [m]: the path's own distance from it at D."""
 
 
 class OutputError(OSError):

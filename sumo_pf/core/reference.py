@@ -41,7 +41,7 @@ from scipy.interpolate import Akima1DInterpolator, CubicSpline
 from scipy.linalg import solveh_banded
 from scipy.ndimage import maximum_filter1d
 
-__all__ = ["Departure", "ReferenceLine", "ReferenceError", "reference_line"]
+__all__ = ["Departure", "ReferenceLine", "ReferenceError", "lane_radius", "reference_line"]
 
 
 class ReferenceError(ValueError):
@@ -91,16 +91,20 @@ def _resample(P: np.ndarray, ds: float, kl: float) -> tuple[np.ndarray, float]:
     t = (edges - u[k])[:, None]
     F = cum[k] + t * P[k] + 0.5 * t * t * (P[k + 1] - P[k]) / seg_u[k, None]
     X = np.diff(F, axis=0) / np.diff(edges)[:, None]
-    if P.shape[0] >= 3 and np.max(seg_u) > 4.0 * (uu[1] - uu[0]):
-        # sparse vertices sample a curve: follow the curve through them (Akima: local,
-        # no ringing at kinks), not their chords; keep the cell means where they are dense
-        ak = Akima1DInterpolator(u, P, axis=0, method="makima")(uu)
+    if P.shape[0] >= 4 and np.max(seg_u) > 4.0 * (uu[1] - uu[0]):
+        # sparse vertices sampling a curve (gentle turns, similar spacing) stand for the
+        # curve through them (Akima: local), not for their chords; elsewhere (dense
+        # vertices, kinks, a long straight next to short segments) the cell means
         dirs = np.arctan2(*np.diff(P, axis=0).T[::-1])
         turn = np.abs(np.angle(np.exp(1j * np.diff(dirs))))  # at the inner vertices
-        smooth_v = np.concatenate([[True], turn < math.radians(15.0), [True]])
-        js = np.clip(np.searchsorted(u, uu, side="right") - 1, 0, seg_u.size - 1)
-        curve = (seg_u[js] > 2.0) & smooth_v[js] & smooth_v[js + 1]
-        X = np.where(curve[:, None], ak, X)
+        ratio = seg_u[1:] / np.maximum(seg_u[:-1], 1e-12)
+        ok_v = (turn < math.radians(15.0)) & (ratio > 0.5) & (ratio < 2.0)
+        ok_v = np.concatenate([[False], ok_v, [False]])
+        curve_seg = (seg_u > 2.0) & ok_v[:-1] & ok_v[1:]
+        if np.any(curve_seg):
+            ak = Akima1DInterpolator(u, P, axis=0, method="makima")(uu)
+            js = np.clip(np.searchsorted(u, uu, side="right") - 1, 0, seg_u.size - 1)
+            X = np.where(curve_seg[js][:, None], ak, X)
     X[0], X[-1] = P[0], P[-1]
     # vertex spacing at each point (sets the smoothing bandwidth of sparse shapes)
     iseg = np.clip(np.searchsorted(u, uu, side="right") - 1, 0, seg_u.size - 1)
@@ -470,3 +474,25 @@ def _box(X: np.ndarray, k: int) -> np.ndarray:
     Y = X.copy()
     Y[k:-k] = (c[2 * k + 1:] - c[:-2 * k - 1]) / (2 * k + 1)
     return Y
+
+
+def lane_radius(shape, step: float = 0.25, window: float = 1.5) -> float:
+    """The tightest radius [m] of a lane's drawn centre line: the smallest circumradius
+    of points ``window`` m before and after each point along it (exact on an arc; a kink
+    of angle phi gets ~ window / phi); inf for a straight or short shape."""
+    P = np.asarray(shape, dtype=float)
+    if P.ndim != 2 or P.shape[0] < 3:
+        return math.inf
+    u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
+    if u[-1] < 2.0 * window + 2.0 * step:
+        return math.inf
+    uu = np.arange(0.0, u[-1] + 1e-9, step)
+    X = np.column_stack([np.interp(uu, u, P[:, 0]), np.interp(uu, u, P[:, 1])])
+    k = max(int(round(window / step)), 1)
+    A, B, C = X[:-2 * k], X[k:-k], X[2 * k:]
+    ab, bc, ca = np.hypot(*(B - A).T), np.hypot(*(C - B).T), np.hypot(*(A - C).T)
+    cross = np.abs((B - A)[:, 0] * (C - A)[:, 1] - (B - A)[:, 1] * (C - A)[:, 0])
+    with np.errstate(divide="ignore", invalid="ignore"):
+        r = ab * bc * ca / (2.0 * cross)
+    r = r[np.isfinite(r)]
+    return float(r.min()) if r.size else math.inf

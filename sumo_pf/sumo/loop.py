@@ -415,12 +415,11 @@ class StepLoop:
             env = speed_envelope(lp.path, a_lat, decel, lane_limits)
             env.setflags(write=False)
             self._env_cache[env_key] = env
-        if lp.max_deviation > 0.3:
-            piece = lp.piece_at(lp.deviation_s)
-            self.warn(f"ego {veh_id}: near lane {piece.lane_id} (path s={lp.deviation_s:.0f} m) the lane geometry "
-                      f"has kinks or curvature beyond what the vehicle can drive (|kappa| <= "
-                      f"{self.network.kappa_limit:.3g} 1/m at 90% of gamma_max; kappa_bar={veh.kappa_bar:.3g} 1/m): "
-                      f"the path rounds it and leaves the lane centre by up to {lp.max_deviation:.2f} m there")
+        bad = [sh for sh in lp.sharp if not sh.drivable_in_lane]
+        if bad:  # geometry the vehicle cannot drive within its lane: one warning, the worst
+            worst = max(bad, key=lambda sh: sh.max_deviation)
+            more = f" ({len(bad) - 1} more such lane(s) on the route)" if len(bad) > 1 else ""
+            self.warn(f"ego {veh_id}: path deviation: {worst.describe()}{more}")
         sim.prepare_ego(veh_id)
         ego = _Ego(veh_id, cfg, make_controller(cfg.controller, cfg.gains, cfg.limits), lp, env,
                    x, y, psi, s, float(v), sim.get_accel(veh_id), decel, sim.time)
@@ -510,7 +509,7 @@ class StepLoop:
         states = sim.ego_states([e.veh_id for e in egos])
         rows: dict[str, list] = {k: [] for k in ("t", "veh_id", "x", "y", "psi", "s", "e", "theta", "theta0",
                                                   "kappa", "gamma", "gamma_ff", "gamma_fb", "v",
-                                                  "lane_id", "lane_lat")}
+                                                  "lane_id", "lane_lat", "lane_dev", "path_dev")}
         for i, ego in enumerate(egos):
             path = ego.lane_path.path
             veh = ego.cfg.vehicle
@@ -543,7 +542,9 @@ class StepLoop:
                            ("kappa", float(proj.kappa[0])), ("gamma", gamma),
                            ("gamma_ff", float(st.gamma_ff[0])), ("gamma_fb", float(st.gamma_fb[0])),
                            ("v", ego.v), ("lane_id", states.lane_id[i]),
-                           ("lane_lat", float(states.lateral_offset[i]))):
+                           ("lane_lat", float(states.lateral_offset[i])),
+                           ("lane_dev", float(ego.lane_path.lane_offset(np.array([ego.x]), np.array([ego.y]), proj.s)[0])),
+                           ("path_dev", float(ego.lane_path.path_offset(proj.s)[0]))):
                 rows[k].append(val)
             # advance over the step with gamma held
             x1, y1, psi1 = step_exact(ego.x, ego.y, ego.psi, gamma, v_next * dt, veh.l, veh.d)
@@ -672,7 +673,7 @@ class StepLoop:
             cols = (("t", np.full(n, t)), ("veh_id", b.ids_arr), ("x", b.x), ("y", b.y), ("psi", b.psi),
                     ("s", s), ("e", e), ("theta", theta), ("theta0", th0), ("kappa", kap), ("gamma", gamma),
                     ("gamma_ff", gff), ("gamma_fb", gfb), ("v", b.v), ("lane_id", lane_id),
-                    ("lane_lat", states.lateral_offset))
+                    ("lane_lat", states.lateral_offset), *_lane_true_batch(b, s))
             if keep is None:
                 self.sink(dict(cols))
             else:
@@ -748,3 +749,17 @@ class StepLoop:
     def unseen(self, ids: Iterable[str]) -> list[str]:
         """Which of ``ids`` never departed (for a clear error after the run)."""
         return [i for i in ids if i not in self._seen]
+
+
+def _lane_true_batch(b: "_Batch", s: np.ndarray):
+    """(("lane_dev", A's signed distance [m] from the centre line of the lane the route
+    means), ("path_dev", the path's own at D)) for every ego of the batch, measured on the
+    network's lanes (``LanePath.lane_offset``), grouped by lane path."""
+    lane_dev, path_dev = np.empty(len(b.ids)), np.empty(len(b.ids))
+    for k in np.unique(b.pid):
+        sel = b.pid == k
+        lp = b.egos[int(np.flatnonzero(sel)[0])].lane_path
+        lane_dev[sel] = lp.lane_offset(b.x[sel], b.y[sel], s[sel])
+        path_dev[sel] = lp.path_offset(s[sel])
+    return (("lane_dev", lane_dev), ("path_dev", path_dev))
+

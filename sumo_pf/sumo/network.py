@@ -31,9 +31,10 @@ import numpy as np
 
 from ..core.params import Vehicle
 from ..core.path import Path
+from ..core.reference import lane_radius
 from .errors import NetworkError, RouteError
 
-__all__ = ["LanePiece", "LanePath", "RoadNetwork", "load_network", "kappa_limit_for"]
+__all__ = ["LanePiece", "LanePath", "SharpLane", "RoadNetwork", "load_network", "kappa_limit_for"]
 
 
 def kappa_limit_for(vehicle: Vehicle, steer_fraction: float = 0.9) -> float:
@@ -57,8 +58,36 @@ class LanePiece:
 
 
 @dataclass(frozen=True)
+class SharpLane:
+    """A lane of the route sharper than the vehicle can turn, and how the path copes.
+
+    needed_radius [m]: the lane's own tightest radius; vehicle_radius [m]: the vehicle's
+    minimum (point A at gamma_max); max_deviation [m]: the path's largest distance from
+    the lane centre there; s [m]: where on the path; drivable_in_lane: the departure
+    stays within the lane (|deviation| + half the vehicle width <= half the lane width)."""
+
+    lane_id: str
+    edge_id: str
+    needed_radius: float
+    vehicle_radius: float
+    max_deviation: float
+    s: float
+    drivable_in_lane: bool
+
+    def describe(self) -> str:
+        return (f"edge {self.edge_id!r} (lane {self.lane_id}) needs a radius of {self.needed_radius:.1f} m, "
+                f"below the vehicle's minimum {self.vehicle_radius:.1f} m: the path leaves the lane centre "
+                f"by up to {self.max_deviation:.2f} m there (path s={self.s:.0f} m)")
+
+
+@dataclass(frozen=True)
 class LanePath:
-    """A route's reference path with the SUMO lanes it runs along."""
+    """A route's reference path with the SUMO lanes it runs along.
+
+    shapes: each piece's lane centre line (n, 2) [m] as SUMO draws it; widths: lane
+    widths [m]; lane_lengths: each piece's length along its lane [m] (lane-change
+    pieces: their share of the edge); blends: (s_start, s_end) [m] of the lane-change
+    blends on the path; sharp: lanes sharper than the vehicle can turn."""
 
     path: Path
     pieces: tuple[LanePiece, ...]
@@ -68,6 +97,11 @@ class LanePath:
     _starts: np.ndarray = field(repr=False, compare=False, default=None)
     #: per piece: does the route visit its edge (internal lanes: the edge before) only once?
     single_visit: np.ndarray = field(repr=False, compare=False, default=None)
+    shapes: tuple = field(repr=False, compare=False, default=())
+    widths: np.ndarray = field(repr=False, compare=False, default=None)
+    lane_lengths: np.ndarray = field(repr=False, compare=False, default=None)
+    blends: tuple = field(repr=False, compare=False, default=())
+    sharp: tuple = field(repr=False, compare=False, default=())
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_starts", np.array([p.s_start for p in self.pieces]))
@@ -90,9 +124,86 @@ class LanePath:
     def piece_at(self, s: float) -> LanePiece:
         return self.pieces[int(self.piece_index(s))]
 
+    # -- lane-true measures (against the network's lane centre lines, not the path) ----
+    def lane_offset(self, x, y, s) -> np.ndarray:
+        """Signed distance [m] (> 0: left) of points (x, y) [m] from the centre line of
+        the lane the route means at path arc length s [m] (the piece at s); vectorised.
+        Each lane's polyline is continued 3 m straight past its ends, so a point just
+        beyond a lane's end is measured across the lane, not to its end vertex."""
+        x, y, s = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(s, float))
+        out = np.full(x.shape, np.nan)
+        if not self.shapes:
+            return out
+        pj = self.piece_index(s)
+        for j in np.unique(pj):
+            sel = pj == j
+            out[sel] = _signed_distance(self.shapes[int(j)], x[sel], y[sel])
+        return out
+
+    def path_offset(self, s=None) -> np.ndarray:
+        """The path's own signed distance [m] from the lane centre line at arc lengths s
+        [m] (default: the path's samples)."""
+        s = self.path.s if s is None else np.asarray(s, float)
+        p = self.path.evaluate(s)
+        return self.lane_offset(p.x, p.y, s)
+
+    def lane_width(self, s) -> np.ndarray:
+        """Width [m] of the lane the route means at path arc length s [m]."""
+        w = self.widths if self.widths is not None else np.full(len(self.pieces), 3.2)
+        return np.asarray(w)[self.piece_index(s)]
+
+    def in_lane_change(self, s) -> np.ndarray:
+        """True where path arc length s [m] lies in a lane-change blend."""
+        s = np.asarray(s, float)
+        out = np.zeros(s.shape, bool)
+        for a, b in self.blends:
+            out |= (s >= a) & (s <= b)
+        return out
+
+    @property
+    def lane_length(self) -> float:
+        """Total length [m] of the route's lanes (what the path stands for)."""
+        return float(np.sum(self.lane_lengths)) if self.lane_lengths is not None else self.length
+
+    def lane_length_covered(self, s_from: float, s_to: float) -> float:
+        """Lane length [m] of the pieces' parts between path arc lengths s_from and s_to
+        [m] (each piece counts its lane length in proportion to its path span)."""
+        if self.lane_lengths is None:
+            return max(min(s_to, self.length) - max(s_from, 0.0), 0.0)
+        starts = self._starts
+        ends = np.append(starts[1:], self.length)
+        span = ends - starts
+        part = np.clip(np.minimum(ends, s_to) - np.maximum(starts, s_from), 0.0, None)
+        with np.errstate(invalid="ignore", divide="ignore"):
+            frac = np.where(span > 1e-9, part / span, 0.0)
+        return float(np.sum(frac * self.lane_lengths))
+
     @property
     def length(self) -> float:
         return self.path.length
+
+
+def _signed_distance(shape: np.ndarray, x: np.ndarray, y: np.ndarray, extend: float = 3.0) -> np.ndarray:
+    """Signed distance [m] (> 0: left of the travel direction) of points from a polyline
+    continued ``extend`` m straight beyond both ends."""
+    P = np.asarray(shape, float)
+    if len(P) >= 2:
+        t0 = P[1] - P[0]
+        t1 = P[-1] - P[-2]
+        t0 = t0 / max(np.hypot(*t0), 1e-12)
+        t1 = t1 / max(np.hypot(*t1), 1e-12)
+        P = np.vstack([P[0] - extend * t0, P, P[-1] + extend * t1])
+    A, AB = P[:-1], np.diff(P, axis=0)
+    L2 = np.maximum(np.einsum("ij,ij->i", AB, AB), 1e-18)
+    rx = x[:, None] - A[None, :, 0]
+    ry = y[:, None] - A[None, :, 1]
+    t = np.clip((rx * AB[None, :, 0] + ry * AB[None, :, 1]) / L2[None, :], 0.0, 1.0)
+    dx, dy = rx - t * AB[None, :, 0], ry - t * AB[None, :, 1]
+    d2 = dx * dx + dy * dy
+    k = np.argmin(d2, axis=1)
+    r = np.arange(len(x))
+    cross = AB[k, 0] * ry[r, k] - AB[k, 1] * rx[r, k]
+    return np.sign(cross) * np.sqrt(d2[r, k])
 
 
 def _smoothstep5(u):
@@ -121,13 +232,15 @@ class RoadNetwork:
 
     def __init__(self, net, file: str, vehicle: Vehicle = Vehicle(),
                  lane_change_length: float = 60.0, lane_change_margin: float = 5.0,
-                 kappa_limit: float | None = None, vclass: str = "passenger") -> None:
+                 kappa_limit: float | None = None, vclass: str = "passenger",
+                 vehicle_width: float = 1.8) -> None:
         self.net = net
         self.file = file
         self.vehicle = vehicle
         self.lane_change_length = lane_change_length
         self.lane_change_margin = lane_change_margin
         self.vclass = vclass  # SUMO vehicle class whose lanes the paths may use
+        self.vehicle_width = float(vehicle_width)  # [m] body width (lane departures, sharp lanes)
         self.kappa_limit = kappa_limit if kappa_limit is not None else kappa_limit_for(vehicle)
         self._cache: dict[tuple, LanePath] = {}
         self.has_internal = any(e.getFunction() == "internal" for e in net.getEdges(withInternal=True))
@@ -216,12 +329,16 @@ class RoadNetwork:
         meta: list[tuple] = []
         chords: list[np.ndarray] = []  # each chunk's cumulative chord length [m]
         splits: list[tuple] = []  # lane changes: (meta index of the target lane, point, chord offset)
+        shapes: list[np.ndarray] = []  # per piece: its lane's own centre line
+        lengths: list[float] = []  # per piece: its length along the lane [m]
+        blend_ends: list[tuple] = []  # (chunk, start xy, start offset, end xy, end offset)
         for lane, ri, internal, change in seq:
             pts = np.asarray(lane.getShape(), dtype=float)
             mid = None
             if change is not None:
                 src = lane
-                pts, mid = self._blend(pts, np.asarray(change.getShape(), dtype=float))
+                own = pts
+                pts, mid, ends = self._blend(pts, np.asarray(change.getShape(), dtype=float))
                 lane = change  # the edge is left on the target lane
             if len(pts) < 2:
                 continue
@@ -233,6 +350,15 @@ class RoadNetwork:
                 # weight 1/2): that is the lane SUMO must be told (moveToXY lane hint)
                 meta.append((src, ri, internal, len(chunks)))
                 splits.append((len(meta), mid[0], mid[1]))
+                blend_ends.append((len(chunks),) + ends)
+                shapes.append(own)
+                lengths.append(mid[1])
+                tgt = np.asarray(lane.getShape(), dtype=float)
+                shapes.append(tgt)
+                lengths.append(max(float(_polyline_arclength(tgt)[-1]) - mid[1], 0.0))
+            else:
+                shapes.append(pts)
+                lengths.append(float(chord[-1]))
             meta.append((lane, ri, internal, len(chunks)))
             chunks.append(pts)
             chords.append(chord)
@@ -254,13 +380,52 @@ class RoadNetwork:
                             internal, float(s0), ri, float(lane.getSpeed()))
                   for (lane, ri, internal, _), s0 in zip(meta, starts)]
         dev, dev_s = _deviation(path, pts, chord)
-        lp = LanePath(path, tuple(pieces), tuple(route), dev, dev_s)
+        scale = path.length / max(chord[-1], 1e-9)
+        blends = []
+        if blend_ends:
+            bxy = np.array([[b[1], b[3]] for b in blend_ends]).reshape(-1, 2)
+            boff = np.array([[chord[first[b[0]]] + b[2], chord[first[b[0]]] + b[4]] for b in blend_ends]).ravel()
+            bs = path.project(bxy[:, 0], bxy[:, 1], s_guess=boff * scale, window=60.0).s
+            blends = [(float(bs[2 * i]), float(bs[2 * i + 1])) for i in range(len(blend_ends))]
+        widths = np.array([float(m[0].getWidth()) for m in meta])
+        lp = LanePath(path, tuple(pieces), tuple(route), dev, dev_s, shapes=tuple(shapes), widths=widths,
+                      lane_lengths=np.array(lengths), blends=tuple(blends))
+        object.__setattr__(lp, "sharp", self._sharp_lanes(lp))
         self._cache[key] = lp
         return lp
 
-    def _blend(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, float]]:
+    def _sharp_lanes(self, lp: LanePath) -> tuple[SharpLane, ...]:
+        """The route's lanes sharper than the vehicle's minimum radius, with the path's
+        deviation there and whether the departure stays within the lane."""
+        r_veh = 1.0 / self.vehicle.kappa_bar
+        out: list[SharpLane] = []
+        ends = np.append(lp._starts[1:], lp.length)
+        for j, piece in enumerate(lp.pieces):
+            if any(a <= piece.s_start <= b or a <= ends[j] <= b for a, b in lp.blends):
+                continue  # a lane-change piece: the blend is drawn, not the lane
+            r = lane_radius(lp.shapes[j])
+            if not r < r_veh:
+                continue
+            lo, hi = max(piece.s_start - 1.0, 0.0), min(ends[j] + 1.0, lp.length)
+            s = np.linspace(lo, hi, max(int((hi - lo) / 0.25), 2) + 1)
+            p = lp.path.evaluate(s)
+            # measured against this lane only, over its own span (+-1 m)
+            off = np.abs(_signed_distance(lp.shapes[j], p.x, p.y))
+            i = int(np.argmax(off))
+            dev = float(off[i])
+            # the path itself must be drivable there (a U-turn the smoother cannot open up
+            # keeps the lane's curvature): heading change of its positions per metre
+            psi = np.unwrap(np.arctan2(np.diff(p.y), np.diff(p.x)))
+            k_path = float(np.max(np.abs(np.diff(psi)) / 0.25)) if psi.size > 1 else 0.0
+            ok = (dev + 0.5 * self.vehicle_width <= 0.5 * float(lp.widths[j])
+                  and k_path <= 1.1 * self.kappa_limit)
+            out.append(SharpLane(piece.lane_id, piece.edge_id, r, r_veh, dev, float(s[i]), bool(ok)))
+        return tuple(out)
+
+    def _blend(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, float], tuple]:
         """Lane change from lane shape a to the parallel lane shape b on one edge; also
-        the blend's midpoint (where it crosses into b) and its distance along a [m]."""
+        the blend's midpoint (where it crosses into b) and its distance along a [m], and
+        (start point, its distance, end point, its distance) of the blend."""
         la = _polyline_arclength(a)[-1]
         n = max(int(la / 1.0) + 2, 8)
         u = np.linspace(0.0, 1.0, n)
@@ -270,7 +435,10 @@ class RoadNetwork:
         w = _smoothstep5((u * la - start) / max(end - start, 1e-6))
         um = np.array([0.5 * (start + end) / max(la, 1e-9)])
         mid = 0.5 * (_resample(a, um)[0] + _resample(b, um)[0])
-        return pa + w[:, None] * (pb - pa), (mid, float(um[0] * la))
+        us = np.array([start / max(la, 1e-9)])
+        ue = np.array([end / max(la, 1e-9)])
+        ends = (_resample(a, us)[0], float(start), _resample(b, ue)[0], float(end))
+        return pa + w[:, None] * (pb - pa), (mid, float(um[0] * la)), ends
 
 
 def _piece_starts(path: Path, xy: np.ndarray, guess: np.ndarray, window: float = 60.0) -> np.ndarray:
