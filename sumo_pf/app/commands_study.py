@@ -67,7 +67,7 @@ def execute_evaluate(args) -> int:
     import tempfile
 
     from ..log import check_writable
-    from .evaluate import EvalOptions, evaluate, plot_evaluation, summarize
+    from .evaluate import EvalOptions, evaluate, plot_evaluation, summarize, table_warnings
     from .report import format_table
 
     if args.routes < 1:
@@ -89,6 +89,11 @@ def execute_evaluate(args) -> int:
         work = FsPath(args.work_dir) if args.work_dir else FsPath(tmp)
         table = evaluate(args.nets, opts, work)
     print(format_table(summarize(table)))
+    counts = table_warnings(table)
+    if counts:
+        print("warnings: " + ", ".join(f"{n} {kind}" for kind, n, _ in counts))
+        for kind, _, worst in counts:
+            print(f"  worst {kind}: {worst}")
     if out is not None:
         if out.suffix.lower() == ".csv":
             table.to_csv(out, index=False)

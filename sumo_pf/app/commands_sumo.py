@@ -80,11 +80,13 @@ def _files(args):
 
 def print_summary(result) -> None:
     print(f"{'ego':<14} {'controller':<12} {'rms|e|[m]':>9} {'max|e|[m]':>9} {'max|th-th0|[deg]':>16} "
-          f"{'max a_lat[m/s2]':>15} {'max rate[deg/s]':>15} {'dist[m]':>8} {'completed':>9}")
+          f"{'max a_lat[m/s2]':>15} {'max rate[deg/s]':>15} {'dist[m]':>8} "
+          f"{'rms|lane_dev|[m]':>16} {'max|lane_dev|[m]':>16} {'coverage':>8} {'completed':>9}")
     for e in result.egos:
         print(f"{e.veh_id:<14} {e.controller:<12} {e.rms_e:>9.4f} {e.max_abs_e:>9.4f} "
               f"{math.degrees(e.max_abs_dtheta):>16.3f} {e.max_a_lat:>15.3f} "
               f"{math.degrees(e.max_gamma_rate):>15.2f} {e.distance:>8.1f} "
+              f"{e.rms_lane_dev:>16.4f} {e.max_abs_lane_dev:>16.4f} {e.route_coverage:>8.3f} "
               f"{'yes' if e.completed else 'no (' + e.end_reason + ')':>9}")
     print(f"{result.steps} steps, {result.sim_time:.2f} s simulated in {result.wall_time:.2f} s wall")
 

@@ -12,6 +12,7 @@ Segment classes (a log row can be in several; ``all`` holds every row):
 * ``roundabout``: on an edge of a roundabout netconvert detected
   (``net.getRoundabouts()``), or on an internal lane of one of its junctions;
 * ``straight``: path curvature |kappa| < 0.002 1/m (radius > 500 m), wherever it is;
+* ``lane_change``: inside a lane-change blend of the path (not counted as straight or curve);
 * ``curve``: |kappa| >= 0.002 1/m, and its bins by |kappa| [1/m]:
   ``curve:<0.01`` (R 100-500 m), ``curve:0.01-0.05`` (R 20-100 m), ``curve:>0.05`` (R < 20 m:
   turns at junctions, hairpins).
@@ -23,7 +24,14 @@ lateral acceleration of the rear axle a = v^2 tan(gamma) / l [m/s^2] low-passed 
 0.5 Hz (2nd-order Butterworth, zero phase), and lateral jerk [m/s^3] as the 0.5 s moving
 average of its derivative (both computed on the whole run, then split by segment);
 steering angle [rad] and rate [rad/s]; ``completed`` (the ego reached its route end,
-never teleported nor removed).
+never teleported nor removed, and drove the whole route: ``route_coverage`` >= 0.99).
+
+Lane-true metrics, against the network's lane centre lines rather than the path:
+``lane_dev`` (signed distance of A from the centre line of the lane the route means,
+> 0 left; RMS / p95 / max per segment class), ``path_dev`` (the path's own distance from
+it: max and p95), ``lane_departures`` (times any corner of the body crossed its lane's
+edge outside a lane change) and ``route_coverage`` (route lane length driven / route lane
+length). The gap between ``e`` and ``lane_dev`` is the path's own error.
 """
 
 from __future__ import annotations
@@ -44,7 +52,8 @@ from ..sumo.errors import NetworkError, RouteError
 
 __all__ = ["EgoRoute", "EvalNetwork", "EvalOptions", "STRAIGHT_KAPPA", "CURVE_BINS", "METRIC_COLUMNS",
            "resolve_network", "generate_routes", "routes_from_file", "write_route_file",
-           "comfort_signals", "segment_metrics", "evaluate", "summarize", "plot_evaluation"]
+           "comfort_signals", "segment_metrics", "lane_departures", "warning_counts", "table_warnings",
+           "evaluate", "summarize", "plot_evaluation"]
 
 STRAIGHT_KAPPA = 0.002
 """|kappa| [1/m] below which a row counts as ``straight`` (radius > 500 m)."""
@@ -60,6 +69,7 @@ METRIC_COLUMNS: tuple[str, ...] = (
     "n_samples", "duration", "seg_distance",
     "rms_e", "p95_abs_e", "max_abs_e",
     "rms_lane_lat", "p95_abs_lane_lat", "max_abs_lane_lat",
+    "rms_lane_dev", "p95_abs_lane_dev", "max_abs_lane_dev", "path_dev", "p95_abs_path_dev",
     "rms_dtheta", "max_abs_dtheta",
     "max_abs_a_lat", "p95_abs_a_lat", "max_abs_jerk", "p95_abs_jerk",
     "max_abs_gamma", "max_gamma_rate", "p95_gamma_rate",
@@ -77,29 +87,48 @@ class EvalNetwork:
     net_file: FsPath
 
 
+_GENERIC_STEMS = frozenset({"net", "network", "map", "osm", "scenario", "sim", "run", "default"})
+
+
 def resolve_network(spec: str) -> EvalNetwork:
     """A bundled name (``urban``, ``paper/circle``), a .sumocfg (its net-file) or a
-    .net.xml[.gz]; raises :class:`NetworkError` naming the file."""
+    .net.xml[.gz], optionally as ``NAME=PATH``; raises :class:`NetworkError` naming the
+    file. The name is the file stem, or its folder's name when the stem is generic
+    (``wildau/net.net.xml.gz`` is ``wildau``)."""
     from ..sumo.scenario import ScenarioFiles, bundled_config
 
+    name = None
+    if "=" in spec and not FsPath(spec).exists():
+        name, spec = spec.split("=", 1)
+        if not name:
+            raise NetworkError(f"network spec {spec!r}: empty NAME in NAME=PATH")
     p = FsPath(spec)
     if p.suffix == ".sumocfg" or (p.exists() and p.suffix == ".cfg"):
         files = ScenarioFiles.from_config(p)
-        return EvalNetwork(p.name[: -len(".sumocfg")] if p.name.endswith(".sumocfg") else p.stem,
-                           FsPath(files.net_file))
+        stem = p.name[: -len(".sumocfg")] if p.name.endswith(".sumocfg") else p.stem
+        return EvalNetwork(name or _display_name(stem, p), FsPath(files.net_file))
     if p.name.endswith((".net.xml", ".net.xml.gz", ".xml", ".xml.gz")) or p.exists():
         if not p.exists():
             raise NetworkError(f"network file {p} does not exist")
         if p.is_dir():
             raise NetworkError(f"network {p} is a folder: give a .net.xml[.gz] or .sumocfg file")
-        name = p.name
+        stem = p.name
         for suf in (".net.xml.gz", ".net.xml", ".xml.gz", ".xml"):
-            if name.endswith(suf):
-                name = name[: -len(suf)]
+            if stem.endswith(suf):
+                stem = stem[: -len(suf)]
                 break
-        return EvalNetwork(name, p.resolve())
+        return EvalNetwork(name or _display_name(stem, p), p.resolve())
     files = ScenarioFiles.from_config(bundled_config(spec))
-    return EvalNetwork(spec, FsPath(files.net_file))
+    return EvalNetwork(name or spec, FsPath(files.net_file))
+
+
+def _display_name(stem: str, p: FsPath) -> str:
+    """The stem, or the folder's name when the stem says nothing (``net``, ``osm``...)."""
+    if stem.lower() in _GENERIC_STEMS:
+        folder = p.resolve().parent.name
+        if folder:
+            return folder
+    return stem
 
 
 # --------------------------------------------------------------------------- routes
@@ -125,22 +154,39 @@ def _drivable_edges(net, vclass: str) -> list:
             and e.allows(vclass) and any(l.allows(vclass) for l in e.getLanes())]
 
 
-def _is_u_turn(a, b) -> bool:
-    return a.getToNode() == b.getFromNode() and a.getFromNode() == b.getToNode()
-
-
-def _check_route(network, edges: Sequence) -> bool:
-    """No repeated edges, no U-turns, lane connections all along (the loop's lane path)."""
-    ids = [e.getID() for e in edges]
-    if len(set(ids)) != len(ids):
+def _is_u_turn(a, b, radius: float) -> bool:
+    """Geometric U-turn from edge a onto edge b: the lanes reverse direction (> 150 deg)
+    within less than two vehicle radii [m] (a turn the vehicle cannot drive); node ids
+    are not used, so a two-edge circuit A->B->A is no U-turn."""
+    pa = np.asarray(a.getLanes()[0].getShape(), float)
+    pb = np.asarray(b.getLanes()[0].getShape(), float)
+    if len(pa) < 2 or len(pb) < 2:
         return False
-    if any(_is_u_turn(a, b) for a, b in zip(edges, edges[1:])):
+    ta, tb = pa[-1] - pa[-2], pb[1] - pb[0]
+    na, nb = float(np.hypot(*ta)), float(np.hypot(*tb))
+    if na <= 0 or nb <= 0:
+        return False
+    cos = float(ta @ tb) / (na * nb)
+    return cos < math.cos(math.radians(150.0)) and float(np.hypot(*(pb[0] - pa[-1]))) < 2.0 * radius
+
+
+def _check_route(network, edges: Sequence, lap: bool = False) -> bool:
+    """No repeated edges (a lap may end on its first edge), no geometric U-turns, lane
+    connections all along (the loop's lane path), and no lane the vehicle cannot drive
+    within (``LanePath.sharp``)."""
+    ids = [e.getID() for e in edges]
+    inner = ids[:-1] if lap and len(ids) > 2 and ids[0] == ids[-1] else ids
+    if len(set(inner)) != len(inner):
+        return False
+    r_veh = 1.0 / network.vehicle.kappa_bar
+    if any(_is_u_turn(a, b, r_veh) for a, b in zip(edges, edges[1:])):
         return False
     try:
         network.lane_sequence(ids, 0)
-    except RouteError:
+        lp = network.lane_path(ids, 0)
+    except (RouteError, ValueError):
         return False
-    return True
+    return all(sh.drivable_in_lane for sh in lp.sharp)
 
 
 def _path(net, a, b, vclass: str, max_cost: float):
@@ -159,17 +205,21 @@ def generate_routes(network, n: int, seed: int = 0, min_length: float = 300.0, m
     """``n`` random routes drivable by ``vclass`` on a :class:`~sumo_pf.sumo.network.RoadNetwork`.
 
     Origin and destination edges are drawn at random among the edges allowing the
-    class and routed by sumolib's shortest path (length cost, at most ``max_length`` m);
-    a route is kept when it is ``min_length`` m or longer, crosses at least
-    ``min_junctions`` junctions, repeats no edge, makes no U-turn and has lane
-    connections all along. On a map with roundabouts every second route is made to
-    pass through one (via a random roundabout edge). Deterministic for a seed.
-    Raises :class:`RouteError` when the network has no such route.
+    class and routed by sumolib's shortest path (length cost); a route is kept when it
+    is ``min_length`` to ``max_length`` m long, crosses at least ``min_junctions``
+    junctions, repeats no edge (a lap back to its first edge is allowed), makes no
+    geometric U-turn and has no lane the vehicle cannot drive within. The limits adapt
+    to the map: ``max_length`` grows to three times the longest edge (freeways with
+    edges of kilometres); on a map with roundabouts every second route is made to pass
+    through one while that keeps working (the quota drops when the length does not
+    allow it); a map too small for ``min_junctions`` (a circuit of two edges) gets laps
+    with the junctions it has, with a warning. Deterministic for a seed. Raises
+    :class:`RouteError` naming the flag that helps when the network has no such route.
     """
     net = network.net
     rng = random.Random(seed)
     edges = _drivable_edges(net, vclass)
-    if len(edges) < 2:
+    if len(edges) < 1 or (len(edges) < 2 and not edges[0].getOutgoing()):
         raise RouteError(f"network {network.file}: no drivable {vclass} route (only {len(edges)} edge(s) "
                          f"allow {vclass}): cannot build ego routes")
     rb_edges = []
@@ -181,43 +231,73 @@ def generate_routes(network, n: int, seed: int = 0, min_length: float = 300.0, m
                 continue
             if e.allows(vclass):
                 rb_edges.append(e)
+    longest = max(e.getLength() for e in edges)
+    max_len = max(max_length, 3.0 * longest)
     max_tries = max_tries or max(200, 60 * n)
     out: list[EgoRoute] = []
     seen: set[tuple[str, ...]] = set()
-    tries = 0
-    while len(out) < n and tries < max_tries:
-        tries += 1
-        a, b = rng.choice(edges), rng.choice(edges)
-        if a is b:
-            continue
-        via = rb_edges and len(out) % 2 == 0 and rng.random() < 0.9
-        if via:
-            m = rng.choice(rb_edges)
-            p1, c1 = _path(net, a, m, vclass, max_length)
-            p2, c2 = _path(net, m, b, vclass, max_length) if p1 else (None, math.inf)
-            if not p1 or not p2:
+    rb_set = {e.getID() for e in rb_edges}
+
+    def attempt(min_j: int, tries_left: int, use_rb: bool) -> int:
+        tries = 0
+        rb_fail = 0
+        while len(out) < n and tries < tries_left:
+            tries += 1
+            a, b = rng.choice(edges), rng.choice(edges)
+            lap = a is b
+            via = use_rb and rb_edges and len(out) % 2 == 0 and rb_fail < 20 and rng.random() < 0.9
+            if lap:  # a lap: out to a point of the map and back onto the first edge
+                m = rng.choice(edges)
+                if m is a:
+                    continue
+                p1, c1 = _path(net, a, m, vclass, max_len)
+                p2, c2 = _path(net, m, a, vclass, max_len) if p1 else (None, math.inf)
+                if not p1 or not p2:
+                    continue
+                route = p1 + p2[1:]
+            elif via:
+                m = rng.choice(rb_edges)
+                p1, c1 = _path(net, a, m, vclass, max_len)
+                p2, c2 = _path(net, m, b, vclass, max_len) if p1 else (None, math.inf)
+                if not p1 or not p2:
+                    rb_fail += 1
+                    continue
+                route = p1 + p2[1:]
+            else:
+                route, _ = _path(net, a, b, vclass, max_len)
+                if not route:
+                    continue
+            length = sum(e.getLength() for e in route)
+            if length < min_length or length > max_len or len(route) - 1 < min_j:
+                if via:
+                    rb_fail += 1
                 continue
-            route, cost = p1 + p2[1:], c1 + c2
-        else:
-            route, cost = _path(net, a, b, vclass, max_length)
-            if not route:
+            ids = tuple(e.getID() for e in route)
+            if ids in seen or not _check_route(network, route, lap=lap):
+                if via:
+                    rb_fail += 1
                 continue
-        length = sum(e.getLength() for e in route)
-        if length < min_length or length > max_length or len(route) - 1 < min_junctions:
-            continue
-        ids = tuple(e.getID() for e in route)
-        if ids in seen or not _check_route(network, route):
-            continue
-        seen.add(ids)
-        out.append(EgoRoute(f"{prefix}{len(out)}", ids, float(length), len(route) - 1, "random",
-                            bool(set(ids) & {e.getID() for e in rb_edges})))
+            seen.add(ids)
+            rb_fail = 0 if via else rb_fail
+            out.append(EgoRoute(f"{prefix}{len(out)}", ids, float(length), len(route) - 1, "random",
+                                bool(set(ids) & rb_set)))
+        return tries
+
+    tries = attempt(min_junctions, max_tries, True)
+    if not out and min_junctions > 1:
+        tries += attempt(1, max_tries, False)
+        if out:
+            print(f"sumo-pf: warning: network {network.file}: no route crosses {min_junctions} junctions; "
+                  f"took routes with fewer (lower --min-junctions to silence this)", file=sys.stderr)
     if not out:
-        raise RouteError(f"network {network.file}: no drivable {vclass} route of {min_length:g}-{max_length:g} m "
+        hint = (f"raise --max-length (its longest edge is {longest:.0f} m)" if longest * 2 > max_length
+                else "lower --min-length / --min-junctions or raise --max-length")
+        raise RouteError(f"network {network.file}: no drivable {vclass} route of {min_length:g}-{max_len:g} m "
                          f"crossing >= {min_junctions} junctions found in {tries} tries (is the network "
-                         "connected? lower --min-length / --min-junctions)")
+                         f"connected? {hint})")
     if len(out) < n:
-        print(f"sumo-pf: warning: network {network.file}: found only {len(out)} of {n} routes",
-              file=sys.stderr)
+        print(f"sumo-pf: warning: network {network.file}: found only {len(out)} of {n} routes "
+              "(lower --min-length / --min-junctions or raise --max-length for more)", file=sys.stderr)
     return out
 
 
@@ -397,6 +477,13 @@ def _stats(mask: np.ndarray, sig: Mapping[str, np.ndarray], dt: float) -> dict[s
     aa, aj = np.abs(sig["a_lat"][mask]), np.abs(sig["jerk"][mask])
     rate = np.abs(sig["gamma_rate"][mask])
     i = int(np.argmax(ae))
+    ld = np.abs(sig["lane_dev"][mask]) if "lane_dev" in sig else np.array([math.nan])
+    ld = ld[np.isfinite(ld)] if np.isfinite(ld).any() else np.array([math.nan])
+    pd_ = np.abs(sig["path_dev"][mask]) if "path_dev" in sig else np.array([math.nan])
+    pd_ = pd_[np.isfinite(pd_)] if np.isfinite(pd_).any() else np.array([math.nan])
+    out.update(
+        rms_lane_dev=float(np.sqrt(np.mean(ld**2))), p95_abs_lane_dev=float(np.percentile(ld, 95)),
+        max_abs_lane_dev=float(ld.max()), path_dev=float(pd_.max()), p95_abs_path_dev=float(np.percentile(pd_, 95)))
     out.update(
         duration=n * dt, seg_distance=float(np.sum(sig["v"][mask]) * dt),
         rms_e=float(np.sqrt(np.mean(ae**2))), p95_abs_e=float(np.percentile(ae, 95)), max_abs_e=float(ae.max()),
@@ -412,9 +499,11 @@ def _stats(mask: np.ndarray, sig: Mapping[str, np.ndarray], dt: float) -> dict[s
     return out
 
 
-def segment_metrics(frame, l: float, roundabout_lanes: Iterable[str] = ()) -> list[dict]:
+def segment_metrics(frame, l: float, roundabout_lanes: Iterable[str] = (), lane_path=None) -> list[dict]:
     """One dict per segment class present in one ego's log ``frame`` (SUMO_COLUMNS);
-    ``all`` always (NaN metrics when the log is empty). ``l``: wheelbase [m]."""
+    ``all`` always (NaN metrics when the log is empty). ``l``: wheelbase [m];
+    ``lane_path``: the ego's :class:`~sumo_pf.sumo.network.LanePath` (its blends make
+    the ``lane_change`` class, which straight and curve then leave out)."""
     from ..core.model import wrap_angle
 
     frame = frame.sort_values("t")
@@ -426,6 +515,9 @@ def segment_metrics(frame, l: float, roundabout_lanes: Iterable[str] = ()) -> li
     if len(t) > 1:
         rate[1:] = np.diff(gamma) / np.maximum(np.diff(t), 1e-9)
     sig = {k: frame[k].to_numpy(float) for k in ("e", "lane_lat", "x", "y", "v", "kappa")}
+    for k in ("lane_dev", "path_dev"):
+        if k in frame:
+            sig[k] = frame[k].to_numpy(float)
     # SUMO returns INVALID_DOUBLE_VALUE (about -2^30) when the vehicle is on no lane
     sig["lane_lat"] = np.where(np.abs(sig["lane_lat"]) < 1e5, sig["lane_lat"], np.nan)
     sig.update(dtheta=np.asarray(wrap_angle(frame["theta"].to_numpy(float) - frame["theta0"].to_numpy(float))),
@@ -433,12 +525,15 @@ def segment_metrics(frame, l: float, roundabout_lanes: Iterable[str] = ()) -> li
     lane = frame["lane_id"].astype(str).to_numpy()
     ak = np.abs(sig["kappa"])
     rb = frozenset(roundabout_lanes)
+    lc = (lane_path.in_lane_change(frame["s"].to_numpy(float)) if lane_path is not None and len(t)
+          else np.zeros(len(t), bool))
     masks: list[tuple[str, np.ndarray]] = [
         ("all", np.ones(len(t), bool)),
-        ("straight", ak < STRAIGHT_KAPPA),
-        ("curve", ak >= STRAIGHT_KAPPA),
+        ("straight", (ak < STRAIGHT_KAPPA) & ~lc),
+        ("curve", (ak >= STRAIGHT_KAPPA) & ~lc),
     ]
-    masks += [(name, (ak >= lo) & (ak < hi)) for name, lo, hi in CURVE_BINS]
+    masks += [(name, (ak >= lo) & (ak < hi) & ~lc) for name, lo, hi in CURVE_BINS]
+    masks += [("lane_change", lc)]
     masks += [("junction", np.char.startswith(lane.astype(str), ":") if len(lane) else np.zeros(0, bool)),
               ("roundabout", np.isin(lane, list(rb)) if rb else np.zeros(len(t), bool))]
     rows = []
@@ -447,6 +542,62 @@ def segment_metrics(frame, l: float, roundabout_lanes: Iterable[str] = ()) -> li
             continue
         rows.append({"segment": name, **_stats(m, sig, dt)})
     return rows
+
+
+def lane_departures(frame, lane_path, vehicle, width: float = 1.8) -> int:
+    """Times any corner of the vehicle body (``width`` [m]) crossed the edge of its lane
+    outside a lane change, from one ego's log ``frame`` (x, y, psi of A, s)."""
+    if lane_path is None or len(frame) == 0:
+        return 0
+    f = frame.sort_values("t")
+    s = f["s"].to_numpy(float)
+    out = lane_path.body_outside(f["x"].to_numpy(float), f["y"].to_numpy(float), f["psi"].to_numpy(float),
+                                 s, vehicle, width)
+    out &= ~lane_path.in_lane_change(s)
+    return int(np.count_nonzero(out[1:] & ~out[:-1]) + int(out[0]))
+
+
+_WARNING_KINDS: tuple[tuple[str, str], ...] = (
+    ("path deviation", "path deviation"),
+    ("emergency braking", "emergency brak"),
+    ("emergency stop", "emergency stop"),
+    ("implied speed", "implied speed"),
+    ("teleport", "teleport"),
+    ("collision", "collision"),
+    ("not steered", "left to sumo"),
+)
+
+
+def _deviation_of(msg: str) -> float:
+    import re
+
+    m = re.search(r"by up to ([0-9.]+) m", msg)
+    if m:
+        return float(m.group(1))
+    m = re.search(r"decel=([0-9.]+)", msg)
+    return float(m.group(1)) if m else 0.0
+
+
+def warning_counts(messages: Iterable[str]) -> list[tuple[str, int, str]]:
+    """(kind, count, worst message) per kind of warning (path deviation, SUMO's emergency
+    braking, implied speed, teleports, ...; ``other`` for the rest), most frequent first;
+    the worst is the one with the largest deviation / deceleration."""
+    groups: dict[str, list[str]] = {}
+    for m in messages:
+        low = m.lower()
+        kind = next((k for k, key in _WARNING_KINDS if key in low), "other")
+        groups.setdefault(kind, []).append(m)
+    out = [(k, len(v), max(v, key=_deviation_of)) for k, v in groups.items()]
+    return sorted(out, key=lambda r: -r[1])
+
+
+def _sumo_warnings(log_file: FsPath) -> list[str]:
+    """SUMO's warnings from its --error-log file (one per line starting 'Warning:')."""
+    try:
+        lines = log_file.read_text(errors="replace").splitlines()
+    except OSError:
+        return []
+    return [f"SUMO: {ln.split(':', 1)[1].strip()}" for ln in lines if ln.startswith("Warning:")]
 
 
 # --------------------------------------------------------------------------- the evaluation
@@ -497,13 +648,22 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
         nets = [EvalNetwork(f"{n.name}#{i}", n.net_file) for i, n in enumerate(nets)]
     plan = []
     vehicle = Vehicle(**{k: float(v) for k, v in options.overrides.items() if k in ("l", "d", "front_overhang")})
+    rows = []
     for en in nets:
         network = load_network(en.net_file, vehicle)
-        if options.route_file:
-            routes = routes_from_file(network, options.route_file)
-        else:
-            routes = generate_routes(network, options.routes, options.seed, options.min_length,
-                                     options.max_length, options.min_junctions)
+        try:
+            if options.route_file:
+                routes = routes_from_file(network, options.route_file)
+            else:
+                routes = generate_routes(network, options.routes, options.seed, options.min_length,
+                                         options.max_length, options.min_junctions)
+        except RouteError as exc:  # one net without routes is a row; the others go on
+            rows.append({"net": en.name, "net_file": str(en.net_file), "route_id": "", "controller": "",
+                         "segment": "all", **_stats(np.zeros(0, bool), {}, 0.0), "completed": False,
+                         "end_reason": f"no routes: {exc}", "distance": 0.0, "wall_time": math.nan,
+                         "warnings": ""})
+            print(f"sumo-pf: warning: {exc}", file=sys.stderr)
+            continue
         bg = _background(network, options.traffic, options.seed)
         depart = options.warmup if bg else 0.0
         rb = _roundabout_lanes(network.net)
@@ -517,7 +677,6 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
         from tqdm import tqdm
 
         bar = tqdm(total=len(plan), unit="run", file=sys.stderr, leave=False, delay=1.0)
-    rows = []
     try:
         for en, network, rb, r, rf, c, depart in plan:
             ov = {**options.overrides, "controller": c}
@@ -528,7 +687,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                              curve_cap=options.curve_cap, end=end, write_back=options.write_back)
             req = RunRequest(ScenarioFiles.from_files(en.net_file, [rf]), selector, lo, backend="libsumo",
                              step_length=options.step_length,
-                             extra_args=("--seed", str(options.seed), "--no-warnings", "true"),
+                             extra_args=("--seed", str(options.seed), "--error-log", str(rf.with_suffix(f".{c}.log"))),
                              label=f"eval_{r.route_id}_{c}")
             base = {"net": en.name, "net_file": str(en.net_file), "route_id": r.route_id,
                     "route_source": r.source, "controller": c, "route_length": r.length,
@@ -544,14 +703,20 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                 if bar is not None:
                     bar.update(1)
                 continue
+            run_warnings += _sumo_warnings(rf.with_suffix(f".{c}.log"))
             summ = {e.veh_id: e for e in result.egos}.get(r.vehicle_id)
             l = float(ov.get("l", EgoConfig().vehicle.l))
             ego_frame = frame[frame["veh_id"] == r.vehicle_id]
-            for seg in segment_metrics(ego_frame, l, rb):
+            lp = _lane_path_of(network, r, ego_frame)
+            veh = vehicle.with_(l=l) if l != vehicle.l else vehicle
+            n_dep = lane_departures(ego_frame, lp, veh)
+            cov = summ.route_coverage if summ else 0.0
+            for seg in segment_metrics(ego_frame, l, rb, lp):
                 rows.append({**base, **seg,
                              "completed": bool(summ.completed) if summ else False,
                              "end_reason": summ.end_reason if summ else "never driven",
                              "distance": summ.distance if summ else 0.0, "wall_time": result.wall_time,
+                             "route_coverage": cov, "lane_departures": n_dep,
                              "warnings": " | ".join(run_warnings)})
             if bar is not None:
                 bar.update(1)
@@ -559,8 +724,30 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
         if bar is not None:
             bar.close()
     df = pd.DataFrame(rows)
-    lead = ["net", "route_id", "controller", "segment", "rms_e", "p95_abs_e", "max_abs_e", "completed"]
+    lead = ["net", "route_id", "controller", "segment", "rms_e", "p95_abs_e", "max_abs_e",
+            "rms_lane_dev", "p95_abs_lane_dev", "max_abs_lane_dev", "path_dev", "completed"]
+    for c in lead + ["route_coverage", "lane_departures", "warnings"]:
+        if c not in df.columns:
+            df[c] = math.nan
     return df[lead + [c for c in df.columns if c not in lead]]
+
+
+def _lane_path_of(network, route: EgoRoute, frame):
+    """The LanePath the loop drove (its first lane index from the log's first lane id),
+    or None when there is no log."""
+    if len(frame) == 0:
+        return None
+    first = str(frame.sort_values("t")["lane_id"].iloc[0])
+    lane = 0
+    if not first.startswith(":") and "_" in first:
+        try:
+            lane = int(first.rsplit("_", 1)[1])
+        except ValueError:
+            lane = 0
+    try:
+        return network.lane_path(list(route.edges), lane)
+    except (RouteError, ValueError):
+        return None
 
 
 def summarize(table):
@@ -570,7 +757,22 @@ def summarize(table):
     g = a.groupby(["net", "controller"], sort=False)
     return g.agg(runs=("route_id", "size"), median_rms_e=("rms_e", "median"), max_rms_e=("rms_e", "max"),
                  max_abs_e=("max_abs_e", "max"), median_rms_lane_lat=("rms_lane_lat", "median"),
+                 median_p95_lane_dev=("p95_abs_lane_dev", "median"), max_path_dev=("path_dev", "max"),
+                 min_route_coverage=("route_coverage", "min"), lane_departures=("lane_departures", "sum"),
                  max_abs_jerk=("max_abs_jerk", "max"), completion_rate=("completed", "mean")).reset_index()
+
+
+def table_warnings(table) -> list[tuple[str, int, str]]:
+    """:func:`warning_counts` over every run of an evaluation table (its ``warnings``)."""
+    a = table[table["segment"] == "all"] if "segment" in table else table
+    msgs: list[str] = []
+    for w in a.get("warnings", []):
+        if isinstance(w, str) and w:
+            msgs += w.split(" | ")
+    for reason in a.get("end_reason", []):
+        if isinstance(reason, str) and reason.startswith("no routes"):
+            msgs.append(reason)
+    return warning_counts(msgs)
 
 
 def plot_evaluation(table, plot_dir: str | os.PathLike, worst: int = 10) -> list[FsPath]:

@@ -198,10 +198,11 @@ class _Ego:
     last_gamma: float = 0.0
     max_speed: float = math.inf
     stats: dict = field(default_factory=lambda: {"n": 0, "sum_e2": 0.0, "max_e": 0.0, "max_dtheta": 0.0,
-                                                 "max_alat": 0.0, "max_gamma_rate": 0.0})
+                                                 "max_alat": 0.0, "max_gamma_rate": 0.0,
+                                                 "sum_ld2": 0.0, "max_ld": 0.0})
 
 
-_STAT_KEYS = ("n", "sum_e2", "max_e", "max_dtheta", "max_alat", "max_gamma_rate")
+_STAT_KEYS = ("n", "sum_e2", "max_e", "max_dtheta", "max_alat", "max_gamma_rate", "sum_ld2", "max_ld")
 
 
 class _Batch:
@@ -314,6 +315,9 @@ class EgoSummary:
     end_reason: str
     depart_time: float
     end_time: float
+    rms_lane_dev: float = math.nan  # [m] A against the route's lane centre (network lanes)
+    max_abs_lane_dev: float = math.nan  # [m]
+    route_coverage: float = math.nan  # route lane length driven / route lane length
 
 
 @dataclass
@@ -425,6 +429,7 @@ class StepLoop:
                    x, y, psi, s, float(v), sim.get_accel(veh_id), decel, sim.time)
         if self.options.longitudinal == "sumo":
             ego.max_speed = sim.get_max_speed(veh_id)
+        ego.stats["s0"] = s  # where A started on the path (route coverage)
         self.egos[veh_id] = ego
         self._sync_out()
         _log.info("t=%.2f s: ego %s steered (controller %s, d=%.3g m)", sim.time, veh_id, cfg.controller, veh.d)
@@ -433,10 +438,14 @@ class StepLoop:
         self._sync_out()
         st = ego.stats
         n = max(st["n"], 1)
+        lp, veh = ego.lane_path, ego.cfg.vehicle
+        cov = lp.route_coverage(st.get("s0", 0.0), ego.s, veh)
+        completed = completed and cov >= 0.99  # the whole route was driven
         self.done.append(EgoSummary(
             ego.veh_id, ego.cfg.controller, math.sqrt(st["sum_e2"] / n), st["max_e"], st["max_dtheta"],
             st["max_alat"], st["max_gamma_rate"], ego.distance, completed, reason, ego.depart_time,
-            self._t_last if self.sim.closed else self.sim.time))
+            self._t_last if self.sim.closed else self.sim.time,
+            math.sqrt(st["sum_ld2"] / n), st["max_ld"], cov))
         self.egos.pop(ego.veh_id, None)
         _log.info("t=%.2f s: ego %s done (%s)", self.done[-1].end_time, ego.veh_id, reason)
 
@@ -533,6 +542,9 @@ class StepLoop:
             sts["n"] += 1
             sts["sum_e2"] += e * e
             sts["max_e"] = max(sts["max_e"], abs(e))
+            ld = float(ego.lane_path.lane_offset(np.array([ego.x]), np.array([ego.y]), proj.s)[0])
+            sts["sum_ld2"] += ld * ld
+            sts["max_ld"] = max(sts["max_ld"], abs(ld))
             sts["max_dtheta"] = max(sts["max_dtheta"], abs(float(wrap_angle(theta - st.theta0[0]))))
             sts["max_alat"] = max(sts["max_alat"], abs(ego.v**2 * math.tan(ego.last_gamma) / veh.l))
             if sts["n"] > 1:
@@ -543,7 +555,7 @@ class StepLoop:
                            ("gamma_ff", float(st.gamma_ff[0])), ("gamma_fb", float(st.gamma_fb[0])),
                            ("v", ego.v), ("lane_id", states.lane_id[i]),
                            ("lane_lat", float(states.lateral_offset[i])),
-                           ("lane_dev", float(ego.lane_path.lane_offset(np.array([ego.x]), np.array([ego.y]), proj.s)[0])),
+                           ("lane_dev", ld),
                            ("path_dev", float(ego.lane_path.path_offset(proj.s)[0]))):
                 rows[k].append(val)
             # advance over the step with gamma held
@@ -658,10 +670,14 @@ class StepLoop:
         sts = b.stats
         ae = np.abs(e)
         n1 = sts["n"] + 1
+        lane_true = _lane_true_batch(b, s)
+        ld = lane_true[0][1]
         new = {
             "n": n1,
             "sum_e2": sts["sum_e2"] + e * e,
             "max_e": np.maximum(sts["max_e"], ae),
+            "sum_ld2": sts["sum_ld2"] + ld * ld,
+            "max_ld": np.maximum(sts["max_ld"], np.abs(ld)),
             "max_dtheta": np.maximum(sts["max_dtheta"], np.abs(wrap_angle(theta - th0))),
             "max_alat": np.maximum(sts["max_alat"], np.abs(b.v**2 * np.tan(b.last_gamma) / b.l)),
             "max_gamma_rate": np.where(n1 > 1, np.maximum(sts["max_gamma_rate"],
@@ -673,7 +689,7 @@ class StepLoop:
             cols = (("t", np.full(n, t)), ("veh_id", b.ids_arr), ("x", b.x), ("y", b.y), ("psi", b.psi),
                     ("s", s), ("e", e), ("theta", theta), ("theta0", th0), ("kappa", kap), ("gamma", gamma),
                     ("gamma_ff", gff), ("gamma_fb", gfb), ("v", b.v), ("lane_id", lane_id),
-                    ("lane_lat", states.lateral_offset), *_lane_true_batch(b, s))
+                    ("lane_lat", states.lateral_offset), *lane_true)
             if keep is None:
                 self.sink(dict(cols))
             else:

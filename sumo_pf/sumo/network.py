@@ -165,6 +165,34 @@ class LanePath:
         """Total length [m] of the route's lanes (what the path stands for)."""
         return float(np.sum(self.lane_lengths)) if self.lane_lengths is not None else self.length
 
+    def route_coverage(self, s_first: float, s_last: float, vehicle: Vehicle) -> float:
+        """Route lane length driven / route lane length, for an ego whose point A went
+        from path arc length s_first to s_last [m]: the body covers from its rear bumper
+        at the start to its front bumper at the end."""
+        ahead = vehicle.rear_to_bumper - vehicle.d  # A to front bumper [m]
+        lo = max(s_first + ahead - vehicle.length, 0.0)
+        hi = min(s_last + ahead, self.length)
+        total = self.lane_length
+        return self.lane_length_covered(lo, hi) / total if total > 0 else math.nan
+
+    def body_outside(self, x, y, psi, s, vehicle: Vehicle, width: float = 1.8) -> np.ndarray:
+        """Per pose (A at x, y [m], heading psi [rad], path arc length s [m]): is any
+        corner of the vehicle body (``width`` [m] wide, bumpers from ``vehicle``)
+        outside its lane (|offset from the lane centre| > half the lane width)? Each
+        corner is measured against the lane the route means at its own arc length."""
+        x, y, psi, s = (np.asarray(a, float) for a in (x, y, psi, s))
+        c, sn = np.cos(psi), np.sin(psi)
+        ahead = vehicle.rear_to_bumper - vehicle.d
+        out = np.zeros(x.shape, bool)
+        for along in (ahead, ahead - vehicle.length):
+            for side in (0.5 * width, -0.5 * width):
+                cx = x + along * c - side * sn
+                cy = y + along * sn + side * c
+                sc = np.clip(s + along, 0.0, self.length)
+                off = self.lane_offset(cx, cy, sc)
+                out |= np.abs(off) > 0.5 * self.lane_width(sc)
+        return out
+
     def lane_length_covered(self, s_from: float, s_to: float) -> float:
         """Lane length [m] of the pieces' parts between path arc lengths s_from and s_to
         [m] (each piece counts its lane length in proportion to its path span)."""
