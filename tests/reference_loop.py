@@ -222,7 +222,7 @@ class ReferenceLoop:
         states = sim.ego_states([e.veh_id for e in egos])
         rows: dict[str, list] = {k: [] for k in ("t", "veh_id", "x", "y", "psi", "s", "e", "theta", "theta0",
                                                   "kappa", "gamma", "gamma_ff", "gamma_fb", "v",
-                                                  "lane_id", "lane_lat")}
+                                                  "lane_id", "lane_lat", "lane_dev", "path_dev")}
         for i, ego in enumerate(egos):
             path = ego.lane_path.path
             veh = ego.cfg.vehicle
@@ -255,7 +255,10 @@ class ReferenceLoop:
                            ("kappa", float(proj.kappa[0])), ("gamma", gamma),
                            ("gamma_ff", float(st.gamma_ff[0])), ("gamma_fb", float(st.gamma_fb[0])),
                            ("v", ego.v), ("lane_id", states.lane_id[i]),
-                           ("lane_lat", float(states.lateral_offset[i]))):
+                           ("lane_lat", float(states.lateral_offset[i])),
+                           ("lane_dev", float(ego.lane_path.lane_offset(np.array([ego.x]), np.array([ego.y]),
+                                                                        proj.s)[0])),
+                           ("path_dev", float(ego.lane_path.path_offset(proj.s)[0]))):
                 rows[k].append(val)
             # advance over the step with gamma held
             x1, y1, psi1 = step_exact(ego.x, ego.y, ego.psi, gamma, v_next * dt, veh.l, veh.d)

@@ -101,7 +101,7 @@ def _compare(a, b):
         for k in ("psi", "theta"):  # the same angle may be written -pi or +pi
             d = np.asarray(x[k], float) - np.asarray(y[k], float)
             assert np.max(np.abs((d + np.pi) % (2 * np.pi) - np.pi)) < 1e-9, k
-        for k in ("gamma", "v", "t", "kappa", "theta0", "gamma_ff", "gamma_fb", "lane_lat"):
+        for k in ("gamma", "v", "t", "kappa", "theta0", "gamma_ff", "gamma_fb", "lane_lat", "lane_dev", "path_dev"):
             assert np.max(np.abs(np.asarray(x[k], float) - np.asarray(y[k], float))) < 1e-9, k
     sa = sorted(resa.egos, key=lambda e: e.veh_id)
     sb = sorted(resb.egos, key=lambda e: e.veh_id)

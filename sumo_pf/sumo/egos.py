@@ -131,6 +131,7 @@ class Ego:
     stats: dict[str, float] = field(default_factory=empty_stats)
     speed_mode: int = 31  #: SUMO's speed mode before admission (restored when handed back)
     lane_change_mode: int = 1621  #: SUMO's lane-change mode before admission
+    s0: float = 0.0  #: where A started on the path [m] (route coverage)
 
     @property
     def controller_label(self) -> str:
@@ -234,6 +235,18 @@ class EgoArrays:
     def __len__(self) -> int:
         return len(self.ids)
 
+    def lane_true(self, s: FloatArray) -> tuple[FloatArray, FloatArray]:
+        """(lane_dev, path_dev) [m] of every ego: A's signed distance from the centre line of
+        the lane its route means, and the path's own at D, measured on the network's lanes
+        (``LanePath.lane_offset`` / ``path_offset``), one call per lane path."""
+        lane_dev, path_dev = np.empty(len(self.ids)), np.empty(len(self.ids))
+        for k in np.unique(self.pid):
+            sel = self.pid == k
+            lp = self.egos[int(np.flatnonzero(sel)[0])].lane_path
+            lane_dev[sel] = lp.lane_offset(self.x[sel], self.y[sel], s[sel])
+            path_dev[sel] = lp.path_offset(s[sel])
+        return lane_dev, path_dev
+
     def speed_inputs(self) -> SpeedInputs:
         return SpeedInputs(self.ids, self.v, self.accel, self.decel, self.max_speed)
 
@@ -328,17 +341,16 @@ class EgoRegistry:
         adm = self.longitudinal.admit(sim, veh_id)
         decel = sim.get_decel(veh_id)
         env = self.caps.envelope(lp, cfg.limits.a_lat_max if self.curve_cap else None, decel, adm.speed_factor)
-        if lp.max_deviation > 0.3:
-            piece = lp.piece_at(lp.deviation_s)
-            self._warn(f"ego {veh_id}: near lane {piece.lane_id} (path s={lp.deviation_s:.0f} m) the lane geometry "
-                       f"has kinks or curvature beyond what the vehicle can drive (|kappa| <= "
-                       f"{self.network.kappa_limit:.3g} 1/m at 90% of gamma_max; kappa_bar={veh.kappa_bar:.3g} 1/m): "
-                       f"the path rounds it and leaves the lane centre by up to {lp.max_deviation:.2f} m there")
+        bad = [sh for sh in lp.sharp if not sh.drivable_in_lane]
+        if bad:  # geometry the vehicle cannot drive within its lane: one warning, the worst
+            worst = max(bad, key=lambda sh: sh.max_deviation)
+            more = f" ({len(bad) - 1} more such lane(s) on the route)" if len(bad) > 1 else ""
+            self._warn(f"ego {veh_id}: path deviation: {worst.describe()}{more}")
         modes = sim.get_speed_mode(veh_id), sim.get_lane_change_mode(veh_id)
         sim.prepare_ego(veh_id)
         ego = Ego(veh_id, cfg, make_controller(cfg.controller, cfg.gains, cfg.limits), lp, env,
                   x, y, psi, s, float(adm.v0), sim.get_accel(veh_id), decel, sim.time, max_speed=adm.max_speed,
-                  speed_mode=modes[0], lane_change_mode=modes[1])
+                  speed_mode=modes[0], lane_change_mode=modes[1], s0=s)
         self.active[veh_id] = ego
         self._arrays = None  # the set changed (the caller stored the arrays' state before)
         return ego

@@ -152,8 +152,9 @@ class StepLoop:
         ego = self.registry.remove(veh_id)
         if ego is None:
             return
+        cov = ego.lane_path.route_coverage(ego.s0, ego.s, ego.cfg.vehicle)
         self.done.append(summarise(ego.veh_id, ego.controller_label, ego.stats, ego.distance, completed, reason,
-                                   ego.depart_time, self._t_last if self.sim.closed else self.sim.time))
+                                   ego.depart_time, self._t_last if self.sim.closed else self.sim.time, cov))
         _log.info("t=%.2f s: ego %s done (%s)", self.done[-1].end_time, veh_id, reason)
 
     def finish_all(self, reason: str = "simulation ended") -> None:
@@ -220,12 +221,14 @@ class StepLoop:
         st, gamma = out.steering, out.gamma
         keep = ~arr if arr.any() else None
         # statistics and log at time t (state before the step)
-        self._stats.update(e, out.obs.theta, st.theta0, b.v, b.last_gamma, gamma, b.l, dt, keep)
+        lane_dev, path_dev = b.lane_true(s)
+        self._stats.update(e, out.obs.theta, st.theta0, b.v, b.last_gamma, gamma, b.l, dt, keep, lane_dev)
         if self.sink is not None and (keep is None or keep.any()):
             row = {"t": np.full(n, t), "veh_id": b.ids_arr, "x": b.x, "y": b.y, "psi": b.psi, "s": s, "e": e,
                    "theta": out.obs.theta, "theta0": st.theta0, "kappa": foot.kappa, "gamma": gamma,
                    "gamma_ff": st.gamma_ff, "gamma_fb": st.gamma_fb, "v": b.v,
-                   "lane_id": np.asarray(states.lane_id), "lane_lat": states.lateral_offset}
+                   "lane_id": np.asarray(states.lane_id), "lane_lat": states.lateral_offset,
+                   "lane_dev": lane_dev, "path_dev": path_dev}
             self.sink({c: (row[c] if keep is None else row[c][keep]) for c in SUMO_COLUMNS})
         # write-back of the pose after the step, then the new state
         pj = b.piece_index(s + b.b_ahead)

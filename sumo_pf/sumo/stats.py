@@ -22,8 +22,9 @@ __all__ = ["EgoSummary", "RunResult", "TrackStats", "STAT_KEYS", "summarise", "n
 FloatArray = npt.NDArray[np.float64]
 
 #: Accumulated per ego: steps, sum of e^2 [m^2], max |e| [m], max |theta - theta0| [rad],
-#: max lateral acceleration of R [m/s^2], max steering rate [rad/s].
-STAT_KEYS = ("n", "sum_e2", "max_e", "max_dtheta", "max_alat", "max_gamma_rate")
+#: max lateral acceleration of R [m/s^2], max steering rate [rad/s], sum of lane_dev^2
+#: [m^2], max |lane_dev| [m] (A against the network lane the route means).
+STAT_KEYS = ("n", "sum_e2", "max_e", "max_dtheta", "max_alat", "max_gamma_rate", "sum_ld2", "max_ld")
 
 
 def empty_stats() -> dict[str, float]:
@@ -34,8 +35,10 @@ def empty_stats() -> dict[str, float]:
 @dataclass(frozen=True)
 class EgoSummary:
     """Per-ego results: RMS and max |e| [m], max |theta - theta0| [rad], max lateral
-    acceleration of R [m/s^2], max steering rate [rad/s], distance [m], completed,
-    why it ended, departure and end time [s]."""
+    acceleration of R [m/s^2], max steering rate [rad/s], distance [m], completed (the
+    whole route driven), why it ended, departure and end time [s]; RMS and max |lane_dev|
+    [m] (A against the route's lane centre lines of the network) and the route coverage
+    (route lane length driven / route lane length)."""
 
     veh_id: str
     controller: str
@@ -49,6 +52,9 @@ class EgoSummary:
     end_reason: str
     depart_time: float
     end_time: float
+    rms_lane_dev: float = math.nan
+    max_abs_lane_dev: float = math.nan
+    route_coverage: float = math.nan
 
 
 @dataclass
@@ -78,15 +84,19 @@ class TrackStats:
             k: np.array([st[k] for st in per_ego], dtype=float) for k in STAT_KEYS}
 
     def update(self, e: FloatArray, theta: FloatArray, theta0: FloatArray, v: FloatArray, last_gamma: FloatArray,
-               gamma: FloatArray, l: FloatArray, dt: float, keep: npt.NDArray[np.bool_] | None = None) -> None:
+               gamma: FloatArray, l: FloatArray, dt: float, keep: npt.NDArray[np.bool_] | None = None,
+               lane_dev: FloatArray | None = None) -> None:
         """Add one step at time t (the state before the step; v, last_gamma: the last step's
-        speed [m/s] and steering [rad]); ``keep``: only these egos count (None: all)."""
+        speed [m/s] and steering [rad]; lane_dev [m]: A against its network lane);
+        ``keep``: only these egos count (None: all)."""
         a = self.arrays
         n1 = a["n"] + 1
         new = {
             "n": n1,
             "sum_e2": a["sum_e2"] + e * e,
             "max_e": np.maximum(a["max_e"], np.abs(e)),
+            "sum_ld2": a["sum_ld2"] + (0.0 if lane_dev is None else lane_dev * lane_dev),
+            "max_ld": a["max_ld"] if lane_dev is None else np.maximum(a["max_ld"], np.abs(lane_dev)),
             "max_dtheta": np.maximum(a["max_dtheta"], np.abs(wrap_angle(theta - theta0))),
             "max_alat": np.maximum(a["max_alat"], np.abs(v**2 * np.tan(last_gamma) / l)),
             "max_gamma_rate": np.where(n1 > 1, np.maximum(a["max_gamma_rate"], np.abs(gamma - last_gamma) / dt),
@@ -102,11 +112,15 @@ class TrackStats:
 
 
 def summarise(veh_id: str, controller: str, st: dict[str, Any], distance: float, completed: bool, reason: str,
-              depart_time: float, end_time: float) -> EgoSummary:
-    """An ego's summary from its accumulators."""
+              depart_time: float, end_time: float, route_coverage: float = math.nan) -> EgoSummary:
+    """An ego's summary from its accumulators; ``completed`` only with the whole route
+    driven (``route_coverage`` >= 0.99 where it is known)."""
     n = max(st["n"], 1)
+    if route_coverage == route_coverage:  # known (not NaN)
+        completed = completed and route_coverage >= 0.99
     return EgoSummary(veh_id, controller, math.sqrt(st["sum_e2"] / n), st["max_e"], st["max_dtheta"],
-                      st["max_alat"], st["max_gamma_rate"], distance, completed, reason, depart_time, end_time)
+                      st["max_alat"], st["max_gamma_rate"], distance, completed, reason, depart_time, end_time,
+                      math.sqrt(st["sum_ld2"] / n), st["max_ld"], route_coverage)
 
 
 def not_driven(veh_id: str, controller: str, reason: str, t: float) -> EgoSummary:
