@@ -16,7 +16,7 @@ from sumo_pf.log import LogCollector, SUMO_COLUMNS
 from sumo_pf.sumo.egos import EgoConfig, EgoSelector
 from sumo_pf.sumo.errors import EgoError
 from sumo_pf.sumo.longitudinal import ConstantSpeed, SpeedCaps, SpeedInputs, make_longitudinal
-from sumo_pf.sumo.stats import TrackStats, summarise
+from sumo_pf.sumo.stats import TrackStats, empty_stats, summarise
 from sumo_pf.sumo.writeback import FREE_MATCH_MAX_E, WriteBack
 
 VEH = Vehicle()
@@ -132,15 +132,14 @@ def test_write_back_auto_uses_the_local_match_only_where_it_is_exact():
 
 
 def test_statistics_accumulate_rms_max_and_rates():
-    st = TrackStats([{"n": 0, "sum_e2": 0.0, "max_e": 0.0, "max_dtheta": 0.0, "max_alat": 0.0,
-                      "max_gamma_rate": 0.0}] * 2)
+    st = TrackStats([empty_stats()] * 2)
     l = np.full(2, 2.5)
     gam = [np.array([0.0, 0.1]), np.array([0.02, 0.1]), np.array([0.0, -0.1])]
     es = [np.array([0.3, -1.0]), np.array([-0.4, 0.0]), np.array([0.0, 2.0])]
     last = np.zeros(2)
     for k in range(3):
         st.update(es[k], np.zeros(2), np.zeros(2), np.full(2, 10.0), last, gam[k], l, 0.1,
-                  keep=np.array([True, k < 2]))
+                  keep=np.array([True, k < 2]), lane_dev=es[k] + 0.5)
         last = gam[k]
     a, b = st.per_ego()
     assert a["n"] == 3 and b["n"] == 2
@@ -149,6 +148,11 @@ def test_statistics_accumulate_rms_max_and_rates():
     assert sa.max_gamma_rate == pytest.approx(0.2)  # (0.02 - 0) / 0.1 and back
     assert b["max_e"] == 1.0 and b["max_gamma_rate"] == pytest.approx(0.0)
     assert b["max_alat"] == pytest.approx(100.0 * math.tan(0.1) / 2.5)  # v^2 tan(gamma_last) / l
+    # lane_dev accumulates like e (here e + 0.5 m): a: 0.8, 0.1, 0.5; b: -0.5, 0.5
+    assert sa.rms_lane_dev == pytest.approx(math.sqrt((0.64 + 0.01 + 0.25) / 3)) and sa.max_abs_lane_dev == 0.8
+    assert b["max_ld"] == 0.5 and b["sum_ld2"] == pytest.approx(0.5)
+    assert math.isnan(sa.route_coverage) and sa.completed  # unknown coverage leaves completed alone
+    assert not summarise("a", "offset", a, 1.0, True, "arrived", 0.0, 1.0, route_coverage=0.9).completed
 
 
 class _Params:
