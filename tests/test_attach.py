@@ -148,3 +148,75 @@ def test_attach_needs_a_running_simulation():
         sumo_pf.attach(traci, egos=["ego"])
     with pytest.raises(SumoError, match="pass the traci module"):
         sumo_pf.attach(object(), egos=["ego"])
+
+
+def test_overlay_draws_the_path_and_moves_a_and_d():
+    """overlay=True: the ego's reference path as a polyline on the path, A and D as POIs
+    that move every step: A at the logged sensor point, D on the path at the logged s."""
+    import libsumo
+
+    cfg = bundled_config("paper/circle")
+    libsumo.start(["sumo", "-c", str(cfg), "--no-step-log", "true"])
+    try:
+        steering = sumo_pf.attach(libsumo, egos=["ego"], overlay=True, initial_e=-1.0,
+                                  longitudinal="constant", speed=20.0)
+        sim = steering.sim
+        assert not steering.egos  # it departs with the first step
+        libsumo.simulationStep()
+        assert "sumo_pf.path.ego" in sim.polygon_ids()
+        assert {"sumo_pf.A.ego", "sumo_pf.D.ego"} <= set(sim.poi_ids())
+        lp = steering.egos["ego"].lane_path
+        shape = sim.polygon_shape("sumo_pf.path.ego")
+        assert 10 < len(shape) <= 250
+        # every vertex lies on the path (the circle of radius 200 m of the paper)
+        proj = lp.path.project(shape[:, 0], shape[:, 1])
+        assert np.abs(proj.e).max() < 1e-3
+        seen_a = []
+        for _ in range(30):
+            libsumo.simulationStep()
+            seen_a.append(sim.poi_position("sumo_pf.A.ego"))
+        log = steering.to_pandas()
+        last = log.iloc[-1]
+        assert sim.poi_position("sumo_pf.A.ego") == pytest.approx((last.x, last.y), abs=1e-6)
+        d = lp.path.evaluate(np.array([last.s]))
+        assert sim.poi_position("sumo_pf.D.ego") == pytest.approx((d.x[0], d.y[0]), abs=1e-3)
+        step = np.hypot(*np.diff(np.array(seen_a), axis=0).T)
+        assert np.allclose(step, 20.0 * 0.05, rtol=0.05)  # A moves with the ego, every step
+        steering.detach()
+        assert "sumo_pf.path.ego" not in sim.polygon_ids() and "sumo_pf.A.ego" not in sim.poi_ids()
+    finally:
+        libsumo.close()
+
+
+def _example(name, *args, env=None, timeout=600):
+    return subprocess.run([sys.executable, str(ROOT / "examples" / name), *args], capture_output=True, text=True,
+                          timeout=timeout, env=env)
+
+
+@pytest.mark.parametrize("backend", [[], ["--libsumo"]])
+def test_example_custom_controller_brings_the_ego_onto_its_path(backend):
+    done = _example("custom_controller.py", "--seconds", "30", *backend)
+    assert done.returncode == 0, done.stderr
+    import re
+
+    m = re.search(r"e: (\S+) m at t=\S+ s -> (\S+) m at t=", done.stdout)
+    e0, e1 = float(m.group(1)), float(m.group(2))
+    assert e0 == pytest.approx(-2.0, abs=1e-3) and abs(e1) < 0.05 and "proportional" in done.stdout
+
+
+@pytest.mark.skipif(__import__("shutil").which("Xvfb") is None, reason="needs Xvfb (apt-get install xvfb)")
+def test_example_gui_overlay_under_xvfb():
+    import os
+    import time
+
+    num = 150 + os.getpid() % 50
+    xvfb = subprocess.Popen(["Xvfb", f":{num}", "-screen", "0", "1280x1024x24"],
+                            stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
+    try:
+        time.sleep(1.5)
+        done = _example("gui_overlay.py", "--seconds", "40", env={**os.environ, "DISPLAY": f":{num}"})
+        assert done.returncode == 0, done.stderr
+        assert "overlay: up to 2 POIs" in done.stdout  # A and D of the one ego, drawn while it drove
+    finally:
+        xvfb.terminate()
+        xvfb.wait(timeout=10)

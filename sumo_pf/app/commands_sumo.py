@@ -52,6 +52,9 @@ def configure_run(p: argparse.ArgumentParser) -> None:
                    help="how poses reach SUMO: 'auto' (default) matches locally where that is exact, "
                         "'route' always matches against the whole route (slower on long curvy routes)")
     g.add_argument("--gui", action="store_true", help="show sumo-gui (via TraCI)")
+    g.add_argument("--gui-overlay", choices=("paths", "none"), default="paths",
+                   help="with --gui: draw each ego's reference path and its points A (red) and D (green), "
+                        "moved every step (default), or nothing")
     p.add_argument("--out", default=None, help="per-step log (.csv or .parquet)")
     p.add_argument("--plot", default=None, help="figure of the ego runs (.png)")
     p.epilog = "Extra SUMO options go after '--', e.g.: sumo-pf run urban -- --seed 7 --tripinfo-output t.xml"
@@ -120,7 +123,7 @@ def execute_run(args) -> int:
     extra = tuple(args.sumo_args or ())
     req = RunRequest(files, selector, options, backend="gui" if args.gui else "traci" if args.traci else "libsumo",
                      step_length=args.step_length, begin=args.begin, extra_args=extra,
-                     stop_when_egos_done=not args.keep_going)
+                     stop_when_egos_done=not args.keep_going, gui_overlay=args.gui_overlay)
     params = {"command": "run", "vehicle": vehicle, "gains": gains, "limits": limits, "controller": controller,
               "overrides": overrides, "options": options}
     result, frame = run_sumo(req, out=out, keep_rows=bool(args.plot), params=params)

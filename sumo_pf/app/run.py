@@ -37,7 +37,8 @@ def file_sha256(path: str | FsPath) -> str:
 @dataclass(frozen=True)
 class RunRequest:
     """One SUMO run: files, egos, loop options, backend ("libsumo", "traci", "gui"),
-    step length [s] (None: the config's), begin/end [s], extra SUMO options."""
+    step length [s] (None: the config's), begin/end [s], extra SUMO options; gui_overlay:
+    "paths" (draw each ego's path, A and D in sumo-gui) or "none"."""
 
     files: ScenarioFiles
     selector: EgoSelector
@@ -48,6 +49,7 @@ class RunRequest:
     extra_args: tuple[str, ...] = ()
     label: str = "sumo_pf"
     stop_when_egos_done: bool = True
+    gui_overlay: str = "paths"
 
     def sumo_args(self) -> list[str]:
         args = list(self.files.sumo_args)
@@ -86,7 +88,8 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
     with open_backend(req.backend, req.sumo_args(), label=req.label) as sim:  # type: ignore[arg-type]
         steering = attach(sim, selector=req.selector, options=req.options, network=network, out=out,
                           metadata=meta, keep_log=keep_rows, warn=warn,
-                          stop_when_egos_done=req.stop_when_egos_done)
+                          stop_when_egos_done=req.stop_when_egos_done,
+                          overlay=req.backend == "gui" and req.gui_overlay == "paths")
         result = steering.run(progress=req.options.progress)
         missing = steering.unseen(sorted(req.selector.ids))
     if missing:

@@ -58,13 +58,15 @@ class Stage(Protocol):
 @dataclass(frozen=True)
 class Foot:
     """Foot points D of sensor points A (arrays): s [m], e [m] (> 0: A left of the path),
-    psi_path [rad] and kappa [1/m] at D, g: global segment index in the PathSet."""
+    psi_path [rad] and kappa [1/m] at D, g: global segment index in the PathSet, x, y: D [m]."""
 
     s: FloatArray
     e: FloatArray
     psi_path: FloatArray
     kappa: FloatArray
     g: npt.NDArray[np.intp]
+    x: FloatArray
+    y: FloatArray
 
 
 @dataclass(frozen=True)
@@ -99,8 +101,8 @@ def project(ps: "PathSet", pid: npt.NDArray[np.intp], x: FloatArray, y: FloatArr
 
     reach [m]: half width of the fast search window (e.g. 2 |e_last| + v dt + 1);
     hint: last step's segment indices."""
-    s, e, _px, _py, ppsi, kap, _dk, g = ps.project(pid, x, y, s_guess, small=reach, hint=hint)
-    return Foot(s, e, ppsi, kap, g)
+    s, e, px, py, ppsi, kap, _dk, g = ps.project(pid, x, y, s_guess, small=reach, hint=hint)
+    return Foot(s, e, ppsi, kap, g, px, py)
 
 
 def observation(x: FloatArray, y: FloatArray, psi: FloatArray, v: FloatArray, foot: Foot,

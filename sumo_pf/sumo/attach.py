@@ -35,6 +35,7 @@ from .backend import StepListener, SumoBackend
 from .egos import EgoConfig, EgoSelector
 from .loop import LoopOptions, StepLoop
 from .network import RoadNetwork, load_network
+from .overlay import GuiOverlay
 from .progress import Progress
 from .stats import EgoSummary, RunResult
 
@@ -178,7 +179,7 @@ def attach(sim: Any, egos: Iterable[str] = (), ego_type: str | Iterable[str] = (
            network: "RoadNetwork | str | os.PathLike[str] | None" = None,
            out: "str | os.PathLike[str] | None" = None, metadata: Mapping[str, str] | None = None,
            keep_log: bool = True, warn: Callable[[str], None] | None = None,
-           pipeline: LateralPipeline = LateralPipeline(), listen: bool = True,
+           pipeline: LateralPipeline = LateralPipeline(), listen: bool = True, overlay: bool = False,
            stop_when_egos_done: bool = False, selector: EgoSelector | None = None,
            options: LoopOptions | None = None, **option_fields: Any) -> Steering:
     """Steer egos in a running simulation ``sim``: the ``traci`` module, a ``traci.Connection``
@@ -193,7 +194,9 @@ def attach(sim: Any, egos: Iterable[str] = (), ego_type: str | Iterable[str] = (
     ``network``: the RoadNetwork or its file (default: the simulation's ``net-file``).
     ``out``: stream the log to a .csv/.parquet file; ``keep_log``: keep it for
     :meth:`Steering.to_pandas`. ``warn``: where warnings go (default: logger ``sumo_pf``).
-    ``pipeline``: the lateral chain (sensor / actuator stages). ``listen=False``: no step
+    ``pipeline``: the lateral chain (sensor / actuator stages). ``overlay``: draw each ego's
+    reference path (polyline) and its points A and D (POIs) in sumo-gui, moved every step.
+    ``listen=False``: no step
     listener, call :meth:`Steering.control` after each step. ``stop_when_egos_done``: the
     run counts as over once every ego came and went (:attr:`Steering.stopped`). The other
     keyword arguments are :class:`~sumo_pf.sumo.loop.LoopOptions` fields (longitudinal,
@@ -232,7 +235,7 @@ def attach(sim: Any, egos: Iterable[str] = (), ego_type: str | Iterable[str] = (
     sink = LogTee(writer.append if writer is not None else None, collector)
     try:
         loop = StepLoop(backend, network, selector, opts, sink=sink if sink.sinks else None, warn=warn,
-                        pipeline=pipeline)
+                        pipeline=pipeline, overlay=GuiOverlay(backend) if overlay else None)
         return Steering(backend, loop, collector, writer, stop_when_egos_done=stop_when_egos_done, listen=listen)
     except BaseException:
         if writer is not None:

@@ -676,6 +676,53 @@ class SumoBackend:
             self._veh("unsubscribe", str(veh_id))
             self._subscribed.discard(str(veh_id))
 
+    # -------------------------------------------------------- drawn objects (GUI)
+    def _shape_call(self, domain: str, call: str, obj_id: str, *args: Any) -> Any:
+        self._check_open(f"{domain}.{call}")
+        try:
+            return getattr(getattr(self._conn, domain), call)(obj_id, *args)
+        except self._errors as e:
+            raise self._fail(e, f"{domain}.{call}", obj_id) from e
+
+    def add_polygon(self, polygon_id: str, shape: npt.ArrayLike, color: tuple[int, int, int, int],
+                    layer: int = 50, line_width: float = 0.3) -> None:
+        """An unfilled polygon (a polyline) through ``shape`` (n, 2) [m]; drawn by sumo-gui."""
+        pts = [(float(x), float(y)) for x, y in np.asarray(shape, dtype=float).reshape(-1, 2)]
+        self._shape_call("polygon", "add", str(polygon_id), pts, tuple(int(c) for c in color), False,
+                         "sumo_pf", int(layer), float(line_width))
+
+    def remove_polygon(self, polygon_id: str) -> None:
+        self._shape_call("polygon", "remove", str(polygon_id))
+
+    def polygon_ids(self) -> list[str]:
+        self._check_open("polygon.getIDList")
+        return list(self._conn.polygon.getIDList())
+
+    def polygon_shape(self, polygon_id: str) -> npt.NDArray[np.float64]:
+        return np.asarray(self._shape_call("polygon", "getShape", str(polygon_id)), dtype=float).reshape(-1, 2)
+
+    def add_poi(self, poi_id: str, x: float, y: float, color: tuple[int, int, int, int], layer: int = 60,
+                size: float = 1.0) -> None:
+        """A point of interest at (x, y) [m] (a dot of ``size`` [m] in sumo-gui)."""
+        self._shape_call("poi", "add", str(poi_id), float(x), float(y), tuple(int(c) for c in color), "sumo_pf",
+                         int(layer), "", float(size), float(size))
+
+    def set_poi_positions(self, poi_ids: Sequence[str], x: npt.ArrayLike, y: npt.ArrayLike) -> None:
+        """Move POIs to (x, y) [m] (one call each)."""
+        for pid, xx, yy in zip(poi_ids, np.asarray(x, dtype=float).tolist(), np.asarray(y, dtype=float).tolist()):
+            self._shape_call("poi", "setPosition", str(pid), xx, yy)
+
+    def poi_position(self, poi_id: str) -> tuple[float, float]:
+        px, py = self._shape_call("poi", "getPosition", str(poi_id))
+        return float(px), float(py)
+
+    def poi_ids(self) -> list[str]:
+        self._check_open("poi.getIDList")
+        return list(self._conn.poi.getIDList())
+
+    def remove_poi(self, poi_id: str) -> None:
+        self._shape_call("poi", "remove", str(poi_id))
+
     def set_route(self, veh_id: str, edge_ids: Sequence[str]) -> None:
         """Replace the route; the first edge must be the current one."""
         self._veh("setRoute", str(veh_id), [str(e) for e in edge_ids])

@@ -34,6 +34,7 @@ from .backend import SumoBackend
 from .egos import Ego, EgoConfig, EgoRegistry, EgoSelector, NotDriven, PARAM_PREFIX
 from .longitudinal import LONGITUDINAL_MODES, SpeedCaps, make_longitudinal
 from .network import RoadNetwork
+from .overlay import GuiOverlay
 from .progress import Progress
 from .stats import EgoSummary, RunResult, TrackStats, not_driven, summarise
 from .writeback import FREE_MATCH_MAX_E, WRITE_BACK_MODES, WriteBack
@@ -85,12 +86,13 @@ class StepLoop:
     """Drives egos in a running SUMO simulation, composed of the parts named in the module
     docstring. ``sink`` receives one mapping column -> array per step (all egos), e.g. a
     :class:`~sumo_pf.log.LogWriter`'s ``append``; ``warn`` gets each warning (default: the
-    ``sumo_pf`` logger); ``pipeline``: the lateral chain (sensor / actuator stages)."""
+    ``sumo_pf`` logger); ``pipeline``: the lateral chain (sensor / actuator stages);
+    ``overlay``: draws paths, A and D in sumo-gui (:mod:`~sumo_pf.sumo.overlay`)."""
 
     def __init__(self, sim: SumoBackend, network: RoadNetwork, selector: EgoSelector,
                  options: LoopOptions = LoopOptions(), sink: Sink | None = None,
                  warn: Callable[[str], None] | None = None, vectorised: bool = True,
-                 pipeline: LateralPipeline = LateralPipeline()) -> None:
+                 pipeline: LateralPipeline = LateralPipeline(), overlay: GuiOverlay | None = None) -> None:
         if not vectorised:
             raise ParameterError("the per-ego reference loop moved to tests/reference_loop.py; "
                                  "StepLoop has one (vectorised) step")
@@ -100,6 +102,7 @@ class StepLoop:
         self.options = options
         self.sink = sink
         self.pipeline = pipeline
+        self.overlay = overlay
         self._warn_fn = warn or (lambda m: _log.warning("%s", m))
         self.dt = sim.step_length
         self.longitudinal = make_longitudinal(options.longitudinal, options.speed, options.leader_range)
@@ -144,6 +147,8 @@ class StepLoop:
             self.done.append(not_driven(veh_id, nd.controller, nd.reason, self.sim.time))
             return
         if ego is not None:
+            if self.overlay is not None:
+                self.overlay.add(ego)
             _log.info("t=%.2f s: ego %s steered (controller %s, d=%.3g m)", self.sim.time, veh_id,
                       ego.controller_label, ego.cfg.vehicle.d)
 
@@ -152,6 +157,8 @@ class StepLoop:
         ego = self.registry.remove(veh_id)
         if ego is None:
             return
+        if self.overlay is not None:
+            self.overlay.remove(veh_id)
         self.done.append(summarise(ego.veh_id, ego.controller_label, ego.stats, ego.distance, completed, reason,
                                    ego.depart_time, self._t_last if self.sim.closed else self.sim.time))
         _log.info("t=%.2f s: ego %s done (%s)", self.done[-1].end_time, veh_id, reason)
@@ -205,6 +212,8 @@ class StepLoop:
         ps = b.ps
         foot = project(ps, b.pid, b.x, b.y, b.s, 2.0 * b.e_abs + np.abs(b.v) * dt + 1.0, b.g)
         s, e = foot.s, foot.e
+        if self.overlay is not None:
+            self.overlay.update(b.ids, b.x, b.y, foot.x, foot.y)
         L = ps.length[b.pid]
         arr = (s + b.b_ahead >= L - 0.05) | (s >= L - 1e-6)
         arrived: list[str] = []
