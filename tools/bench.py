@@ -165,8 +165,14 @@ def time_floor(kind, net, routes, dt, n, steps):
 def make_loop(sim, net, longitudinal, vectorised, sink):
     opts = (LoopOptions(longitudinal="constant", speed=SPEED) if longitudinal == "constant"
             else LoopOptions(longitudinal="sumo"))
-    return StepLoop(sim, load_network(net), EgoSelector(types=frozenset({"ego"})), opts, sink=sink,
-                    vectorised=vectorised)
+    if not vectorised:  # "before": the per-ego reference loop, kept in the tests (issue #14)
+        import pathlib
+
+        sys.path.insert(0, str(pathlib.Path(__file__).resolve().parents[1] / "tests"))
+        from reference_loop import ReferenceLoop
+
+        return ReferenceLoop(sim, load_network(net), EgoSelector(types=frozenset({"ego"})), opts, sink=sink)
+    return StepLoop(sim, load_network(net), EgoSelector(types=frozenset({"ego"})), opts, sink=sink)
 
 
 def time_plugin(kind, net, routes, dt, n, steps, longitudinal="constant", vectorised=True):
