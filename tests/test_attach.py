@@ -184,6 +184,7 @@ def test_overlay_draws_the_path_and_moves_a_and_d():
         assert np.allclose(step, 20.0 * 0.05, rtol=0.05)  # A moves with the ego, every step
         steering.detach()
         assert "sumo_pf.path.ego" not in sim.polygon_ids() and "sumo_pf.A.ego" not in sim.poi_ids()
+        libsumo.simulationStep()  # let the last moveToXY apply before closing libsumo (see detach)
     finally:
         libsumo.close()
 

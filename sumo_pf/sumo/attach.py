@@ -159,7 +159,10 @@ class Steering:
     def detach(self) -> RunResult:
         """Stop steering: the listener goes, every ego still steered is handed back to SUMO
         (its speed mode and lane-change mode restored, ``setSpeed(-1)``) and ends as
-        "detached". Safe to call twice and after SUMO closed."""
+        "detached". Safe to call twice and after SUMO closed. The poses sent by the last
+        control step still apply at the next step; with libsumo make that step before
+        ``libsumo.close()`` (closing with a moveToXY pending makes a vehicle of the same id
+        never appear in the process's next libsumo simulation, measured on SUMO 1.28)."""
         if self.detached:
             return self.result
         self.detached = True
