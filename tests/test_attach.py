@@ -117,7 +117,7 @@ def test_custom_controller_object_drives_an_ego_and_detach_hands_it_back():
 
 def test_attach_to_a_labelled_connection_without_listener_fallback(tmp_path):
     """A labelled traci.Connection, listen=False: control() after each step gives the
-    same log as the listener (the roundabout, 30 s)."""
+    same log as the listener (with the sumo-gui overlay drawn over TraCI; the roundabout, 30 s)."""
     import traci
 
     cfg = bundled_config("roundabout")
@@ -127,11 +127,14 @@ def test_attach_to_a_labelled_connection_without_listener_fallback(tmp_path):
         traci.start(["sumo", "-c", str(cfg), "--no-step-log", "true", "--end", "30"], label=label)
         conn = traci.getConnection(label)
         try:
-            steering = sumo_pf.attach(conn, egos=["ego"], listen=listen)
+            # the listener run also draws the overlay: it must not change the trajectory
+            steering = sumo_pf.attach(conn, egos=["ego"], listen=listen, overlay=listen)
             while conn.simulation.getTime() < 29.0 - 1e-9:
                 conn.simulationStep()
                 if not listen:
                     steering.control()
+                elif steering.egos:
+                    assert "sumo_pf.path.ego" in conn.polygon.getIDList()
             logs.append(steering.to_pandas())
             steering.detach()
         finally:
