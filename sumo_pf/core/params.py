@@ -9,7 +9,8 @@ from __future__ import annotations
 import math
 from dataclasses import dataclass, replace
 
-__all__ = ["ParameterError", "Vehicle", "Gains", "Limits", "Scenario", "finite_number", "positive_number"]
+__all__ = ["ParameterError", "Vehicle", "Gains", "Limits", "Scenario", "Actuator", "Sensor",
+           "SingleTrack", "finite_number", "positive_number"]
 
 
 class ParameterError(ValueError):
@@ -155,3 +156,143 @@ class Scenario:
         object.__setattr__(
             self, "straight_after", finite_number("straight_after", self.straight_after)
         )
+
+
+def _nonneg(name: str, value: float, unit: str) -> float:
+    v = finite_number(name, value)
+    if v < 0.0:
+        raise ParameterError(f"{name} must be >= 0 {unit}, got {v:g}")
+    return v
+
+
+@dataclass(frozen=True)
+class Actuator:
+    """Steering actuator between the controller's command and the road wheels.
+
+    steer_delay: dead time [s] (any value >= 0, not rounded to steps);
+    steer_tau: first-order lag time constant [s] (0: none);
+    steer_rate_max: rate limit of the wheel angle [rad/s] (inf: none; the command line
+    takes deg/s). The angle limit is the vehicle's gamma_max. The defaults are the ideal
+    actuator of the paper (eq. ``steer_angle_track``: gamma = gamma_des).
+    """
+
+    steer_delay: float = 0.0
+    steer_tau: float = 0.0
+    steer_rate_max: float = math.inf
+
+    def __post_init__(self) -> None:
+        object.__setattr__(self, "steer_delay", _nonneg("steer_delay", self.steer_delay, "s"))
+        object.__setattr__(self, "steer_tau", _nonneg("steer_tau", self.steer_tau, "s"))
+        r = float(self.steer_rate_max)
+        if not (r > 0.0):
+            raise ParameterError(f"steer_rate_max must be > 0 (inf: no limit), got {r:g}")
+        object.__setattr__(self, "steer_rate_max", r)
+
+    @property
+    def ideal(self) -> bool:
+        return self.steer_delay == 0.0 and self.steer_tau == 0.0 and math.isinf(self.steer_rate_max)
+
+
+SENSOR_MODES: tuple[str, ...] = ("lane", "pose")
+
+
+@dataclass(frozen=True)
+class Sensor:
+    """The sensor at point A and what it does to the measured signals.
+
+    mode: "lane" (a lane camera at A measures e [m], theta [rad], kappa [1/m]) or "pose"
+    (GNSS/INS at A measures x, y [m], psi [rad]; the pose is projected on the path).
+    delay: latency [s]; rate: sample rate [Hz] (None: a sample every step), sample and
+    hold, on its own clock t_j = j / rate independent of the step;
+    noise_e [m] (pose mode: on x and y), noise_heading [rad], noise_kappa [1/m]: standard
+    deviations of white Gaussian noise per sample; bandwidth [Hz] (None: unfiltered): a
+    first-order low-pass on the noisy samples (the sensor's own filter);
+    bias_e [m], bias_heading [rad]: constant offsets; drift_e [m], drift_heading [rad]:
+    stationary standard deviation of a first-order Gauss-Markov drift with correlation
+    time drift_time [s]; dropout_rate [1/s]: rate at which dropouts start,
+    dropout_length [s]: their mean length (the last measurement is held);
+    seed: of the numpy Generator (reproducible runs). Defaults: an ideal sensor.
+    """
+
+    mode: str = "lane"
+    delay: float = 0.0
+    rate: float | None = None
+    noise_e: float = 0.0
+    noise_heading: float = 0.0
+    noise_kappa: float = 0.0
+    bandwidth: float | None = None
+    bias_e: float = 0.0
+    bias_heading: float = 0.0
+    drift_e: float = 0.0
+    drift_heading: float = 0.0
+    drift_time: float = 10.0
+    dropout_rate: float = 0.0
+    dropout_length: float = 0.2
+    seed: int = 0
+
+    def __post_init__(self) -> None:
+        if self.mode not in SENSOR_MODES:
+            raise ParameterError(f"sensor mode {self.mode!r}: choose one of {', '.join(SENSOR_MODES)}")
+        object.__setattr__(self, "delay", _nonneg("sensor delay", self.delay, "s"))
+        if self.rate is not None:
+            object.__setattr__(self, "rate", positive_number("sensor rate", self.rate, "Hz"))
+        if self.bandwidth is not None:
+            object.__setattr__(self, "bandwidth",
+                               positive_number("sensor bandwidth", self.bandwidth, "Hz"))
+        for name, unit in (("noise_e", "m"), ("noise_heading", "rad"), ("noise_kappa", "1/m"),
+                           ("drift_e", "m"), ("drift_heading", "rad"),
+                           ("dropout_rate", "1/s")):
+            object.__setattr__(self, name, _nonneg(name, getattr(self, name), unit))
+        for name in ("bias_e", "bias_heading"):
+            object.__setattr__(self, name, finite_number(name, getattr(self, name)))
+        object.__setattr__(self, "drift_time", positive_number("drift_time", self.drift_time, "s"))
+        object.__setattr__(self, "dropout_length",
+                           positive_number("dropout_length", self.dropout_length, "s"))
+        if int(self.seed) != self.seed:
+            raise ParameterError(f"seed must be a whole number, got {self.seed!r}")
+        object.__setattr__(self, "seed", int(self.seed))
+
+    @property
+    def ideal(self) -> bool:
+        return (self.delay == 0.0 and self.rate is None and self.bandwidth is None
+                and self.noise_e == self.noise_heading == self.noise_kappa == 0.0
+                and self.bias_e == self.bias_heading == 0.0
+                and self.drift_e == self.drift_heading == 0.0 and self.dropout_rate == 0.0
+                and self.mode == "lane")
+
+
+@dataclass(frozen=True)
+class SingleTrack:
+    """Linear single-track (bicycle) model with tyre side slip, constant speed.
+
+    mass [kg], yaw_inertia Iz [kg m^2], cog_to_front a [m] (CoG behind the front axle;
+    b = l - a to the rear axle), cornering_front / cornering_rear: cornering stiffness
+    of the whole axle [N/rad]; v_kinematic [m/s]: below this speed the plant is the
+    kinematic model (the single-track model's lateral dynamics become infinitely fast
+    and its steady state tends to the kinematic one as speed -> 0).
+
+    Defaults: the mid-size sedan of R. Rajamani, *Vehicle Dynamics and Control*, 2nd ed.
+    (Springer 2012), Table 2.1 / Example sec. 2.4: m = 1573 kg, Iz = 2873 kg m^2,
+    lf = 1.1 m, cornering stiffness 80 000 N/rad per tyre (160 000 N/rad per axle). The
+    wheelbase is the Vehicle's l (Table I: 2.57 m), so b = l - 1.1 m.
+    """
+
+    mass: float = 1573.0
+    yaw_inertia: float = 2873.0
+    cog_to_front: float = 1.1
+    cornering_front: float = 160_000.0
+    cornering_rear: float = 160_000.0
+    v_kinematic: float = 0.5
+
+    def __post_init__(self) -> None:
+        for name, unit in (("mass", "kg"), ("yaw_inertia", "kg m^2"), ("cog_to_front", "m"),
+                           ("cornering_front", "N/rad"), ("cornering_rear", "N/rad"),
+                           ("v_kinematic", "m/s")):
+            object.__setattr__(self, name, positive_number(name, getattr(self, name), unit))
+
+    def checked(self, vehicle: Vehicle) -> "SingleTrack":
+        """Self, after checking the CoG lies between the axles of ``vehicle``."""
+        if not self.cog_to_front < vehicle.l:
+            raise ParameterError(
+                f"cog_to_front {self.cog_to_front:g} m must be < wheelbase l {vehicle.l:g} m")
+        return self

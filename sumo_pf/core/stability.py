@@ -14,7 +14,7 @@ from dataclasses import dataclass, field
 
 import numpy as np
 
-from .params import Gains, Vehicle
+from .params import Actuator, Gains, Sensor, Vehicle
 
 __all__ = [
     "lambdas",
@@ -30,6 +30,10 @@ __all__ = [
     "k1_recommended",
     "GainReport",
     "check_gains",
+    "loop_plant",
+    "loop_response",
+    "LoopMargins",
+    "loop_margins",
 ]
 
 
@@ -215,4 +219,146 @@ def check_gains(
         suggestion=suggestion,
         messages=tuple(msgs),
         notes=tuple(notes),
+    )
+
+
+# --- Frequency-domain margins of the loop broken at the steering command ------------------
+
+
+def loop_plant(gains: Gains, kappa0: float, vehicle: Vehicle, speed: float):
+    """(A_p, B_p, K): eq. ``EOM_gen_point`` linearised about eq. ``equil_D`` with the
+    steering angle as input, state (e~, theta^~), and the linearised feedback
+    gamma~ = K x (wrapper slope g'(0) = 1). A_p + B_p K is eq. ``lin_model``'s A.
+
+    A_p = [[0, V/lambda1], [-V kappa0^2/lambda1, 0]],
+    B_p = [V d lambda2/(l lambda1), V lambda2/l], K = [k1 k2, k1].
+    """
+    lam1, lam2 = lambdas(kappa0, vehicle)
+    l, d, V = vehicle.l, vehicle.d, float(speed)
+    A = np.array([[0.0, V / lam1], [-V * kappa0**2 / lam1, 0.0]])
+    B = np.array([V * d * lam2 / (l * lam1), V * lam2 / l])
+    K = np.array([gains.k1 * gains.k2, gains.k1])
+    return A, B, K
+
+
+def _zoh(omega, period: float | None):
+    """Frequency response of a sample-and-hold of ``period`` [s] (fundamental only):
+    exp(-j w T/2) sin(w T/2)/(w T/2)."""
+    if not period:
+        return np.ones_like(omega, dtype=complex)
+    x = omega * period / 2.0
+    return np.sinc(x / np.pi) * np.exp(-1j * x)
+
+
+def loop_response(omega, gains: Gains, vehicle: Vehicle, speed: float, kappa0: float = 0.0,
+                  actuator: Actuator = Actuator(), sensor: Sensor = Sensor(),
+                  dt: float | None = None, delay: float = 0.0) -> np.ndarray:
+    """Loop transfer L(j omega) broken at the steering command (negative-feedback
+    convention: the loop is 1 + L), omega [rad/s]:
+
+    L = -K (j w I - A_p)^-1 B_p * lag * H_step * H_sensor * F_sensor * exp(-j w delay)
+
+    lag = 1/(1 + j w steer_tau); H_step: the hold of the step dt (None: continuous
+    time); H_sensor: the sensor's sample-and-hold at 1/rate; F_sensor: its first-order
+    bandwidth filter. ``delay`` [s] is the dead time included (0: the loop "without
+    added delay"; the configured one is actuator.steer_delay + sensor.delay). The rate
+    limit is a nonlinearity and not in L.
+    """
+    w = np.atleast_1d(np.asarray(omega, dtype=float))
+    A, B, K = loop_plant(gains, kappa0, vehicle, speed)
+    s = 1j * w
+    # (sI - A)^-1 B for a 2x2 A, closed form.
+    det = (s - A[0, 0]) * (s - A[1, 1]) - A[0, 1] * A[1, 0]
+    x0 = ((s - A[1, 1]) * B[0] + A[0, 1] * B[1]) / det
+    x1 = (A[1, 0] * B[0] + (s - A[0, 0]) * B[1]) / det
+    L = -(K[0] * x0 + K[1] * x1)
+    L = L / (1.0 + s * actuator.steer_tau)
+    L = L * _zoh(w, dt)
+    if sensor.rate is not None:
+        L = L * _zoh(w, 1.0 / sensor.rate)
+    if sensor.bandwidth is not None:
+        L = L / (1.0 + s / (2.0 * math.pi * sensor.bandwidth))
+    return L * np.exp(-s * delay)
+
+
+@dataclass(frozen=True)
+class LoopMargins:
+    """Margins of the loop broken at the steering command.
+
+    crossover_rad_s: gain crossover |L| = 1 [rad/s] (the one setting the delay margin);
+    phase_margin_deg [deg]; delay_margin_s: the added dead time that makes the loop
+    unstable [s] (0 when it already is); configured_delay_s: steer_delay + sensor delay;
+    stable_with_delay: the verdict for the configured delay; crossover / phase margin
+    with the configured delay included; nominally_stable: closed loop without delay,
+    lag or holds (eq. ``stab_cond_nec_suff``).
+    """
+
+    crossover_rad_s: float
+    phase_margin_deg: float
+    delay_margin_s: float
+    configured_delay_s: float
+    stable_with_delay: bool
+    crossover_with_delay_rad_s: float
+    phase_margin_with_delay_deg: float
+    nominally_stable: bool
+
+    def as_dict(self) -> dict:
+        return {k: (bool(v) if isinstance(v, (bool, np.bool_)) else float(v))
+                for k, v in self.__dict__.items()}
+
+
+def _crossings(fn, w_lo: float = 1e-3, w_hi: float = 1e4, n: int = 4000):
+    """Frequencies where |L| crosses 1 (log grid, refined with brentq)."""
+    from scipy.optimize import brentq
+
+    w = np.logspace(math.log10(w_lo), math.log10(w_hi), n)
+    g = np.log(np.abs(fn(w)))
+    out = []
+    for i in np.nonzero(np.sign(g[:-1]) != np.sign(g[1:]))[0]:
+        out.append(brentq(lambda x: math.log(abs(fn(np.array([x]))[0])), w[i], w[i + 1],
+                          xtol=1e-12, rtol=1e-12))
+    return out
+
+
+def _margin(fn):
+    """(crossover, phase margin [rad], delay margin [s]) over all gain crossovers."""
+    best = (math.nan, math.nan, math.inf)
+    for wc in _crossings(fn):
+        pm = float(np.angle(-fn(np.array([wc]))[0]))  # angle from -1, in (-pi, pi]
+        dm = pm / wc if pm > 0 else 0.0
+        if dm < best[2]:
+            best = (wc, pm, dm)
+    return best
+
+
+def loop_margins(gains: Gains, vehicle: Vehicle, speed: float, kappa0: float = 0.0,
+                 actuator: Actuator = Actuator(), sensor: Sensor = Sensor(),
+                 dt: float | None = None) -> LoopMargins:
+    """Crossover, phase margin and delay margin of :func:`loop_response` (computed
+    exactly on the frequency response: the delays and holds are not approximated),
+    and the verdict for the configured delay (steer_delay + sensor delay).
+
+    The phase and delay margins assume the closed loop without delay is stable (it is
+    checked: ``nominally_stable``; when it is not, the delay margin is 0).
+    """
+    tau_c = actuator.steer_delay + sensor.delay
+    stable0 = bool(all(routh_hurwitz(gains, kappa0, vehicle).values()))
+
+    def base(w):
+        return loop_response(w, gains, vehicle, speed, kappa0, actuator, sensor, dt, 0.0)
+
+    def delayed(w):
+        return loop_response(w, gains, vehicle, speed, kappa0, actuator, sensor, dt, tau_c)
+
+    wc, pm, dm = _margin(base)
+    wcd, pmd, dmd = _margin(delayed)
+    if not stable0:
+        dm = 0.0
+    return LoopMargins(
+        crossover_rad_s=wc, phase_margin_deg=math.degrees(pm),
+        delay_margin_s=dm if math.isfinite(dm) else math.inf,
+        configured_delay_s=tau_c,
+        stable_with_delay=bool(stable0 and tau_c < dm and dmd > 0.0),
+        crossover_with_delay_rad_s=wcd, phase_margin_with_delay_deg=math.degrees(pmd),
+        nominally_stable=stable0,
     )
