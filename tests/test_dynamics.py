@@ -67,17 +67,26 @@ def test_the_circle_driven_has_the_steady_state_radius():
     assert math.sqrt(c + cx**2 + cy**2) == pytest.approx(radius, rel=1e-6)
 
 
-@pytest.mark.parametrize("u", [1.0, 0.3, 0.05])
-def test_tends_to_the_kinematic_model_as_speed_goes_to_zero(u):
+def test_steady_state_tends_to_the_kinematic_one_as_speed_goes_to_zero():
+    # r and beta differ from the kinematic r = u tan(gamma)/l, beta = b tan(gamma)/l by
+    # terms of order u^2 (understeer and rear slip): the difference / u^2 is constant.
     gamma = 0.2
-    r_kin = u * math.tan(gamma) / V.l
-    r, beta = steady_state_cornering(P, V, u, gamma) if u >= P.v_kinematic else (r_kin, 0)
-    if u >= P.v_kinematic:
-        # the difference is the understeer term K u^2 / l
-        assert abs(r / r_kin - 1) < 1e-3 * u**2
-        b = V.l - P.cog_to_front
-        assert beta == pytest.approx(b * math.tan(gamma) / V.l, rel=2e-3 * u**2)
+    b = V.l - P.cog_to_front
+    rel = []
+    for u in (2.0, 1.0, 0.5, 0.25):
+        r, beta = steady_state_cornering(P, V, u, gamma)
+        rel.append((r / (u * math.tan(gamma) / V.l) - 1, beta / (b * math.tan(gamma) / V.l) - 1))
+    rel = np.array(rel)
+    scaled = rel / np.array([2.0, 1.0, 0.5, 0.25])[:, None] ** 2
+    np.testing.assert_allclose(scaled, np.broadcast_to(scaled[-1], scaled.shape), rtol=5e-3)
+    assert np.abs(rel[-1]).max() < 1e-3
+
+
+@pytest.mark.parametrize("u", [1.0, 0.3, 0.05])
+def test_plant_motion_tends_to_the_kinematic_model_as_speed_goes_to_zero(u):
+    gamma = 0.2
     dyn = _drive(SingleTrackPlant(V, P), u, gamma, 3.0)
     kin = _drive(KinematicPlant(V), u, gamma, 3.0)
     dist = 3.0 * u
-    assert math.hypot(dyn.x[0] - kin.x[0], dyn.y[0] - kin.y[0]) < 2e-3 * dist * max(u, 0.5)
+    # understeer shortens the turn by ~K u^2/l: the end points differ by O(u^2) * dist
+    assert math.hypot(dyn.x[0] - kin.x[0], dyn.y[0] - kin.y[0]) < 0.02 * dist * u**2 + 1e-12
