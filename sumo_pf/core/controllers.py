@@ -24,6 +24,8 @@ __all__ = [
     "Controller",
     "OffsetController",
     "RearAxleController",
+    "RearAxleTransformedController",
+    "rear_axle_from_sensor",
     "LinearController",
     "PurePursuitController",
     "StanleyController",
@@ -151,6 +153,56 @@ class RearAxleController:
         return _finish(ff, fb, np.zeros_like(kappa), vehicle)
 
 
+def rear_axle_from_sensor(e, theta, kappa, d: float):
+    """(e_R, theta_R) of the rear axle centre R from what a lane sensor at A reports.
+
+    A is at (0, e) in the path frame at D (x along the tangent, y to the left), R is d
+    behind A along the heading theta: R = (-d cos theta, e - d sin theta). With the
+    path locally the circle of curvature kappa through D (what a lane sensor reports),
+    R's deviation and yaw error are exact:
+
+        e_R = (2 y - kappa (x^2 + y^2)) / (1 + sqrt((kappa x)^2 + (1 - kappa y)^2)),
+        theta_R = theta - atan2(kappa x, 1 - kappa y)
+
+    (the distance to the circle's centre written without cancellation; kappa = 0 gives
+    e_R = e - d sin theta, theta_R = theta). The transform multiplies heading noise by
+    d into e_R: the error propagation the paper argues against.
+    """
+    e = np.asarray(e, dtype=float)
+    th = np.asarray(theta, dtype=float)
+    k = np.asarray(kappa, dtype=float)
+    x = -d * np.cos(th)
+    y = e - d * np.sin(th)
+    e_r = (2.0 * y - k * (x * x + y * y)) / (1.0 + np.sqrt((k * x) ** 2 + (1.0 - k * y) ** 2))
+    theta_r = wrap_angle(th - np.arctan2(k * x, 1.0 - k * y))
+    return e_r, theta_r
+
+
+@dataclass(frozen=True)
+class RearAxleTransformedController:
+    """Rear-axle law (eqs. ``steer_controller_ff_D_0``, ``steer_controller_fb_D_0``) fed
+    the sensor's measurements transformed exactly from A to the rear axle centre R
+    (:func:`rear_axle_from_sensor`). It regulates R, not A, onto the path: with R on a
+    circle of radius 1/kappa, A (d ahead of R on the tangent) is at radius
+    sqrt(1/kappa^2 + d^2), i.e. about d^2 kappa / 2 outside the path, so the logged e
+    (at A) settles there, not at zero. This is the baseline the paper argues against:
+    transforming by d feeds heading noise, times d, into e_R."""
+
+    gains: Gains = Gains()
+    limits: Limits = Limits()
+    name: str = "rear-axle-transformed"
+    uses_path: bool = False
+
+    def steer(self, obs: Observation, vehicle: Vehicle) -> Steering:
+        kappa = np.asarray(obs.kappa, dtype=float)
+        e_r, theta_r = rear_axle_from_sensor(obs.e, obs.theta, kappa, vehicle.d)
+        ff = np.arctan(vehicle.l * kappa)
+        g = self.gains
+        fb = wrapper(g.k1 * (theta_r + np.arctan(g.k2 * e_r)),
+                     gamma_sat(obs.v, vehicle, self.limits))
+        return _finish(ff, fb, np.zeros_like(kappa), vehicle)
+
+
 @dataclass(frozen=True)
 class LinearController:
     """Linear feedback eq. ``steer_linear_fb`` (k1 theta + k1 k2 e, no wrapper) plus the
@@ -253,7 +305,8 @@ class StanleyController:
         return _finish(zero, fb, zero, vehicle)
 
 
-CONTROLLER_NAMES: tuple[str, ...] = ("offset", "rear-axle", "linear", "pure-pursuit", "stanley")
+CONTROLLER_NAMES: tuple[str, ...] = ("offset", "rear-axle", "linear", "pure-pursuit", "stanley",
+                                     "rear-axle-transformed")
 
 
 def make_controller(name: str, gains: Gains = Gains(), limits: Limits = Limits()) -> Controller:
@@ -268,6 +321,8 @@ def make_controller(name: str, gains: Gains = Gains(), limits: Limits = Limits()
         return PurePursuitController(limits=limits)
     if name == "stanley":
         return StanleyController(limits=limits)
+    if name == "rear-axle-transformed":
+        return RearAxleTransformedController(gains, limits)
     raise ParameterError(
         f"unknown controller {name!r}: choose one of {', '.join(CONTROLLER_NAMES)}"
     )

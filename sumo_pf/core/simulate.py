@@ -15,14 +15,39 @@ from typing import Sequence
 import numpy as np
 from scipy.integrate import solve_ivp
 
+from .actuation import SteeringActuator
 from .controllers import Controller, Observation
-from .model import step_exact, wrap_angle
-from .params import Vehicle
+from .dynamics import KinematicPlant
+from .model import wrap_angle
+from .params import Actuator, Sensor, Vehicle
 from .path import Path
+from .sensing import SensorModel
 
-__all__ = ["InitialState", "SimulationResult", "simulate_continuous", "simulate_sampled", "summarize"]
+__all__ = ["InitialState", "SimulationResult", "LoopDiverged", "divergence_limit",
+           "simulate_continuous", "simulate_sampled", "summarize", "STAGE_FIELDS"]
 
 _LOG_FIELDS = ("x", "y", "psi", "s", "e", "theta", "theta0", "kappa", "gamma", "gamma_ff", "gamma_fb", "v")
+STAGE_FIELDS: tuple[str, ...] = ("gamma_cmd", "e_meas", "theta_meas", "kappa_meas")
+"""Logged when a sensor, actuator or plant model is on: the controller's command
+gamma_cmd [rad] (gamma is then the mean road-wheel angle over the step) and what the
+sensor delivered, e_meas [m], theta_meas [rad], kappa_meas [1/m] (true values stay in
+e, theta, kappa)."""
+
+
+class LoopDiverged(RuntimeError):
+    """The closed loop left the path: |e| beyond the limit, or A past the centre of
+    curvature (path frame singular). t [s], e [m], veh_id, limit [m]."""
+
+    def __init__(self, t: float, e: float, veh_id: str, limit: float, why: str) -> None:
+        self.t, self.e, self.veh_id, self.limit = float(t), float(e), veh_id, float(limit)
+        super().__init__(f"the loop diverged at t={t:.2f} s: {veh_id} has |e|={abs(e):.3g} m "
+                         f"({why})")
+
+
+def divergence_limit(e0s) -> float:
+    """|e| [m] beyond which a run is stopped as diverged: 5x the largest initial
+    deviation, at least 20 m."""
+    return max(20.0, 5.0 * float(np.max(np.abs(np.asarray(e0s, dtype=float)))))
 
 
 @dataclass(frozen=True)
@@ -55,19 +80,24 @@ class SimulationResult:
     def __getitem__(self, name: str) -> np.ndarray:
         return self.t if name == "t" else self.data[name]
 
+    @property
+    def fields(self) -> tuple[str, ...]:
+        """Logged fields: the core ones, plus :data:`STAGE_FIELDS` when stages were on."""
+        return _LOG_FIELDS + tuple(k for k in STAGE_FIELDS if k in self.data)
+
     def to_pandas(self):
         import pandas as pd
 
         n_t, n_v = len(self.t), len(self.veh_ids)
         cols = {"t": np.repeat(self.t, n_v), "veh_id": np.tile(np.array(self.veh_ids), n_t)}
-        cols.update({k: self.data[k].reshape(-1) for k in _LOG_FIELDS})
+        cols.update({k: self.data[k].reshape(-1) for k in self.fields})
         return pd.DataFrame(cols)
 
     def rows(self):
         """Per-step mappings for a streaming :class:`~sumo_pf.log.LogWriter`."""
         ids = np.array(self.veh_ids)
         for i, t in enumerate(self.t):
-            yield {"t": t, "veh_id": ids, **{k: self.data[k][i] for k in _LOG_FIELDS}}
+            yield {"t": t, "veh_id": ids, **{k: self.data[k][i] for k in self.fields}}
 
 
 def _observe(path: Path, x, y, psi, v, s_guess) -> tuple[Observation, object]:
@@ -87,30 +117,82 @@ def simulate_sampled(
     duration: float,
     dt: float,
     veh_ids: Sequence[str] | None = None,
+    *,
+    actuator: Actuator = Actuator(),
+    sensor: Sensor = Sensor(),
+    plant=None,
+    e_limit: float | None = None,
 ) -> SimulationResult:
-    """Sampled-data loop: steering computed at t_k and held over [t_k, t_k + dt)."""
+    """Sampled-data loop: steering computed at t_k and held over [t_k, t_k + dt).
+
+    Each step is the pipeline a SUMO step runs: project A on the path (the truth) ->
+    sensor (:class:`~sumo_pf.core.sensing.SensorModel`; pose mode: the measured pose is
+    projected) -> controller -> actuator (:class:`~sumo_pf.core.actuation.SteeringActuator`:
+    the mean wheel angle over the step) -> plant (``plant``: a
+    :mod:`~sumo_pf.core.dynamics` plant, default the kinematic one with its exact arc).
+    With the defaults (ideal sensor and actuator, kinematic plant) this is the loop of
+    the paper's eq. ``steer_angle_track`` held over the step. A run whose |e| exceeds
+    ``e_limit`` [m] (default :func:`divergence_limit`) or whose A passes a centre of
+    curvature stops with :class:`LoopDiverged`.
+    """
     if dt <= 0:
         raise ValueError(f"step length dt must be > 0 s, got {dt}")
     inits = [initial] if isinstance(initial, InitialState) else list(initial)
-    ids = tuple(veh_ids) if veh_ids else tuple(f"veh{i}" for i in range(len(inits)))
+    n = len(inits)
+    ids = tuple(veh_ids) if veh_ids else tuple(f"veh{i}" for i in range(n))
+    limit = divergence_limit([st.e0 for st in inits]) if e_limit is None else float(e_limit)
     poses = np.array([st.pose(path) for st in inits], dtype=float)
-    x, y, psi = poses[:, 0].copy(), poses[:, 1].copy(), poses[:, 2].copy()
+    plant = KinematicPlant(vehicle) if plant is None else plant
+    act = SteeringActuator(actuator, vehicle)
+    sens = SensorModel(sensor)
+    staged = not (act.ideal and sens.ideal and isinstance(plant, KinematicPlant))
+    pstate = plant.reset(n, poses[:, 0], poses[:, 1], poses[:, 2])
+    astate = act.reset(n)
+    sstate = sens.reset(n)
     n_steps = int(round(duration / dt)) + 1
-    v = np.full(len(inits), float(speed))
-    out = {k: np.empty((n_steps, len(inits))) for k in _LOG_FIELDS}
+    v = np.full(n, float(speed))
+    fields = _LOG_FIELDS + (STAGE_FIELDS if staged else ())
+    out = {k: np.full((n_steps, n), np.nan) for k in fields}
     s_guess = np.array([st.s0 for st in inits], dtype=float)
+    s_meas_guess = s_guess.copy()
+    t_out = np.arange(n_steps) * dt
     for i in range(n_steps):
+        t = float(t_out[i])
+        x, y, psi = pstate.x, pstate.y, pstate.psi
         obs, proj = _observe(path, x, y, psi, v, s_guess)
-        st = controller.steer(obs, vehicle)
-        for k, val in (("x", x), ("y", y), ("psi", psi), ("s", proj.s), ("e", proj.e),
-                       ("theta", obs.theta), ("theta0", st.theta0), ("kappa", proj.kappa),
-                       ("gamma", st.gamma), ("gamma_ff", st.gamma_ff),
-                       ("gamma_fb", st.gamma_fb), ("v", v)):
+        if not sens.ideal:
+            if sensor.mode == "lane":
+                meas, sstate = sens.step(sstate, np.stack([proj.e, obs.theta, proj.kappa], 1), t, dt)
+                obs_c = Observation(x=x, y=y, psi=psi, v=v, s=proj.s, e=meas[:, 0],
+                                    theta=meas[:, 1], kappa=meas[:, 2], path=path)
+            else:
+                meas, sstate = sens.step(sstate, np.stack([x, y, psi], 1), t, dt)
+                obs_c, pm = _observe(path, meas[:, 0], meas[:, 1], meas[:, 2], v, s_meas_guess)
+                s_meas_guess = pm.s
+        else:
+            obs_c = obs
+        st = controller.steer(obs_c, vehicle)
+        gamma, astate = act.step(astate, st.gamma, t, dt)
+        rec = {"x": x, "y": y, "psi": psi, "s": proj.s, "e": proj.e, "theta": obs.theta,
+               "theta0": st.theta0, "kappa": proj.kappa, "gamma": gamma,
+               "gamma_ff": st.gamma_ff, "gamma_fb": st.gamma_fb, "v": v}
+        if staged:
+            rec.update(gamma_cmd=st.gamma, e_meas=obs_c.e, theta_meas=obs_c.theta,
+                       kappa_meas=obs_c.kappa)
+        for k, val in rec.items():
             out[k][i] = val
+        bad = ~(np.abs(proj.e) <= limit) | (proj.e * proj.kappa >= 0.5)
+        if bad.any():
+            j = int(np.nonzero(bad)[0][0])
+            why = (f"beyond the {limit:g} m divergence limit" if not abs(proj.e[j] * proj.kappa[j]) >= 0.5
+                   else "A near the centre of curvature")
+            raise LoopDiverged(t, proj.e[j], ids[j], limit, why)
         s_guess = proj.s
-        x, y, psi = step_exact(x, y, psi, st.gamma, v * dt, vehicle.l, vehicle.d)
-    return SimulationResult(np.arange(n_steps) * dt, ids, out,
-                            meta={"mode": "sampled", "dt": dt, "controller": controller.name})
+        if i + 1 < n_steps:
+            _, pstate = plant.step(pstate, gamma, t, dt, v)
+    meta = {"mode": "sampled", "dt": dt, "controller": controller.name,
+            "plant": getattr(plant, "name", type(plant).__name__)}
+    return SimulationResult(t_out, ids, out, meta=meta)
 
 
 def simulate_continuous(
@@ -124,11 +206,14 @@ def simulate_continuous(
     rtol: float = 1e-9,
     atol: float = 1e-9,
     veh_id: str = "veh0",
+    e_limit: float | None = None,
 ) -> SimulationResult:
     """Continuous-time closed loop, eq. ``EOM_gen_point`` with gamma = gamma_des.
 
     State (s_D, e_D, theta_D); the pose is rebuilt by eq. ``xy_transf`` for the
-    controllers that look at the plane (pure pursuit, Stanley).
+    controllers that look at the plane (pure pursuit, Stanley). A run that leaves the
+    path (|e| > ``e_limit``, default :func:`divergence_limit`, or e kappa >= 1/2, where
+    the path frame turns singular) stops with :class:`LoopDiverged`.
     """
     l, d, V = vehicle.l, vehicle.d, float(speed)
 
@@ -150,12 +235,26 @@ def simulate_continuous(
         return [V / (1 - e * k) * along, V * (np.sin(th) + d / l * tg * np.cos(th)),
                 V / l * tg - V * k / (1 - e * k) * along]
 
+    limit = divergence_limit([initial.e0]) if e_limit is None else float(e_limit)
+
+    def off_path(t, z):  # |e| reaches the divergence limit
+        return limit - abs(z[1])
+
+    def near_centre(t, z):  # e kappa reaches 1/2: the path frame turns singular
+        return 0.5 - z[1] * path.evaluate(np.atleast_1d(z[0])).kappa[0]
+
+    off_path.terminal = near_centre.terminal = True
     t_eval = np.arange(0.0, duration + 0.5 * output_dt, output_dt)
     sol = solve_ivp(rhs, (0.0, t_eval[-1]), [initial.s0, initial.e0, initial.theta0],
                     method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol,
-                    max_step=0.05)
+                    max_step=0.05, events=(off_path, near_centre))
     if not sol.success:
         raise RuntimeError(f"continuous simulation failed: {sol.message}")
+    for ev, why in zip(sol.t_events, (f"beyond the {limit:g} m divergence limit",
+                                      "A near the centre of curvature")):
+        if len(ev):
+            k = 0 if why.startswith("beyond") else 1
+            raise LoopDiverged(ev[0], sol.y_events[k][0][1], veh_id, limit, why)
     s, e, th = sol.y
     st, p, obs = steering(s, e, th)
     out = {"x": obs.x, "y": obs.y, "psi": obs.psi, "s": s, "e": e, "theta": obs.theta,
