@@ -51,17 +51,17 @@ def test_plant_and_feedback_rebuild_the_papers_closed_loop_matrix():
 
 def test_lag_and_holds_agree_with_python_control_pade():
     ct = pytest.importorskip("control")
-    act, dt = Actuator(steer_tau=0.1), 0.02
-    sens = Sensor(rate=25.0, bandwidth=8.0)
+    act, dt = Actuator(steer_tau=0.1), 0.01
+    sens = Sensor(rate=100.0, bandwidth=8.0)
     m = loop_margins(G, V, 20.0, actuator=act, sensor=sens, dt=dt)
     A, B, K = loop_plant(G, 0.0, V, 20.0)
     L = ct.ss(A, B.reshape(2, 1), -K.reshape(1, 2), 0)
     L = L * ct.tf([1], [0.1, 1]) * ct.tf([1], [1 / (2 * math.pi * 8.0), 1])
-    # holds of dt and 1/rate: half a period of delay each (their sinc magnitude is ~1
-    # at the crossover), as a 3rd-order Pade
-    L = L * ct.tf(*ct.pade(dt / 2 + 0.5 / 25.0, 3))
+    # holds of dt and 1/rate: half a period of delay each (their sinc magnitude,
+    # 1 - 1.3e-4 at the crossover, is left out), as a 3rd-order Pade
+    L = L * ct.tf(*ct.pade(dt / 2 + 0.5 / 100.0, 3))
     gm, pm, wg, wp = ct.margin(L)
-    assert m.crossover_rad_s == pytest.approx(wp, rel=2e-3)
+    assert m.crossover_rad_s == pytest.approx(wp, rel=5e-4)
     assert m.phase_margin_deg == pytest.approx(pm, abs=0.1)
 
 
@@ -75,27 +75,27 @@ def test_configured_delay_verdict_and_delay_margin_are_consistent():
     assert not beyond.stable_with_delay and beyond.phase_margin_with_delay_deg < 0
 
 
-def _grows(delay, dt=0.005, duration=30.0):
-    """True when the nonlinear sampled-data kinematic loop oscillates with a growing
-    envelope (or diverges) at the given steering dead time."""
+def _settles(delay, dt=0.01, duration=30.0, e0=-0.3):
+    """True when the nonlinear sampled-data kinematic loop settles onto the path at
+    the given steering dead time. Beyond the margin it does not: the wrapper g (its
+    bound is only 1.5 deg at 20 m/s) turns the instability into a sustained
+    oscillation of a few cm, or the run diverges."""
     path = Path.straight(20.0 * duration + 100.0)
     try:
         res = simulate_sampled(path, make_controller("offset", G), V, 20.0,
-                               InitialState(0.0, -0.3, 0.0), duration, dt,
+                               InitialState(0.0, e0, 0.0), duration, dt,
                                actuator=Actuator(steer_delay=delay))
     except LoopDiverged:
-        return True
-    t, e = res.t, np.abs(res["e"][:, 0])
-    early = e[(t >= 5) & (t < 10)].max()
-    late = e[t >= duration - 5].max()
-    return late > early
+        return False
+    late = np.abs(res["e"][res.t >= duration - 5.0, 0]).max()
+    return late < 0.01 * abs(e0)
 
 
 def test_delay_margin_matches_the_onset_of_instability_of_the_simulated_loop():
-    dt = 0.005
+    dt = 0.01
     dm = loop_margins(G, V, 20.0, dt=dt).delay_margin_s
-    assert not _grows(0.95 * dm, dt)
-    assert _grows(1.05 * dm, dt)
+    assert _settles(0.95 * dm, dt)
+    assert not _settles(1.05 * dm, dt)
 
 
 def test_designed_gains_keep_the_constraints():

@@ -34,6 +34,8 @@ __all__ = [
     "loop_response",
     "LoopMargins",
     "loop_margins",
+    "GainDesign",
+    "design_gains",
 ]
 
 
@@ -307,7 +309,7 @@ class LoopMargins:
                 for k, v in self.__dict__.items()}
 
 
-def _crossings(fn, w_lo: float = 1e-3, w_hi: float = 1e4, n: int = 4000):
+def _crossings(fn, w_lo: float = 1e-3, w_hi: float = 1e4, n: int = 1400):
     """Frequencies where |L| crosses 1 (log grid, refined with brentq)."""
     from scipy.optimize import brentq
 
@@ -362,3 +364,91 @@ def loop_margins(gains: Gains, vehicle: Vehicle, speed: float, kappa0: float = 0
         crossover_with_delay_rad_s=wcd, phase_margin_with_delay_deg=math.degrees(pmd),
         nominally_stable=stable0,
     )
+
+
+@dataclass(frozen=True)
+class GainDesign:
+    """Outcome of :func:`design_gains`. gains: the chosen pair; feasible: every
+    constraint holds; crossover_min_rad_s: the lowest crossover over the speeds (the
+    bandwidth maximised); delay_margin_min_s: the smallest delay margin over the
+    speeds; required_delay_margin_s; claim2: k1 = -l/d was kept; notes."""
+
+    gains: Gains
+    feasible: bool
+    crossover_min_rad_s: float
+    delay_margin_min_s: float
+    required_delay_margin_s: float
+    phase_margin_min_deg: float
+    speeds: tuple[float, ...]
+    claim2: bool
+    notes: tuple[str, ...] = field(default=())
+
+    def as_dict(self) -> dict:
+        return {"k1": self.gains.k1, "k2": self.gains.k2, "feasible": self.feasible,
+                "crossover_min_rad_s": self.crossover_min_rad_s,
+                "delay_margin_min_s": self.delay_margin_min_s,
+                "required_delay_margin_s": self.required_delay_margin_s,
+                "phase_margin_min_deg": self.phase_margin_min_deg,
+                "speeds": list(self.speeds), "claim2_k1": self.claim2, "notes": list(self.notes)}
+
+
+def design_gains(vehicle: Vehicle, speeds=(20.0,), actuator: Actuator = Actuator(),
+                 sensor: Sensor = Sensor(), dt: float | None = 0.01, *,
+                 headroom: float = 2.0, min_delay_margin_s: float = 0.1,
+                 min_phase_margin_deg: float = 30.0, k2_max: float = 1.0,
+                 n_k2: int = 16) -> GainDesign:
+    """Choose (k1, k2) for ``vehicle`` over ``speeds`` [m/s] with the configured delays.
+
+    Constraints, at every speed: Proposition 1 condition 1 (k1 < 0, k2 above its bound,
+    with 5 % headroom: stable on every constant curvature); delay margin of the loop
+    (lag and holds included, :func:`loop_margins`) >= max(headroom x (steer_delay +
+    sensor delay), min_delay_margin_s) (the floor keeps a design for an ideal actuator
+    robust to unmodelled delay); phase margin of that loop >= min_phase_margin_deg
+    (damping; with the delay margin at 2x the delay, the phase margin left with the
+    delay is about half of it). Claim 2's k1 = -l/d (no curvature-to-deviation
+    amplification) is kept when some k2 meets them; otherwise |k1| is lowered until one
+    does. Among the k2 that pass, the highest bandwidth: the largest lowest-over-speeds
+    crossover. The rate limit is not in the linear analysis.
+    """
+    speeds = tuple(float(v) for v in np.atleast_1d(speeds))
+    if not speeds or min(speeds) <= 0:
+        raise ValueError("design speeds must be > 0 m/s")
+    tau_c = actuator.steer_delay + sensor.delay
+    need = max(headroom * tau_c, min_delay_margin_s)
+    k2_lo = 1.05 * prop1_k2_bound(vehicle)
+    if k2_lo >= k2_max:
+        k2_max = 10.0 * k2_lo
+    k2s = np.geomspace(k2_lo, k2_max, n_k2)
+    k1_claim = k1_recommended(vehicle)
+
+    def margins(g):
+        out = []
+        for v in speeds:
+            wc, pm, dm = _margin(lambda w: loop_response(w, g, vehicle, v, 0.0, actuator,
+                                                          sensor, dt, 0.0))
+            out.append((wc, math.degrees(pm), dm))
+        return np.array(out)
+
+    best = None
+    for f in np.geomspace(1.0, 0.03, 25):
+        k1 = k1_claim * f
+        for k2 in k2s:
+            g = Gains(float(k1), float(k2))
+            ms = margins(g)
+            wc, pm, dm = ms[:, 0].min(), ms[:, 1].min(), ms[:, 2].min()
+            if dm >= need and pm >= min_phase_margin_deg:
+                if best is None or wc > best[0]:
+                    best = (wc, g, dm, pm)
+        if best is not None:
+            wc, g, dm, pm = best
+            notes = () if f == 1.0 else (
+                f"k1 = -l/d = {k1_claim:.4g} leaves no k2 with a {need:.3g} s delay margin and "
+                f"a {min_phase_margin_deg:g} deg phase margin; |k1| lowered to {abs(g.k1):.4g}",)
+            return GainDesign(g, True, float(wc), float(dm), need, float(pm), speeds,
+                              bool(f == 1.0), notes)
+    g = Gains(k1_claim * 0.03, float(k2_lo))
+    ms = margins(g)
+    return GainDesign(g, False, float(ms[:, 0].min()), float(ms[:, 2].min()), need,
+                      float(ms[:, 1].min()), speeds, False,
+                      (f"no gains reach a {need:.3g} s delay margin over speeds {speeds} m/s: "
+                       "shorten the delays or lower the speed range",))
