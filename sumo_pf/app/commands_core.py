@@ -6,18 +6,27 @@ import argparse
 import json
 import math
 
+import numpy as np
 
-from ..core.params import ParameterError, Scenario
+
+import dataclasses
+import sys
+
+from ..core.dynamics import PLANT_NAMES
+from ..core.params import SENSOR_MODES, Actuator, ParameterError, Scenario, Sensor
+from ..core.simulate import STAGE_FIELDS, LoopDiverged
 from ..core.stability import (
     amplification_peak,
     check_gains,
+    design_gains,
     eigenvalues,
     k1_recommended,
     lambdas,
+    loop_margins,
     prop1_conditions,
     routh_hurwitz,
 )
-from ..log import LogWriter, check_writable, provenance
+from ..log import CORE_COLUMNS, LogWriter, check_writable, provenance
 from .options import (
     add_controller_options,
     add_vehicle_options,
@@ -28,13 +37,79 @@ from .options import (
 )
 from .paper import SCENARIOS
 
-__all__ = ["configure_paper", "execute_paper", "configure_analyze", "execute_analyze"]
+__all__ = ["configure_paper", "execute_paper", "configure_analyze", "execute_analyze",
+           "add_stage_options", "stages_from_args", "margin_warnings"]
 
 _S = Scenario()
+_LINEAR_LAWS = ("offset", "rear-axle", "linear", "rear-axle-transformed")
+
+
+def add_stage_options(p: argparse.ArgumentParser, sensing: bool = True) -> None:
+    """Options of the real ego: actuator, sensor and plant (defaults: ideal, kinematic)."""
+    g = p.add_argument_group("real ego: steering actuator, sensor at A, plant (default: ideal)")
+    g.add_argument("--steer-delay", type=float, default=0.0, metavar="S",
+                   help="steering dead time [s] (exact, not rounded to steps)")
+    g.add_argument("--steer-tau", type=float, default=0.0, metavar="S",
+                   help="steering first-order lag time constant [s]")
+    g.add_argument("--steer-rate-max", type=float, default=None, metavar="DEG_S",
+                   help="steering rate limit [deg/s] (default none)")
+    g.add_argument("--sensor-delay", type=float, default=0.0, metavar="S", help="sensor latency [s]")
+    g.add_argument("--sensor-rate", type=float, default=None, metavar="HZ",
+                   help="sensor sample rate [Hz], sample and hold (default: every step)")
+    g.add_argument("--sensor-bandwidth", type=float, default=None, metavar="HZ",
+                   help="sensor first-order filter bandwidth [Hz] (default: none)")
+    if sensing:
+        g.add_argument("--sensor-mode", choices=SENSOR_MODES, default="lane",
+                       help="lane: e, theta, kappa at A; pose: noisy pose of A projected on the path")
+        g.add_argument("--noise-e", type=float, default=0.0, metavar="M",
+                       help="white noise sigma on e [m] (pose mode: on x and y)")
+        g.add_argument("--noise-heading", type=float, default=0.0, metavar="DEG",
+                       help="white noise sigma on the heading [deg]")
+        g.add_argument("--noise-kappa", type=float, default=0.0, metavar="1/M",
+                       help="white noise sigma on kappa [1/m]")
+        g.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
+        g.add_argument("--plant", choices=PLANT_NAMES, default="kinematic",
+                       help="kinematic (the paper's) or dynamic (linear single-track with tyre slip)")
+
+
+def stages_from_args(args) -> tuple[Actuator, Sensor, str]:
+    """(Actuator, Sensor, plant name) from the options; degrees to radians."""
+    rate = getattr(args, "steer_rate_max", None)
+    act = Actuator(steer_delay=args.steer_delay, steer_tau=args.steer_tau,
+                   steer_rate_max=math.inf if rate is None else math.radians(rate))
+    sens = Sensor(mode=getattr(args, "sensor_mode", "lane"), delay=args.sensor_delay,
+                  rate=args.sensor_rate, bandwidth=args.sensor_bandwidth,
+                  noise_e=getattr(args, "noise_e", 0.0),
+                  noise_heading=math.radians(getattr(args, "noise_heading", 0.0)),
+                  noise_kappa=getattr(args, "noise_kappa", 0.0), seed=getattr(args, "seed", 0))
+    return act, sens, getattr(args, "plant", "kinematic")
+
+
+def _json_params(obj) -> dict:
+    """A params dataclass as JSON values (inf as null)."""
+    return {k: (None if isinstance(v, float) and math.isinf(v) else v)
+            for k, v in dataclasses.asdict(obj).items()}
+
+
+def margin_warnings(gains, vehicle, speed: float, kappa0: float, actuator: Actuator,
+                    sensor: Sensor, dt, controller: str) -> list[str]:
+    """Warnings when the configured delays reach the delay margin of the loop."""
+    if controller not in _LINEAR_LAWS or (actuator.ideal and sensor.delay == 0.0
+                                          and sensor.rate is None and sensor.bandwidth is None):
+        return []
+    m = loop_margins(gains, vehicle, speed, kappa0, actuator, sensor, dt)
+    if m.nominally_stable and not m.stable_with_delay:
+        return [f"the configured delays ({m.configured_delay_s:g} s: steering + sensor) exceed the "
+                f"delay margin {m.delay_margin_s:.3g} s of the loop (crossover "
+                f"{m.crossover_rad_s:.3g} rad/s, lag and holds included): expect an oscillation; "
+                "see 'sumo-pf analyze --design' for gains that keep it"]
+    return []
 
 
 def configure_paper(p: argparse.ArgumentParser) -> None:
-    p.add_argument("scenario", choices=SCENARIOS)
+    p.add_argument("scenario", choices=SCENARIOS + ("noise",),
+                   help="noise: rms e and steering rate against heading-noise sigma on the "
+                        "varying road, offset vs rear-axle-transformed")
     add_controller_options(p)
     add_vehicle_options(p)
     g = p.add_argument_group("scenario (paper Table tab:veh_param defaults)")
@@ -55,6 +130,47 @@ def configure_paper(p: argparse.ArgumentParser) -> None:
                    help="offset and rear-axle side by side (the paper's figure layout)")
     p.add_argument("--out", default=None, help="per-step log, .csv or .parquet")
     p.add_argument("--plot", default=None, help="figure file (.png)")
+    add_stage_options(p)
+
+
+def _diverged_message(exc: LoopDiverged, gains, vehicle, speed, kappa0, actuator, sensor, dt,
+                      controller) -> str:
+    msg = str(exc)
+    if controller not in _LINEAR_LAWS:
+        return msg
+    ev = eigenvalues(gains, kappa0, vehicle, speed)
+    rep = check_gains(gains, vehicle, kappa0 if kappa0 else None)
+    if ev.real.max() >= 0 or not rep.stable:
+        return (f"{msg}; the linear analysis predicted it: gains k1={gains.k1:g}, k2={gains.k2:g} "
+                f"are unstable at kappa0={kappa0:.4g} 1/m (eigenvalues "
+                + ", ".join(f"{z.real:.3g}{z.imag:+.3g}j" for z in ev) + " 1/s)")
+    m = loop_margins(gains, vehicle, speed, kappa0, actuator, sensor, dt)
+    if not m.stable_with_delay:
+        return (f"{msg}; the linear analysis predicted it: the configured delay "
+                f"{m.configured_delay_s:g} s exceeds the delay margin {m.delay_margin_s:.3g} s")
+    return (f"{msg}; the linearised loop is stable (delay margin {m.delay_margin_s:.3g} s): the "
+            "initial error is outside its region of attraction")
+
+
+def _execute_noise(args, vehicle, gains, limits, scen, actuator, sensor, plant) -> int:
+    from .paper import NOISE_SIGMAS_DEG, noise_study, plot_noise
+
+    dt = 0.01 if args.dt is None else args.dt
+    rows = noise_study(NOISE_SIGMAS_DEG, vehicle=vehicle, gains=gains, limits=limits,
+                       scenario=scen, dt=dt, sensor=sensor, actuator=actuator, plant=plant)
+    print(f"noise (kinematic backend, dt={dt:g} s, lane sensor at A, white heading noise, "
+          f"4 realisations), l={vehicle.l:g} m, d={vehicle.d:g} m, V={scen.speed:g} m/s, "
+          f"k1={gains.k1:g}, k2={gains.k2:g} 1/m")
+    print(f"{'controller':<24} {'sigma[deg]':>10} {'rms e[m]':>10} {'max|e|[m]':>10} "
+          f"{'rms rate[deg/s]':>16}")
+    for r in rows:
+        print(f"{r['controller']:<24} {r['sigma_deg']:>10.2f} {r['rms_e_m']:>10.4g} "
+              f"{r['late_max_abs_e_m']:>10.4g} {r['rms_rate_deg_s']:>16.4g}")
+    if args.plot:
+        plot_noise(rows, args.plot, title=f"Heading noise on the varying road (V={scen.speed:g} m/s, "
+                                          f"d={vehicle.d:g} m, dt={dt:g} s)")
+        print(f"figure: {args.plot}")
+    return 0
 
 
 def execute_paper(args) -> int:
@@ -70,9 +186,24 @@ def execute_paper(args) -> int:
                     speed=args.speed, duration=args.duration)
     out = check_writable(args.out) if args.out else None
     controller = args.controller or "offset"
+    actuator, sensor, plant = stages_from_args(args)
+    staged = not (actuator.ideal and sensor.ideal and plant == "kinematic")
+    if staged and args.backend == "sumo":
+        raise ParameterError("the sensor, actuator and plant models run on the kinematic backend "
+                             "for now: add --backend kinematic")
+    if args.scenario == "noise":
+        return _execute_noise(args, vehicle, gains, limits, scen, actuator, sensor, plant)
+    if staged and args.dt is None:
+        args.dt = 0.01
+        print("sumo-pf: note: sensor/actuator/plant models run the sampled-data loop: --dt 0.01",
+              file=sys.stderr)
+    kap = {"straight": 0.0, "circle": 1.0 / scen.rho}.get(args.scenario, scen.kappa_max)
     if args.scenario != "gains":
-        kap = {"straight": 0.0, "circle": 1.0 / scen.rho}.get(args.scenario, scen.kappa_max)
         warn_gains(gains, vehicle, kap, controller)
+        k0 = kap if args.scenario != "varying" else 0.0
+        for m in margin_warnings(gains, vehicle, scen.speed, k0, actuator, sensor, args.dt,
+                                 controller):
+            print(f"sumo-pf: warning: {m}", file=sys.stderr)
     if args.backend == "sumo":
         from .paper_sumo import run_paper_sumo
 
@@ -82,8 +213,17 @@ def execute_paper(args) -> int:
                                     compare=args.compare, traci=args.traci)
     else:
         dt = args.dt
-        path, runs = run_paper(args.scenario, controller=controller, vehicle=vehicle, gains=gains,
-                               limits=limits, scenario=scen, dt=dt, compare=args.compare)
+        try:
+            path, runs = run_paper(args.scenario, controller=controller, vehicle=vehicle,
+                                   gains=gains, limits=limits, scenario=scen, dt=dt,
+                                   compare=args.compare, actuator=actuator, sensor=sensor,
+                                   plant=plant)
+        except LoopDiverged as exc:
+            k0 = kap if args.scenario in ("straight", "circle") else 0.0
+            print(f"sumo-pf paper: error: "
+                  + _diverged_message(exc, gains, vehicle, scen.speed, k0, actuator, sensor, dt,
+                                      controller), file=sys.stderr)
+            return 1
     print(f"{args.scenario} ({args.backend}, {'continuous time' if dt is None else f'dt={dt:g} s'}), "
           f"l={vehicle.l:g} m, d={vehicle.d:g} m, V={scen.speed:g} m/s")
     print(f"{'case':<44} {'settle[s]':>9} {'late max|e|[m]':>15} {'final|e|[m]':>12} {'max|gamma|[deg]':>16}")
@@ -94,8 +234,10 @@ def execute_paper(args) -> int:
     if out is not None:
         meta = provenance({"command": "paper", "scenario": args.scenario, "backend": args.backend,
                            "vehicle": vehicle, "gains": gains, "limits": limits, "scenario_params": scen,
-                           "dt": dt})
-        with LogWriter(out, metadata=meta) as w:
+                           "dt": dt, "actuator": _json_params(actuator),
+                           "sensor": _json_params(sensor), "plant": plant})
+        cols = CORE_COLUMNS + (STAGE_FIELDS if staged else ())
+        with LogWriter(out, columns=cols, metadata=meta) as w:
             for run in runs:
                 for row in run.result.rows():
                     w.append(row)
@@ -115,9 +257,19 @@ def configure_analyze(p: argparse.ArgumentParser) -> None:
     p.add_argument("--kappa0", type=float, default=0.0, help="nominal curvature [1/m] (default 0)")
     p.add_argument("--json", action="store_true", help="print a JSON object")
     p.add_argument("--plot", default=None, help="stability region with M_max contours (.png)")
+    p.add_argument("--dt", type=float, default=None,
+                   help="step length [s] whose sample-and-hold is in the loop (default: "
+                        "continuous time, the paper's loop)")
+    p.add_argument("--design", action="store_true",
+                   help="design k1, k2 for the vehicle, speed range and delays (Claim 2, "
+                        "Proposition 1, delay margin >= 2x the delays, highest bandwidth)")
+    p.add_argument("--speed-range", type=float, nargs=2, default=None, metavar=("VMIN", "VMAX"),
+                   help="--design: speeds [m/s] the gains must serve (default: --speed)")
+    add_stage_options(p, sensing=False)
 
 
-def analysis(gains, vehicle, speed: float, kappa0: float) -> dict:
+def analysis(gains, vehicle, speed: float, kappa0: float, actuator: Actuator = Actuator(),
+             sensor: Sensor = Sensor(), dt: float | None = None) -> dict:
     """Everything ``analyze`` reports, as plain data."""
     if abs(kappa0) > vehicle.kappa_bar:
         raise ParameterError(
@@ -130,6 +282,9 @@ def analysis(gains, vehicle, speed: float, kappa0: float) -> dict:
     m_max, w_m = amplification_peak(gains, kappa0, vehicle, speed)
     lam1, lam2 = lambdas(kappa0, vehicle)
     rep = check_gains(gains, vehicle)
+    mg = loop_margins(gains, vehicle, speed, kappa0, actuator, sensor, dt)
+    warnings = list(rep.messages) + margin_warnings(gains, vehicle, speed, kappa0, actuator,
+                                                    sensor, dt, "offset")
     return {
         "k1": gains.k1, "k2": gains.k2, "kappa0": kappa0, "l": vehicle.l, "d": vehicle.d,
         "speed": speed, "gamma_max_deg": math.degrees(vehicle.gamma_max),
@@ -142,14 +297,51 @@ def analysis(gains, vehicle, speed: float, kappa0: float) -> dict:
         "kappa0_bar": vehicle.kappa_bar, "lambda1_bar": vehicle.lambda1_bar,
         "M_max": m_max, "omega_m": w_m,
         "k1_recommended": k1_recommended(vehicle),
-        "warnings": list(rep.messages), "notes": list(rep.notes),
+        "loop": {"dt": dt, "steer_tau": actuator.steer_tau, "steer_delay": actuator.steer_delay,
+                 "sensor_delay": sensor.delay, "sensor_rate": sensor.rate,
+                 "sensor_bandwidth": sensor.bandwidth},
+        "crossover_rad_s": mg.crossover_rad_s, "phase_margin_deg": mg.phase_margin_deg,
+        "delay_margin_s": mg.delay_margin_s, "configured_delay_s": mg.configured_delay_s,
+        "delay_verdict": "stable" if mg.stable_with_delay else "unstable",
+        "crossover_with_delay_rad_s": mg.crossover_with_delay_rad_s,
+        "phase_margin_with_delay_deg": mg.phase_margin_with_delay_deg,
+        "warnings": warnings, "notes": list(rep.notes),
     }
+
+
+def _execute_design(args, vehicle, actuator, sensor) -> int:
+    speeds = tuple(args.speed_range) if args.speed_range else (args.speed,)
+    if args.speed_range:
+        lo, hi = sorted(speeds)
+        if lo <= 0:
+            raise ParameterError("--speed-range needs speeds > 0 m/s")
+        speeds = tuple(float(v) for v in np.linspace(lo, hi, 3)) if hi > lo else (lo,)
+    des = design_gains(vehicle, speeds, actuator, sensor, args.dt if args.dt else 0.01)
+    if args.json:
+        print(json.dumps(des.as_dict(), indent=2))
+        return 0 if des.feasible else 1
+    print(f"designed gains: k1={des.gains.k1:.4g}, k2={des.gains.k2:.4g} 1/m "
+          f"({'feasible' if des.feasible else 'NOT feasible'}) for l={vehicle.l:g} m, d={vehicle.d:g} m, "
+          f"speeds {', '.join(f'{v:g}' for v in speeds)} m/s, steer delay {actuator.steer_delay:g} s, "
+          f"lag {actuator.steer_tau:g} s, sensor delay {sensor.delay:g} s, dt {args.dt or 0.01:g} s")
+    print(f"  lowest crossover {des.crossover_min_rad_s:.4g} rad/s, smallest delay margin "
+          f"{des.delay_margin_min_s:.3g} s (required {des.required_delay_margin_s:.3g} s), "
+          f"smallest phase margin {des.phase_margin_min_deg:.3g} deg; "
+          f"Claim 2 k1=-l/d kept: {'yes' if des.claim2 else 'no'}")
+    for n in des.notes:
+        print(f"note: {n}")
+    return 0 if des.feasible else 1
 
 
 def execute_analyze(args) -> int:
     vehicle = vehicle_from_args(args)
     gains = gains_from_args(args)
-    res = analysis(gains, vehicle, args.speed, args.kappa0)
+    if args.dt is not None and args.dt <= 0:
+        raise ParameterError(f"--dt must be > 0 s, got {args.dt:g}")
+    actuator, sensor, _ = stages_from_args(args)
+    if args.design:
+        return _execute_design(args, vehicle, actuator, sensor)
+    res = analysis(gains, vehicle, args.speed, args.kappa0, actuator, sensor, args.dt)
     if args.json:
         print(json.dumps(res, indent=2))
     else:
@@ -167,6 +359,11 @@ def execute_analyze(args) -> int:
         print(f"M_max={res['M_max']:.4g} m^2 at omega_m={res['omega_m']:.4g} rad/s "
               "(curvature [1/m] -> lateral deviation [m])")
         print(f"recommended k1 = -l/d = {res['k1_recommended']:.4g} (Claim 2)")
+        print(f"loop broken at the steering command ({'dt=' + format(args.dt, 'g') + ' s hold' if args.dt else 'continuous time'}, "
+              f"steer lag {actuator.steer_tau:g} s): crossover {res['crossover_rad_s']:.4g} rad/s, "
+              f"phase margin {res['phase_margin_deg']:.4g} deg, delay margin {res['delay_margin_s']:.4g} s")
+        print(f"configured delay {res['configured_delay_s']:g} s (steering + sensor): "
+              f"{res['delay_verdict']} (phase margin with it {res['phase_margin_with_delay_deg']:.4g} deg)")
         for m in res["warnings"]:
             print(f"warning: {m}")
         for m in res["notes"]:

@@ -4,13 +4,20 @@ from __future__ import annotations
 
 from dataclasses import dataclass
 
+import math
+from dataclasses import replace
+
+import numpy as np
+
 from ..core.controllers import make_controller
-from ..core.params import Gains, Limits, ParameterError, Scenario, Vehicle
+from ..core.dynamics import make_plant
+from ..core.params import Actuator, Gains, Limits, ParameterError, Scenario, Sensor, Vehicle
 from ..core.path import Path
 from ..core.simulate import InitialState, SimulationResult, simulate_continuous, simulate_sampled
 from ..core.stability import k1_recommended
 
-__all__ = ["SCENARIOS", "DURATIONS", "PaperRun", "scenario_path", "paper_cases", "run_paper"]
+__all__ = ["SCENARIOS", "DURATIONS", "PaperRun", "scenario_path", "paper_cases", "run_paper",
+           "NOISE_SIGMAS_DEG", "noise_study", "plot_noise"]
 
 SCENARIOS: tuple[str, ...] = ("straight", "circle", "varying", "gains")
 DURATIONS: dict[str, float] = {"straight": 30.0, "circle": 60.0, "varying": 75.0, "gains": 75.0}
@@ -65,13 +72,22 @@ def run_paper(
     scenario: Scenario = Scenario(),
     dt: float | None = None,
     compare: bool = False,
+    actuator: Actuator = Actuator(),
+    sensor: Sensor = Sensor(),
+    plant: str = "kinematic",
 ) -> tuple[Path, list[PaperRun]]:
     """Run a paper scenario on the kinematic backend; returns the path and the runs.
 
     dt None: the paper's closed loop in continuous time (gamma = gamma_des at every
     instant, eq. ``steer_angle_track``), logged every 0.01 s; dt [s]: the sampled-data
-    loop a SUMO step makes (steering held over each step).
+    loop a SUMO step makes (steering held over each step), through the sensor, the
+    actuator and the plant given (defaults: ideal sensor and actuator, the kinematic
+    plant; anything else needs dt).
     """
+    staged = not (actuator.ideal and sensor.ideal and plant == "kinematic")
+    if staged and dt is None:
+        raise ParameterError("a sensor, actuator or dynamic plant model needs the sampled-data "
+                             "loop: give --dt (e.g. --dt 0.01)")
     duration = scenario.duration or DURATIONS.get(name, 60.0)
     path = scenario_path(name, scenario, duration)
     init = InitialState(0.0, scenario.e0, scenario.theta0)
@@ -82,7 +98,80 @@ def run_paper(
         if dt is None:
             res = simulate_continuous(path, ctrl, vehicle, scenario.speed, init, duration, veh_id=vid)
         else:
-            res = simulate_sampled(path, ctrl, vehicle, scenario.speed, init, duration, dt, veh_ids=[vid])
+            res = simulate_sampled(path, ctrl, vehicle, scenario.speed, init, duration, dt,
+                                   veh_ids=[vid], actuator=actuator, sensor=sensor,
+                                   plant=make_plant(plant, vehicle))
         runs.append(PaperRun(label, ctrl_name, g, res))
     return path, runs
 
+
+
+NOISE_SIGMAS_DEG: tuple[float, ...] = (0.0, 0.1, 0.2, 0.5, 1.0)
+"""Heading-noise standard deviations [deg] of ``paper noise``."""
+
+
+def noise_study(
+    sigmas_deg=NOISE_SIGMAS_DEG,
+    controllers=("offset", "rear-axle-transformed"),
+    *,
+    vehicle: Vehicle = Vehicle(),
+    gains: Gains = Gains(),
+    limits: Limits = Limits(),
+    scenario: Scenario = Scenario(),
+    dt: float = 0.01,
+    sensor: Sensor = Sensor(),
+    actuator: Actuator = Actuator(),
+    plant: str = "kinematic",
+    realisations: int = 4,
+    skip: float = 5.0,
+) -> list[dict]:
+    """The paper's motivation measured: on the varying road, starting on the path,
+    rms e [m] (at A, true) and rms steering rate [deg/s] (of the applied angle) for
+    each controller against the heading-noise sigma of a lane sensor at A (a sample
+    every step, white). ``realisations`` egos with independent noise run together;
+    the rms is over them and over t >= skip [s]. Rows: controller, sigma_deg, rms_e_m,
+    rms_rate_deg_s, late_max_abs_e_m.
+    """
+    duration = scenario.duration or DURATIONS["varying"]
+    path = scenario_path("varying", scenario, duration)
+    inits = [InitialState(0.0, 0.0, 0.0)] * realisations
+    rows = []
+    for name in controllers:
+        ctrl = make_controller(name, gains, limits)
+        for sig in sigmas_deg:
+            sens = replace(sensor, noise_heading=math.radians(float(sig)))
+            res = simulate_sampled(path, ctrl, vehicle, scenario.speed, inits, duration, dt,
+                                   veh_ids=[f"{name}-{i}" for i in range(realisations)],
+                                   actuator=actuator, sensor=sens, plant=make_plant(plant, vehicle))
+            late = res.t >= skip
+            e = res["e"][late]
+            rate = np.diff(res["gamma"], axis=0)[late[1:]] / dt
+            rows.append({"controller": name, "sigma_deg": float(sig),
+                         "rms_e_m": float(np.sqrt(np.mean(e**2))),
+                         "rms_rate_deg_s": float(np.degrees(np.sqrt(np.mean(rate**2)))),
+                         "late_max_abs_e_m": float(np.abs(e).max())})
+    return rows
+
+
+def plot_noise(rows: list[dict], file: str, title: str = "") -> None:
+    """rms e and rms steering rate against heading-noise sigma, one line per controller."""
+    import matplotlib
+
+    matplotlib.use("Agg")
+    import matplotlib.pyplot as plt
+
+    fig, axes = plt.subplots(1, 2, figsize=(10, 4), constrained_layout=True)
+    for name in dict.fromkeys(r["controller"] for r in rows):
+        rs = [r for r in rows if r["controller"] == name]
+        sig = [r["sigma_deg"] for r in rs]
+        axes[0].plot(sig, [100 * r["rms_e_m"] for r in rs], "o-", label=name)
+        axes[1].plot(sig, [r["rms_rate_deg_s"] for r in rs], "o-", label=name)
+    axes[0].set_ylabel("rms lateral deviation e at A [cm]")
+    axes[1].set_ylabel("rms steering rate [deg/s]")
+    for ax in axes:
+        ax.set_xlabel("heading noise sigma [deg]")
+        ax.grid(True, alpha=0.3)
+        ax.legend()
+    fig.suptitle(title or "Heading noise on the varying road")
+    fig.savefig(file, dpi=120)
+    plt.close(fig)
