@@ -113,3 +113,33 @@ def test_designed_gains_keep_the_constraints():
     # without delays Claim 2's k1 = -l/d is kept
     free = design_gains(V, speeds=(20.0,), dt=0.01)
     assert free.gains.k1 == pytest.approx(-V.l / V.d)
+
+
+def _paper_late_e(tmp_path, tau, capsys):
+    from sumo_pf.app.cli import main
+    import pandas as pd
+
+    out = tmp_path / f"straight_{tau:.4f}.csv"
+    rc = main(["paper", "straight", "--backend", "kinematic", "--dt", "0.005", "--e0", "-0.3",
+               "--steer-delay", f"{tau}", "--duration", "20", "--out", str(out)])
+    assert rc == 0
+    df = pd.read_csv(out)
+    return df.loc[df.t >= 15.0, "e"].abs().max(), capsys.readouterr().err
+
+
+def test_paper_straight_converges_inside_the_delay_margin_and_not_beyond(tmp_path, capsys):
+    dm = loop_margins(G, V, 20.0, dt=0.005).delay_margin_s
+    inside, err_in = _paper_late_e(tmp_path, 0.6 * dm, capsys)
+    beyond, err_out = _paper_late_e(tmp_path, 1.2 * dm, capsys)
+    assert inside < 1e-2 * 0.3  # the slow pole (-0.41 1/s) leaves 7e-4 m at 15 s
+    assert beyond > 0.1 * 0.3  # a sustained oscillation of several cm
+    assert "exceed the delay margin" in err_out and "exceed the delay margin" not in err_in
+
+
+def test_unstable_gains_on_the_circle_end_with_the_predicted_instability(capsys):
+    from sumo_pf.app.cli import main
+
+    rc = main(["paper", "circle", "--backend", "kinematic", "--k1", "0.8", "--k2", "0.02"])
+    err = capsys.readouterr().err
+    assert rc == 1
+    assert "diverged at t=" in err and "the linear analysis predicted it" in err
