@@ -192,6 +192,8 @@ def execute_paper(args) -> int:
         raise ParameterError("the sensor, actuator and plant models run on the kinematic backend "
                              "for now: add --backend kinematic")
     if args.scenario == "noise":
+        if out is not None:
+            raise ParameterError("paper noise writes a table and --plot, no per-step log: drop --out")
         return _execute_noise(args, vehicle, gains, limits, scen, actuator, sensor, plant)
     if staged and args.dt is None:
         args.dt = 0.01
