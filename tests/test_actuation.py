@@ -101,3 +101,17 @@ def test_bad_parameters_are_one_line_errors():
         Actuator(steer_delay=-0.1)
     with pytest.raises(ParameterError, match="steer_rate_max"):
         Actuator(steer_rate_max=0.0)
+
+
+def test_take_keeps_the_remaining_egos_exactly():
+    # egos leaving mid-run: the others continue as if alone
+    act = SteeringActuator(Actuator(steer_delay=0.037, steer_tau=0.05), V)
+    rng = np.random.default_rng(4)
+    u = rng.uniform(-0.2, 0.2, (50, 3))
+    st3, st1 = act.reset(3), act.reset(1)
+    for k in range(50):
+        if k == 20:
+            st3 = st3.take(np.array([2]))
+        g3, st3 = act.step(st3, u[k, 2:] if k >= 20 else u[k], k * 0.01, 0.01)
+        g1, st1 = act.step(st1, u[k, 2:], k * 0.01, 0.01)
+        np.testing.assert_array_equal(g3[-1:], g1)

@@ -90,3 +90,17 @@ def test_plant_motion_tends_to_the_kinematic_model_as_speed_goes_to_zero(u):
     dist = 3.0 * u
     # understeer shortens the turn by ~K u^2/l: the end points differ by O(u^2) * dist
     assert math.hypot(dyn.x[0] - kin.x[0], dyn.y[0] - kin.y[0]) < 0.02 * dist * u**2 + 1e-12
+
+
+def test_take_keeps_the_remaining_egos_exactly():
+    plant = SingleTrackPlant(V, P)
+    st2 = plant.reset(2, [0.0, 5.0], [0.0, 1.0], [0.0, 0.3])
+    st1 = plant.reset(1, 5.0, 1.0, 0.3)
+    for k in range(30):
+        if k == 10:
+            st2 = st2.take(np.array([1]))
+        g = 0.01 * math.sin(k / 5)
+        _, st2 = plant.step(st2, np.full(st2.x.shape, g), k * 0.01, 0.01, np.full(st2.x.shape, 15.0))
+        _, st1 = plant.step(st1, g, k * 0.01, 0.01, 15.0)
+    np.testing.assert_allclose(st2.x[-1], st1.x[0], rtol=0, atol=1e-12)
+    np.testing.assert_allclose(st2.psi[-1], st1.psi[0], rtol=0, atol=1e-12)

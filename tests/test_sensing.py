@@ -142,3 +142,20 @@ def test_ideal_sensor_is_the_truth_and_bad_input_is_one_line():
         Sensor(rate=0)
     with pytest.raises(ParameterError, match="mode"):
         Sensor(mode="lidar")
+
+
+def test_take_keeps_the_remaining_egos_latency_and_hold():
+    m = SensorModel(Sensor(delay=0.023, rate=40.0))
+    st = m.reset(3)
+    ids = np.arange(3.0)  # each ego's truth is offset by its id
+    for k in range(40):
+        if k == 15:
+            st = st.take(np.array([0, 2]))
+            ids = ids[[0, 2]]
+        t = k * 0.01
+        truth = np.zeros((len(ids), 3))
+        truth[:, 0] = 1 + t + ids
+        y, st = m.step(st, truth, t, 0.01)
+        if t > 0.1:
+            tj = math.floor((t - 0.023) * 40.0 + 1e-9) / 40.0
+            np.testing.assert_allclose(y[:, 0], 1 + tj + ids, atol=1e-12)

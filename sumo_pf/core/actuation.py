@@ -43,6 +43,10 @@ class ActuatorState:
     hist_u: np.ndarray
     u_before: np.ndarray
 
+    def take(self, idx) -> "ActuatorState":
+        """The state of the egos ``idx`` (an index array or boolean mask): egos that left."""
+        return ActuatorState(self.gamma[idx], self.hist_t, self.hist_u[:, idx], self.u_before[idx])
+
 
 def lag_segment(y0, u, h: float, tau: float, rate: float):
     """Exact rate-limited first-order lag over ``h`` [s] with the input ``u`` held.

@@ -59,6 +59,12 @@ class PlantState:
     """Single-track only: (u, h) per ego [m/s, s] and the matching exp(M h), shape
     (n, 4, 4), kept so that a constant speed does not recompute the exponential."""
 
+    def take(self, idx) -> "PlantState":
+        """The state of the egos ``idx`` (an index array or boolean mask): egos that left."""
+        return PlantState(self.x[idx], self.y[idx], self.psi[idx], self.vy[idx], self.r[idx],
+                          None if self.flow_key is None else self.flow_key[idx],
+                          None if self.flow is None else self.flow[idx])
+
 
 def _kinematic_lateral(vehicle: Vehicle, b: float, gamma, speed):
     r = speed * np.tan(gamma) / vehicle.l

@@ -63,6 +63,15 @@ class SensorState:
     dropout: np.ndarray
     held: np.ndarray | None
 
+    def take(self, idx) -> "SensorState":
+        """The state of the egos ``idx`` (an index array or boolean mask): egos that left.
+        The Generator is shared, so the kept egos' noise differs from a run without them."""
+        return replace(self, hist_x=self.hist_x[:, idx], drift=self.drift[idx],
+                       filt=None if self.filt is None else self.filt[idx],
+                       out_x=self.out_x[:, idx], out_ok=self.out_ok[:, idx],
+                       dropout=self.dropout[idx],
+                       held=None if self.held is None else self.held[idx])
+
 
 def _interp(t_hist, x_hist, tq: float, angle_mask) -> np.ndarray:
     """Truth at tq by linear interpolation (angles along the short way)."""
