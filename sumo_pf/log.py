@@ -16,10 +16,12 @@ from typing import TYPE_CHECKING, Any, Mapping
 
 import numpy as np
 
+from .core.simulate import STAGE_FIELDS
+
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["CORE_COLUMNS", "SUMO_COLUMNS", "LogWriter", "LogCollector", "LogTee", "OutputError",
+__all__ = ["CORE_COLUMNS", "SUMO_COLUMNS", "STAGE_COLUMNS", "sumo_columns", "LogWriter", "LogCollector", "LogTee", "OutputError",
            "check_writable", "provenance"]
 
 CORE_COLUMNS: tuple[str, ...] = (
@@ -38,6 +40,17 @@ signed distance (>0 left) of A from the centre line of the lane the route means
 (network lane polylines); path_dev [m]: the path's own distance from it at D. The one list of
 the SUMO loop's columns: the loop's row (:meth:`sumo_pf.sumo.loop.StepLoop.control`) names
 every value, the sinks write these."""
+
+STAGE_COLUMNS: tuple[str, ...] = STAGE_FIELDS
+"""Added when a sensor, actuator or plant model is on (the same as
+:data:`sumo_pf.core.simulate.STAGE_FIELDS`): the controller's command gamma_cmd [rad]
+(gamma is then the mean road-wheel angle over the step) and what the sensor delivered,
+e_meas [m], theta_meas [rad], kappa_meas [1/m]; e, theta, kappa stay the true values."""
+
+
+def sumo_columns(staged: bool = False) -> tuple[str, ...]:
+    """The SUMO loop's columns: :data:`SUMO_COLUMNS`, plus :data:`STAGE_COLUMNS` when staged."""
+    return SUMO_COLUMNS + (STAGE_COLUMNS if staged else ())
 
 
 class LogCollector:

@@ -15,7 +15,9 @@ A study file (TOML, or YAML) is validated into a frozen :class:`Study`::
 Grid keys (:data:`GRID_KEYS`): k1 [-], k2 [1/m], d, l, front_overhang [m], gamma_max [deg],
 a_lat_max [m/s^2] (the ego's parameters), speed [m/s] (constant-speed longitudinal mode),
 step_length [s], scale (SUMO's ``--scale`` of the demand), traffic [veh/h] (background on
-maps given as a bare network). Maps: a bundled name, a .sumocfg (its egos: the vehicles
+maps given as a bare network), and the real-ego stages (the ``sumo_pf.*`` route-file keys):
+steer_delay, steer_tau [s], steer_rate_max [deg/s], sensor_delay [s], sensor_rate [Hz],
+noise_e [m], noise_heading [deg], noise_kappa [1/m] (the noise seed is the run's seed). Maps: a bundled name, a .sumocfg (its egos: the vehicles
 with a ``sumo_pf.controller`` param, or ``egos = [...]``), or a .net.xml[.gz] (``routes``
 random ego routes are generated, as by ``sumo-pf evaluate``).
 
@@ -46,11 +48,14 @@ __all__ = ["StudyError", "MapSpec", "Settings", "Study", "RunSpec", "BatchResult
            "SETTINGS_KEYS", "load_study", "parse_study", "expand_study", "execute_run", "run_study",
            "load_results", "RESULT_COLUMNS"]
 
+_STAGE_GRID: tuple[str, ...] = ("steer_delay", "steer_tau", "steer_rate_max", "sensor_delay", "sensor_rate",
+                                "noise_e", "noise_heading", "noise_kappa")
+
 GRID_KEYS: tuple[str, ...] = ("k1", "k2", "d", "l", "front_overhang", "gamma_max", "a_lat_max",
-                              "speed", "step_length", "scale", "traffic")
+                              "speed", "step_length", "scale", "traffic") + _STAGE_GRID
 """Parameters a study may sweep (see the module docstring for units)."""
 
-_EGO_KEYS = ("k1", "k2", "d", "l", "front_overhang", "gamma_max", "a_lat_max")
+_EGO_KEYS = ("k1", "k2", "d", "l", "front_overhang", "gamma_max", "a_lat_max") + _STAGE_GRID
 
 SETTINGS_KEYS: tuple[str, ...] = ("step_length", "end", "routes", "route_seed", "min_route_length",
                                   "max_route_length", "min_junctions", "traffic", "warmup", "longitudinal",
@@ -471,6 +476,8 @@ def simulate(spec: RunSpec):
         raise NetworkError(spec.prepare_error)
     overrides = {k: v for k, v in spec.params if k in _EGO_KEYS}
     overrides["controller"] = spec.controller
+    if any(k in overrides for k in _STAGE_GRID):
+        overrides["seed"] = spec.seed  # the sensor noise: reproducible per run
     selector = EgoSelector(ids=frozenset(spec.ego_ids), use_params=not spec.ego_ids,
                            base=EgoConfig(controller=spec.controller), overrides=overrides)
     speed = spec.param("speed")

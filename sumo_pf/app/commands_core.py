@@ -15,6 +15,7 @@ import sys
 from ..core.dynamics import PLANT_NAMES
 from ..core.params import SENSOR_MODES, Actuator, ParameterError, Scenario, Sensor
 from ..core.simulate import STAGE_FIELDS, LoopDiverged
+from ..core.stages import StageConfig
 from ..core.stability import (
     amplification_peak,
     check_gains,
@@ -27,8 +28,10 @@ from ..core.stability import (
     routh_hurwitz,
 )
 from ..log import CORE_COLUMNS, LogWriter, check_writable, provenance
-from .options import (
+from .options import (  # noqa: F401  (add_stage_options, stages_from_args: re-exported)
     add_controller_options,
+    add_stage_options,
+    stages_from_args,
     add_vehicle_options,
     gains_from_args,
     limits_from_args,
@@ -42,47 +45,6 @@ __all__ = ["configure_paper", "execute_paper", "configure_analyze", "execute_ana
 
 _S = Scenario()
 _LINEAR_LAWS = ("offset", "rear-axle", "linear", "rear-axle-transformed")
-
-
-def add_stage_options(p: argparse.ArgumentParser, sensing: bool = True) -> None:
-    """Options of the real ego: actuator, sensor and plant (defaults: ideal, kinematic)."""
-    g = p.add_argument_group("real ego: steering actuator, sensor at A, plant (default: ideal)")
-    g.add_argument("--steer-delay", type=float, default=0.0, metavar="S",
-                   help="steering dead time [s] (exact, not rounded to steps)")
-    g.add_argument("--steer-tau", type=float, default=0.0, metavar="S",
-                   help="steering first-order lag time constant [s]")
-    g.add_argument("--steer-rate-max", type=float, default=None, metavar="DEG_S",
-                   help="steering rate limit [deg/s] (default none)")
-    g.add_argument("--sensor-delay", type=float, default=0.0, metavar="S", help="sensor latency [s]")
-    g.add_argument("--sensor-rate", type=float, default=None, metavar="HZ",
-                   help="sensor sample rate [Hz], sample and hold (default: every step)")
-    g.add_argument("--sensor-bandwidth", type=float, default=None, metavar="HZ",
-                   help="sensor first-order filter bandwidth [Hz] (default: none)")
-    if sensing:
-        g.add_argument("--sensor-mode", choices=SENSOR_MODES, default="lane",
-                       help="lane: e, theta, kappa at A; pose: noisy pose of A projected on the path")
-        g.add_argument("--noise-e", type=float, default=0.0, metavar="M",
-                       help="white noise sigma on e [m] (pose mode: on x and y)")
-        g.add_argument("--noise-heading", type=float, default=0.0, metavar="DEG",
-                       help="white noise sigma on the heading [deg]")
-        g.add_argument("--noise-kappa", type=float, default=0.0, metavar="1/M",
-                       help="white noise sigma on kappa [1/m]")
-        g.add_argument("--seed", type=int, default=0, help="seed of the sensor noise (default 0)")
-        g.add_argument("--plant", choices=PLANT_NAMES, default="kinematic",
-                       help="kinematic (the paper's) or dynamic (linear single-track with tyre slip)")
-
-
-def stages_from_args(args) -> tuple[Actuator, Sensor, str]:
-    """(Actuator, Sensor, plant name) from the options; degrees to radians."""
-    rate = getattr(args, "steer_rate_max", None)
-    act = Actuator(steer_delay=args.steer_delay, steer_tau=args.steer_tau,
-                   steer_rate_max=math.inf if rate is None else math.radians(rate))
-    sens = Sensor(mode=getattr(args, "sensor_mode", "lane"), delay=args.sensor_delay,
-                  rate=args.sensor_rate, bandwidth=args.sensor_bandwidth,
-                  noise_e=getattr(args, "noise_e", 0.0),
-                  noise_heading=math.radians(getattr(args, "noise_heading", 0.0)),
-                  noise_kappa=getattr(args, "noise_kappa", 0.0), seed=getattr(args, "seed", 0))
-    return act, sens, getattr(args, "plant", "kinematic")
 
 
 def _json_params(obj) -> dict:
@@ -188,9 +150,6 @@ def execute_paper(args) -> int:
     controller = args.controller or "offset"
     actuator, sensor, plant = stages_from_args(args)
     staged = not (actuator.ideal and sensor.ideal and plant == "kinematic")
-    if staged and args.backend == "sumo":
-        raise ParameterError("the sensor, actuator and plant models run on the kinematic backend "
-                             "for now: add --backend kinematic")
     if args.scenario == "noise":
         if out is not None:
             raise ParameterError("paper noise writes a table and --plot, no per-step log: drop --out")
@@ -212,7 +171,8 @@ def execute_paper(args) -> int:
         dt = 0.01 if args.dt is None else args.dt
         path, runs = run_paper_sumo(args.scenario, controller=controller, vehicle=vehicle,
                                     gains=gains, limits=limits, scenario=scen, dt=dt,
-                                    compare=args.compare, traci=args.traci)
+                                    compare=args.compare, traci=args.traci,
+                                    stages=StageConfig(actuator, sensor, plant))
     else:
         dt = args.dt
         try:

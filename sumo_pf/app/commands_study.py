@@ -11,7 +11,7 @@ import sys
 from pathlib import Path as FsPath
 
 from ..core.params import ParameterError
-from .options import add_controller_options, add_vehicle_options
+from .options import add_controller_options, add_stage_options, add_vehicle_options, stage_values
 
 __all__ = ["configure_evaluate", "execute_evaluate", "configure_batch", "execute_batch",
            "configure_report", "execute_report"]
@@ -29,7 +29,8 @@ def configure_evaluate(p: argparse.ArgumentParser) -> None:
     g.add_argument("--routes", type=int, default=5, metavar="N", help="random ego routes per network (default 5)")
     g.add_argument("--route-file", default=None, metavar="FILE",
                    help="take the ego routes from this route file's vehicles/trips/routes instead")
-    g.add_argument("--seed", type=int, default=0, help="route choice and SUMO seed (default 0)")
+    g.add_argument("--seed", type=int, default=0,
+                   help="route choice, SUMO and sensor-noise seed (default 0)")
     g.add_argument("--min-length", type=float, default=300.0, metavar="M", help="shortest random route [m] (300)")
     g.add_argument("--max-length", type=float, default=2000.0, metavar="M", help="longest random route [m] (2000)")
     g.add_argument("--min-junctions", type=int, default=3, help="junctions a random route crosses at least (3)")
@@ -37,6 +38,7 @@ def configure_evaluate(p: argparse.ArgumentParser) -> None:
                    help="background traffic [veh/h] on random routes (default 0: the ego alone)")
     add_controller_options(p, multiple=True)
     add_vehicle_options(p)
+    add_stage_options(p, seed=False)
     g = p.add_argument_group("simulation")
     g.add_argument("--step-length", type=float, default=0.1, help="SUMO step length [s] (default 0.1)")
     g.add_argument("--longitudinal", choices=("sumo", "constant"), default="sumo",
@@ -50,16 +52,20 @@ def configure_evaluate(p: argparse.ArgumentParser) -> None:
     p.add_argument("--plot-dir", default=None, metavar="DIR", help="figures: rms_e distributions, worst segments")
 
 
-def _overrides(args) -> dict[str, float]:
+def _overrides(args) -> dict[str, float | str]:
     import math
 
-    ov: dict[str, float] = {}
+    ov: dict[str, float | str] = {}
     for name in ("k1", "k2", "l", "d", "front_overhang", "gamma_max", "a_lat_max"):
         v = getattr(args, name, None)
         if v is not None:
             ov[name] = float(v)
             if not math.isfinite(ov[name]):
                 raise ParameterError(f"--{name.replace('_', '-')} must be finite")
+    stages = {k: v for k, v in stage_values(args).items() if k != "seed"}
+    if stages:  # the real-ego stages, as sumo_pf.* keys (command-line units); noise seeded by --seed
+        ov.update(stages)
+        ov["seed"] = int(args.seed)
     return ov
 
 

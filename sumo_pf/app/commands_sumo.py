@@ -10,9 +10,12 @@ from ..core.params import ParameterError
 from ..log import check_writable
 from .options import (
     add_controller_options,
+    add_stage_options,
     add_vehicle_options,
     gains_from_args,
     limits_from_args,
+    stage_config_from_args,
+    stage_values,
     vehicle_from_args,
     warn_gains,
 )
@@ -35,6 +38,7 @@ def configure_run(p: argparse.ArgumentParser) -> None:
                    help="ignore sumo_pf.controller params in the route file when choosing egos")
     add_controller_options(p)
     add_vehicle_options(p)
+    add_stage_options(p)
     g = p.add_argument_group("longitudinal")
     g.add_argument("--longitudinal", choices=("sumo", "constant"), default="sumo",
                    help="SUMO's car-following speed (default) or constant --speed (the paper)")
@@ -95,6 +99,7 @@ def print_summary(result) -> None:
 
 
 def execute_run(args) -> int:
+    from ..core.stages import describe
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
     from .run import RunRequest, run_sumo
 
@@ -116,10 +121,12 @@ def execute_run(args) -> int:
     if args.speed is not None and args.speed <= 0:
         raise ParameterError(f"--speed must be > 0 m/s (the controller assumes forward driving, V > 0), "
                              f"got {args.speed:g}")
+    stages = stage_config_from_args(args)
+    overrides.update(stage_values(args))  # the command line wins over sumo_pf.* route-file params
     warn_gains(gains, vehicle, None, controller)
     selector = EgoSelector(ids=frozenset(args.ego or ()), types=frozenset(args.ego_type or ()),
                            use_params=not args.no_param_egos,
-                           base=EgoConfig(vehicle, controller, gains, limits), overrides=overrides)
+                           base=EgoConfig(vehicle, controller, gains, limits, stages), overrides=overrides)
     options = LoopOptions(longitudinal=args.longitudinal, speed=args.speed, curve_cap=not args.no_curve_cap,
                           end=args.end, write_back=args.write_back, progress=True)
     extra = tuple(args.sumo_args or ())
@@ -127,7 +134,7 @@ def execute_run(args) -> int:
                      step_length=args.step_length, begin=args.begin, extra_args=extra,
                      stop_when_egos_done=not args.keep_going, gui_overlay=args.gui_overlay)
     params = {"command": "run", "vehicle": vehicle, "gains": gains, "limits": limits, "controller": controller,
-              "overrides": overrides, "options": options}
+              "overrides": overrides, "options": options, "stages": describe(stages)}
     result, frame = run_sumo(req, out=out, keep_rows=bool(args.plot), params=params)
     print_summary(result)
     if out is not None:

@@ -625,7 +625,7 @@ class EvalOptions:
     curve_cap: bool = True
     write_back: str = "auto"
     end_margin: float = 60.0
-    overrides: Mapping[str, float] = field(default_factory=dict)
+    overrides: Mapping[str, float | str] = field(default_factory=dict)
 
 
 def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.PathLike,
@@ -635,6 +635,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
     import pandas as pd
 
     from ..core.params import Vehicle
+    from ..sumo.egos import STAGE_KEYS
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
     from ..sumo.network import load_network
     from ..sumo.scenario import ScenarioFiles
@@ -692,7 +693,8 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
             base = {"net": en.name, "net_file": str(en.net_file), "route_id": r.route_id,
                     "route_source": r.source, "controller": c, "route_length": r.length,
                     "n_junctions": r.n_junctions, "via_roundabout": r.via_roundabout,
-                    "seed": options.seed, "traffic": options.traffic, "step_length": options.step_length}
+                    "seed": options.seed, "traffic": options.traffic, "step_length": options.step_length,
+                    **{k: v for k, v in options.overrides.items() if k in STAGE_KEYS and k != "seed"}}
             run_warnings: list[str] = []
             try:
                 result, frame = run_sumo(req, keep_rows=True, network=network, warn=run_warnings.append)

@@ -10,11 +10,14 @@ import math
 import sys
 
 from ..core.controllers import CONTROLLER_NAMES, ENTRY_POINT_GROUP, controller_names
-from ..core.params import Gains, Limits, Vehicle
+from ..core.dynamics import PLANT_NAMES
+from ..core.params import SENSOR_MODES, Actuator, Gains, Limits, Sensor, Vehicle
+from ..core.stages import StageConfig
 from ..core.stability import check_gains
 
 __all__ = ["add_vehicle_options", "add_controller_options", "vehicle_from_args",
-           "gains_from_args", "limits_from_args", "warn_gains"]
+           "gains_from_args", "limits_from_args", "warn_gains", "add_stage_options", "stages_from_args",
+           "stage_values", "stage_config_from_args", "STAGE_OPTIONS"]
 
 _D = Vehicle()
 _G = Gains()
@@ -56,6 +59,68 @@ def add_controller_options(p: argparse.ArgumentParser, multiple: bool = False) -
     g.add_argument("--k2", type=float, default=None, help=f"gain k2 [1/m] (default {_G.k2})")
     g.add_argument("--a-lat-max", type=float, default=None, metavar="MPS2",
                    help=f"lateral acceleration limit [m/s^2] (default {_L.a_lat_max})")
+
+
+STAGE_OPTIONS: tuple[str, ...] = ("steer_delay", "steer_tau", "steer_rate_max", "sensor_delay", "sensor_rate",
+                                  "sensor_bandwidth", "sensor_mode", "noise_e", "noise_heading", "noise_kappa",
+                                  "seed", "plant")
+"""The stage options' destinations, the same names as the ``sumo_pf.*`` route-file keys
+(:data:`sumo_pf.sumo.egos.STAGE_KEYS`) and the study keys, in command-line units."""
+
+
+def add_stage_options(p: argparse.ArgumentParser, sensing: bool = True, seed: bool = True) -> None:
+    """Options of the real ego: actuator, sensor and plant (defaults: ideal, kinematic).
+
+    sensing: also the noise, sensor mode, seed and plant options; seed: add ``--seed``
+    (False for a command whose ``--seed`` already seeds the whole run)."""
+    g = p.add_argument_group("real ego: steering actuator, sensor at A, plant (default: ideal)")
+    g.add_argument("--steer-delay", type=float, default=None, metavar="S",
+                   help="steering dead time [s] (exact, not rounded to steps; default 0)")
+    g.add_argument("--steer-tau", type=float, default=None, metavar="S",
+                   help="steering first-order lag time constant [s] (default 0)")
+    g.add_argument("--steer-rate-max", type=float, default=None, metavar="DEG_S",
+                   help="steering rate limit [deg/s] (default none)")
+    g.add_argument("--sensor-delay", type=float, default=None, metavar="S", help="sensor latency [s] (default 0)")
+    g.add_argument("--sensor-rate", type=float, default=None, metavar="HZ",
+                   help="sensor sample rate [Hz], sample and hold (default: every step)")
+    g.add_argument("--sensor-bandwidth", type=float, default=None, metavar="HZ",
+                   help="sensor first-order filter bandwidth [Hz] (default: none)")
+    if sensing:
+        g.add_argument("--sensor-mode", choices=SENSOR_MODES, default=None,
+                       help="lane (default): e, theta, kappa at A; pose: noisy pose of A projected on the path")
+        g.add_argument("--noise-e", type=float, default=None, metavar="M",
+                       help="white noise sigma on e [m] (pose mode: on x and y; default 0)")
+        g.add_argument("--noise-heading", type=float, default=None, metavar="DEG",
+                       help="white noise sigma on the heading [deg] (default 0)")
+        g.add_argument("--noise-kappa", type=float, default=None, metavar="1/M",
+                       help="white noise sigma on kappa [1/m] (default 0)")
+        if seed:
+            g.add_argument("--seed", type=int, default=None, help="seed of the sensor noise (default 0)")
+        g.add_argument("--plant", choices=PLANT_NAMES, default=None,
+                       help="kinematic (the paper's, default) or dynamic (linear single-track with tyre slip)")
+
+
+def stage_values(args) -> dict[str, object]:
+    """The stage options given on the command line (command-line units), by their key."""
+    return {k: getattr(args, k) for k in STAGE_OPTIONS if getattr(args, k, None) is not None}
+
+
+def stages_from_args(args) -> tuple[Actuator, Sensor, str]:
+    """(Actuator, Sensor, plant name) from the options; degrees to radians."""
+    v = stage_values(args)
+    rate = v.get("steer_rate_max")
+    act = Actuator(steer_delay=v.get("steer_delay", 0.0), steer_tau=v.get("steer_tau", 0.0),
+                   steer_rate_max=math.inf if rate is None else math.radians(rate))
+    sens = Sensor(mode=v.get("sensor_mode", "lane"), delay=v.get("sensor_delay", 0.0),
+                  rate=v.get("sensor_rate"), bandwidth=v.get("sensor_bandwidth"),
+                  noise_e=v.get("noise_e", 0.0), noise_heading=math.radians(v.get("noise_heading", 0.0)),
+                  noise_kappa=v.get("noise_kappa", 0.0), seed=v.get("seed", 0))
+    return act, sens, str(v.get("plant", "kinematic"))
+
+
+def stage_config_from_args(args) -> StageConfig:
+    """The :class:`~sumo_pf.core.stages.StageConfig` of the options."""
+    return StageConfig(*stages_from_args(args))
 
 
 def _given(args, **names):

@@ -13,7 +13,8 @@ from typing import Any
 import numpy as np
 
 from ..core.params import Gains, Limits, ParameterError, Scenario, Vehicle
-from ..core.simulate import SimulationResult
+from ..core.simulate import STAGE_FIELDS, SimulationResult
+from ..core.stages import StageConfig, describe
 from .paper import DURATIONS, PaperRun, paper_cases
 
 __all__ = ["run_paper_sumo", "frame_to_result"]
@@ -27,7 +28,7 @@ def frame_to_result(frame: Any, controller: str, veh_id: str = "ego") -> Simulat
     if g.empty:
         raise ParameterError(f"the SUMO run logged no rows for {veh_id!r}")
     t = g.t.to_numpy(float)
-    data = {k: g[k].to_numpy(float)[:, None] for k in _FIELDS}
+    data = {k: g[k].to_numpy(float)[:, None] for k in _FIELDS + tuple(f for f in STAGE_FIELDS if f in g)}
     return SimulationResult(t - t[0], (veh_id,), data, meta={"mode": "sumo", "controller": controller})
 
 
@@ -42,8 +43,11 @@ def run_paper_sumo(
     dt: float = 0.01,
     compare: bool = False,
     traci: bool = False,
+    stages: StageConfig = StageConfig(),
 ) -> tuple[Any, list[PaperRun]]:
-    """Run a paper scenario in SUMO; returns (reference Path of the first run, runs)."""
+    """Run a paper scenario in SUMO; returns (reference Path of the first run, runs).
+
+    stages: the ego's steering actuator, sensor and plant (default: the paper's ideal ego)."""
     from ..sumo.egos import EgoConfig, EgoSelector
     from ..sumo.loop import LoopOptions
     from ..sumo.network import load_network
@@ -61,7 +65,7 @@ def run_paper_sumo(
     runs = []
     path = None
     for i, (label, ctrl_name, g) in enumerate(paper_cases(name, controller, gains, vehicle, compare)):
-        base = EgoConfig(vehicle, ctrl_name, g, limits)
+        base = EgoConfig(vehicle, ctrl_name, g, limits, stages)
         overrides = {"controller": ctrl_name, "k1": g.k1, "k2": g.k2, "l": vehicle.l, "d": vehicle.d,
                      "front_overhang": vehicle.front_overhang, "a_lat_max": limits.a_lat_max,
                      "gamma_max": float(np.degrees(vehicle.gamma_max))}
@@ -72,7 +76,8 @@ def run_paper_sumo(
                               end=duration + 2 * dt + 1e-9)
         req = RunRequest(files, selector, options, backend="traci" if traci else "libsumo", step_length=dt,
                          label=f"paper{i}", stop_when_egos_done=True)
-        _, frame = run_sumo(req, keep_rows=True, params={"command": "paper", "scenario": name})
+        _, frame = run_sumo(req, keep_rows=True, params={"command": "paper", "scenario": name,
+                                                          "stages": describe(stages)})
         res = frame_to_result(frame, ctrl_name)
         keep = res.t <= duration + 1e-9
         res = SimulationResult(res.t[keep], res.veh_ids, {k: v[keep] for k, v in res.data.items()}, res.meta)

@@ -47,6 +47,28 @@ class ActuatorState:
         """The state of the egos ``idx`` (an index array or boolean mask): egos that left."""
         return ActuatorState(self.gamma[idx], self.hist_t, self.hist_u[:, idx], self.u_before[idx])
 
+    @staticmethod
+    def concat(states: "list[ActuatorState]") -> "ActuatorState":
+        """One state for the egos of ``states`` in order (egos that came, or a new set).
+
+        The command histories are merged on the union of their start times; an ego's
+        command at a time is the one it held then (``u_before`` before its first), so
+        every ego's delayed input is exactly what its own history gives."""
+        if not states:
+            raise ParameterError("ActuatorState.concat needs at least one state")
+        t = np.unique(np.concatenate([s.hist_t for s in states]))
+        cols = []
+        for s in states:
+            n = s.gamma.shape[0]
+            if s.hist_t.size == 0:
+                cols.append(np.broadcast_to(s.u_before, (t.size, n)))
+                continue
+            i = np.searchsorted(s.hist_t, t, side="right") - 1
+            cols.append(np.where((i < 0)[:, None], s.u_before[None, :], s.hist_u[np.maximum(i, 0)]))
+        return ActuatorState(np.concatenate([s.gamma for s in states]), t,
+                             np.concatenate(cols, axis=1).astype(float),
+                             np.concatenate([s.u_before for s in states]))
+
 
 def lag_segment(y0, u, h: float, tau: float, rate: float):
     """Exact rate-limited first-order lag over ``h`` [s] with the input ``u`` held.

@@ -65,6 +65,24 @@ class PlantState:
                           None if self.flow_key is None else self.flow_key[idx],
                           None if self.flow is None else self.flow[idx])
 
+    @staticmethod
+    def concat(states: "list[PlantState]") -> "PlantState":
+        """One state for the egos of ``states`` in order (egos that came, or a new set)."""
+        if not states:
+            raise ParameterError("PlantState.concat needs at least one state")
+
+        def cat(name: str) -> np.ndarray:
+            return np.concatenate([getattr(s, name) for s in states])
+
+        if all(s.flow is None for s in states):
+            keys = flows = None
+        else:
+            keys = np.concatenate([s.flow_key if s.flow_key is not None else np.full((s.x.shape[0], 2), np.nan)
+                                   for s in states])
+            flows = np.concatenate([s.flow if s.flow is not None else np.zeros((s.x.shape[0], 4, 4))
+                                    for s in states])
+        return PlantState(cat("x"), cat("y"), cat("psi"), cat("vy"), cat("r"), keys, flows)
+
 
 def _kinematic_lateral(vehicle: Vehicle, b: float, gamma, speed):
     r = speed * np.tan(gamma) / vehicle.l

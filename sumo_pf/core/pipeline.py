@@ -33,6 +33,7 @@ from .params import Vehicle
 if TYPE_CHECKING:
     from .path import Path
     from .pathset import PathSet
+    from .stages import Locate, StageSet
 
 __all__ = ["Stage", "Foot", "ControllerGroup", "PipelineState", "StepOutput", "LateralPipeline",
            "observe", "project", "observation", "steer", "advance", "V_OBS_MIN"]
@@ -148,7 +149,8 @@ class PipelineState:
 @dataclass(frozen=True)
 class StepOutput:
     """One lateral step: the true observation, the controller's Steering (commanded), the
-    applied gamma [rad] and A after the step (x1, y1, psi1)."""
+    applied gamma [rad] and A after the step (x1, y1, psi1); seen: what the controller
+    was shown (the measured Observation; ``obs`` when the sensors are ideal)."""
 
     obs: Observation
     steering: Steering
@@ -156,6 +158,7 @@ class StepOutput:
     x1: FloatArray
     y1: FloatArray
     psi1: FloatArray
+    seen: Observation | None = None
 
 
 @dataclass(frozen=True)
@@ -174,16 +177,29 @@ class LateralPipeline:
 
     def step(self, state: PipelineState, groups: Sequence[ControllerGroup], x: FloatArray, y: FloatArray,
              psi: FloatArray, v: FloatArray, foot: Foot, distance: FloatArray, l: FloatArray, d: FloatArray,
-             t: float, dt: float) -> StepOutput:
+             t: float, dt: float, stages: "StageSet | None" = None, locate: "Locate | None" = None
+             ) -> StepOutput:
         """One step at time t [s]: v [m/s] is the speed over the step, distance [m] what
-        the rear axle travels in it; l, d [m] per ego. Updates ``state`` in place."""
+        the rear axle travels in it; l, d [m] per ego. Updates ``state`` in place.
+
+        stages: the egos' sensor/actuator/plant models (:class:`~sumo_pf.core.stages.StageSet`,
+        per-ego parameters and states), run before this pipeline's own sensor and after its
+        own actuator; locate: the projection a pose sensor's measurement needs."""
         obs = observation(x, y, psi, v, foot)
         seen = obs
+        if stages is not None:
+            if locate is None:
+                raise ValueError("LateralPipeline.step: stages need locate (pose sensors are projected)")
+            seen = stages.sense(obs, t, dt, locate)
         if self.sensor is not None:
-            seen, state.sensor = self.sensor.step(state.sensor, obs, t, dt)
+            seen, state.sensor = self.sensor.step(state.sensor, seen, t, dt)
         st = steer(groups, seen)
         gamma = st.gamma
         if self.actuator is not None:
             gamma, state.actuator = self.actuator.step(state.actuator, st.gamma, t, dt)
-        x1, y1, psi1 = advance(x, y, psi, gamma, distance, l, d)
-        return StepOutput(obs, st, gamma, x1, y1, psi1)
+        if stages is not None:
+            gamma = stages.actuate(gamma, t, dt)
+            x1, y1, psi1 = stages.move(x, y, psi, gamma, v, distance, t, dt, l, d)
+        else:
+            x1, y1, psi1 = advance(x, y, psi, gamma, distance, l, d)
+        return StepOutput(obs, st, gamma, x1, y1, psi1, seen)

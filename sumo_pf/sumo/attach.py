@@ -30,7 +30,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 from ..core.controllers import Controller
 from ..core.params import Gains, Limits, ParameterError, Vehicle
 from ..core.pipeline import LateralPipeline
-from ..log import SUMO_COLUMNS, LogCollector, LogTee, LogWriter
+from ..log import LogCollector, LogTee, LogWriter, sumo_columns
 from .backend import StepListener, SumoBackend
 from .egos import EgoConfig, EgoSelector
 from .loop import LoopOptions, StepLoop
@@ -233,8 +233,9 @@ def attach(sim: Any, egos: Iterable[str] = (), ego_type: str | Iterable[str] = (
         network = backend.get_option("net-file").split(",")[0]
     if not isinstance(network, RoadNetwork):
         network = load_network(network, base_vehicle)
-    writer = LogWriter(out, SUMO_COLUMNS, metadata) if out is not None else None
-    collector = LogCollector() if keep_log else None
+    columns = sumo_columns(selector.staged)
+    writer = LogWriter(out, columns, metadata) if out is not None else None
+    collector = LogCollector(columns) if keep_log else None
     sink = LogTee(writer.append if writer is not None else None, collector)
     try:
         loop = StepLoop(backend, network, selector, opts, sink=sink if sink.sinks else None, warn=warn,

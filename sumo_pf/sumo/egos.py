@@ -19,10 +19,11 @@ import numpy.typing as npt
 
 from ..core.controllers import Controller, controller_name, make_controller
 from ..core.model import wrap_angle
-from ..core.params import Gains, Limits, ParameterError, Vehicle
+from ..core.params import Actuator, Gains, Limits, ParameterError, Sensor, Vehicle
 from ..core.path import PathError
 from ..core.pathset import PathSet
 from ..core.pipeline import ControllerGroup
+from ..core.stages import EgoStageState, StageConfig
 from .backend import SumoBackend
 from .conventions import bumper_to_point, compass_deg_to_math_rad
 from .errors import EgoError, RouteError
@@ -31,13 +32,19 @@ from .network import LanePath, RoadNetwork
 from .stats import empty_stats
 
 __all__ = ["EgoConfig", "EgoSelector", "Ego", "EgoRegistry", "EgoArrays", "NotDriven", "PARAM_PREFIX",
-           "PARAM_KEYS"]
+           "PARAM_KEYS", "STAGE_KEYS", "stages_from_values"]
 
 _log = logging.getLogger(__name__)
 
 PARAM_PREFIX = "sumo_pf."
 #: Route-file parameters ``sumo_pf.KEY`` (see :class:`EgoSelector`).
-PARAM_KEYS = ("controller", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "k1", "k2")
+STAGE_KEYS = ("steer_delay", "steer_tau", "steer_rate_max", "sensor_delay", "sensor_rate", "sensor_bandwidth",
+              "sensor_mode", "noise_e", "noise_heading", "noise_kappa", "seed", "plant")
+"""Route-file / override keys of the real-ego stages, in command-line units: steer_delay,
+steer_tau [s], steer_rate_max [deg/s], sensor_delay [s], sensor_rate, sensor_bandwidth [Hz],
+sensor_mode (lane|pose), noise_e [m], noise_heading [deg], noise_kappa [1/m], seed, plant
+(kinematic|dynamic)."""
+PARAM_KEYS = ("controller", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "k1", "k2") + STAGE_KEYS
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -51,6 +58,36 @@ class EgoConfig:
     controller: "str | Controller" = "offset"
     gains: Gains = Gains()
     limits: Limits = Limits()
+    stages: StageConfig = StageConfig()
+
+
+def stages_from_values(vals: Mapping[str, object], base: StageConfig = StageConfig()) -> StageConfig:
+    """The StageConfig of :data:`STAGE_KEYS` values (command-line units: deg/s, deg) over ``base``."""
+    def num(k: str, default: float) -> float:
+        return float(vals[k]) if k in vals else default  # type: ignore[arg-type]
+
+    def opt(k: str, default: float | None) -> float | None:
+        if k not in vals:
+            return default
+        v = vals[k]
+        return None if v is None or str(v).strip().lower() in ("", "none") else float(v)  # type: ignore[arg-type]
+
+    a, sn = base.actuator, base.sensor
+    rate = a.steer_rate_max
+    if "steer_rate_max" in vals:
+        r = opt("steer_rate_max", None)
+        rate = math.inf if r is None or math.isinf(r) else math.radians(r)
+    act = Actuator(steer_delay=num("steer_delay", a.steer_delay), steer_tau=num("steer_tau", a.steer_tau),
+                   steer_rate_max=rate)
+    heading = math.radians(num("noise_heading", 0.0)) if "noise_heading" in vals else sn.noise_heading
+    sens = Sensor(mode=str(vals.get("sensor_mode", sn.mode)), delay=num("sensor_delay", sn.delay),
+                  rate=opt("sensor_rate", sn.rate), bandwidth=opt("sensor_bandwidth", sn.bandwidth),
+                  noise_e=num("noise_e", sn.noise_e), noise_heading=heading,
+                  noise_kappa=num("noise_kappa", sn.noise_kappa), bias_e=sn.bias_e,
+                  bias_heading=sn.bias_heading, drift_e=sn.drift_e, drift_heading=sn.drift_heading,
+                  drift_time=sn.drift_time, dropout_rate=sn.dropout_rate, dropout_length=sn.dropout_length,
+                  seed=num("seed", sn.seed))  # type: ignore[arg-type]
+    return StageConfig(act, sens, str(vals.get("plant", base.plant)))
 
 
 @dataclass(frozen=True)
@@ -61,7 +98,8 @@ class EgoSelector:
     Parameters come from ``<param key="sumo_pf.KEY" value=.../>`` on the vType, then the
     vehicle (more specific wins), then ``overrides`` (the command line wins, so sweeps
     can override a route file). KEY: controller, l, d, front_overhang [m],
-    gamma_max [deg], a_lat_max [m/s^2], k1, k2.
+    gamma_max [deg], a_lat_max [m/s^2], k1, k2, and the stages' :data:`STAGE_KEYS`
+    (steer_delay [s], steer_rate_max [deg/s], noise_heading [deg], plant, ...).
     """
 
     ids: frozenset[str] = frozenset()
@@ -77,6 +115,15 @@ class EgoSelector:
             return False
         key = PARAM_PREFIX + "controller"
         return bool(sim.get_param(veh_id, key) or sim.get_type_param(type_id, key))
+
+    @property
+    def staged(self) -> bool:
+        """True when the base config or the overrides turn a sensor/actuator/plant model on
+        (the log then gets :data:`sumo_pf.log.STAGE_COLUMNS`)."""
+        if not self.base.stages.ideal:
+            return True
+        given = {k: v for k, v in self.overrides.items() if k in STAGE_KEYS}
+        return bool(given) and not stages_from_values(given, self.base.stages).ideal
 
     def config(self, sim: SumoBackend, veh_id: str, type_id: str, length: float) -> EgoConfig:
         """The ego's configuration (raises EgoError naming the ego and the bad parameter)."""
@@ -99,7 +146,9 @@ class EgoSelector:
             ctrl = vals.get("controller", b.controller)
             cfg = EgoConfig(vehicle=vehicle, controller=ctrl if not isinstance(ctrl, str) else str(ctrl),  # type: ignore[arg-type]
                             gains=Gains(num("k1", b.gains.k1), num("k2", b.gains.k2)),
-                            limits=Limits(num("a_lat_max", b.limits.a_lat_max)))
+                            limits=Limits(num("a_lat_max", b.limits.a_lat_max)),
+                            stages=stages_from_values({k: v for k, v in vals.items() if k in STAGE_KEYS},
+                                                      b.stages))
             make_controller(cfg.controller, cfg.gains, cfg.limits)
         except (ValueError, TypeError, ParameterError) as exc:
             raise EgoError(f"ego {veh_id!r} (vType {type_id!r}): bad sumo_pf parameter: {exc}") from None
@@ -132,6 +181,7 @@ class Ego:
     speed_mode: int = 31  #: SUMO's speed mode before admission (restored when handed back)
     lane_change_mode: int = 1621  #: SUMO's lane-change mode before admission
     s0: float = 0.0  #: where A started on the path [m] (route coverage)
+    stage_state: EgoStageState | None = None  #: its sensor/actuator/plant states between set changes
 
     @property
     def controller_label(self) -> str:

@@ -29,7 +29,8 @@ import numpy as np
 from ..core.params import ParameterError
 from ..core.pipeline import LateralPipeline, PipelineState, project
 from ..core.speed import speed_envelope
-from ..log import SUMO_COLUMNS
+from ..core.stages import StageSet
+from ..log import sumo_columns
 from .backend import SumoBackend
 from .egos import Ego, EgoConfig, EgoRegistry, EgoSelector, NotDriven, PARAM_PREFIX
 from .longitudinal import LONGITUDINAL_MODES, SpeedCaps, make_longitudinal
@@ -115,6 +116,13 @@ class StepLoop:
         self._t_last = 0.0  # last control time [s], for summaries after SUMO is gone
         self._stats: TrackStats | None = None
         self._pstate: PipelineState | None = None
+        self._stages: StageSet | None = None
+        self._stages_for: object = None  # the EgoArrays the stages were built for
+        #: the log's columns: :data:`~sumo_pf.log.SUMO_COLUMNS`, plus the stage columns
+        #: when the selector turns a sensor/actuator/plant model on
+        self._log_stages = selector.staged
+        self.columns = sumo_columns(self._log_stages)
+        self._warned_columns = False
 
     @property
     def egos(self) -> Mapping[str, Ego]:
@@ -135,8 +143,13 @@ class StepLoop:
         arrays = self.registry.drop_arrays()
         if arrays is not None and self._stats is not None:
             arrays.store(self._stats.per_ego())
+        if arrays is not None and self._stages is not None and self._stages_for is arrays:
+            for ego, st in zip(arrays.egos, self._stages.split()):
+                ego.stage_state = st
         self._stats = None
         self._pstate = None
+        self._stages = None
+        self._stages_for = None
 
     def _admit(self, veh_id: str) -> None:
         self._sync_out()
@@ -147,6 +160,11 @@ class StepLoop:
             self.done.append(not_driven(veh_id, nd.controller, nd.reason, self.sim.time))
             return
         if ego is not None:
+            if not ego.cfg.stages.ideal and not self._log_stages and not self._warned_columns:
+                self._warned_columns = True
+                self.warn(f"ego {veh_id} has sensor/actuator/plant models from its route-file params; "
+                          "the log has no gamma_cmd/e_meas columns unless the command line turns a stage "
+                          "on too (e.g. --steer-delay)")
             if self.overlay is not None:
                 self.overlay.add(ego)
             _log.info("t=%.2f s: ego %s steered (controller %s, d=%.3g m)", self.sim.time, veh_id,
@@ -208,10 +226,21 @@ class StepLoop:
             self._stats = TrackStats([e.stats for e in b.egos])
         if self._pstate is None:
             self._pstate = self.pipeline.reset(len(b))
+        if self._stages_for is not b:
+            self._stages_for = b
+            self._stages = None
+            if any(not e.cfg.stages.ideal for e in b.egos):
+                self._stages = StageSet([e.cfg.stages for e in b.egos], [e.cfg.vehicle for e in b.egos], b.ids,
+                                        [e.stage_state for e in b.egos], b.x, b.y, b.psi, b.s)
         n = len(b)
         states = sim.ego_states(b.ids)
         ps = b.ps
         foot = project(ps, b.pid, b.x, b.y, b.s, 2.0 * b.e_abs + np.abs(b.v) * dt + 1.0, b.g)
+
+        def locate(sel: np.ndarray, x: np.ndarray, y: np.ndarray, s_guess: np.ndarray):
+            """Measured poses of egos ``sel`` projected on their own paths (pose sensors)."""
+            f = project(ps, b.pid[sel], x, y, s_guess, 2.0 * b.e_abs[sel] + np.abs(b.v[sel]) * dt + 5.0, b.g[sel])
+            return f.s, f.e, f.psi_path, f.kappa
         s, e = foot.s, foot.e
         if self.overlay is not None:
             self.overlay.update(b.ids, b.x, b.y, foot.x, foot.y)
@@ -226,7 +255,8 @@ class StepLoop:
         v_pre = self.longitudinal.speeds(sim, b.speed_inputs(), dt, arr, remove)
         v_next = SpeedCaps.cap(v_pre, b.env, b.env_shift, ps, s, foot.g)
         dist = v_next * dt
-        out = self.pipeline.step(self._pstate, b.groups, b.x, b.y, b.psi, v_next, foot, dist, b.l, b.d, t, dt)
+        out = self.pipeline.step(self._pstate, b.groups, b.x, b.y, b.psi, v_next, foot, dist, b.l, b.d, t, dt,
+                                 stages=self._stages, locate=locate if self._stages is not None else None)
         st, gamma = out.steering, out.gamma
         keep = ~arr if arr.any() else None
         # statistics and log at time t (state before the step)
@@ -238,7 +268,10 @@ class StepLoop:
                    "gamma_ff": st.gamma_ff, "gamma_fb": st.gamma_fb, "v": b.v,
                    "lane_id": np.asarray(states.lane_id), "lane_lat": states.lateral_offset,
                    "lane_dev": lane_dev, "path_dev": path_dev}
-            self.sink({c: (row[c] if keep is None else row[c][keep]) for c in SUMO_COLUMNS})
+            if self._log_stages:
+                seen = out.seen if out.seen is not None else out.obs
+                row.update(gamma_cmd=st.gamma, e_meas=seen.e, theta_meas=seen.theta, kappa_meas=seen.kappa)
+            self.sink({c: (row[c] if keep is None else row[c][keep]) for c in self.columns})
         # write-back of the pose after the step, then the new state
         pj = b.piece_index(s + b.b_ahead)
         kr, mt = self.writeback.match(b.piece_unique[pj], np.abs(e), L - (s + b.b_ahead), dist)
