@@ -85,7 +85,9 @@ def test_paper_straight_through_sumo_converges_inside_the_delay_margin_and_not_b
     assert inside < 1e-2 * 0.3  # the slow pole (-0.41 1/s) leaves < 1 mm at 15 s
     assert beyond > 0.1 * 0.3  # a sustained oscillation of several cm
     # the parameters are in the log's metadata
-    assert json.loads(meta["stages"])["actuator"]["steer_delay"] == pytest.approx(0.6 * dm)
+    params = json.loads(meta["sumo_pf.params"])
+    assert params["backend"] == "sumo"
+    assert params["actuator"]["steer_delay"] == pytest.approx(0.6 * dm)
 
 
 @pytest.mark.sumo
