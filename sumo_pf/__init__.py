@@ -43,6 +43,10 @@ _EXPORTS: dict[str, str] = {
     "Limits": "sumo_pf.core.params",
     "Scenario": "sumo_pf.core.params",
     "ParameterError": "sumo_pf.core.params",
+    "Actuator": "sumo_pf.core.params",
+    "Sensor": "sumo_pf.core.params",
+    "StageConfig": "sumo_pf.core.stages",
+    "STAGE_COLUMNS": "sumo_pf.log",
     # controllers and the pipeline
     "Controller": "sumo_pf.core.controllers",
     "Observation": "sumo_pf.core.controllers",
@@ -76,7 +80,8 @@ __all__ = [
     # ego selection, loop options, the SUMO seam
     "EgoSelector", "EgoConfig", "LoopOptions", "StepLoop", "SumoBackend", "open_backend", "bundled_config",
     # parameters
-    "Vehicle", "Gains", "Limits", "Scenario", "ParameterError",
+    "Vehicle", "Gains", "Limits", "Scenario", "ParameterError", "Actuator", "Sensor", "StageConfig",
+    "STAGE_COLUMNS",
     # controllers and the lateral pipeline
     "Controller", "Observation", "SteeringCommand", "OffsetController", "RearAxleController",
     "LinearController", "PurePursuitController", "StanleyController", "make_controller", "controller_names",

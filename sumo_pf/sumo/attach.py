@@ -30,6 +30,7 @@ from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 from ..core.controllers import Controller
 from ..core.params import Gains, Limits, ParameterError, Vehicle
 from ..core.pipeline import LateralPipeline
+from ..core.stages import StageConfig
 from ..log import LogCollector, LogTee, LogWriter, sumo_columns
 from .backend import StepListener, SumoBackend
 from .egos import EgoConfig, EgoSelector
@@ -184,6 +185,7 @@ def attach(sim: Any, egos: Iterable[str] = (), ego_type: str | Iterable[str] = (
            keep_log: bool = True, warn: Callable[[str], None] | None = None,
            pipeline: LateralPipeline = LateralPipeline(), listen: bool = True, overlay: bool = False,
            stop_when_egos_done: bool = False, selector: EgoSelector | None = None,
+           stages: StageConfig | None = None,
            options: LoopOptions | None = None, **option_fields: Any) -> Steering:
     """Steer egos in a running simulation ``sim``: the ``traci`` module, a ``traci.Connection``
     (any label), the ``libsumo`` module, or a :class:`~sumo_pf.sumo.backend.SumoBackend`.
@@ -197,7 +199,10 @@ def attach(sim: Any, egos: Iterable[str] = (), ego_type: str | Iterable[str] = (
     ``network``: the RoadNetwork or its file (default: the simulation's ``net-file``).
     ``out``: stream the log to a .csv/.parquet file; ``keep_log``: keep it for
     :meth:`Steering.to_pandas`. ``warn``: where warnings go (default: logger ``sumo_pf``).
-    ``pipeline``: the lateral chain (sensor / actuator stages). ``overlay``: draw each ego's
+    ``pipeline``: the lateral chain (custom sensor / actuator stages for all egos);
+    ``stages``: the egos' steering actuator, sensor and plant models
+    (:class:`~sumo_pf.core.stages.StageConfig`; ``sumo_pf.steer_delay`` ... params refine it
+    per ego; the log then has :data:`sumo_pf.log.STAGE_COLUMNS`). ``overlay``: draw each ego's
     reference path (polyline) and its points A and D (POIs) in sumo-gui, moved every step.
     ``listen=False``: no step
     listener, call :meth:`Steering.control` after each step. ``stop_when_egos_done``: the
@@ -226,8 +231,11 @@ def attach(sim: Any, egos: Iterable[str] = (), ego_type: str | Iterable[str] = (
     if selector is None:
         selector = EgoSelector(ids=frozenset(egos), types=types, use_params=use_params,
                                base=EgoConfig(base_vehicle, controller if controller is not None else "offset",
-                                              gains or Gains(), limits or Limits()), overrides=ov)
+                                              gains or Gains(), limits or Limits(), stages or StageConfig()),
+                               overrides=ov)
     else:
+        if stages is not None:
+            raise ParameterError("attach(): give stages in selector.base (EgoConfig(stages=...)), not both")
         base_vehicle = selector.base.vehicle
     if network is None:
         network = backend.get_option("net-file").split(",")[0]

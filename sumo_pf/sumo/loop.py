@@ -8,7 +8,10 @@ projection for all egos, one controller call per (controller, vehicle) group, th
 arc with gamma held), log (the sink gets one mapping column -> array per step, columns
 :data:`sumo_pf.log.SUMO_COLUMNS`), accumulate statistics (:mod:`~sumo_pf.sumo.stats`)
 and write the poses back (:mod:`~sumo_pf.sumo.writeback`). All other traffic stays
-SUMO's. The integrated state is the truth; SUMO's reading of the written pose is logged
+SUMO's. With sensor/actuator/plant models on (:class:`~sumo_pf.core.stages.StageSet`,
+per-ego parameters from :class:`~sumo_pf.sumo.egos.EgoConfig`), each ego's stage state is
+stored in its record when the set of egos changes and joined again after, and the log
+gets :data:`sumo_pf.log.STAGE_COLUMNS`. The integrated state is the truth; SUMO's reading of the written pose is logged
 beside it (``lane_id``, ``lane_lat``). At the route end the ego is removed as *arrived*.
 
 :meth:`StepLoop.control` is the control step alone (what :func:`sumo_pf.attach` runs
