@@ -155,3 +155,35 @@ def test_stage_states_are_per_ego_and_survive_other_egos_coming(tmp_path):
     n2 = both[both.veh_id == "ego2"].set_index("t").e_meas - both[both.veh_id == "ego2"].set_index("t").e
     common = n1.index.intersection(n2.index)
     assert abs(np.corrcoef(n1[common], n2[common])[0, 1]) < 0.2
+
+
+@pytest.mark.sumo
+def test_route_file_stage_params_are_per_ego_and_the_command_line_wins(tmp_path):
+    """``sumo_pf.steer_delay`` on a vehicle gives the run of the same delay set in the
+    selector; an override (the command line) replaces it."""
+    net = bundled_networks_dir() / "paper" / "straight.net.xml"
+
+    def run(param: str, base: StageConfig, overrides: dict, name: str):
+        routes = tmp_path / f"{name}.rou.xml"
+        routes.write_text(f"<routes>\n{EGO_TYPE}\n<vehicle id=\"ego\" type=\"ego_car\" depart=\"0\" departLane=\"3\" "
+                          f"departPos=\"0\" departSpeed=\"20\">{param}<route edges=\"path\"/></vehicle>\n</routes>\n")
+        sel = EgoSelector(ids=frozenset({"ego"}), base=EgoConfig(stages=base), overrides=overrides)
+        opts = LoopOptions(longitudinal="constant", speed=20.0, curve_cap=False, initial_e=-0.3, end=6.0)
+        warnings: list[str] = []
+        _, frame = run_sumo(RunRequest(ScenarioFiles.from_files(net, [routes]), sel, opts, step_length=0.02,
+                                       stop_when_egos_done=False), keep_rows=True, warn=warnings.append)
+        return frame, warnings
+
+    p = '<param key="sumo_pf.steer_delay" value="0.17"/><param key="sumo_pf.steer_rate_max" value="30"/>'
+    on = StageConfig(Actuator(steer_delay=0.17, steer_rate_max=math.radians(30.0)))
+    from_route, warns = run(p, StageConfig(), {}, "route")
+    from_selector, _ = run("", on, {}, "selector")
+    ideal, _ = run("", StageConfig(), {}, "ideal")
+    overridden, _ = run(p, StageConfig(), {"steer_delay": 0.0, "steer_rate_max": None}, "override")
+    np.testing.assert_allclose(from_route.e, from_selector.e, rtol=0, atol=1e-12)
+    assert np.abs(from_route.e - ideal.e).max() > 1e-3
+    np.testing.assert_allclose(overridden.e, ideal.e, rtol=0, atol=1e-12)
+    # stages only from the route file: the log keeps its columns, and says why
+    assert tuple(from_route.columns) == SUMO_COLUMNS
+    assert any("route-file params" in w for w in warns)
+    assert tuple(from_selector.columns) == SUMO_COLUMNS + STAGE_COLUMNS
