@@ -97,9 +97,10 @@ def test_errors_name_the_file(tmp_path, capsys):
     assert main(["evaluate", str(bad)]) == 2
     err = capsys.readouterr().err.strip()
     assert "bad.net.xml" in err and len(err.splitlines()) == 1
-    # a single straight road: no route crosses a junction
-    with pytest.raises(RouteError, match="no drivable"):
-        evaluate(["paper/straight"], EvalOptions(routes=1), tmp_path, progress=False)
+    # a single straight road: no route crosses a junction -> a row saying so (issue 10:
+    # one net without routes no longer aborts the evaluation of the others)
+    t = evaluate(["paper/straight"], EvalOptions(routes=1), tmp_path, progress=False)
+    assert len(t) == 1 and not t.completed.iloc[0] and "no drivable" in t.end_reason.iloc[0]
 
 
 def test_cli_writes_table_and_figures(tmp_path, capsys):
@@ -112,3 +113,80 @@ def test_cli_writes_table_and_figures(tmp_path, capsys):
                                    "max_abs_e", "completed"]
     assert (tmp_path / "fig" / "rms_e.png").exists() and (tmp_path / "fig" / "worst_roundabout.png").exists()
     assert "median_rms_e" in capsys.readouterr().out
+
+
+# ------------------------------------------------------------------ hard geometry (tools/road_nets.py)
+def _road_nets():
+    import importlib.util
+    from pathlib import Path as _P
+
+    spec = importlib.util.spec_from_file_location("road_nets", _P(__file__).parents[1] / "tools" / "road_nets.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_uturn_route_is_refused_geometrically(tmp_path):
+    rn_mod = _road_nets()
+    net = load_network(rn_mod.uturn_net(tmp_path, gap=4.6))
+    lp = net.lane_path(["east", "west"], 0)
+    bad = [s for s in lp.sharp if not s.drivable_in_lane]
+    assert len(bad) == 1 and "east -> west" in bad[0].describe()
+    assert bad[0].needed_radius < bad[0].vehicle_radius  # tighter than the car turns
+    routes = generate_routes(net, 4, seed=0, min_length=50.0, min_junctions=1)
+    for r in routes:
+        assert all((a, b) != ("east", "west") and (a, b) != ("back", "west") or a == "back"
+                   for a, b in zip(r.edges, r.edges[1:]))
+        assert "east" not in r.edges or "west" not in r.edges[r.edges.index("east"):]
+    only = load_network(rn_mod.uturn_net(tmp_path / "only", through=False, name="only_uturn"))
+    with pytest.raises(RouteError, match="--"):
+        generate_routes(only, 2, seed=0, min_length=50.0, min_junctions=1)
+
+
+def test_circuit_lap_is_a_valid_route(tmp_path):
+    net = load_network(_road_nets().circuit_net(tmp_path, radius=60.0))
+    from sumo_pf.app.evaluate import _check_route
+
+    routes = generate_routes(net, 2, seed=0)  # default flags still find routes on a circuit
+    assert routes and all(r.length >= 300.0 for r in routes)
+    e = {x.getID(): x for x in net.net.getEdges()}
+    # A -> B -> A by node ids, a lap by geometry: valid (the old node-id check refused it)
+    assert _check_route(net, [e["north"], e["south"], e["north"]], lap=True)
+    assert not _check_route(net, [e["north"], e["south"], e["north"]], lap=False)
+
+
+def test_net_without_routes_is_a_row_and_names_come_from_folders(tmp_path):
+    rn_mod = _road_nets()
+    f = rn_mod.uturn_net(tmp_path / "lonely", through=False, name="net")
+    en = resolve_network(str(f))
+    assert en.name == "lonely"  # the stem 'net' says nothing: the folder does
+    assert resolve_network(f"mine={f}").name == "mine"
+    t = evaluate([str(f)], EvalOptions(routes=1, min_length=50.0, min_junctions=1), tmp_path / "w", progress=False)
+    assert len(t) == 1 and not bool(t.completed.iloc[0])
+    assert t.end_reason.iloc[0].startswith("no routes")
+
+
+def test_lane_metrics_of_an_offset_trajectory_have_their_closed_forms(tmp_path):
+    from sumo_pf.app.evaluate import lane_departures
+    from sumo_pf.core.params import Vehicle
+
+    veh = Vehicle()
+    net = load_network(_road_nets().bend_net(tmp_path, radius=30.0, turn_deg=90.0, lead=100.0))
+    lp = net.lane_path(["in", "bend", "out"], 0)
+    s = np.arange(0.0, lp.length, 0.5)
+    p = lp.path.evaluate(s)
+    # A a constant delta left of the lane centre (the path is on it: a drivable bend)
+    delta = np.where((s > 40) & (s < 60), 1.0, np.where((s > 130) & (s < 150), -1.0, 0.4))
+    x, y = p.x - delta * np.sin(p.psi), p.y + delta * np.cos(p.psi)
+    np.testing.assert_allclose(lp.lane_offset(x, y, s), delta, atol=0.03)
+    assert np.max(np.abs(lp.path_offset(s))) <= 0.02
+    # body 1.8 m wide in a 3.2 m lane: a corner is out when |delta| > 0.7 m -> two departures
+    frame = pd.DataFrame({"t": s, "x": x, "y": y, "psi": p.psi, "s": s})
+    assert lane_departures(frame, lp, veh) == 2
+    frame0 = frame.assign(x=p.x - 0.6 * np.sin(p.psi), y=p.y + 0.6 * np.cos(p.psi))
+    assert lane_departures(frame0, lp, veh) == 0
+    # coverage: body from its rear bumper at the start to its front bumper at the end
+    ahead = veh.rear_to_bumper - veh.d
+    assert lp.route_coverage(veh.length - ahead, lp.length - ahead, veh) == pytest.approx(1.0, abs=1e-9)
+    half = lp.route_coverage(veh.length - ahead, 0.5 * lp.length - ahead, veh)
+    assert half == pytest.approx(0.5, abs=0.01)

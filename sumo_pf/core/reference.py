@@ -141,10 +141,9 @@ def _dtd_bands(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noise: float,
                  tolerance: float, P: np.ndarray, iv: np.ndarray) -> np.ndarray:
-    """Whittaker fit of X that removes the rounding noise and passes within ``tolerance``
-    of every vertex P (nearest sample iv) wherever its curvature stays below the limit
-    (bandwidth halved locally there). Between sparse vertices it is the smooth curve
-    they sample, not their chords."""
+    """Whittaker fit of X that removes the rounding noise and stays within ``tolerance``
+    of the drawn line X and of every vertex P (nearest sample iv) wherever its curvature
+    stays below the limit (bandwidth halved locally there)."""
     m = X.shape[0]
     U = h * (m - 1)
     b_noise = max(1.0, 100.0 * noise)  # [m]: averages SUMO's 1 cm rounding over >= 4 points
@@ -165,8 +164,10 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
         ab[2, :] = w + lam * main
         Z = solveh_banded(ab, w[:, None] * X, lower=False, check_finite=False)
         _, _, kap = _curvature(Z, h)
-        dev = np.zeros(m)
-        dev[iv] = _distance(Z, P, 3, np.clip(iv, 0, m - 2))
+        # distance from the lane: at the vertices, and at every point from the drawn
+        # line between them (the chords, or the curve through sparse vertices)
+        dev = _distance(X, Z, 2)
+        dev[iv] = np.maximum(dev[iv], _distance(Z, P, 3, np.clip(iv, 0, m - 2)))
         tight = (dev > tolerance) & (np.abs(kap) < 0.8 * target) & (w < w_max)
         if not np.any(tight):
             break

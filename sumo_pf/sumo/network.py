@@ -75,7 +75,7 @@ class SharpLane:
     drivable_in_lane: bool
 
     def describe(self) -> str:
-        return (f"edge {self.edge_id!r} (lane {self.lane_id}) needs a radius of {self.needed_radius:.1f} m, "
+        return (f"edge {self.edge_id} (lane {self.lane_id}) needs a radius of {self.needed_radius:.1f} m, "
                 f"below the vehicle's minimum {self.vehicle_radius:.1f} m: the path leaves the lane centre "
                 f"by up to {self.max_deviation:.2f} m there (path s={self.s:.0f} m)")
 
@@ -424,31 +424,50 @@ class RoadNetwork:
 
     def _sharp_lanes(self, lp: LanePath) -> tuple[SharpLane, ...]:
         """The route's lanes sharper than the vehicle's minimum radius, with the path's
-        deviation there and whether the departure stays within the lane."""
+        deviation there and whether the departure stays within the lane. Consecutive
+        internal lanes (one connection split at an internal stop) count as one turn."""
         r_veh = 1.0 / self.vehicle.kappa_bar
         out: list[SharpLane] = []
         ends = np.append(lp._starts[1:], lp.length)
+        groups: list[list[int]] = []
         for j, piece in enumerate(lp.pieces):
-            if any(a <= piece.s_start <= b or a <= ends[j] <= b for a, b in lp.blends):
+            if groups and piece.internal and lp.pieces[groups[-1][-1]].internal:
+                groups[-1].append(j)
+            else:
+                groups.append([j])
+        for g in groups:
+            s0, s1 = lp.pieces[g[0]].s_start, ends[g[-1]]
+            if any(a <= s0 <= b or a <= s1 <= b for a, b in lp.blends):
                 continue  # a lane-change piece: the blend is drawn, not the lane
-            r = lane_radius(lp.shapes[j])
+            joined = np.concatenate([lp.shapes[j] if k == 0 else lp.shapes[j][1:] for k, j in enumerate(g)])
+            r = lane_radius(joined)
             if not r < r_veh:
                 continue
-            lo, hi = max(piece.s_start - 1.0, 0.0), min(ends[j] + 1.0, lp.length)
+            lo, hi = max(s0 - 1.0, 0.0), min(s1 + 1.0, lp.length)
             s = np.linspace(lo, hi, max(int((hi - lo) / 0.25), 2) + 1)
             p = lp.path.evaluate(s)
-            # measured against this lane only, over its own span (+-1 m)
-            off = np.abs(_signed_distance(lp.shapes[j], p.x, p.y))
+            # measured against these lanes only, over their own span (+-1 m)
+            off = np.min([np.abs(_signed_distance(lp.shapes[j], p.x, p.y)) for j in g], axis=0)
             i = int(np.argmax(off))
             dev = float(off[i])
             # the path itself must be drivable there (a U-turn the smoother cannot open up
             # keeps the lane's curvature): heading change of its positions per metre
             psi = np.unwrap(np.arctan2(np.diff(p.y), np.diff(p.x)))
-            k_path = float(np.max(np.abs(np.diff(psi)) / 0.25)) if psi.size > 1 else 0.0
-            ok = (dev + 0.5 * self.vehicle_width <= 0.5 * float(lp.widths[j])
-                  and k_path <= 1.1 * self.kappa_limit)
-            out.append(SharpLane(piece.lane_id, piece.edge_id, r, r_veh, dev, float(s[i]), bool(ok)))
+            ds = float(s[1] - s[0])
+            k_path = float(np.max(np.abs(np.diff(psi)) / ds)) if psi.size > 1 else 0.0
+            width = float(min(lp.widths[j] for j in g))
+            ok = dev + 0.5 * self.vehicle_width <= 0.5 * width and k_path <= 1.1 * self.kappa_limit
+            first = lp.pieces[g[0]]
+            edge = first.edge_id if not first.internal else self._route_edge(lp, first)
+            out.append(SharpLane(first.lane_id, edge, r, r_veh, dev, float(s[i]), bool(ok)))
         return tuple(out)
+
+    @staticmethod
+    def _route_edge(lp: LanePath, piece: LanePiece) -> str:
+        """'A -> B' for an internal lane between route edges A and B."""
+        ri = piece.route_index
+        nxt = lp.route[ri + 1] if ri + 1 < len(lp.route) else "?"
+        return f"{lp.route[ri]} -> {nxt}"
 
     def _blend(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, float], tuple]:
         """Lane change from lane shape a to the parallel lane shape b on one edge; also

@@ -1,0 +1,117 @@
+"""Small SUMO networks with hard road geometry, built with netconvert from node/edge
+files: hairpins and switchbacks (one lane, a curved edge of a given radius and turn), a
+U-turn between two lanes a given gap apart, and a closed circuit of two edges.
+
+Used by the tests (into pytest's tmp_path) and for measurements::
+
+    python tools/road_nets.py OUT_DIR      # writes hairpin/switchback/uturn/circuit nets
+
+Lanes use ``spreadType="center"`` so the drawn lane centre is the edge shape itself.
+"""
+
+from __future__ import annotations
+
+import math
+import subprocess
+import sys
+from pathlib import Path
+
+__all__ = ["bend_net", "uturn_net", "circuit_net", "netconvert_binary"]
+
+
+def netconvert_binary() -> str:
+    import sumolib
+
+    return sumolib.checkBinary("netconvert")
+
+
+def _shape(pts) -> str:
+    return " ".join(f"{x:.3f},{y:.3f}" for x, y in pts)
+
+
+def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: float,
+           connections: list[tuple] = ()) -> Path:
+    """nodes: (id, x, y); edges: (id, from, to, shape points); connections: (from edge,
+    to edge) added to netconvert's own. Returns the .net.xml."""
+    out.mkdir(parents=True, exist_ok=True)
+    nod = out / f"{name}.nod.xml"
+    edg = out / f"{name}.edg.xml"
+    nod.write_text("<nodes>\n" + "".join(f'    <node id="{i}" x="{x:.3f}" y="{y:.3f}" type="priority"/>\n'
+                                         for i, x, y in nodes) + "</nodes>\n")
+    edg.write_text("<edges>\n" + "".join(
+        f'    <edge id="{i}" from="{a}" to="{b}" numLanes="1" speed="13.89" width="{width:g}" '
+        f'spreadType="center" shape="{_shape(pts)}"/>\n' for i, a, b, pts in edges) + "</edges>\n")
+    net = out / f"{name}.net.xml"
+    extra = []
+    if connections:
+        con = out / f"{name}.con.xml"
+        con.write_text("<connections>\n" + "".join(
+            f'    <connection from="{a}" to="{b}" fromLane="0" toLane="0"/>\n' for a, b in connections)
+            + "</connections>\n")
+        extra = ["-x", str(con)]
+    subprocess.run([netconvert_binary(), "-n", str(nod), "-e", str(edg), *extra, "-o", str(net),
+                    "--no-internal-links", "false", "--geometry.remove", "false"],
+                   check=True, capture_output=True)
+    return net
+
+
+def bend_net(out: Path, radius: float, turn_deg: float, lead: float = 100.0, step: float = 0.5,
+             width: float = 3.2, name: str = "bend") -> Path:
+    """Straight ``lead`` m, a left arc of ``radius`` m turning ``turn_deg`` deg (a hairpin at
+    180), straight ``lead`` m: edges in, bend, out (route ``in bend out``)."""
+    turn = math.radians(turn_deg)
+    n = max(int(math.ceil(radius * turn / step)), 2)
+    arc = [(radius * math.sin(turn * k / n), radius * (1 - math.cos(turn * k / n))) for k in range(n + 1)]
+    ex, ey = arc[-1]
+    end = (ex + lead * math.cos(turn), ey + lead * math.sin(turn))
+    nodes = [("a", -lead, 0.0), ("b", 0.0, 0.0), ("c", ex, ey), ("d", *end)]
+    edges = [("in", "a", "b", [(-lead, 0.0), (0.0, 0.0)]), ("bend", "b", "c", arc),
+             ("out", "c", "d", [(ex, ey), end])]
+    return _write(out, name, nodes, edges, width)
+
+
+def uturn_net(out: Path, gap: float = 4.6, length: float = 100.0, width: float = 3.2,
+              through: bool = True, name: str = "uturn") -> Path:
+    """A two-way road whose lanes are ``gap`` m apart, with a turnaround at its east end
+    (route ``east west`` is a U-turn of radius ~gap/2); with ``through`` it goes on east
+    (``east on`` and ``back west``), else the U-turn is the only way on."""
+    h = 0.5 * gap
+    nodes = [("w", 0.0, 0.0), ("e", length, 0.0)]
+    edges = [("east", "w", "e", [(0.0, -h), (length, -h)]), ("west", "e", "w", [(length, h), (0.0, h)])]
+    conns = [("east", "west")]
+    if through:
+        nodes.append(("f", 2 * length, 0.0))
+        edges += [("on", "e", "f", [(length, -h), (2 * length, -h)]),
+                  ("back", "f", "e", [(2 * length, h), (length, h)])]
+        conns += [("east", "on"), ("back", "west")]
+    return _write(out, name, nodes, edges, width, connections=conns)
+
+
+def circuit_net(out: Path, radius: float = 60.0, step: float = 2.0, width: float = 3.2) -> Path:
+    """A closed circuit of two edges: ``north`` (a -> b, upper half) and ``south`` (b -> a):
+    the lap route ``north south north`` is A -> B -> A by node ids, no U-turn by geometry."""
+    n = max(int(math.ceil(math.pi * radius / step)), 4)
+    up = [(radius * math.cos(math.pi * k / n), radius * math.sin(math.pi * k / n)) for k in range(n + 1)]
+    down = [(-radius * math.cos(math.pi * k / n), -radius * math.sin(math.pi * k / n)) for k in range(n + 1)]
+    # counter-clockwise: a = (r, 0) -> over the top -> b = (-r, 0) -> under -> a
+    nodes = [("a", radius, 0.0), ("b", -radius, 0.0)]
+    edges = [("north", "a", "b", up), ("south", "b", "a", down)]
+    return _write(out, "circuit", nodes, edges, width)
+
+
+def main(argv: list[str]) -> int:
+    if len(argv) != 1:
+        print("usage: python tools/road_nets.py OUT_DIR", file=sys.stderr)
+        return 2
+    out = Path(argv[0])
+    from sumo_pf.core.params import Vehicle
+
+    r = 1.0 / Vehicle().kappa_bar
+    for f in (bend_net(out, 1.5 * r, 180.0, name="hairpin_1p5"), bend_net(out, 0.8 * r, 120.0, name="switchback_0p8"),
+              uturn_net(out), circuit_net(out)):
+        print(f)
+    return 0
+
+
+if __name__ == "__main__":
+    raise SystemExit(main(sys.argv[1:]))
