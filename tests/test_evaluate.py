@@ -109,8 +109,11 @@ def test_cli_writes_table_and_figures(tmp_path, capsys):
                "--out", str(out), "--plot-dir", str(tmp_path / "fig")])
     assert rc == 0
     t = pd.read_csv(out)
-    assert list(t.columns[:8]) == ["net", "route_id", "controller", "segment", "rms_e", "p95_abs_e",
-                                   "max_abs_e", "completed"]
+    # e (against the path) beside the lane-true columns (against the network's lanes)
+    assert list(t.columns[:12]) == ["net", "route_id", "controller", "segment", "rms_e", "p95_abs_e",
+                                    "max_abs_e", "rms_lane_dev", "p95_abs_lane_dev", "max_abs_lane_dev",
+                                    "path_dev", "completed"]
+    assert {"route_coverage", "lane_departures"} <= set(t.columns)
     assert (tmp_path / "fig" / "rms_e.png").exists() and (tmp_path / "fig" / "worst_roundabout.png").exists()
     assert "median_rms_e" in capsys.readouterr().out
 

@@ -403,12 +403,13 @@ def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, sharp: float, bou
 
 # ----------------------------------------------------------------- the reference line
 def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds: float = 0.5,
-                   tolerance: float = 0.02, transition_length: float = 3.0,
+                   tolerance: float = 0.015, transition_length: float = 3.0,
                    max_departure: float | None = None) -> ReferenceLine:
     """Reference line of the polyline P (n, 2) [m] with |kappa| <= kappa_limit [1/m].
 
     noise [m]: rounding of the vertices; ds [m]: sample step; tolerance [m]: distance
-    kept from the polyline where it is drivable; transition_length [m]: curvature goes
+    kept from the polyline where it is drivable (1.5 cm: within 2 cm after the path's
+    interpolation between samples); transition_length [m]: curvature goes
     from 0 to kappa_limit over at least this length in a departure (dkappa/ds bound);
     max_departure [m]: hard bound on the deviation in a departure (default 4 / kappa_limit).
     """

@@ -616,6 +616,10 @@ class SumoBackend:
         """Comfortable deceleration [m/s^2] of the vehicle's type."""
         return float(self._veh("getDecel", str(veh_id)))
 
+    def get_emergency_decel(self, veh_id: str) -> float:
+        """Emergency deceleration [m/s^2] of the vehicle's type (SUMO's physical maximum)."""
+        return float(self._veh("getEmergencyDecel", str(veh_id)))
+
     def get_speed_factor(self, veh_id: str) -> float:
         """The vehicle's speed factor (multiplies lane speed limits)."""
         return float(self._veh("getSpeedFactor", str(veh_id)))

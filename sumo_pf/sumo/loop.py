@@ -419,6 +419,15 @@ class StepLoop:
             env = speed_envelope(lp.path, a_lat, decel, lane_limits)
             env.setflags(write=False)
             self._env_cache[env_key] = env
+        v_cap = float(np.interp(s, lp.path.s, env))
+        if self.options.longitudinal == "sumo" and v > v_cap + 0.1:
+            # admitted faster than the curve ahead allows: brake at no more than the
+            # vType's emergencyDecel from here (never a jump of the speed)
+            a_em = sim.get_emergency_decel(veh_id)
+            ramp = np.sqrt(np.maximum(v * v - 2.0 * a_em * (lp.path.s - s), 0.0))
+            env = np.maximum(env, ramp)
+            self.warn(f"ego {veh_id}: admitted at {v:.1f} m/s where the curve ahead allows {v_cap:.1f} m/s: "
+                      f"slowed at up to its emergencyDecel {a_em:g} m/s^2")
         bad = [sh for sh in lp.sharp if not sh.drivable_in_lane]
         if bad:  # geometry the vehicle cannot drive within its lane: one warning, the worst
             worst = max(bad, key=lambda sh: sh.max_deviation)
