@@ -13,6 +13,8 @@ Segment classes (a log row can be in several; ``all`` holds every row):
   (``net.getRoundabouts()``), or on an internal lane of one of its junctions;
 * ``straight``: path curvature |kappa| < 0.002 1/m (radius > 500 m), wherever it is;
 * ``lane_change``: inside a lane-change blend of the path (not counted as straight or curve);
+* ``sharp_lane``: on a lane sharper than the vehicle can turn (``LanePath.sharp``, +-5 m),
+  where the path must leave the lane (not counted as straight or curve either);
 * ``curve``: |kappa| >= 0.002 1/m, and its bins by |kappa| [1/m]:
   ``curve:<0.01`` (R 100-500 m), ``curve:0.01-0.05`` (R 20-100 m), ``curve:>0.05`` (R < 20 m:
   turns at junctions, hairpins).
@@ -525,15 +527,18 @@ def segment_metrics(frame, l: float, roundabout_lanes: Iterable[str] = (), lane_
     lane = frame["lane_id"].astype(str).to_numpy()
     ak = np.abs(sig["kappa"])
     rb = frozenset(roundabout_lanes)
-    lc = (lane_path.in_lane_change(frame["s"].to_numpy(float)) if lane_path is not None and len(t)
-          else np.zeros(len(t), bool))
+    have = lane_path is not None and len(t) > 0
+    s_log = frame["s"].to_numpy(float) if have else None
+    lc = lane_path.in_lane_change(s_log) if have else np.zeros(len(t), bool)
+    sharp = lane_path.in_sharp_lane(s_log, 5.0) & ~lc if have else np.zeros(len(t), bool)
+    other = ~lc & ~sharp
     masks: list[tuple[str, np.ndarray]] = [
         ("all", np.ones(len(t), bool)),
-        ("straight", (ak < STRAIGHT_KAPPA) & ~lc),
-        ("curve", (ak >= STRAIGHT_KAPPA) & ~lc),
+        ("straight", (ak < STRAIGHT_KAPPA) & other),
+        ("curve", (ak >= STRAIGHT_KAPPA) & other),
     ]
-    masks += [(name, (ak >= lo) & (ak < hi) & ~lc) for name, lo, hi in CURVE_BINS]
-    masks += [("lane_change", lc)]
+    masks += [(name, (ak >= lo) & (ak < hi) & other) for name, lo, hi in CURVE_BINS]
+    masks += [("lane_change", lc), ("sharp_lane", sharp)]
     masks += [("junction", np.char.startswith(lane.astype(str), ":") if len(lane) else np.zeros(0, bool)),
               ("roundabout", np.isin(lane, list(rb)) if rb else np.zeros(len(t), bool))]
     rows = []
@@ -544,9 +549,11 @@ def segment_metrics(frame, l: float, roundabout_lanes: Iterable[str] = (), lane_
     return rows
 
 
-def lane_departures(frame, lane_path, vehicle, width: float = 1.8) -> int:
+def lane_departures(frame, lane_path, vehicle, width: float = 1.8, sharp: bool | None = False) -> int:
     """Times any corner of the vehicle body (``width`` [m]) crossed the edge of its lane
-    outside a lane change, from one ego's log ``frame`` (x, y, psi of A, s)."""
+    outside a lane change, from one ego's log ``frame`` (x, y, psi of A, s). sharp:
+    False counts those away from lanes sharper than the vehicle can turn (+-5 m), True
+    only those on them, None all."""
     if lane_path is None or len(frame) == 0:
         return 0
     f = frame.sort_values("t")
@@ -554,6 +561,9 @@ def lane_departures(frame, lane_path, vehicle, width: float = 1.8) -> int:
     out = lane_path.body_outside(f["x"].to_numpy(float), f["y"].to_numpy(float), f["psi"].to_numpy(float),
                                  s, vehicle, width)
     out &= ~lane_path.in_lane_change(s)
+    if sharp is not None:
+        on = lane_path.in_sharp_lane(s, 5.0)
+        out &= on if sharp else ~on
     return int(np.count_nonzero(out[1:] & ~out[:-1]) + int(out[0]))
 
 
@@ -710,6 +720,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
             lp = _lane_path_of(network, r, ego_frame)
             veh = vehicle.with_(l=l) if l != vehicle.l else vehicle
             n_dep = lane_departures(ego_frame, lp, veh)
+            n_dep_sharp = lane_departures(ego_frame, lp, veh, sharp=True)
             cov = summ.route_coverage if summ else 0.0
             for seg in segment_metrics(ego_frame, l, rb, lp):
                 rows.append({**base, **seg,
@@ -717,6 +728,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                              "end_reason": summ.end_reason if summ else "never driven",
                              "distance": summ.distance if summ else 0.0, "wall_time": result.wall_time,
                              "route_coverage": cov, "lane_departures": n_dep,
+                             "lane_departures_sharp": n_dep_sharp, "sharp_lanes": len(lp.sharp) if lp else 0,
                              "warnings": " | ".join(run_warnings)})
             if bar is not None:
                 bar.update(1)

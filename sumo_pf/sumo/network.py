@@ -73,6 +73,8 @@ class SharpLane:
     max_deviation: float
     s: float
     drivable_in_lane: bool
+    s_start: float = math.nan  # [m] the lane's span on the path
+    s_end: float = math.nan
 
     def describe(self) -> str:
         return (f"edge {self.edge_id} (lane {self.lane_id}) needs a radius of {self.needed_radius:.1f} m, "
@@ -151,6 +153,15 @@ class LanePath:
         """Width [m] of the lane the route means at path arc length s [m]."""
         w = self.widths if self.widths is not None else np.full(len(self.pieces), 3.2)
         return np.asarray(w)[self.piece_index(s)]
+
+    def in_sharp_lane(self, s, margin: float = 0.0) -> np.ndarray:
+        """True where path arc length s [m] lies on a lane sharper than the vehicle can
+        turn (``sharp``), widened by ``margin`` [m] each side."""
+        s = np.asarray(s, float)
+        out = np.zeros(s.shape, bool)
+        for sh in self.sharp:
+            out |= (s >= sh.s_start - margin) & (s <= sh.s_end + margin)
+        return out
 
     def in_lane_change(self, s) -> np.ndarray:
         """True where path arc length s [m] lies in a lane-change blend."""
@@ -459,7 +470,7 @@ class RoadNetwork:
             ok = dev + 0.5 * self.vehicle_width <= 0.5 * width and k_path <= 1.1 * self.kappa_limit
             first = lp.pieces[g[0]]
             edge = first.edge_id if not first.internal else self._route_edge(lp, first)
-            out.append(SharpLane(first.lane_id, edge, r, r_veh, dev, float(s[i]), bool(ok)))
+            out.append(SharpLane(first.lane_id, edge, r, r_veh, dev, float(s[i]), bool(ok), float(s0), float(s1)))
         return tuple(out)
 
     @staticmethod
