@@ -79,3 +79,40 @@ def test_departures_are_reported_with_the_needed_radius() -> None:
     assert 0.05 < d.max_deviation <= (1 / KL - r) + 0.02
     straight = reference_line(_bend(3.0 * R_VEH, math.radians(90.0)), KL)
     assert straight.departures == ()
+
+
+# ------------------------------------------------------------------ on SUMO nets built by tools/road_nets.py
+def _road_nets():
+    import importlib.util
+    from pathlib import Path as _P
+
+    spec = importlib.util.spec_from_file_location("road_nets", _P(__file__).parents[1] / "tools" / "road_nets.py")
+    mod = importlib.util.module_from_spec(spec)
+    spec.loader.exec_module(mod)
+    return mod
+
+
+def test_netconvert_hairpin_1p5_is_followed_on_its_lanes(tmp_path):
+    from sumo_pf.sumo.network import load_network
+
+    net = load_network(_road_nets().bend_net(tmp_path, 1.5 * R_VEH, 180.0))
+    lp = net.lane_path(["in", "bend", "out"], 0)
+    assert np.max(np.abs(lp.path_offset())) <= 0.02  # on the lane centre everywhere
+    assert lp.sharp == ()
+    assert lp.length == pytest.approx(lp.lane_length, rel=1e-3)  # nothing dropped or cut
+
+
+def test_netconvert_switchback_0p8_departs_locally_and_is_flagged(tmp_path):
+    from sumo_pf.sumo.network import load_network
+
+    r, turn = 0.8 * R_VEH, math.radians(120.0)
+    net = load_network(_road_nets().bend_net(tmp_path, r, 120.0))
+    lp = net.lane_path(["in", "bend", "out"], 0)
+    off = np.abs(lp.path_offset())
+    inner = (1.0 / KL - r) * (1.0 / math.cos(turn / 2) - 1.0)
+    assert 0.05 < off.max() <= inner + 0.02
+    bend = lp.pieces[[p.edge_id for p in lp.pieces].index("bend")]
+    far = (lp.path.s < bend.s_start - 25.0) | (lp.path.s > bend.s_start + r * turn + 25.0)
+    assert off[far].max() <= 0.02
+    (sh,) = lp.sharp
+    assert sh.needed_radius == pytest.approx(r, rel=0.05) and sh.max_deviation == pytest.approx(off.max(), abs=0.02)
