@@ -215,28 +215,46 @@ def _pattern(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]):
     return M.indices, M.indptr, M.data.astype(np.intp) - 1
 
 
+_D3C = (-1.0, 3.0, -3.0, 1.0)
+
+
+def _d3(v: np.ndarray) -> np.ndarray:
+    """Third differences D3 v (rows -1, 3, -3, 1)."""
+    return np.diff(v, 3, axis=0)
+
+
+def _d3t(w: np.ndarray, n: int) -> np.ndarray:
+    """D3^T w for D3 of n columns."""
+    r = np.zeros((n,) + w.shape[1:])
+    for k, c in enumerate(_D3C):
+        r[k:k + n - 3] += c * w
+    return r
+
+
 class _WindowQP:
     """The position-deviation QP of one window with a fixed sparsity pattern, so the
     SQP re-solves update OSQP's numbers instead of setting it up again."""
 
     def __init__(self, n: int, mu: float) -> None:
         self.n, self.mu = n, mu
-        D3 = _diff_matrix(n, 3)
-        M = (D3.T @ D3).todia()
-        # upper band of D3^T D3 (offsets 0..3): M_k[r] = (D3^T D3)[r, r + k]
-        self.M = [np.asarray((D3.T @ D3).diagonal(k)) for k in range(4)]
-        del M
-        pr, pc, pk = [], [], []
+        # upper band of D3^T D3 (offsets 0..3): M_k[r] = (D3^T D3)[r, r + k], D3 the third
+        # differences (row i: -1, 3, -3, 1 at columns i .. i + 3)
+        self.M = []
+        for k in range(4):
+            Mk = np.zeros(n - k)
+            for a in range(4 - k):
+                Mk[a:a + n - 3] += _D3C[a] * _D3C[a + k]
+            self.M.append(Mk)
+        pr, pc = [], []
         for k in range(4):
             r = np.arange(n - k)
-            pr.append(r), pc.append(r + k), pk.append(np.full(n - k, k))
-        self.p_rows, self.p_cols, self.p_k = np.concatenate(pr), np.concatenate(pc), np.concatenate(pk)
+            pr.append(r), pc.append(r + k)
+        self.p_rows, self.p_cols = np.concatenate(pr), np.concatenate(pc)
         self.p_idx, self.p_ptr, self.p_perm = _pattern(self.p_rows, self.p_cols, (n, n))
         i = np.arange(n - 2)
         a_rows = np.concatenate([i, i, i, n - 2 + np.arange(n)])
         a_cols = np.concatenate([i, i + 1, i + 2, np.arange(n)])
         self.a_idx, self.a_ptr, self.a_perm = _pattern(a_rows, a_cols, (2 * n - 2, n))
-        self.D3 = D3
         self.solver = None
 
     def solve(self, nrm: np.ndarray, c2: np.ndarray, q: np.ndarray, lo: np.ndarray,
@@ -312,7 +330,6 @@ def _solve_window(R: np.ndarray, Zb: np.ndarray, h: float, kl: float, sharp: flo
     fixed = np.zeros(n, bool)
     fixed[[0, 1, 2, -3, -2, -1]] = True
     qp = _WindowQP(n, mu)
-    D3 = qp.D3
     for _ in range(6):
         nrm, ell = _frame(G)
         # normal part of the second difference at the interior points j = i + 1:
@@ -320,8 +337,8 @@ def _solve_window(R: np.ndarray, Zb: np.ndarray, h: float, kl: float, sharp: flo
         c2 = 0.995 * ell**2 * kl
         b2 = np.einsum("ij,ij->i", nrm[1:-1], G[2:] - 2.0 * G[1:-1] + G[:-2])
         off = np.einsum("ij,ij->i", nrm, G - R)  # lateral offset of G from the polyline
-        d3g = np.column_stack([D3 @ G[:, 0], D3 @ G[:, 1]])
-        q = off + mu * (nrm[:, 0] * (D3.T @ d3g[:, 0]) + nrm[:, 1] * (D3.T @ d3g[:, 1]))
+        back = _d3t(_d3(G), n)  # D3^T D3 G, (n, 2)
+        q = off + mu * np.einsum("ij,ij->i", nrm, back)
         lb = np.where(fixed, 0.0, -bound - off)
         ub = np.where(fixed, 0.0, bound - off)
         lo = np.concatenate([(-c2 - b2) / c2, lb])
