@@ -33,6 +33,7 @@ Pure numpy + scipy + osqp.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
@@ -275,18 +276,18 @@ class _WindowQP:
             P = sparse.csc_matrix((Px, self.p_idx, self.p_ptr), shape=(n, n))
             A = sparse.csc_matrix((Ax, self.a_idx, self.a_ptr), shape=(2 * n - 2, n))
             self.solver = osqp.OSQP()
-            self.solver.setup(P, q, A, lo, hi, verbose=False, eps_abs=1e-3, eps_rel=1e-3,
+            self.solver.setup(P, q, A, lo, hi, verbose=False, eps_abs=1e-2, eps_rel=1e-2,
                               max_iter=20000, polishing=True, rho=1.0)
         else:
             self.solver.update(Px=Px, Ax=Ax, q=q, l=lo, u=hi)
-        # A loose ADMM tolerance followed by OSQP's polishing (an exact solve on the
-        # active set it found) is as exact and far faster here; if polishing fails,
+        # A loose ADMM tolerance (1e-2) followed by OSQP's polishing (an exact solve on
+        # the active set it found) is as exact and far faster here; if polishing fails,
         # the ADMM runs to a tight tolerance.
         res = self.solver.solve(raise_error=False)
         if res.info.status_polish != 1:
             self.solver.update_settings(eps_abs=1e-6, eps_rel=1e-6)
             res = self.solver.solve(raise_error=False)
-            self.solver.update_settings(eps_abs=1e-3, eps_rel=1e-3)
+            self.solver.update_settings(eps_abs=1e-2, eps_rel=1e-2)
         if res.info.status_val not in (1, 2) or res.x is None or not np.all(np.isfinite(res.x)):
             return None
         return np.asarray(res.x)
@@ -403,6 +404,10 @@ def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, sharp: float, bou
             R, Zb = X[a0:b0 + 1], Z[a0:b0 + 1]
             sol = _solve_window(R, Zb, h, kl, sharp, bound)
             if sol is None:
+                warnings.warn(f"reference line: near ({R[len(R) // 2, 0]:.1f}, {R[len(R) // 2, 1]:.1f}) no path "
+                              f"within {bound:.1f} m of the lane keeps |kappa| <= {kl:.3g} 1/m (a U-turn "
+                              "tighter than the vehicle turns?): the path keeps the lane's curvature there",
+                              stacklevel=2)
                 break
             dev = _distance(R, sol, int(math.ceil(2.0 / h)))
             edge = max(int(0.15 * (b0 - a0)), 3)
