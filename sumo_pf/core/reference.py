@@ -316,12 +316,11 @@ def _frame(G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.column_stack([-d[:, 1], d[:, 0]]), 0.5 * (chord[1:] + chord[:-1])
 
 
-def _solve_window(R: np.ndarray, Zb: np.ndarray, h: float, kl: float, sharp: float,
-                  bound: float) -> np.ndarray | None:
+def _solve_window(R: np.ndarray, Zb: np.ndarray, h: float, kl: float, bound: float) -> np.ndarray | None:
     """FEM position-deviation QP on the window points R (n, 2) (the polyline), the first
     and last three points fixed to the on-lane fit Zb's. Sequential: each QP moves the
     points of the previous solution G along its normals by l (p = G + l n), with the
-    curvature and sharpness bounds on the normal parts of D2 p, D3 p at G's spacing
+    curvature bound on the normal part of D2 p at G's spacing, a |D3 p|^2 smoothing term
     (Apollo's fem_pos_deviation SQP, linearised the same way). None: no solution."""
     n = R.shape[0]
     G = _guide(R, Zb, h, kl)
@@ -382,7 +381,7 @@ def _windows(bad: np.ndarray, margin: int, m: int) -> list[list[int]]:
     return out
 
 
-def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, sharp: float, bound: float,
+def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, bound: float,
             tolerance: float) -> np.ndarray:
     """Replace the fit Z by the QP solution around every spot sharper than the limit."""
     m = X.shape[0]
@@ -402,7 +401,7 @@ def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, sharp: float, bou
             if b0 - a0 < 8:
                 break
             R, Zb = X[a0:b0 + 1], Z[a0:b0 + 1]
-            sol = _solve_window(R, Zb, h, kl, sharp, bound)
+            sol = _solve_window(R, Zb, h, kl, bound)
             if sol is None:
                 warnings.warn(f"reference line: near ({R[len(R) // 2, 0]:.1f}, {R[len(R) // 2, 1]:.1f}) no path "
                               f"within {bound:.1f} m of the lane keeps |kappa| <= {kl:.3g} 1/m (a U-turn "
@@ -425,15 +424,12 @@ def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, sharp: float, bou
 
 # ----------------------------------------------------------------- the reference line
 def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds: float = 0.5,
-                   tolerance: float = 0.015, transition_length: float = 3.0,
-                   max_departure: float | None = None) -> ReferenceLine:
+                   tolerance: float = 0.015, max_departure: float | None = None) -> ReferenceLine:
     """Reference line of the polyline P (n, 2) [m] with |kappa| <= kappa_limit [1/m].
 
     noise [m]: rounding of the vertices; ds [m]: sample step; tolerance [m]: distance
     kept from the polyline where it is drivable (1.5 cm: within 2 cm after the path's
-    interpolation between samples); transition_length [m]: curvature goes
-    from 0 to kappa_limit over at least this length in a departure (dkappa/ds bound);
-    max_departure [m]: hard bound on the deviation in a departure (default 4 / kappa_limit).
+    interpolation between samples); max_departure [m]: hard bound on the deviation in a departure (default 4 / kappa_limit).
     """
     P = np.asarray(P, dtype=float)
     if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] < 2:
@@ -442,10 +438,9 @@ def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds
     if not kl > 0.0:
         raise ReferenceError(f"reference_line: kappa_limit must be > 0 1/m, got {kappa_limit!r}")
     bound = float(max_departure) if max_departure is not None else 4.0 / kl
-    sharp = kl / float(transition_length)
     X, h, gap, iv = _resample(P, ds, kl)
     Z = _on_lane_fit(X, h, gap, kl, noise, tolerance, P, iv)
-    Z = _depart(X, Z, h, kl, sharp, bound, tolerance)
+    Z = _depart(X, Z, h, kl, bound, tolerance)
     d1, _, kap = _curvature(Z, h)
     kap = np.where(np.isfinite(kap), kap, 0.0)
     chord = np.hypot(*np.diff(Z, axis=0).T)
