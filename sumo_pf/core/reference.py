@@ -38,7 +38,7 @@ from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
-from scipy.interpolate import Akima1DInterpolator, CubicSpline
+from scipy.interpolate import CubicSpline
 from scipy.linalg import solveh_banded
 from scipy.ndimage import maximum_filter1d
 
@@ -92,20 +92,9 @@ def _resample(P: np.ndarray, ds: float, kl: float) -> tuple[np.ndarray, float]:
     t = (edges - u[k])[:, None]
     F = cum[k] + t * P[k] + 0.5 * t * t * (P[k + 1] - P[k]) / seg_u[k, None]
     X = np.diff(F, axis=0) / np.diff(edges)[:, None]
-    if P.shape[0] >= 4 and np.max(seg_u) > 4.0 * (uu[1] - uu[0]):
-        # sparse vertices sampling a curve (gentle turns, similar spacing) stand for the
-        # curve through them (Akima: local), not for their chords; elsewhere (dense
-        # vertices, kinks, a long straight next to short segments) the cell means
-        dirs = np.arctan2(*np.diff(P, axis=0).T[::-1])
-        turn = np.abs(np.angle(np.exp(1j * np.diff(dirs))))  # at the inner vertices
-        ratio = seg_u[1:] / np.maximum(seg_u[:-1], 1e-12)
-        ok_v = (turn < math.radians(15.0)) & (ratio > 0.5) & (ratio < 2.0)
-        ok_v = np.concatenate([[False], ok_v, [False]])
-        curve_seg = (seg_u > 2.0) & ok_v[:-1] & ok_v[1:]
-        if np.any(curve_seg):
-            ak = Akima1DInterpolator(u, P, axis=0, method="makima")(uu)
-            js = np.clip(np.searchsorted(u, uu, side="right") - 1, 0, seg_u.size - 1)
-            X = np.where(curve_seg[js][:, None], ak, X)
+    # Sparse vertices are followed along their chords, not along a curve through them:
+    # the chords are the lane SUMO drives on (its lateral offset, and lane_dev, measure
+    # from them); a vertex whose turn needs more than kappa_limit becomes a departure.
     X[0], X[-1] = P[0], P[-1]
     # vertex spacing at each point (sets the smoothing bandwidth of sparse shapes)
     iseg = np.clip(np.searchsorted(u, uu, side="right") - 1, 0, seg_u.size - 1)
@@ -391,7 +380,7 @@ def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, bound: float,
     if not np.any(bad):
         return Z
     Z = Z.copy()
-    margin_m = max(3.0 / kl, 10.0)
+    margin_m = max(1.5 / kl, 6.0)  # widened below where the departure reaches the border
     pending = _windows(bad, int(math.ceil(margin_m / h)), m)
     done: list[tuple[int, int]] = []
     for a, b in pending:
