@@ -37,8 +37,12 @@ def test_table_columns_and_sane_values(roundabout_table):
     assert off.rms_e.median() < pp.rms_e.median()  # the paper's controller tracks tighter
     segs = set(t.segment)
     assert {"all", "straight", "curve", "junction", "roundabout"} <= segs
-    assert segs <= {"all", "straight", "curve", "junction", "roundabout",
+    assert segs <= {"all", "straight", "curve", "junction", "roundabout", "lane_change", "sharp_lane",
                     "curve:<0.01", "curve:0.01-0.05", "curve:>0.05"}
+    # lane-true columns: A against the network's lanes beside e against the path
+    assert (a.route_coverage >= 0.99).all() and (a.lane_departures == 0).all()
+    st = t[t.segment == "straight"]
+    assert (st.p95_abs_lane_dev <= st.p95_abs_e + 0.03).all() and (st.path_dev <= 0.02).all()
     assert (t.p95_abs_e <= t.max_abs_e + 1e-12).all() and (t.rms_e <= t.max_abs_e + 1e-12).all()
     assert (a.max_abs_jerk < 20).all() and (a.max_abs_a_lat < 6).all()
     s = summarize(t)
