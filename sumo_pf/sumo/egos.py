@@ -341,6 +341,14 @@ class EgoRegistry:
         adm = self.longitudinal.admit(sim, veh_id)
         decel = sim.get_decel(veh_id)
         env = self.caps.envelope(lp, cfg.limits.a_lat_max if self.curve_cap else None, decel, adm.speed_factor)
+        v_cap = float(np.interp(s, lp.path.s, env))
+        if adm.speed_factor is not None and adm.v0 > v_cap + 0.1:
+            # admitted (by SUMO) faster than the curve ahead allows: brake at no more than
+            # the vType's emergencyDecel from here, never a jump of the speed
+            a_em = sim.get_emergency_decel(veh_id)
+            env = self.caps.admission_ramp(env, lp.path.s, s, float(adm.v0), a_em)
+            self._warn(f"ego {veh_id}: admitted at {adm.v0:.1f} m/s where the curve ahead allows {v_cap:.1f} m/s: "
+                       f"slowed at up to its emergencyDecel {a_em:g} m/s^2")
         bad = [sh for sh in lp.sharp if not sh.drivable_in_lane]
         if bad:  # geometry the vehicle cannot drive within its lane: one warning, the worst
             worst = max(bad, key=lambda sh: sh.max_deviation)

@@ -172,6 +172,16 @@ class SpeedCaps:
         return env
 
     @staticmethod
+    def admission_ramp(env: FloatArray, s_samples: FloatArray, s: float, v: float, a_em: float) -> FloatArray:
+        """The envelope of an ego admitted at v [m/s] above it at s [m]: braking from v at
+        ``a_em`` [m/s^2] (the vType's emergencyDecel) until it meets the envelope, never a
+        jump of the speed (read-only array)."""
+        ramp = np.sqrt(np.maximum(v * v - 2.0 * a_em * (s_samples - s), 0.0))
+        out = np.maximum(env, ramp)
+        out.setflags(write=False)
+        return out
+
+    @staticmethod
     def cap(v: FloatArray, env: FloatArray, env_shift: npt.NDArray[np.intp], ps: "PathSet", s: FloatArray,
             g: npt.NDArray[np.intp]) -> FloatArray:
         """min(v, envelope at s): exactly ``np.interp(s, path.s, envelope)`` on segment g of
