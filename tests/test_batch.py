@@ -2,6 +2,7 @@
 
 from __future__ import annotations
 
+import dataclasses
 import os
 
 import pytest
@@ -48,7 +49,9 @@ def test_batch_on_dask_equals_runs_one_by_one(finished):
     assert res.total == 4 and len(res.executed) == 4 and not res.failed
     df = load_results(out).set_index("run_id")
     assert (df.status == "ok").all() and df.completed.all()
-    assert df.worker.nunique() >= 1
+    # every run ran in one of the cluster's worker processes, none in this test process
+    pids = {int(w.rsplit(":", 1)[1]) for w in df.worker}
+    assert os.getpid() not in pids and 1 <= len(pids) <= 2
     for spec in expand_study(study, out):
         local = batch.simulate(spec).iloc[0]
         got = df.loc[spec.run_id]
@@ -123,7 +126,8 @@ def test_yaml_study_and_grid_expansion(tmp_path):
     (tmp_path / "s.yaml").write_text("maps: [urban, roundabout]\ncontrollers: [offset, linear]\nseeds: [1, 2]\n"
                                      "grid:\n  k2: [0.02, 0.05, 0.1]\n  speed: 8\n")
     st = load_study(tmp_path / "s.yaml")
-    assert st.frozen if hasattr(st, "frozen") else True
+    with pytest.raises(dataclasses.FrozenInstanceError):
+        st.name = "changed"  # a validated study cannot be altered afterwards
     specs = expand_study(st, tmp_path)
     assert len(specs) == 2 * 2 * 2 * 3 and len({s.run_id for s in specs}) == len(specs)
     assert all(s.longitudinal == "constant" and s.param("speed") == 8 for s in specs)
@@ -136,3 +140,42 @@ def test_yaml_study_and_grid_expansion(tmp_path):
     with pytest.raises(StudyError, match="not valid TOML"):
         (tmp_path / "b.toml").write_text("maps = [")
         load_study(tmp_path / "b.toml")
+
+
+def test_report_aggregates_are_the_group_statistics():
+    """median/mean/max per map x controller (x swept k1); a failed run counts as failed and as not completed."""
+    import numpy as np
+    import pandas as pd
+
+    from sumo_pf.app.report import aggregate
+
+    rows = []
+    rms = {("a", "offset", -0.8): [0.01, 0.03, 0.05], ("a", "offset", -1.5): [0.02, 0.04, np.nan],
+           ("a", "stanley", -0.8): [0.2, 0.4, 0.9], ("a", "stanley", -1.5): [0.1, 0.3, 0.5]}
+    n = 0
+    for (m, c, k1), vals in rms.items():
+        for i, v in enumerate(vals):
+            failed = np.isnan(v)
+            rows.append(dict(run_id=f"r{n}", status="failed" if failed else "ok", error="boom" if failed else "",
+                             map=m, route_id=f"q{i}", controller=c, seed=1, k1=k1, k2=0.02,
+                             rms_e=v, max_abs_e=3 * v, p95_abs_e=2 * v, rms_lane_lat=v,
+                             max_abs_a_lat_filtered=10 * v, max_abs_jerk=100 * v,
+                             completed=not failed and i != 1))
+            n += 1
+    t = aggregate(pd.DataFrame(rows))
+    s = t["summary"].set_index(["map", "controller", "k1"])
+    assert list(s.index.names) == ["map", "controller", "k1"]  # k1 is swept, k2 is not
+    r = s.loc[("a", "offset", -0.8)]
+    assert r.runs == 3 and r.failed == 0
+    assert r.median_rms_e == pytest.approx(0.03) and r.mean_rms_e == pytest.approx(0.03)
+    assert r.max_rms_e == pytest.approx(0.05) and r.max_abs_e == pytest.approx(0.15)
+    assert r.median_p95_abs_e == pytest.approx(0.06) and r.max_jerk == pytest.approx(5.0)
+    assert r.completion_rate == pytest.approx(2 / 3)
+    r = s.loc[("a", "offset", -1.5)]
+    assert r.failed == 1 and r.median_rms_e == pytest.approx(0.03) and r.completion_rate == pytest.approx(1 / 3)
+    pc = t["per_controller"].set_index(["map", "controller"])
+    r = pc.loc[("a", "stanley")]
+    assert r.runs == 6 and r.median_rms_e == pytest.approx(0.35) and r.max_rms_e == pytest.approx(0.9)
+    assert r.mean_rms_e == pytest.approx(np.mean([0.2, 0.4, 0.9, 0.1, 0.3, 0.5]))
+    assert r.completion_rate == pytest.approx(4 / 6)
+    assert t["failures"].run_id.tolist() == ["r5"]

@@ -67,4 +67,14 @@ def test_egos_and_parameters_from_route_file_params(tmp_path, capsys):
     lines = {ln.split()[0]: ln for ln in text.splitlines() if ln.split() and ln.split()[0] in ("a", "c")}
     assert "linear" in lines["a"] and "stanley" in lines["c"]
     meta = json.loads((tmp_path / "log.csv.meta.json").read_text())
-    assert "network.sha256" in meta and meta["sumo.version"] == "1.28.0"
+    assert "network.sha256" in meta and meta["sumo.version"] == _sumo_binary_version()
+
+
+def _sumo_binary_version() -> str:
+    """What the SUMO binary itself says ("Eclipse SUMO sumo 1.28.0")."""
+    import subprocess
+
+    from sumo_pf.sumo.backend import sumo_binary
+
+    first = subprocess.run([sumo_binary(), "--version"], capture_output=True, text=True, check=True).stdout
+    return first.splitlines()[0].split()[-1]

@@ -123,13 +123,41 @@ def test_linear_decay_rate_matches_slow_eigenvalue():
     assert rate == pytest.approx(ev[-1], rel=1e-3)
 
 
-@pytest.mark.parametrize("name", ["pure-pursuit", "stanley", "linear", "rear-axle", "offset"])
-def test_every_controller_reaches_a_circle(name):
+def _circle_steady_e(name: str, rho: float) -> float:
+    """Lateral deviation of A at each law's equilibrium on a circle (concentric circles, gamma held).
+
+    pure pursuit (goal on the path at Euclidean distance L_d from R): the arc it steers onto
+    passes through the goal, so R drives on the path itself and A, d ahead, is outside it;
+    Stanley: e_F = 0 with theta_F = -gamma, so the front axle F (l ahead of R) is on the path;
+    rear-axle: the equilibrium of rear_axle_circle_offset (0.499 m on rho = 200 m)."""
+    l, d = VEH.l, VEH.d
+    if name == "pure-pursuit":
+        return rho - math.hypot(rho, d)
+    if name == "stanley":
+        return rho - math.sqrt(rho**2 - l**2 + d**2)
+    return rear_axle_circle_offset(rho)
+
+
+@pytest.mark.parametrize("name", ["pure-pursuit", "stanley", "rear-axle"])
+def test_every_controller_reaches_its_circle_equilibrium(name):
     p = Path.circle(200.0, 1400.0)
     r = simulate_sampled(p, make_controller(name), VEH, 20.0, InitialState(0.0, -3.0, 0.0), 60.0, 0.02)
     assert np.all(np.isfinite(r["gamma"]))
     assert np.abs(r["gamma"]).max() <= VEH.gamma_max + 1e-12
-    assert abs(r["e"][-1, 0]) < 1.0
+    assert r["e"][-1, 0] == pytest.approx(_circle_steady_e(name, 200.0), abs=1e-8)
+
+
+@pytest.mark.parametrize("name", ["linear", "offset"])
+def test_sensor_aware_laws_converge_onto_a_circle_at_the_slow_eigenvalue(name):
+    # e = 0 is the equilibrium; from e0 = -3 m the slow mode of lin_model decays as exp(lambda_slow t)
+    p = Path.circle(200.0, 1400.0)
+    r = simulate_sampled(p, make_controller(name), VEH, 20.0, InitialState(0.0, -3.0, 0.0), 60.0, 0.02)
+    assert np.abs(r["gamma"]).max() <= VEH.gamma_max + 1e-12
+    lam = float(np.max(eigenvalues(Gains(), 1 / 200.0, VEH, 20.0).real))
+    t, e = r.t, np.abs(r["e"][:, 0])
+    assert e[-1] < 2 * 3.0 * math.exp(lam * 60.0)  # ~6e-11 m
+    sel = t > 40
+    assert np.polyfit(t[sel], np.log(e[sel]), 1)[0] == pytest.approx(lam, rel=0.02)
 
 
 def test_feedback_bounded_by_gamma_sat_far_from_path():

@@ -95,7 +95,7 @@ def _compare(a, b):
         assert list(x["lane_id"]) == list(y["lane_id"])
         for k in ("x", "y", "s", "e"):
             assert np.max(np.abs(np.asarray(x[k], float) - np.asarray(y[k], float))) < 1e-9, k
-        for k in ("psi", "theta"):  # the same angle may be written -pi or +pi
+        for k in ("psi", "theta"):  # headings by angular distance: pi - 1e-16 and -pi + 1e-16 are 1e-15 apart
             d = np.asarray(x[k], float) - np.asarray(y[k], float)
             assert np.max(np.abs((d + np.pi) % (2 * np.pi) - np.pi)) < 1e-9, k
         for k in ("gamma", "v", "t", "kappa", "theta0", "gamma_ff", "gamma_fb", "lane_lat"):

@@ -51,3 +51,19 @@ def test_wrap_angle_range():
     a = wrap_angle(np.array([np.pi, -np.pi, 3 * np.pi, 0.1, -7.0]))
     assert np.all(a >= -np.pi) and np.all(a < np.pi)
     assert np.isclose(a[0], -np.pi)
+
+
+def test_wrap_angle_just_below_minus_pi_stays_in_range():
+    # (a + pi) mod 2pi rounds to 2pi here; the documented range [-pi, pi) still holds.
+    for a in (-np.pi - 4e-16, -np.pi - 1e-15, -3 * np.pi - 1e-15, np.pi - 1e-16):
+        w = float(wrap_angle(a))
+        assert -np.pi <= w < np.pi, a
+        assert np.sin(w) == pytest.approx(np.sin(a), abs=1e-14) and np.cos(w) == pytest.approx(np.cos(a))
+    w = wrap_angle(np.array([-np.pi - 4e-16, np.pi, 2 * np.pi]))
+    np.testing.assert_array_equal(w, [-np.pi, -np.pi, 0.0])
+
+
+def test_conventions_wrap_is_the_model_wrap():
+    from sumo_pf.sumo import conventions
+
+    assert conventions.wrap_pi is wrap_angle

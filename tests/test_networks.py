@@ -115,8 +115,19 @@ def test_expected_networks_exist():
 
 @pytest.mark.parametrize("net_file", sorted(NETWORKS.rglob("*.net.xml")), ids=lambda p: p.stem)
 def test_net_loads(net_file):
+    """SUMO itself loads the network, validated against its schema, without an error or a warning;
+    sumolib reads the same edges as the file holds."""
+    import sumo  # the eclipse-sumo wheel
+
+    env = {**os.environ, "SUMO_HOME": sumo.SUMO_HOME}
+    p = subprocess.run([str(Path(sumo.SUMO_HOME) / "bin" / "sumo"), "-n", str(net_file), "--end", "1",
+                        "--no-step-log", "true", "--xml-validation.net", "always"],
+                       capture_output=True, text=True, env=env, timeout=120)
+    assert p.returncode == 0, p.stderr
+    assert "Error" not in p.stderr and "Warning" not in p.stderr, p.stderr
     net = _net(net_file)
-    assert len(net.getEdges()) > 0
+    edges = {e.get("id") for e in ET.parse(net_file).getroot().iter("edge")}
+    assert {e.getID() for e in net.getEdges()} == edges and edges
 
 
 # -------------------------------------------------------------------- paper nets

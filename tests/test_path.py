@@ -160,7 +160,7 @@ def test_project_circle_closed_form(left: bool) -> None:
         np.testing.assert_allclose(pr.e, e_true, atol=1e-6)
     # sign convention: the circle centre is on the left of a left-turning circle
     c = p.project(0.0, sg * R, s_guess=10.0)
-    assert float(c.e) == pytest.approx(sg * R, abs=1e-6) or float(c.e) * sg > 0
+    assert float(c.e) == pytest.approx(sg * R, abs=1e-6)  # every foot point is R away, centre on the left
 
 
 def test_two_lap_circle_follows_the_right_lap() -> None:
@@ -341,6 +341,13 @@ def polylines(draw):
     return arr
 
 
+def test_out_and_back_polyline_collapses_and_says_so() -> None:
+    with pytest.raises(PathError, match="2 distinct"):
+        Path.from_polyline([[0.0, 0.0], [10.0, 0.0], [0.0, 0.0]], 0.2)
+    p = Path.from_polyline([[0.0, 0.0], [10.0, 0.0], [10.0, 0.001], [20.0, 0.0]], 0.2)  # a near-duplicate vertex dropped, not a collapse
+    assert p.length == pytest.approx(20.0, abs=0.01)
+
+
 @settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
 @given(polylines(), st.sampled_from([0.05, 0.19, 0.5]))
 def test_random_polylines_give_valid_paths(xy: np.ndarray, kl: float) -> None:
@@ -350,7 +357,8 @@ def test_random_polylines_give_valid_paths(xy: np.ndarray, kl: float) -> None:
     except PathError as exc:
         # only legit when nothing is left after dropping duplicates / out-and-back spikes
         assert "2 distinct" in str(exc)
-        assert np.all(d <= 0.005) or math.hypot(*(xy[-1] - xy[0])) <= 0.005 or len(xy) >= 3
+        # cleaning keeps both end points, so it can only collapse when they (nearly) coincide
+        assert np.all(d <= 0.005) or math.hypot(*(xy[-1] - xy[0])) <= 0.005
         return
     for a in (p.s, p.x, p.y, p.psi, p.kappa, p.dkappa):
         assert np.all(np.isfinite(a))

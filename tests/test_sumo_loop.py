@@ -30,12 +30,13 @@ def test_sumo_backend_reproduces_kinematic_backend(name):
         _, sumo = run_paper_sumo(name, controller=ctrl, scenario=scen, dt=0.05)
         a, b = kin[0].result, sumo[0].result
         assert len(a.t) == len(b.t)
-        # Same start (e0 = -10 m), same closed loop: the lane centre from the network is the
-        # paper path to < 1 mm, so the trajectories agree to centimetres.
+        # Same start (e0 = -10 m), same closed loop: the lane centre (SUMO keeps shapes to 0.01 m,
+        # smoothed by the path) is the paper path to ~1 mm, so the trajectories agree to that
+        # (measured: 1.3e-3 m over the run, 2e-4 m late; bounds 2x).
         assert b["e"][0, 0] == pytest.approx(-10.0, abs=1e-6)
-        assert np.abs(a["e"][:, 0] - b["e"][:, 0]).max() < 0.02
+        assert np.abs(a["e"][:, 0] - b["e"][:, 0]).max() < 2.5e-3
         late = a.t > 20
-        assert np.abs(b["e"][late, 0]).max() == pytest.approx(np.abs(a["e"][late, 0]).max(), abs=5e-3)
+        assert np.abs(b["e"][late, 0]).max() == pytest.approx(np.abs(a["e"][late, 0]).max(), abs=5e-4)
 
 
 def test_ego_through_signalised_junctions_reaches_route_end(capfd):

@@ -10,7 +10,7 @@ from typing import Callable, Mapping
 import numpy as np
 
 from ..log import SUMO_COLUMNS, LogWriter, provenance
-from ..sumo.backend import open_backend
+from ..sumo.backend import open_backend, sumo_version
 from ..sumo.errors import EgoError
 from ..sumo.loop import EgoSelector, LoopOptions, RunResult, StepLoop
 from ..sumo.network import RoadNetwork, load_network
@@ -95,7 +95,7 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
             "paths through junctions join the lane ends directly, rounded to what the vehicle can drive; "
             "rebuild the network with internal links for SUMO's junction geometry")
     meta = provenance({**(params or {}), "sumo_args": req.sumo_args(), "backend": req.backend})
-    meta["sumo.version"] = "1.28.0"
+    meta["sumo.version"] = sumo_version(req.backend)
     meta["network.file"] = str(req.files.net_file)
     meta["network.sha256"] = file_sha256(req.files.net_file)
     writer = LogWriter(out, SUMO_COLUMNS, meta) if out else None

@@ -13,8 +13,14 @@ __all__ = ["wrap_angle", "rates", "step_exact", "move_along_axis"]
 
 
 def wrap_angle(a):
-    """Wrap angles [rad] to [-pi, pi) (the paper's generalised theta_D)."""
-    return (np.asarray(a, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
+    """Wrap angles [rad] to [-pi, pi) (the paper's generalised theta_D).
+
+    The one wrap function of the package (``sumo.conventions.wrap_pi`` is this one).
+    ``(a + pi) mod 2 pi`` rounds to 2 pi for inputs just below -pi (e.g.
+    ``-pi - 4e-16``), which would give +pi: that case is folded back to -pi.
+    """
+    w = (np.asarray(a, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
+    return np.where(w >= np.pi, w - 2.0 * np.pi, w)
 
 
 def rates(t: float, state, gamma, V, l: float, d: float) -> np.ndarray:

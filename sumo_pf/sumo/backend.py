@@ -29,6 +29,7 @@ __all__ = [
     "SumoBackend",
     "open_backend",
     "sumo_binary",
+    "sumo_version",
     "EGO_VARIABLES",
     "KEEP_ROUTE",
     "MAY_LEAVE_NETWORK",
@@ -123,6 +124,21 @@ def sumo_binary(gui: bool = False) -> str:
     if not path.is_file():
         raise SumoError(f"SUMO binary not found at {path} (SUMO_HOME={sumo.SUMO_HOME})")
     return str(path)
+
+
+def sumo_version(kind: BackendKind = "libsumo") -> str:
+    """Version of the SUMO that ``kind`` runs (e.g. "1.28.0"): libsumo's own for
+    'libsumo', the eclipse-sumo wheel's binaries for 'traci'/'gui'."""
+    if kind == "libsumo":
+        import libsumo  # noqa: PLC0415
+
+        return str(libsumo.getVersion()[1]).removeprefix("SUMO").strip()
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("eclipse-sumo")
+    except PackageNotFoundError:  # pragma: no cover - depends on the install
+        return str(traci.__version__)
 
 
 def _libsumo_program() -> str:

@@ -1,4 +1,4 @@
-"""SUMO's geometric conventions, in one place (pure numpy, no SUMO import).
+"""SUMO's geometric conventions, in one place (pure numpy and sumo_pf.core, no SUMO import).
 
 SUMO (measured, see ``tools/probe_sumo_conventions.py``):
 
@@ -22,6 +22,8 @@ from __future__ import annotations
 import numpy as np
 import numpy.typing as npt
 
+from ..core.model import wrap_angle
+
 __all__ = [
     "compass_deg_to_math_rad",
     "math_rad_to_compass_deg",
@@ -35,12 +37,8 @@ ArrayLike = npt.ArrayLike
 FloatArray = npt.NDArray[np.float64]
 
 
-def wrap_pi(angle_rad: ArrayLike) -> FloatArray:
-    """Wrap radians into [-pi, pi)."""
-    a = np.asarray(angle_rad, dtype=np.float64)
-    w = np.mod(a + np.pi, 2.0 * np.pi) - np.pi
-    # np.mod can return 2*pi for tiny negative inputs (rounding): fold it back.
-    return np.where(w >= np.pi, w - 2.0 * np.pi, w)
+wrap_pi = wrap_angle
+"""Wrap radians into [-pi, pi): the package's one wrap function, :func:`sumo_pf.core.model.wrap_angle`."""
 
 
 def wrap_360(angle_deg: ArrayLike) -> FloatArray:
