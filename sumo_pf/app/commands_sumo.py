@@ -26,6 +26,8 @@ def configure_run(p: argparse.ArgumentParser) -> None:
                      "2 m ahead of the rear axle, turning at signalised junctions among traffic).")
     p.add_argument("config", nargs="?", default=None,
                    help="a .sumocfg, or a bundled scenario name (urban, highway, roundabout, rural, paper/circle ...)")
+    p.add_argument("-c", "--configuration-file", dest="config_file", default=None, metavar="SUMOCFG",
+                   help="the .sumocfg, SUMO's way (same as the positional CONFIG)")
     p.add_argument("--net", default=None, help="network file (.net.xml[.gz]) instead of a config")
     p.add_argument("--routes", action="append", default=None, help="route file(s) with --net (repeatable)")
     g = p.add_argument_group("egos")
@@ -62,6 +64,10 @@ def configure_run(p: argparse.ArgumentParser) -> None:
 def _files(args):
     from ..sumo.scenario import DEFAULT_SCENARIO, ScenarioFiles, bundled_config
 
+    if getattr(args, "config_file", None):
+        if args.config:
+            raise ParameterError(f"give the config once: {args.config} or -c {args.config_file}")
+        args.config = args.config_file
     if args.net:
         if args.config:
             raise ParameterError("give either a config or --net/--routes, not both")

@@ -30,6 +30,7 @@ __all__ = [
     "open_backend",
     "sumo_binary",
     "sumo_version",
+    "sumo_option_names",
     "EGO_VARIABLES",
     "KEEP_ROUTE",
     "MAY_LEAVE_NETWORK",
@@ -139,6 +140,19 @@ def sumo_version(kind: BackendKind = "libsumo") -> str:
         return version("eclipse-sumo")
     except PackageNotFoundError:  # pragma: no cover - depends on the install
         return str(traci.__version__)
+
+
+def sumo_option_names() -> frozenset[str]:
+    """SUMO's own command-line options (``--seed``, ``-e`` ...), as ``sumo --help`` lists them;
+    empty when the binary cannot be run."""
+    import re
+    import subprocess
+
+    try:
+        text = subprocess.run([sumo_binary(), "--help"], capture_output=True, text=True, timeout=30).stdout
+    except (SumoError, OSError, subprocess.SubprocessError):
+        return frozenset()
+    return frozenset(re.findall(r"(?<![\w-])(--?[A-Za-z][\w.-]*)", text))
 
 
 def _libsumo_program() -> str:
