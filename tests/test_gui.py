@@ -27,12 +27,27 @@ def display():
         xvfb.wait(timeout=10)
 
 
-def test_gui_run_completes(display, tmp_path):
+def test_gui_run_equals_the_libsumo_run(display, tmp_path):
+    """sumo-gui (over TraCI) simulates exactly what libsumo does: the same ego log, row by row."""
+    import json
+
+    import numpy as np
+    import pandas as pd
+
     env = {**os.environ, "DISPLAY": display}
-    out = tmp_path / "gui.csv"
-    p = subprocess.run([sys.executable, "-m", "sumo_pf.app.cli", "run", "roundabout", "--gui",
-                        "--step-length", "0.1", "--out", str(out)],
-                       env=env, capture_output=True, text=True, timeout=180)
-    assert p.returncode == 0, p.stderr
-    assert " yes" in p.stdout
-    assert out.stat().st_size > 1000
+    logs = {}
+    for name, extra in (("gui", ["--gui"]), ("libsumo", [])):
+        out = tmp_path / f"{name}.csv"
+        p = subprocess.run([sys.executable, "-m", "sumo_pf.app.cli", "run", "roundabout", *extra,
+                            "--step-length", "0.1", "--out", str(out)],
+                           env=env, capture_output=True, text=True, timeout=300)
+        assert p.returncode == 0, p.stderr
+        ego = [ln.split() for ln in p.stdout.splitlines() if ln.startswith("ego ")]
+        assert ego and ego[0][-1] == "yes", p.stdout  # completed its route
+        params = json.loads(json.loads((tmp_path / f"{name}.csv.meta.json").read_text())["sumo_pf.params"])
+        assert params["backend"] == name
+        logs[name] = pd.read_csv(out)
+    a, b = logs["gui"], logs["libsumo"]
+    assert len(a) == len(b) > 100 and list(a.veh_id) == list(b.veh_id)
+    for c in ("t", "x", "y", "e", "v", "gamma"):
+        np.testing.assert_allclose(a[c], b[c], rtol=0, atol=1e-6, err_msg=c)

@@ -59,3 +59,22 @@ def test_sumo_style_config_option_is_accepted(capsys):
     # -c names the config as for SUMO: a missing file is reported as the config, not as a bad option
     assert main(["run", "-c", "no/such.sumocfg"]) == 2
     assert "SUMO config no/such.sumocfg does not exist" in capsys.readouterr().err
+
+
+def test_gui_without_a_display_fails_at_once_naming_the_fix(tmp_path):
+    env = {k: v for k, v in __import__("os").environ.items() if k not in ("DISPLAY", "WAYLAND_DISPLAY")}
+    p = subprocess.run([sys.executable, "-m", "sumo_pf.app.cli", "run", "roundabout", "--gui", "--end", "5"],
+                       env=env, capture_output=True, text=True, timeout=120)
+    assert p.returncode == 2
+    assert "DISPLAY" in p.stderr and "xvfb-run" in p.stderr and "Retrying" not in p.stderr + p.stdout
+    assert len(p.stderr.strip().splitlines()) == 1 and not p.stdout
+
+
+@pytest.mark.sumo
+def test_traci_run_keeps_tracis_retry_chatter_off_stdout():
+    p = subprocess.run([sys.executable, "-m", "sumo_pf.app.cli", "run", "roundabout", "--traci",
+                        "--step-length", "0.1", "--end", "60"], capture_output=True, text=True, timeout=300)
+    assert p.returncode == 0, p.stderr
+    lines = p.stdout.splitlines()
+    assert lines[0].split()[:2] == ["ego", "controller"] and "Retrying" not in p.stdout
+    assert lines[-1].startswith("600 steps, 60.00 s simulated")

@@ -458,9 +458,9 @@ def failure_frame(spec: RunSpec, error: str):
     return _frame([row])
 
 
-def simulate(spec: RunSpec):
+def simulate(spec: RunSpec, warn=None):
     """Do one run in this process (libsumo) and return its result rows (DataFrame, one
-    row per ego). Raises on failure."""
+    row per ego). Raises on failure. ``warn``: where the run's warnings go (default stderr)."""
     from ..sumo.errors import NetworkError
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
     from ..sumo.scenario import ScenarioFiles
@@ -484,7 +484,7 @@ def simulate(spec: RunSpec):
         raise NetworkError(f"network file {spec.net_file} does not exist")
     req = RunRequest(files, selector, options, backend="libsumo", step_length=spec.step_length,
                      extra_args=tuple(extra), label=f"batch_{spec.run_id}")
-    result, frame = run_sumo(req, keep_rows=True, params={"run_id": spec.run_id})
+    result, frame = run_sumo(req, keep_rows=True, params={"run_id": spec.run_id}, warn=warn)
     l = float(overrides.get("l", EgoConfig().vehicle.l))
     rows = []
     for e in result.egos:
@@ -501,18 +501,20 @@ def simulate(spec: RunSpec):
     return _frame(rows)
 
 
-def execute_run(spec: RunSpec, results_dir: str) -> dict[str, str]:
-    """Worker task: run, write the result file atomically, return {run_id, status, error}.
+def execute_run(spec: RunSpec, results_dir: str) -> dict:
+    """Worker task: run, write the result file atomically, return {run_id, status, error,
+    warnings} (the run's warnings, shown once by the caller however many runs give them).
     An exception is recorded as a failed run, never raised."""
     target = _result_path(FsPath(results_dir), spec.run_id)
+    warnings: list[str] = []
     try:
-        df = simulate(spec)
+        df = simulate(spec, warn=warnings.append)
         status, error = "ok", ""
     except Exception as exc:  # recorded, the study goes on
         error = f"{exc.__class__.__name__}: {' '.join(str(exc).split())}"
         df, status = failure_frame(spec, error), "failed"
     _write_atomic(df, target)
-    return {"run_id": spec.run_id, "status": status, "error": error}
+    return {"run_id": spec.run_id, "status": status, "error": error, "warnings": warnings}
 
 
 # --------------------------------------------------------------------------- the runner
@@ -569,17 +571,22 @@ def run_study(study: Study, out_dir: str | os.PathLike, n_workers: int = 2, sche
             todo.append(sp)
     bar = None
     if progress and todo:
-        from tqdm import tqdm
+        from .progress import Progress
 
-        bar = tqdm(total=len(todo), unit="run", file=sys.stderr, desc=study.name, smoothing=0.1)
+        bar = Progress(len(todo), study.name)
 
-    def record(sp: RunSpec, outcome: Mapping[str, str]) -> None:
+    def record(sp: RunSpec, outcome: Mapping[str, object]) -> None:
         res.executed.append(sp.run_id)
-        if outcome["status"] != "ok":
-            res.failed.append((sp.run_id, outcome["error"]))
+        failed = outcome["status"] != "ok"
+        if failed:
+            res.failed.append((sp.run_id, str(outcome["error"])))
+        for w in outcome.get("warnings", ()) or ():
+            if bar is not None:
+                bar.warn(f"{sp.map}: {w}")
+            else:
+                print(f"sumo-pf: warning: {sp.map}: {w}", file=sys.stderr)
         if bar is not None:
-            bar.update(1)
-            bar.set_postfix(failed=len(res.failed), refresh=False)
+            bar.update(1, failed=failed)
 
     try:
         if inline or not todo:

@@ -96,15 +96,15 @@ def _reject_unknown(parser: argparse.ArgumentParser, command: str | None, unknow
     target.error(f"unknown option {bad} (sumo-pf {command or ''} --help lists the options)".replace("  ", " "))
 
 
+_USER_ERRORS = {"sumo_pf.core.params": "ParameterError", "sumo_pf.log": "OutputError",
+                "sumo_pf.core.path": "PathError", "sumo_pf.sumo.errors": "SumoPfError"}
+
+
 def _user_errors() -> tuple[type[BaseException], ...]:
-    from ..core.params import ParameterError
-    from ..log import OutputError
-
-    from ..core.path import PathError
-    from ..sumo.errors import SumoPfError
-
-    return (ParameterError, OutputError, PathError, SumoPfError, FileNotFoundError,
-            PermissionError, IsADirectoryError)
+    """Errors shown as one line. Only from modules already loaded: one that was never
+    imported raised nothing (and importing it now would cost seconds)."""
+    own = tuple(getattr(sys.modules[m], n) for m, n in _USER_ERRORS.items() if m in sys.modules)
+    return own + (FileNotFoundError, PermissionError, IsADirectoryError)
 
 
 def _show_library_logs(level: int) -> None:
@@ -143,8 +143,8 @@ def main(argv: Sequence[str] | None = None) -> int:
     except KeyboardInterrupt:
         print("sumo-pf: interrupted", file=sys.stderr)
         return 130
-    except _user_errors() as exc:
-        if args.debug:
+    except Exception as exc:
+        if args.debug or not isinstance(exc, _user_errors()):
             raise
         print(f"sumo-pf {args.command}: error: {exc}", file=sys.stderr)
         return 2

@@ -69,6 +69,10 @@ def execute_paper(args) -> int:
     scen = Scenario(rho=args.rho, e0=args.e0, theta0=math.radians(args.theta0),
                     speed=args.speed, duration=args.duration)
     out = check_writable(args.out) if args.out else None
+    if args.plot:
+        from .plots import check_figure_path
+
+        check_figure_path(args.plot)
     controller = args.controller or "offset"
     if args.scenario != "gains":
         kap = {"straight": 0.0, "circle": 1.0 / scen.rho}.get(args.scenario, scen.kappa_max)
@@ -149,6 +153,10 @@ def analysis(gains, vehicle, speed: float, kappa0: float) -> dict:
 def execute_analyze(args) -> int:
     vehicle = vehicle_from_args(args)
     gains = gains_from_args(args)
+    if args.plot:
+        from .plots import check_figure_path
+
+        check_figure_path(args.plot)
     res = analysis(gains, vehicle, args.speed, args.kappa0)
     if args.json:
         print(json.dumps(res, indent=2))

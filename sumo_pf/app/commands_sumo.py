@@ -7,7 +7,6 @@ import logging
 import math
 
 from ..core.params import ParameterError
-from ..log import check_writable
 from .options import (
     add_controller_options,
     add_vehicle_options,
@@ -96,6 +95,11 @@ def print_summary(result) -> None:
 
 
 def execute_run(args) -> int:
+    if args.gui:  # before any work: without a display sumo-gui would retry for a minute
+        from ..sumo.backend import check_display
+
+        check_display()
+    from ..log import check_writable
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
     from .run import RunRequest, run_sumo
 
@@ -105,6 +109,10 @@ def execute_run(args) -> int:
     limits = limits_from_args(args)
     controller = args.controller or "offset"
     out = check_writable(args.out) if args.out else None
+    if args.plot:
+        from .plots import check_figure_path
+
+        check_figure_path(args.plot)
     overrides: dict[str, float | str] = {}
     for name in ("k1", "k2", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "controller"):
         val = getattr(args, name, None)

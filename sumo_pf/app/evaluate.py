@@ -514,9 +514,9 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                 plan.append((en, network, rb, r, rf, c, depart))
     bar = None
     if progress:
-        from tqdm import tqdm
+        from .progress import Progress  # a bar on a terminal, plain lines in a log
 
-        bar = tqdm(total=len(plan), unit="run", file=sys.stderr, leave=False, delay=1.0)
+        bar = Progress(len(plan), "evaluate", delay=1.0)
     rows = []
     try:
         for en, network, rb, r, rf, c, depart in plan:

@@ -6,7 +6,29 @@ from typing import Sequence
 
 import numpy as np
 
-__all__ = ["plot_paper", "plot_stability_region"]
+__all__ = ["plot_paper", "plot_stability_region", "plot_run", "check_figure_path"]
+
+FIGURE_SUFFIXES = (".png", ".pdf", ".svg")
+
+
+def check_figure_path(path, option: str = "--plot"):
+    """Fail before any simulation if the figure ``path`` cannot be written (like ``--out``)."""
+    import os
+    from pathlib import Path as FsPath
+
+    from ..log import OutputError
+
+    p = FsPath(path)
+    if p.suffix.lower() not in FIGURE_SUFFIXES:
+        raise OutputError(f"{option} {p}: use a {', '.join(FIGURE_SUFFIXES)} file name")
+    parent = p.parent if str(p.parent) else FsPath(".")
+    if not parent.is_dir():
+        raise OutputError(f"{option} {p}: folder {parent} does not exist (create it first)")
+    if p.is_dir():
+        raise OutputError(f"{option} {p}: is a folder, give a file name")
+    if not os.access(parent, os.W_OK) or (p.exists() and not os.access(p, os.W_OK)):
+        raise OutputError(f"{option} {p}: not writable (check permissions or pick another path)")
+    return p
 
 
 def _plt():

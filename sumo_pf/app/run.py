@@ -112,11 +112,17 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
             loop = StepLoop(sim, network, req.selector, req.options, sink=sink, warn=warn)
             result = loop.run(stop_when_egos_done=req.stop_when_egos_done)
             missing = loop.unseen(sorted(req.selector.ids))
+            vtypes = sorted(sim.vtype_ids()) if req.selector.types else []
     finally:
         if writer is not None:
             writer.close()
     if writer is not None:
         result.rows_written = writer.rows_written
+    unknown = sorted(set(req.selector.types) - set(vtypes))
+    if unknown:  # a selector that matches nothing is a typo, not "no such vehicle yet"
+        own = [t for t in vtypes if not t.startswith("DEFAULT_")] or vtypes
+        raise EgoError(f"--ego-type {', '.join(unknown)}: no such vType in this scenario; its vTypes are "
+                       f"{', '.join(own)}" + (f" (log kept in {out})" if out else ""))
     if missing:
         raise EgoError(f"ego vehicle(s) {', '.join(missing)} never departed (unknown id, or departing after "
                        f"the end): check the route file's vehicle ids or raise --end"

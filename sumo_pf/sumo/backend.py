@@ -8,6 +8,9 @@ measured with ``tools/probe_sumo_conventions.py`` (SUMO 1.28.0, step 0.1 s).
 
 from __future__ import annotations
 
+import contextlib
+import io
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -31,6 +34,7 @@ __all__ = [
     "sumo_binary",
     "sumo_version",
     "sumo_option_names",
+    "check_display",
     "EGO_VARIABLES",
     "KEEP_ROUTE",
     "MAY_LEAVE_NETWORK",
@@ -153,6 +157,16 @@ def sumo_option_names() -> frozenset[str]:
     except (SumoError, OSError, subprocess.SubprocessError):
         return frozenset()
     return frozenset(re.findall(r"(?<![\w-])(--?[A-Za-z][\w.-]*)", text))
+
+
+def check_display() -> None:
+    """sumo-gui needs a display; without one it would retry for a minute before failing."""
+    import os
+
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise SumoError("sumo-gui needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set: "
+                        "run on a desktop, set DISPLAY (e.g. DISPLAY=:0 or ssh -X), or use a virtual "
+                        "display: xvfb-run -a sumo-pf run ... --gui")
 
 
 def _libsumo_program() -> str:
@@ -290,6 +304,7 @@ class SumoBackend:
             )
             self._fatal = (traci.connection.FatalTraCIError, OSError, EOFError)
             if kind == "gui":
+                check_display()
                 if "--start" not in args and "-S" not in args:
                     cmd.append("--start")
                 if "--quit-on-end" not in args and "-Q" not in args:
@@ -297,7 +312,16 @@ class SumoBackend:
             try:
                 # port=None: traci takes a free port (sumolib getFreeSocketPort) and retries on a clash;
                 # doSwitch=False: never touch traci's hidden global connection.
-                traci.start(cmd, label=self.label, doSwitch=False)
+                # traci prints " Retrying in 1 seconds" while SUMO loads: keep it off stdout
+                # (it would land in the middle of a command's output), log it instead.
+                chatter = io.StringIO()
+                try:
+                    with contextlib.redirect_stdout(chatter):
+                        traci.start(cmd, label=self.label, doSwitch=False)
+                finally:
+                    for line in chatter.getvalue().splitlines():
+                        if line.strip():
+                            logging.getLogger(__name__).debug("traci: %s", line.strip())
                 self._conn = traci.getConnection(self.label)
             except self._errors as e:
                 raise SumoConnectionLost(f"could not start {cmd[0]} via TraCI (label {self.label!r}): {e}") from e
@@ -700,6 +724,14 @@ class SumoBackend:
     def get_type_param(self, type_id: str, key: str) -> str:
         """Generic vType parameter ``key`` ('' if unset)."""
         return str(self._vt("getParameter", str(type_id), str(key)))
+
+    def vtype_ids(self) -> list[str]:
+        """Every vType SUMO knows (loaded so far), SUMO's defaults included."""
+        self._check_open("vehicletype.getIDList")
+        try:
+            return [str(t) for t in self._vtype.getIDList()]
+        except self._errors as e:
+            raise self._fail(e, "vehicletype.getIDList", None) from e
 
     def vtype_length(self, type_id: str) -> float:
         """vType length, bumper to bumper [m]."""

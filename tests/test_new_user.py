@@ -1,0 +1,23 @@
+"""What a new user hits (issue 15 item 3): bad selectors and output paths are one-line errors."""
+
+import pytest
+
+from sumo_pf.app.cli import main
+
+
+@pytest.mark.sumo
+def test_ego_type_that_matches_nothing_names_the_vtypes(capsys):
+    assert main(["run", "roundabout", "--ego-type", "nosuchtype", "--step-length", "0.1", "--end", "30"]) == 2
+    err = capsys.readouterr().err.strip().splitlines()[-1]
+    assert err == ("sumo-pf run: error: --ego-type nosuchtype: no such vType in this scenario; "
+                   "its vTypes are car, ego_car")
+
+
+@pytest.mark.parametrize("argv", [["run", "urban"], ["paper", "circle"], ["analyze"]])
+def test_figure_path_is_checked_before_any_work(argv, capsys, tmp_path):
+    bad = str(tmp_path / "nodir" / "x.png")
+    assert main([*argv, "--plot", bad]) == 2
+    assert capsys.readouterr().err.strip() == (f"sumo-pf {argv[0]}: error: --plot {bad}: folder "
+                                               f"{tmp_path / 'nodir'} does not exist (create it first)")
+    assert main([*argv, "--plot", str(tmp_path / "x.txt")]) == 2
+    assert "use a .png, .pdf, .svg file name" in capsys.readouterr().err
