@@ -21,3 +21,20 @@ def test_figure_path_is_checked_before_any_work(argv, capsys, tmp_path):
                                                f"{tmp_path / 'nodir'} does not exist (create it first)")
     assert main([*argv, "--plot", str(tmp_path / "x.txt")]) == 2
     assert "use a .png, .pdf, .svg file name" in capsys.readouterr().err
+
+
+@pytest.mark.sumo
+def test_config_end_time_stops_the_run_and_the_command_line_wins(tmp_path, capsys):
+    from sumo_pf.sumo.scenario import bundled_networks_dir
+
+    paper = bundled_networks_dir() / "paper"
+    cfg = tmp_path / "ring.sumocfg"
+    cfg.write_text(f"""<configuration><input><net-file value="{paper / 'circle.net.xml'}"/>
+<route-files value="{paper / 'circle.rou.xml'}"/></input>
+<time><begin value="0"/><end value="20"/><step-length value="0.1"/></time></configuration>""")
+    assert main(["run", str(cfg)]) == 0  # the ego's 12 quarter circles take 377 s: the config's end stops it
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last.startswith("200 steps, 20.00 s simulated"), last
+    assert main(["run", str(cfg), "--end", "7.5"]) == 0
+    last = capsys.readouterr().out.strip().splitlines()[-1]
+    assert last.startswith("75 steps, 7.50 s simulated"), last

@@ -3,7 +3,7 @@
 from __future__ import annotations
 
 import hashlib
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from pathlib import Path as FsPath
 from typing import Callable, Mapping
 
@@ -109,7 +109,10 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
 
     try:
         with open_backend(req.backend, req.sumo_args(), label=req.label) as sim:
-            loop = StepLoop(sim, network, req.selector, req.options, sink=sink, warn=warn)
+            options = req.options
+            if options.end is None:  # SUMO under TraCI does not stop at its end time by itself
+                options = replace(options, end=sim.end_time())
+            loop = StepLoop(sim, network, req.selector, options, sink=sink, warn=warn)
             result = loop.run(stop_when_egos_done=req.stop_when_egos_done)
             missing = loop.unseen(sorted(req.selector.ids))
             vtypes = sorted(sim.vtype_ids()) if req.selector.types else []

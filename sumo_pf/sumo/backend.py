@@ -725,6 +725,12 @@ class SumoBackend:
         """Generic vType parameter ``key`` ('' if unset)."""
         return str(self._vt("getParameter", str(type_id), str(key)))
 
+    def end_time(self) -> float | None:
+        """The end time SUMO was started with (``--end`` or the config's ``<time><end>``) [s];
+        None when there is none (SUMO then runs until no vehicle is left)."""
+        end = float(self._sim_get("getEndTime"))
+        return end if end >= 0 else None
+
     def vtype_ids(self) -> list[str]:
         """Every vType SUMO knows (loaded so far), SUMO's defaults included."""
         self._check_open("vehicletype.getIDList")
