@@ -50,8 +50,29 @@ def check_writable(path: str | os.PathLike) -> FsPath:
     return p
 
 
+def _json_value(obj: object) -> object:
+    """JSON form of what parameters hold: dataclasses as objects of their fields, paths
+    as strings, numpy numbers as numbers, sets as sorted lists (``json.dumps`` default)."""
+    import dataclasses
+
+    if dataclasses.is_dataclass(obj) and not isinstance(obj, type):
+        return {f.name: getattr(obj, f.name) for f in dataclasses.fields(obj)}
+    if isinstance(obj, (np.integer, np.floating, np.bool_)):
+        return obj.item()
+    if isinstance(obj, np.ndarray):
+        return obj.tolist()
+    if isinstance(obj, (set, frozenset)):
+        return sorted(obj, key=str)
+    if isinstance(obj, os.PathLike):
+        return os.fspath(obj)
+    if isinstance(obj, Mapping):
+        return dict(obj)
+    return str(obj)
+
+
 def provenance(params: Mapping[str, object] | None = None) -> dict[str, str]:
-    """How a result was made: versions and parameters, as strings."""
+    """How a result was made: versions, and the parameters as one JSON object
+    (``sumo_pf.params``; e.g. ``"gains": {"k1": -0.8, "k2": 0.02}``, SI units and radians)."""
     from . import __version__
 
     meta = {
@@ -60,7 +81,7 @@ def provenance(params: Mapping[str, object] | None = None) -> dict[str, str]:
         "numpy": np.__version__,
     }
     if params:
-        meta["sumo_pf.params"] = json.dumps(params, sort_keys=True, default=str)
+        meta["sumo_pf.params"] = json.dumps(params, sort_keys=True, default=_json_value)
     return meta
 
 

@@ -38,3 +38,14 @@ def test_config_end_time_stops_the_run_and_the_command_line_wins(tmp_path, capsy
     assert main(["run", str(cfg), "--end", "7.5"]) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
     assert last.startswith("75 steps, 7.50 s simulated"), last
+
+
+def test_printed_study_tables_carry_units():
+    import pandas as pd
+
+    from sumo_pf.app.commands_study import with_units
+
+    t = with_units(pd.DataFrame(columns=["net", "controller", "runs", "median_rms_e", "max_abs_e", "max_a_lat",
+                                         "max_abs_jerk", "completion_rate", "k2"]))
+    assert list(t.columns) == ["net", "controller", "runs", "median_rms_e [m]", "max_abs_e [m]",
+                               "max_a_lat [m/s2]", "max_abs_jerk [m/s3]", "completion_rate [0-1]", "k2 [1/m]"]

@@ -33,6 +33,18 @@ __all__ = ["configure_paper", "execute_paper", "configure_analyze", "execute_ana
 _S = Scenario()
 
 
+def _metres(x: float) -> str:
+    """A deviation [m] for the table: below 1e-12 m (round-off of a converged run) as '< 1e-12'."""
+    return "< 1e-12" if abs(x) < 1e-12 else f"{x:.4g}"
+
+
+def _eigenvalue_text(re: float, im: float) -> str:
+    """-6.064 for a real eigenvalue, -0.41 +- 1.2j for a complex pair's member."""
+    if abs(im) <= 1e-12 * max(1.0, abs(re)):
+        return f"{re:.4g}"
+    return f"{re:.4g}{'+' if im > 0 else '-'}{abs(im):.4g}j"
+
+
 def configure_paper(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", choices=SCENARIOS)
     add_controller_options(p)
@@ -93,16 +105,18 @@ def execute_paper(args) -> int:
     print(f"{'case':<44} {'settle[s]':>9} {'late max|e|[m]':>15} {'final|e|[m]':>12} {'max|gamma|[deg]':>16}")
     for run in runs:
         for row in summarize(run.result, late_start=args.late_start):
-            print(f"{run.label:<44} {row['settling_time']:>9.2f} {row['late_max_abs_e']:>15.4g} "
-                  f"{row['final_abs_e']:>12.4g} {math.degrees(row['max_abs_gamma']):>16.3f}")
+            print(f"{run.label:<44} {row['settling_time']:>9.2f} {_metres(row['late_max_abs_e']):>15} "
+                  f"{_metres(row['final_abs_e']):>12} {math.degrees(row['max_abs_gamma']):>16.3f}")
     if out is not None:
         meta = provenance({"command": "paper", "scenario": args.scenario, "backend": args.backend,
                            "vehicle": vehicle, "gains": gains, "limits": limits, "scenario_params": scen,
                            "dt": dt})
-        with LogWriter(out, metadata=meta) as w:
+        from ..log import CORE_COLUMNS
+
+        with LogWriter(out, CORE_COLUMNS + ("case", "controller"), metadata=meta) as w:
             for run in runs:
                 for row in run.result.rows():
-                    w.append(row)
+                    w.append({**row, "veh_id": "ego", "case": run.label, "controller": run.controller})
         print(f"log: {out} ({w.rows_written} rows)")
     if args.plot:
         from .plots import plot_paper
@@ -136,7 +150,7 @@ def analysis(gains, vehicle, speed: float, kappa0: float) -> dict:
     rep = check_gains(gains, vehicle)
     return {
         "k1": gains.k1, "k2": gains.k2, "kappa0": kappa0, "l": vehicle.l, "d": vehicle.d,
-        "speed": speed, "gamma_max_deg": math.degrees(vehicle.gamma_max),
+        "speed": speed, "gamma_max_deg": round(math.degrees(vehicle.gamma_max), 9),
         "eigenvalues": [[float(z.real), float(z.imag)] for z in sorted(ev, key=lambda z: z.real)],
         "stable": bool(all(rh.values())),
         "conditions": {**{f"routh_hurwitz: {k}": bool(v) for k, v in rh.items()},
@@ -163,10 +177,9 @@ def execute_analyze(args) -> int:
     else:
         print(f"Gains k1={gains.k1:g}, k2={gains.k2:g} 1/m; l={vehicle.l:g} m, d={vehicle.d:g} m, "
               f"V={args.speed:g} m/s, kappa0={args.kappa0:g} 1/m")
-        print("eigenvalues [1/s]: " + ", ".join(
-            f"{re:.4g}{im:+.4g}j" for re, im in res["eigenvalues"]))
+        print("eigenvalues [1/s]: " + ", ".join(_eigenvalue_text(re, im) for re, im in res["eigenvalues"]))
         print(f"stable at kappa0: {'yes' if res['stable'] else 'NO'}; "
-              f"for every drivable curvature |kappa0| <= {vehicle.kappa_bar:.4g}: "
+              f"for every drivable curvature |kappa0| <= {vehicle.kappa_bar:.4g} 1/m: "
               f"{'yes' if res['stable_for_all_drivable_curvatures'] else 'NO'}")
         for k, v in res["conditions"].items():
             print(f"  [{'x' if v else ' '}] {k}")

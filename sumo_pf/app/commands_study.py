@@ -17,6 +17,28 @@ __all__ = ["configure_evaluate", "execute_evaluate", "configure_batch", "execute
            "configure_report", "execute_report"]
 
 
+_UNITS = {"k1": "-", "k2": "1/m", "d": "m", "l": "m", "front_overhang": "m", "gamma_max": "deg",
+          "a_lat_max": "m/s2", "speed": "m/s", "step_length": "s", "traffic": "veh/h", "scale": "-",
+          "completion_rate": "0-1", "wall_time": "s", "distance": "m"}
+
+
+def _unit(col: str) -> str | None:
+    if col in _UNITS:
+        return _UNITS[col]
+    if col.endswith(("_e", "_lane_lat")):
+        return "m"
+    if col.endswith("a_lat"):
+        return "m/s2"
+    if col.endswith("jerk"):
+        return "m/s3"
+    return None
+
+
+def with_units(table):
+    """The table with each physical column's unit in its header (``median_rms_e [m]``)."""
+    return table.rename(columns={c: f"{c} [{_unit(c)}]" for c in table.columns if _unit(c)})
+
+
 # --------------------------------------------------------------------------- evaluate
 def configure_evaluate(p: argparse.ArgumentParser) -> None:
     p.description = ("Lane-centering evaluation on any SUMO network: generate ego routes (random, or from a "
@@ -88,7 +110,7 @@ def execute_evaluate(args) -> int:
     with tempfile.TemporaryDirectory(prefix="sumo_pf_eval_") as tmp:
         work = FsPath(args.work_dir) if args.work_dir else FsPath(tmp)
         table = evaluate(args.nets, opts, work)
-    print(format_table(summarize(table)))
+    print(format_table(with_units(summarize(table))))
     if out is not None:
         if out.suffix.lower() == ".csv":
             table.to_csv(out, index=False)
@@ -153,10 +175,10 @@ def execute_report(args) -> int:
 
     rep = report(args.study_dir, plots=not args.no_plots)
     print("per map x controller:")
-    print(format_table(rep.tables["per_controller"]))
+    print(format_table(with_units(rep.tables["per_controller"])))
     if len(rep.tables["summary"]) != len(rep.tables["per_controller"]):
         print("\nper map x controller x swept parameters:")
-        print(format_table(rep.tables["summary"]))
+        print(format_table(with_units(rep.tables["summary"])))
     if len(rep.tables["failures"]):
         print(f"\n{len(rep.tables['failures'])} failed run(s):")
         print(format_table(rep.tables["failures"]))

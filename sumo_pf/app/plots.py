@@ -90,7 +90,7 @@ def plot_paper(path, runs: Sequence, file: str, title: str = "") -> None:
 
 def plot_stability_region(vehicle, speed: float, kappa0: float, file: str,
                           k1_range=(-4.0, 4.0), k2_range=(-1.5, 1.5), n: int = 401,
-                          marks: Sequence[tuple[str, float, float]] = ()) -> None:
+                          marks: Sequence[tuple[str, float, float]] = ()) -> dict:
     """Stable region of eq. ``stab_cond_nec_suff`` in the (k1, k2) plane for kappa0 = 0
     (shaded) with M_max contours (eq. ``Mag_max``), and its boundary at kappa_bar/2,
     kappa_bar and the given kappa0 (paper Fig. ``fig:stab_diag``)."""
@@ -108,9 +108,10 @@ def plot_stability_region(vehicle, speed: float, kappa0: float, file: str,
     curves = [(0.0, "k", "solid"), (kb / 2, "orange", "dashed"), (kb, "gold", "dashdot")]
     if kappa0 not in (0.0, kb / 2, kb):
         curves.append((kappa0, "purple", "dotted"))
+    boundaries = {}
     for k0, color, style in curves:
-        ax.contour(K1, K2, stable_mask(K1, K2, k0, vehicle).astype(float), levels=[0.5],
-                   colors=[color], linestyles=[style])
+        boundaries[k0] = ax.contour(K1, K2, stable_mask(K1, K2, k0, vehicle).astype(float), levels=[0.5],
+                                    colors=[color], linestyles=[style])
         ax.plot([], [], color=color, linestyle=style, label=f"boundary, kappa0={k0:.3g} 1/m")
     if vehicle.d != 0:
         ax.axvline(-vehicle.l / vehicle.d, color="k", ls="--", lw=0.8, label="k1 = -l/d (Claim 2)")
@@ -124,6 +125,9 @@ def plot_stability_region(vehicle, speed: float, kappa0: float, file: str,
     fig.tight_layout()
     fig.savefig(file, dpi=110)
     plt.close(fig)
+    # what was drawn, for a caller (or a test) to check: the axes and each boundary's contour
+    return {"axes": ax, "boundaries": {k0: [np.asarray(p.vertices) for p in cs.get_paths()]
+                                       for k0, cs in boundaries.items()}}
 
 
 def _draw_network(ax, net_file, bbox=None) -> None:
