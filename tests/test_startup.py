@@ -78,3 +78,12 @@ def test_traci_run_keeps_tracis_retry_chatter_off_stdout():
     lines = p.stdout.splitlines()
     assert lines[0].split()[:2] == ["ego", "controller"] and "Retrying" not in p.stdout
     assert lines[-1].startswith("600 steps, 60.00 s simulated")
+
+
+def test_probe_tool_help_does_not_run_the_probe():
+    from pathlib import Path
+
+    tool = Path(__file__).resolve().parents[1] / "tools" / "probe_sumo_conventions.py"
+    p = subprocess.run([sys.executable, str(tool), "--help"], capture_output=True, text=True, timeout=120)
+    assert p.returncode == 0 and p.stdout.startswith("usage: probe_sumo_conventions.py")
+    assert "network built" not in p.stdout

@@ -6,7 +6,7 @@ Builds a tiny network in a temporary directory with netconvert (a straight
 diverges into CD / CE, and a separate 4-edge ring R0..R3), then drives an ego
 vehicle with ``vehicle.moveToXY`` through libsumo and prints measured facts.
 
-Run:  /work/venv/bin/python tools/probe_sumo_conventions.py
+Run:  python tools/probe_sumo_conventions.py
 Raw SUMO API on purpose (no sumo_pf import): it measures SUMO, not our seam.
 """
 
@@ -483,7 +483,14 @@ def e9_stale(tmp: Path, net: Path, rou: Path) -> None:
                   f"(expected ('ego', 'other')); getPosition('ego')={ls.vehicle.getPosition('ego')}")
 
 
-def main() -> int:
+def main(argv: list[str] | None = None) -> int:
+    import argparse
+
+    first = (__doc__ or "").strip().split("\n\n")[0]
+    argparse.ArgumentParser(
+        prog="probe_sumo_conventions.py", description=first,
+        epilog="Takes no options: it builds its network in a temporary folder, prints what it measured "
+               "(about a minute) and leaves nothing behind.").parse_args(argv)
     with tempfile.TemporaryDirectory(prefix="sumo_probe_") as d:
         tmp = Path(d)
         net, rou = build(tmp)
