@@ -121,7 +121,12 @@ def execute_paper(args) -> int:
     if args.plot:
         from .plots import plot_paper
 
-        plot_paper(path, runs, args.plot, title=f"{args.scenario} path, {args.backend} backend")
+        road = {"straight": "straight road", "circle": f"circle of radius {scen.rho:g} m",
+                "varying": "varying-curvature road",
+                "gains": "gains on the varying-curvature road: k1 = -l/d vs positive feedback"}[args.scenario]
+        plot_paper(path, runs, args.plot, late_start=args.late_start,
+                   title=f"paper: {road}\n{args.backend} backend, V = {scen.speed:g} m/s, "
+                         f"l = {vehicle.l:g} m, d = {vehicle.d:g} m")
         print(f"figure: {args.plot}")
     return 0
 

@@ -144,6 +144,9 @@ def execute_run(args) -> int:
     if args.plot:
         from .plots import plot_run
 
-        plot_run(frame, files.net_file, args.plot)
+        where = args.config or (files.config.name if files.config else files.net_file.name)
+        ctrls = ", ".join(sorted({e.controller for e in result.egos}))
+        plot_run(frame, files.net_file, args.plot,
+                 title=f"sumo-pf run {where}: {len(result.egos)} ego(s), controller {ctrls}")
         print(f"figure: {args.plot}")
     return 0

@@ -40,12 +40,14 @@ def _plt():
     return plt
 
 
-def plot_paper(path, runs: Sequence, file: str, title: str = "") -> None:
-    """The paper's layout, one column per run: plane view of path and point A;
-    e, theta, theta0 (and theta - theta0) over time; gamma and its parts over time."""
+def plot_paper(path, runs: Sequence, file: str, title: str = "", late_start: float = 20.0) -> None:
+    """The paper's layout, one column per run: plane view of path and point A; e [m];
+    e after ``late_start`` [m] (zoomed); theta, theta0 and theta - theta0 [deg]; gamma and
+    its parts [deg], each over time on its own labelled axes."""
     plt = _plt()
     n = len(runs)
-    fig, axes = plt.subplots(3, n, figsize=(5.2 * n, 10), squeeze=False)
+    fig, axes = plt.subplots(5, n, figsize=(5.4 * n, 15), squeeze=False,
+                             gridspec_kw={"height_ratios": [1.3, 1, 1, 1, 1]})
     s = np.linspace(0, path.length, 4000)
     p = path.evaluate(s)
     for j, run in enumerate(runs):
@@ -60,31 +62,35 @@ def plot_paper(path, runs: Sequence, file: str, title: str = "") -> None:
         ax.set_title(run.label)
         ax.legend(loc="best", fontsize=8)
         ax = axes[1, j]
-        ax.plot(t, r["e"][:, 0], "b-", label="e [m]")
-        ax.plot(t, np.degrees(r["theta"][:, 0]), "r-", label="theta [deg]")
-        ax.plot(t, np.degrees(r["theta0"][:, 0]), "k--", label="theta0 [deg]")
-        ax.plot(t, np.degrees(r["theta"][:, 0] - r["theta0"][:, 0]), "g:", label="theta - theta0 [deg]")
-        ax.set_xlabel("t [s]")
+        ax.plot(t, r["e"][:, 0], "b-")
+        ax.set_ylabel("lateral deviation e [m]")
+        ax.grid(alpha=0.3)
+        ax = axes[2, j]
+        late = t >= late_start
+        if late.any():
+            ax.plot(t[late], r["e"][late, 0], "b-", lw=0.9)
+        ax.set_ylabel(f"e after {late_start:g} s [m]")
+        ax.grid(alpha=0.3)
+        ax = axes[3, j]
+        ax.plot(t, np.degrees(r["theta"][:, 0]), "r-", label="theta")
+        ax.plot(t, np.degrees(r["theta0"][:, 0]), "k--", label="theta0 (desired)")
+        ax.plot(t, np.degrees(r["theta"][:, 0] - r["theta0"][:, 0]), "g:", label="theta - theta0")
+        ax.set_ylabel("yaw angle error [deg]")
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=8)
-        late = t > 20
-        if late.any():
-            inset = ax.inset_axes([0.45, 0.12, 0.5, 0.35])
-            inset.plot(t[late], r["e"][late, 0], "b-", lw=0.8)
-            inset.set_title("e after 20 s [m]", fontsize=7)
-            inset.tick_params(labelsize=6)
-        ax = axes[2, j]
+        ax = axes[4, j]
         ax.plot(t, np.degrees(r["gamma"][:, 0]), "b-", label="gamma")
         ax.plot(t, np.degrees(r["gamma_ff"][:, 0]), "g-", label="gamma_ff")
         ax.plot(t, np.degrees(r["gamma_fb"][:, 0]), "r-", label="gamma_fb")
-        ax.set_xlabel("t [s]")
         ax.set_ylabel("steering [deg]")
         ax.grid(alpha=0.3)
         ax.legend(loc="best", fontsize=8)
+        for ax in axes[1:, j]:
+            ax.set_xlabel("t [s]")
     if title:
-        fig.suptitle(title)
-    fig.tight_layout()
-    fig.savefig(file, dpi=110)
+        fig.suptitle(title, fontsize=12)
+    fig.tight_layout(rect=(0, 0, 1, 0.965 if title else 1))
+    fig.savefig(file, dpi=100)
     plt.close(fig)
 
 
@@ -149,8 +155,9 @@ def _draw_network(ax, net_file, bbox=None) -> None:
     ax.autoscale_view()
 
 
-def plot_run(frame, net_file, file: str) -> None:
-    """Plane view of the network with each ego's sensor-point track, and e(t) per ego."""
+def plot_run(frame, net_file, file: str, title: str = "") -> None:
+    """Plane view of the network with each ego's sensor-point track, and e(t) per ego;
+    ``title``: e.g. the map and the controller."""
     plt = _plt()
     fig, axes = plt.subplots(1, 2, figsize=(14, 6), gridspec_kw={"width_ratios": [1.2, 1]})
     ax = axes[0]
@@ -175,6 +182,10 @@ def plot_run(frame, net_file, file: str) -> None:
     ax.set_ylabel("lateral deviation e [m] (dots: inside junctions)")
     ax.grid(alpha=0.3)
     ax.legend(fontsize=8)
-    fig.tight_layout()
+    axes[0].set_title("network (grey) and sensor point A tracks")
+    ax.set_title("lateral deviation of A from its lane path")
+    if title:
+        fig.suptitle(title, fontsize=12)
+    fig.tight_layout(rect=(0, 0, 1, 0.95 if title else 1))
     fig.savefig(file, dpi=110)
     plt.close(fig)
