@@ -610,21 +610,37 @@ def plot_evaluation(table, plot_dir: str | os.PathLike, worst: int = 10) -> list
         if sub.empty:
             continue
         top = sub.sort_values("max_abs_e", ascending=False).head(worst)
-        fig, ax = plt.subplots(figsize=(8, 7))
+        fig, ax = plt.subplots(figsize=(8, 7 + 0.13 * worst))
         from .plots import _draw_network
 
         _draw_network(ax, top["net_file"].iloc[0])
         sc = ax.scatter(top["x_max_e"], top["y_max_e"], c=top["max_abs_e"], s=60, cmap="inferno_r",
-                        edgecolors="k", zorder=3)
+                        edgecolors="k", zorder=5)
+        # segments of one run often peak at the same place: one number per place on the map,
+        # its runs listed under the map (labels on the map would cover each other)
+        places: dict = {}
         for _, r in top.iterrows():
-            ax.annotate(f"{r['route_id']}/{r['controller']}\n{r['segment']} {r['max_abs_e']:.2f} m",
-                        (r["x_max_e"], r["y_max_e"]), fontsize=6, textcoords="offset points", xytext=(4, 4))
-        fig.colorbar(sc, ax=ax, label="max |e| in segment [m]")
-        ax.set_aspect("equal", adjustable="datalim")
+            key = (round(float(r["x_max_e"])), round(float(r["y_max_e"])))
+            runs = places.setdefault(key, {})
+            runs.setdefault(f"{r['route_id']}/{r['controller']}", []).append((r["segment"], r["max_abs_e"]))
+        legend = []
+        for i, ((x, y), runs) in enumerate(places.items(), start=1):
+            ax.annotate(str(i), (x, y), fontsize=8, fontweight="bold", textcoords="offset points", xytext=(5, 5),
+                        zorder=6, bbox={"boxstyle": "circle,pad=0.15", "fc": "white", "ec": "0.5", "alpha": 0.8})
+            legend += [f"{i}: {run} {max(e for _, e in segs):.2f} m ({', '.join(sg for sg, _ in segs)})"
+                       for run, segs in runs.items()]
+        xs, ys = top["x_max_e"].to_numpy(float), top["y_max_e"].to_numpy(float)
+        half = 0.5 * max(np.ptp(xs), np.ptp(ys)) * 1.15 + 40.0  # a square around the worst places
+        cx, cy = 0.5 * (xs.min() + xs.max()), 0.5 * (ys.min() + ys.max())
+        ax.set_xlim(cx - half, cx + half)
+        ax.set_ylim(cy - half, cy + half)
+        fig.text(0.02, 0.01, "\n".join(legend), fontsize=7, va="bottom", ha="left", family="monospace")
+        fig.colorbar(sc, ax=ax, label="max |e| in segment [m]", fraction=0.046, pad=0.03)
+        ax.set_aspect("equal", adjustable="box")
         ax.set_title(f"{net}: {len(top)} worst segments (location of max |e|)")
         ax.set_xlabel("x [m]")
         ax.set_ylabel("y [m]")
-        fig.tight_layout()
+        fig.tight_layout(rect=(0, min(0.5, (0.12 * len(legend) + 0.25) / fig.get_figheight()), 1, 1))
         safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in net)
         f = d / f"worst_{safe}.png"
         fig.savefig(f, dpi=110)
