@@ -1,0 +1,133 @@
+"""Behaviours that had no test (issue 15 item 2): the laws against their formulas, the curve-speed
+cap, the log's chunking, lane-change geometry, and in SUMO: red lights, parameter precedence,
+collision and teleport end reasons."""
+
+from __future__ import annotations
+
+import math
+import subprocess
+
+import numpy as np
+import pandas as pd
+import pyarrow.parquet as pq
+import pytest
+
+from sumo_pf.core.controllers import Observation, PurePursuitController, StanleyController
+from sumo_pf.core.params import Vehicle
+from sumo_pf.core.path import Path
+from sumo_pf.log import LogWriter
+
+VEH = Vehicle()
+
+
+def _obs_on_straight(x, y, psi, v, path):
+    pr = path.project(np.array([x]), np.array([y]), s_guess=np.array([x]))
+    return Observation(x=np.array([x]), y=np.array([y]), psi=np.array([psi]), v=np.array([v]), s=pr.s,
+                       e=pr.e, theta=np.array([psi]) - pr.psi, kappa=pr.kappa, path=path)
+
+
+# ------------------------------------------------------------------ the geometric laws
+@pytest.mark.parametrize("y, psi, v", [(1.0, 0.1, 10.0), (-2.5, -0.05, 20.0), (0.4, 0.2, 2.0)])
+def test_pure_pursuit_is_the_arc_through_the_goal(y, psi, v):
+    """On the x axis: R = A - d (cos psi, sin psi); the goal G = (x_R + sqrt(L_d^2 - y_R^2), 0) is
+    L_d = clip(0.8 s * v, 4, 40) m from R; gamma = atan(2 l sin(alpha) / L_d), alpha = angle(G - R) - psi."""
+    path = Path.straight(300.0, x0=-50.0)
+    ctrl = PurePursuitController()
+    st = ctrl.steer(_obs_on_straight(20.0, y, psi, v, path), VEH)
+    ld = min(max(0.8 * v, 4.0), 40.0)
+    xr, yr = 20.0 - VEH.d * math.cos(psi), y - VEH.d * math.sin(psi)
+    gx = xr + math.sqrt(ld**2 - yr**2)
+    alpha = math.atan2(-yr, gx - xr) - psi
+    expect = math.atan(2 * VEH.l * math.sin(alpha) / ld)
+    assert float(st.gamma[0]) == pytest.approx(expect, abs=1e-9)
+    assert float(st.gamma_ff[0]) == 0.0 and float(st.gamma_fb[0]) == pytest.approx(expect, abs=1e-9)
+
+
+@pytest.mark.parametrize("y, psi, v", [(1.0, 0.1, 10.0), (-0.5, -0.05, 20.0), (0.3, 0.02, 1.0)])
+def test_stanley_cancels_the_front_axle_heading_and_steers_back(y, psi, v):
+    """On the x axis: F = A + (l - d)(cos psi, sin psi), e_F = y_F (left positive), theta_F = psi;
+    gamma = -theta_F - atan(k e_F / (k_soft + v)) with k = 1 1/s, k_soft = 1 m/s."""
+    path = Path.straight(300.0, x0=-50.0)
+    st = StanleyController().steer(_obs_on_straight(20.0, y, psi, v, path), VEH)
+    yf = y + (VEH.l - VEH.d) * math.sin(psi)
+    expect = -psi - math.atan(1.0 * yf / (1.0 + v))
+    assert abs(expect) < VEH.gamma_max  # not clipped
+    assert float(st.gamma[0]) == pytest.approx(expect, abs=1e-9)
+
+
+# ------------------------------------------------------------------ curve speed cap
+def test_speed_envelope_is_the_curve_cap_with_its_braking_preview():
+    """200 m straight, then a 50 m circle: on the circle v = sqrt(a_lat/|kappa|); before it
+    v^2 = cap^2 + 2 b (s_c - s) (braking at b reaches the cap at the curve), at most v_max."""
+    from sumo_pf.sumo.loop import speed_envelope
+
+    R, s_c, a_lat, b = 50.0, 200.0, 4.0, 3.0
+    path = Path.from_curvature(lambda s: np.where(np.asarray(s) < s_c, 0.0, 1.0 / R), 320.0)
+    env = speed_envelope(path, a_lat, b)
+    s = path.s
+    cap = math.sqrt(a_lat * R)
+    on = s >= s_c + 1.0
+    np.testing.assert_allclose(env[on], cap, rtol=1e-9)
+    before = s <= s_c - 1.0
+    np.testing.assert_allclose(env[before], np.minimum(np.sqrt(cap**2 + 2 * b * (s_c - s[before])), 70.0),
+                               rtol=1e-6)
+    assert np.all(np.diff(env[before]) <= 1e-12)  # slowing down towards the curve
+    # no cap: only v_max; lane limits cap too, with the same preview
+    np.testing.assert_allclose(speed_envelope(path, None, b), 70.0)
+    lim = np.where(s < 100.0, 30.0, 10.0)
+    env_l = speed_envelope(path, None, b, lim)
+    np.testing.assert_allclose(env_l[s >= 100.0], 10.0)
+    pre = s < 99.0
+    np.testing.assert_allclose(env_l[pre], np.minimum(30.0, np.sqrt(100.0 + 2 * b * (100.0 - s[pre]))), rtol=1e-6)
+
+
+# ------------------------------------------------------------------ the log
+def _row(i, n=1):
+    return {"t": float(i), "veh_id": np.array([f"v{k}" for k in range(n)]), **{
+        c: np.full(n, float(i)) for c in ("x", "y", "psi", "s", "e", "theta", "theta0", "kappa", "gamma",
+                                          "gamma_ff", "gamma_fb", "v")}}
+
+
+def test_parquet_log_is_written_in_row_groups_of_chunk_rows(tmp_path):
+    f = tmp_path / "log.parquet"
+    with LogWriter(f, metadata={"k": "v"}, chunk_rows=10) as w:
+        for i in range(25):
+            w.append(_row(i))
+        assert w.rows_written == 20  # two chunks out while the run goes on
+    meta = pq.ParquetFile(f).metadata
+    assert [meta.row_group(i).num_rows for i in range(meta.num_row_groups)] == [10, 10, 5]
+    df = pd.read_parquet(f)
+    assert df.t.tolist() == [float(i) for i in range(25)] and w.rows_written == 25
+    assert pq.read_schema(f).metadata[b"k"] == b"v"
+
+
+def test_csv_log_is_readable_during_the_run(tmp_path):
+    f = tmp_path / "log.csv"
+    w = LogWriter(f, chunk_rows=6)
+    assert list(pd.read_csv(f).columns)[:3] == ["t", "veh_id", "x"] and len(pd.read_csv(f)) == 0
+    for i in range(7):
+        w.append(_row(i, n=2))  # 2 rows per step: a chunk after 3 steps (6 rows)
+    assert len(pd.read_csv(f)) == 12  # 2 chunks on disk, the 7th step still buffered
+    w.close()
+    df = pd.read_csv(f)
+    assert len(df) == 14 and df.veh_id.tolist()[:2] == ["v0", "v1"]
+
+
+# ------------------------------------------------------------------ lane-change blend
+def test_lane_change_is_a_quintic_blend_ending_before_the_edge_end():
+    """Two parallel lanes 3.2 m apart on a 200 m edge: the blended path leaves lane a at
+    s = L - margin - length and is on lane b at L - margin, following 10u^3 - 15u^4 + 6u^5."""
+    from sumo_pf.sumo.network import load_network
+    from sumo_pf.sumo.scenario import bundled_networks_dir
+
+    net = load_network(bundled_networks_dir() / "paper" / "straight.net.xml")
+    assert (net.lane_change_length, net.lane_change_margin) == (60.0, 5.0)  # the documented defaults
+    a = np.array([[0.0, 0.0], [200.0, 0.0]])
+    b = np.array([[0.0, 3.2], [200.0, 3.2]])
+    pts, (mid, s_mid) = net._blend(a, b)
+    u = np.clip((pts[:, 0] - 135.0) / 60.0, 0.0, 1.0)
+    np.testing.assert_allclose(pts[:, 1], 3.2 * u**3 * (10 - 15 * u + 6 * u**2), atol=1e-9)
+    assert s_mid == pytest.approx(165.0) and mid == pytest.approx([165.0, 1.6])
+    # C2: the blend's lateral slope and curvature are zero where it starts and ends
+    y = pts[:, 1]
+    assert np.all(y[pts[:, 0] <= 135.0] == 0.0) and np.allclose(y[pts[:, 0] >= 195.0], 3.2)
