@@ -131,3 +131,109 @@ def test_lane_change_is_a_quintic_blend_ending_before_the_edge_end():
     # C2: the blend's lateral slope and curvature are zero where it starts and ends
     y = pts[:, 1]
     assert np.all(y[pts[:, 0] <= 135.0] == 0.0) and np.allclose(y[pts[:, 0] >= 195.0], 3.2)
+
+
+# ------------------------------------------------------------------ SUMO in the loop
+STRAIGHT_TYPES = """<vType id="ego_car" vClass="passenger" length="4.2" minGap="2" maxSpeed="30" speedDev="0"/>
+<vType id="slow" vClass="passenger" length="4.5" minGap="2" maxSpeed="5" speedDev="0"/>"""
+
+
+def _straight_run(tmp_path, body, *extra, end="40"):
+    from sumo_pf.app.cli import main
+    from sumo_pf.sumo.scenario import bundled_networks_dir
+
+    routes = tmp_path / "r.rou.xml"
+    routes.write_text(f"<routes>\n{STRAIGHT_TYPES}\n{body}\n</routes>\n")
+    out = tmp_path / "log.csv"
+    code = main(["run", "--net", str(bundled_networks_dir() / "paper" / "straight.net.xml"), "--routes", str(routes),
+                 "--step-length", "0.1", "--end", end, "--out", str(out), *extra])
+    return code, pd.read_csv(out)
+
+
+@pytest.mark.sumo
+def test_parameters_vtype_then_vehicle_then_command_line(tmp_path, capsys):
+    """d from the vType, overridden per vehicle, both overridden by --d. Seen in the log: on the
+    start (e0 = 0, theta = 0) ... the desired yaw error is only non-zero on curves, so d is read off
+    the sensor point's position relative to SUMO's front bumper: A is l + overhang - d behind it."""
+    body = """<vType id="gps" vClass="passenger" length="4.2" minGap="2" maxSpeed="30" speedDev="0">
+  <param key="sumo_pf.controller" value="offset"/><param key="sumo_pf.d" value="1.0"/></vType>
+<vehicle id="a" type="gps" depart="0" departLane="3" departPos="20" departSpeed="10"><route edges="path"/>
+  <param key="sumo_pf.d" value="1.5"/></vehicle>
+<vehicle id="b" type="gps" depart="0" departLane="1" departPos="20" departSpeed="10"><route edges="path"/></vehicle>"""
+    ds = {}
+    for extra in ((), ("--d", "0.5")):
+        code, df = _straight_run(tmp_path, body, *extra, end="5")
+        assert code == 0
+        first = df.groupby("veh_id").first()
+        # the ego departs with its front bumper at departPos 20 m: A = 20 - (l + overhang - d)
+        ds[extra] = {v: float(first.loc[v, "x"] - 20.0 + VEH.l + VEH.front_overhang) for v in ("a", "b")}
+    assert ds[()] == pytest.approx({"a": 1.5, "b": 1.0}, abs=0.02)
+    assert ds[("--d", "0.5")] == pytest.approx({"a": 0.5, "b": 0.5}, abs=0.02)
+
+
+@pytest.mark.sumo
+def test_ego_stuck_behind_a_stopped_car_is_teleported_and_its_run_ends(tmp_path, capsys):
+    # SUMO's car following stops the ego behind a car parked in its lane; after --time-to-teleport
+    # 5 s of waiting SUMO teleports it: the ego's run ends with that reason, the simulation goes on
+    body = """<vehicle id="blocker" type="slow" depart="0" departLane="0" departPos="100" departSpeed="0">
+  <route edges="path"/><stop lane="path_0" endPos="105" duration="1000"/></vehicle>
+<vehicle id="ego" type="ego_car" depart="0" departLane="0" departPos="0" departSpeed="10"><route edges="path"/></vehicle>"""
+    code, df = _straight_run(tmp_path, body, "--ego", "ego", "--", "--time-to-teleport", "5", end="60")
+    text = capsys.readouterr()
+    assert code == 0
+    row = [ln for ln in text.out.splitlines() if ln.split()[:1] == ["ego"] and "controller" not in ln][0]
+    assert row.endswith("no (teleported)"), row
+    assert "ego ego teleported at t=" in text.err
+    stand = df[df.v < 0.1]
+    assert len(stand) and stand.t.min() < df.t.max() - 5.0 + 0.2  # waited its 5 s, standing
+    # it stood behind the blocker: front bumper at most its rear (105 - 4.5 m) minus the 2 m gap
+    assert (stand.x + VEH.l + VEH.front_overhang - VEH.d).max() <= 105.0 - 4.5 + 0.1
+
+
+def _tls_net(tmp_path):
+    """A 400 m single-lane road with a traffic light at x = 200 m: red for 40 s, then green."""
+    import sumo
+
+    from sumo_pf.sumo.backend import sumo_binary
+
+    (tmp_path / "n.nod.xml").write_text("""<nodes><node id="A" x="0" y="0"/>
+<node id="J" x="200" y="0" type="traffic_light"/><node id="B" x="400" y="0"/></nodes>""")
+    (tmp_path / "n.edg.xml").write_text("""<edges><edge id="a" from="A" to="J" numLanes="1" speed="13.9"/>
+<edge id="b" from="J" to="B" numLanes="1" speed="13.9"/></edges>""")
+    netconvert = str(__import__("pathlib").Path(sumo.SUMO_HOME) / "bin" / "netconvert")
+    net = tmp_path / "n.net.xml"
+    subprocess.run([netconvert, "-n", str(tmp_path / "n.nod.xml"), "-e", str(tmp_path / "n.edg.xml"),
+                    "-o", str(net), "--no-turnarounds", "true"], check=True, capture_output=True)
+    assert sumo_binary()  # the tests run with the eclipse-sumo wheel
+    (tmp_path / "tls.add.xml").write_text("""<additional><tlLogic id="J" type="static" programID="red40" offset="0">
+<phase duration="40" state="r"/><phase duration="100" state="G"/></tlLogic></additional>""")
+    (tmp_path / "r.rou.xml").write_text("""<routes><vType id="ego_car" vClass="passenger" length="4.2" minGap="2"
+ maxSpeed="30" speedDev="0" decel="4.5"><param key="sumo_pf.controller" value="offset"/></vType>
+<vehicle id="ego" type="ego_car" depart="0" departPos="0" departSpeed="10"><route edges="a b"/></vehicle></routes>""")
+    return net
+
+
+@pytest.mark.sumo
+@pytest.mark.xfail(strict=True, reason=(
+    "sumo/loop.py _sumo_speed runs the red light: SUMO's getStopSpeed starts braking exactly where a stop "
+    "at decel is still possible, and after one braking step the loop's can_stop test "
+    "(v0^2/(2 decel) <= dist - 0.5) fails and it 'goes on' at full speed (measured: 13.9 m/s through red)"))
+def test_ego_stops_at_a_red_light_and_goes_on_green(tmp_path, capsys):
+    from sumo_pf.app.cli import main
+
+    net = _tls_net(tmp_path)
+    out = tmp_path / "log.csv"
+    assert main(["run", "--net", str(net), "--routes", str(tmp_path / "r.rou.xml"), "--step-length", "0.1",
+                 "--out", str(out), "--", "-a", str(tmp_path / "tls.add.xml")]) == 0
+    row = [ln for ln in capsys.readouterr().out.splitlines() if ln.split()[:1] == ["ego"] and "controller" not in ln][0]
+    assert row.endswith("yes")  # reached the end of b
+    df = pd.read_csv(out)
+    red = df[(df.t > 30) & (df.t < 39.5)]
+    # standing during red, the front bumper (l + overhang - d ahead of A) before the stop line
+    assert red.v.max() < 0.05
+    bumper = red.x + VEH.l + VEH.front_overhang - VEH.d
+    import sumolib
+
+    stop_line = float(sumolib.net.readNet(str(net)).getLane("a_0").getShape()[-1][0])  # lane end at J
+    assert bumper.max() <= stop_line + 1e-6 and bumper.max() > stop_line - 10.0  # queued at the line
+    assert df[df.t > 45].v.max() > 5.0 and (df.lane_id == "b_0").any()  # goes on when green
