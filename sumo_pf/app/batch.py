@@ -3,7 +3,7 @@
 A study file (TOML, or YAML) is validated into a frozen :class:`Study`::
 
     name = "gains"
-    maps = ["roundabout", "urban", {path = "my.net.xml", name = "mine"}]
+    maps = ["roundabout", "urban", {path = "networks/highway/highway.net.xml", name = "highway"}]
     controllers = ["offset", "stanley"]
     seeds = [1, 2]
     [grid]            # every combination is run; scalars are one value
