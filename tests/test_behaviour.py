@@ -237,3 +237,22 @@ def test_ego_stops_at_a_red_light_and_goes_on_green(tmp_path, capsys):
     stop_line = float(sumolib.net.readNet(str(net)).getLane("a_0").getShape()[-1][0])  # lane end at J
     assert bumper.max() <= stop_line + 1e-6 and bumper.max() > stop_line - 10.0  # queued at the line
     assert df[df.t > 45].v.max() > 5.0 and (df.lane_id == "b_0").any()  # goes on when green
+
+
+@pytest.mark.sumo
+def test_curve_cap_holds_sqrt_alat_over_kappa_on_the_ring(tmp_path, capsys):
+    """Paper ring (R = 200 m), a_lat_max = 1 m/s^2: the ego slows from 20 m/s to sqrt(a_lat R) = 14.14 m/s;
+    without the cap it keeps SUMO's 20 m/s."""
+    from sumo_pf.app.cli import main
+
+    late = {}
+    for name, extra in (("cap", []), ("nocap", ["--no-curve-cap"])):
+        out = tmp_path / f"{name}.csv"
+        assert main(["run", "paper/circle", "--a-lat-max", "1", "--end", "40", "--step-length", "0.1",
+                     "--out", str(out), *extra]) == 0
+        df = pd.read_csv(out)
+        late[name] = df[df.t > 20]
+    c = late["cap"]
+    assert np.abs(c.v - math.sqrt(1.0 * 200.0)).max() < 0.015  # the lane's curvature is 1/200 to 0.2 %
+    np.testing.assert_array_less(c.v, np.sqrt(1.0 / np.abs(c.kappa)) * 1.002)
+    assert np.abs(late["nocap"].v - 20.0).max() < 1e-9
