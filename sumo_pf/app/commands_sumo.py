@@ -7,7 +7,6 @@ import logging
 import math
 
 from ..core.params import ParameterError
-from ..log import check_writable
 from .options import (
     add_controller_options,
     add_vehicle_options,
@@ -26,6 +25,8 @@ def configure_run(p: argparse.ArgumentParser) -> None:
                      "2 m ahead of the rear axle, turning at signalised junctions among traffic).")
     p.add_argument("config", nargs="?", default=None,
                    help="a .sumocfg, or a bundled scenario name (urban, highway, roundabout, rural, paper/circle ...)")
+    p.add_argument("-c", "--configuration-file", dest="config_file", default=None, metavar="SUMOCFG",
+                   help="the .sumocfg, SUMO's way (same as the positional CONFIG)")
     p.add_argument("--net", default=None, help="network file (.net.xml[.gz]) instead of a config")
     p.add_argument("--routes", action="append", default=None, help="route file(s) with --net (repeatable)")
     g = p.add_argument_group("egos")
@@ -65,6 +66,10 @@ def configure_run(p: argparse.ArgumentParser) -> None:
 def _files(args):
     from ..sumo.scenario import DEFAULT_SCENARIO, ScenarioFiles, bundled_config
 
+    if getattr(args, "config_file", None):
+        if args.config:
+            raise ParameterError(f"give the config once: {args.config} or -c {args.config_file}")
+        args.config = args.config_file
     if args.net:
         if args.config:
             raise ParameterError("give either a config or --net/--routes, not both")
@@ -95,6 +100,11 @@ def print_summary(result) -> None:
 
 
 def execute_run(args) -> int:
+    if args.gui:  # before any work: without a display sumo-gui would retry for a minute
+        from ..sumo.backend import check_display
+
+        check_display()
+    from ..log import check_writable
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
     from .run import RunRequest, run_sumo
 
@@ -104,6 +114,10 @@ def execute_run(args) -> int:
     limits = limits_from_args(args)
     controller = args.controller or "offset"
     out = check_writable(args.out) if args.out else None
+    if args.plot:
+        from .plots import check_figure_path
+
+        check_figure_path(args.plot)
     overrides: dict[str, float | str] = {}
     for name in ("k1", "k2", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "controller"):
         val = getattr(args, name, None)
@@ -135,6 +149,9 @@ def execute_run(args) -> int:
     if args.plot:
         from .plots import plot_run
 
-        plot_run(frame, files.net_file, args.plot)
+        where = args.config or (files.config.name if files.config else files.net_file.name)
+        ctrls = ", ".join(sorted({e.controller for e in result.egos}))
+        plot_run(frame, files.net_file, args.plot,
+                 title=f"sumo-pf run {where}: {len(result.egos)} ego(s), controller {ctrls}")
         print(f"figure: {args.plot}")
     return 0

@@ -4,13 +4,13 @@ from __future__ import annotations
 
 import hashlib
 import logging
-from dataclasses import dataclass
+from dataclasses import dataclass, replace
 from pathlib import Path as FsPath
 from typing import TYPE_CHECKING, Callable, Mapping
 
 from ..log import provenance
 from ..sumo.attach import attach
-from ..sumo.backend import open_backend
+from ..sumo.backend import open_backend, sumo_version
 from ..sumo.egos import EgoSelector
 from ..sumo.errors import EgoError
 from ..sumo.loop import LoopOptions
@@ -82,16 +82,25 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
             "paths through junctions join the lane ends directly, rounded to what the vehicle can drive; "
             "rebuild the network with internal links for SUMO's junction geometry")
     meta = provenance({**(params or {}), "sumo_args": req.sumo_args(), "backend": req.backend})
-    meta["sumo.version"] = "1.28.0"
+    meta["sumo.version"] = sumo_version(req.backend)
     meta["network.file"] = str(req.files.net_file)
     meta["network.sha256"] = file_sha256(req.files.net_file)
     with open_backend(req.backend, req.sumo_args(), label=req.label) as sim:  # type: ignore[arg-type]
-        steering = attach(sim, selector=req.selector, options=req.options, network=network, out=out,
+        options = req.options
+        if options.end is None:  # SUMO under TraCI does not stop at its end time by itself
+            options = replace(options, end=sim.end_time())
+        steering = attach(sim, selector=req.selector, options=options, network=network, out=out,
                           metadata=meta, keep_log=keep_rows, warn=warn,
                           stop_when_egos_done=req.stop_when_egos_done,
                           overlay=req.backend == "gui" and req.gui_overlay == "paths")
-        result = steering.run(progress=req.options.progress)
+        result = steering.run(progress=options.progress)
         missing = steering.unseen(sorted(req.selector.ids))
+        vtypes = sorted(sim.vtype_ids()) if req.selector.types else []
+    unknown = sorted(set(req.selector.types) - set(vtypes))
+    if unknown:  # a selector that matches nothing is a typo, not "no such vehicle yet"
+        own = [t for t in vtypes if not t.startswith("DEFAULT_")] or vtypes
+        raise EgoError(f"--ego-type {', '.join(unknown)}: no such vType in this scenario; its vTypes are "
+                       f"{', '.join(own)}" + (f" (log kept in {out})" if out else ""))
     if missing:
         raise EgoError(f"ego vehicle(s) {', '.join(missing)} never departed (unknown id, or departing after "
                        f"the end): check the route file's vehicle ids or raise --end"

@@ -19,8 +19,14 @@ __all__ = ["wrap_angle", "rates", "step_exact", "move_along_axis"]
 
 def wrap_angle(a: npt.ArrayLike) -> Any:
     """Wrap angles [rad] to [-pi, pi) (the paper's generalised theta_D); a float array
-    (0-d for a scalar)."""
-    return (np.asarray(a, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
+    (0-d for a scalar).
+
+    The one wrap function of the package (``sumo.conventions.wrap_pi`` is this one).
+    ``(a + pi) mod 2 pi`` rounds to 2 pi for inputs just below -pi (e.g.
+    ``-pi - 4e-16``), which would give +pi: that case is folded back to -pi.
+    """
+    w = (np.asarray(a, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
+    return np.where(w >= np.pi, w - 2.0 * np.pi, w)
 
 
 def rates(t: float, state: npt.ArrayLike, gamma: npt.ArrayLike, V: Any, l: float,
