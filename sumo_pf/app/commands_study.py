@@ -39,7 +39,7 @@ def configure_evaluate(p: argparse.ArgumentParser) -> None:
     add_vehicle_options(p)
     g = p.add_argument_group("simulation")
     g.add_argument("--step-length", type=float, default=0.1, help="SUMO step length [s] (default 0.1)")
-    g.add_argument("--longitudinal", choices=("sumo", "constant"), default="sumo",
+    g.add_argument("--longitudinal", choices=("sumo", "follow", "constant"), default="sumo",
                    help="SUMO's car-following speed (default) or constant --speed")
     g.add_argument("--speed", type=float, default=None, help="constant speed [m/s]")
     g.add_argument("--write-back", choices=("auto", "route"), default="auto",

@@ -36,8 +36,8 @@ def configure_run(p: argparse.ArgumentParser) -> None:
     add_controller_options(p)
     add_vehicle_options(p)
     g = p.add_argument_group("longitudinal")
-    g.add_argument("--longitudinal", choices=("sumo", "constant"), default="sumo",
-                   help="SUMO's car-following speed (default) or constant --speed (the paper)")
+    g.add_argument("--longitudinal", choices=("sumo", "follow", "constant"), default="sumo",
+                   help="the speed SUMO's own driver model chooses (default: right of way, lights, stops, car following), 'follow' (the earlier subset: leader + next light) or constant --speed (the paper)")
     g.add_argument("--speed", type=float, default=None, help="constant speed [m/s]")
     g.add_argument("--no-curve-cap", action="store_true",
                    help="do not cap speed at sqrt(a_lat_max/|kappa|) ahead of curves")

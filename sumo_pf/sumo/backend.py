@@ -36,6 +36,8 @@ __all__ = [
     "SPEED_MODE_ALL_CHECKS_OFF",
     "SPEED_MODE_DEFAULT",
     "LANE_CHANGE_MODE_OFF",
+    "LANE_CHANGE_MODE_DEFAULT",
+    "NextLink",
 ]
 
 BackendKind = Literal["libsumo", "traci", "gui"]
@@ -48,6 +50,24 @@ IGNORE_PERMISSIONS = 4  #: bit 2: ignore lane permissions when mapping (NOT "kee
 SPEED_MODE_DEFAULT = 31  #: SUMO's default speed mode (all safety checks on)
 SPEED_MODE_ALL_CHECKS_OFF = 0  #: no safe-speed / accel / decel / right-of-way checks
 LANE_CHANGE_MODE_OFF = 0  #: no autonomous lane changes at all
+LANE_CHANGE_MODE_DEFAULT = 1621  #: SUMO's default lane-change mode
+
+
+@dataclass(frozen=True)
+class NextLink:
+    """One upcoming link of a vehicle (``vehicle.getNextLinks``): the lane it leads to, whether
+    it has priority, is open now for the vehicle, has foes; its state char (SUMO's
+    ``linkState``: 'G' 'g' green/priority, 'y' yellow, 'r' red, 's' stop, 'w' allway, 'Z'
+    zipper, 'M' 'm' major/minor unregulated, ...) and the length [m] of the link (its internal
+    lane, 0 without). The first link is the one at the end of the vehicle's current lane."""
+
+    lane_id: str
+    has_priority: bool
+    is_open: bool
+    has_foe: bool
+    via_lane_id: str
+    state: str
+    length: float
 
 #: Variables subscribed per ego by :meth:`SumoBackend.subscribe_ego` (traci and libsumo share the values).
 EGO_VARIABLES: tuple[int, ...] = (
@@ -418,6 +438,12 @@ class SumoBackend:
         self._veh("subscribe", str(veh_id), [int(v) for v in var_ids])
         self._subscribed.add(str(veh_id))
 
+    def unsubscribe(self, veh_id: str) -> None:
+        """End the variable subscription of a vehicle (no-op when it has none)."""
+        if str(veh_id) in self._subscribed:
+            self._subscribed.discard(str(veh_id))
+            self._veh("unsubscribe", str(veh_id))
+
     def subscribe_ego(self, veh_id: str) -> None:
         """Subscribe :data:`EGO_VARIABLES` for an ego (results are available immediately)."""
         self.subscribe(veh_id, EGO_VARIABLES)
@@ -506,13 +532,18 @@ class SumoBackend:
         angle_deg: npt.ArrayLike,
         keep_route: int | Sequence[int] = KEEP_ROUTE | MAY_LEAVE_NETWORK,
         match_threshold: float | Sequence[float] = 100.0,
+        previous: bool = False,
     ) -> None:
         """Batched write-back: ``set_speed(id, v)`` then ``move_to_xy(...)`` for every vehicle,
         in one loop (same calls, same order as one by one; arguments cast once).
-        keep_route / match_threshold [m]: one value for all, or one per vehicle."""
+        keep_route / match_threshold [m]: one value for all, or one per vehicle.
+        previous: ``setPreviousSpeed`` instead of ``setSpeed`` (the speed SUMO and the
+        followers see for this step, without capping SUMO's own driver: see
+        :mod:`sumo_pf.sumo.driver`)."""
         if self._closed:
             self._check_open("vehicle.moveToXY")
-        set_speed, move = self._vehicle.setSpeed, self._vehicle.moveToXY
+        set_speed = self._vehicle.setPreviousSpeed if previous else self._vehicle.setSpeed
+        move = self._vehicle.moveToXY
         n = len(veh_ids)
         kr = [int(keep_route)] * n if np.ndim(keep_route) == 0 else np.asarray(keep_route, dtype=int).tolist()
         mt = ([float(match_threshold)] * n if np.ndim(match_threshold) == 0
@@ -541,6 +572,11 @@ class SumoBackend:
         """Fix the speed [m/s] SUMO uses and reports; -1 gives control back to SUMO."""
         self._veh("setSpeed", str(veh_id), float(speed))
 
+    def set_previous_speed(self, veh_id: str, speed: float) -> None:
+        """Set the speed [m/s] SUMO takes as the vehicle's current one (followers see it, the
+        driver model starts from it) without commanding a speed (no TraCI speed cap)."""
+        self._veh("setPreviousSpeed", str(veh_id), float(speed))
+
     def set_speed_mode(self, veh_id: str, mode: int) -> None:
         """Speed-mode bitset (31 SUMO default, 0 all checks off)."""
         self._veh("setSpeedMode", str(veh_id), int(mode))
@@ -549,9 +585,10 @@ class SumoBackend:
         """Lane-change-mode bitset (0 = SUMO never changes lanes by itself)."""
         self._veh("setLaneChangeMode", str(veh_id), int(mode))
 
-    def prepare_ego(self, veh_id: str) -> None:
-        """Hand an ego to an external controller: speed mode 0, lane-change mode 0, subscribe its state."""
-        self.set_speed_mode(veh_id, SPEED_MODE_ALL_CHECKS_OFF)
+    def prepare_ego(self, veh_id: str, speed_mode: int = SPEED_MODE_ALL_CHECKS_OFF) -> None:
+        """Hand an ego to an external controller: speed mode (0: all checks off; 31 when SUMO's
+        driver keeps choosing the speed), lane-change mode 0, subscribe its state."""
+        self.set_speed_mode(veh_id, speed_mode)
         self.set_lane_change_mode(veh_id, LANE_CHANGE_MODE_OFF)
         self.subscribe_ego(veh_id)
 
@@ -600,6 +637,26 @@ class SumoBackend:
     def get_next_tls(self, veh_id: str) -> list[tuple[str, int, float, str]]:
         """Upcoming traffic lights: (tls id, link index, distance [m], state char)."""
         return [(str(a), int(b), float(c), str(d)) for a, b, c, d in self._veh("getNextTLS", str(veh_id))]
+
+    def get_speed_without_traci(self, veh_id: str) -> float:
+        """The speed [m/s] SUMO's own driver model chose in the last step (``getSpeedWithoutTraCI``);
+        capped by a ``setSpeed`` command, not by ``moveToXY``/``setPreviousSpeed``."""
+        return float(self._veh("getSpeedWithoutTraCI", str(veh_id)))
+
+    def get_next_links(self, veh_id: str) -> list[NextLink]:
+        """Upcoming links along the vehicle's best lanes (``vehicle.getNextLinks``)."""
+        out = []
+        for r in self._veh("getNextLinks", str(veh_id)):
+            out.append(NextLink(str(r[0]), bool(r[1]), bool(r[2]), bool(r[3]), str(r[4]), str(r[5]), float(r[7])))
+        return out
+
+    def get_waiting_time(self, veh_id: str) -> float:
+        """Time [s] the vehicle has been standing (speed < 0.1 m/s) since it last moved."""
+        return float(self._veh("getWaitingTime", str(veh_id)))
+
+    def get_emergency_decel(self, veh_id: str) -> float:
+        """Emergency (maximum physical) deceleration [m/s^2] of the vehicle."""
+        return float(self._veh("getEmergencyDecel", str(veh_id)))
 
     def get_allowed_speed(self, veh_id: str) -> float:
         """Lane speed limit times the vehicle's speed factor [m/s]."""

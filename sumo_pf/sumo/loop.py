@@ -40,13 +40,15 @@ from ..core.model import step_exact, wrap_angle
 from ..core.params import Gains, Limits, ParameterError, Vehicle
 from ..core.pathset import PathSet
 from .backend import KEEP_ROUTE, MAY_LEAVE_NETWORK, SumoBackend, SumoConnectionLost, SumoError
+from .driver import SumoDriver, combine_speed
+from .handback import hand_back
 from .conventions import bumper_to_point, compass_deg_to_math_rad, math_rad_to_compass_deg, point_to_bumper
 from ..core.path import PathError
 from .errors import EgoError, RouteError
 from .network import LanePath, RoadNetwork
 
 __all__ = ["EgoConfig", "EgoSelector", "LoopOptions", "EgoSummary", "RunResult", "StepLoop",
-           "PARAM_PREFIX", "WRITE_BACK_MODES", "FREE_MATCH_MAX_E", "speed_envelope"]
+           "PARAM_PREFIX", "WRITE_BACK_MODES", "LONGITUDINAL_MODES", "FREE_MATCH_MAX_E", "speed_envelope"]
 
 PARAM_PREFIX = "sumo_pf."
 _log = logging.getLogger(__name__)
@@ -118,8 +120,10 @@ class EgoSelector:
 class LoopOptions:
     """Loop behaviour.
 
-    longitudinal: "sumo" (SUMO's own car-following speed: leader and red lights, via
-    the vType's model) or "constant" (``speed`` [m/s], the paper); curve_cap: keep
+    longitudinal: "sumo" (the speed SUMO's own driver model chooses for the ego: right of
+    way, lights, stops, car following; :mod:`sumo_pf.sumo.driver`), "follow" (the
+    earlier hand-written subset: leader + next traffic light, for comparisons) or
+    "constant" (``speed`` [m/s], the paper); curve_cap: keep
     v <= sqrt(a_lat_max/|kappa|) with a braking preview; initial_e / initial_theta:
     move each ego to this lateral deviation [m] / yaw error [rad] at departure;
     end: stop at this simulation time [s] (None: when SUMO has nothing left);
@@ -147,14 +151,17 @@ class LoopOptions:
     def __post_init__(self) -> None:
         if self.write_back not in WRITE_BACK_MODES:
             raise ParameterError(f"write_back must be one of {', '.join(WRITE_BACK_MODES)}, got {self.write_back!r}")
-        if self.longitudinal not in ("sumo", "constant"):
-            raise ParameterError("longitudinal must be 'sumo' or 'constant'")
+        if self.longitudinal not in LONGITUDINAL_MODES:
+            raise ParameterError(f"longitudinal must be one of {', '.join(LONGITUDINAL_MODES)}, "
+                                 f"got {self.longitudinal!r}")
         if self.longitudinal == "constant" and (self.speed is None or self.speed <= 0):
             raise ParameterError("constant longitudinal mode needs speed > 0 m/s (the paper assumes V > 0)")
         if not self.progress_interval > 0:
             raise ParameterError(f"progress_interval must be > 0 s, got {self.progress_interval!r}")
 
 
+#: Longitudinal modes of :class:`LoopOptions`.
+LONGITUDINAL_MODES = ("sumo", "follow", "constant")
 #: Write-back modes of :class:`LoopOptions`.
 WRITE_BACK_MODES = ("auto", "route")
 #: "auto" write-back: largest |e| [m] for the local match (beyond, the route match).
@@ -363,6 +370,8 @@ class StepLoop:
         self._ps: PathSet | None = None
         self._ps_index: dict[int, int] = {}
         self._ps_lps: list[LanePath] = []
+        # hook (issue 11): speed of SUMO's own driver in longitudinal mode "sumo"
+        self._driver = SumoDriver(sim) if options.longitudinal == "sumo" else None
 
     def warn(self, msg: str) -> None:
         self.warnings.append(msg)
@@ -405,7 +414,7 @@ class StepLoop:
         v = self.options.speed if self.options.longitudinal == "constant" else sim.get_speed(veh_id)
         # SUMO mode anticipates lane speed limits (turns inside junctions are slower)
         # as SUMO's drivers do; constant mode is the paper's: only the curve cap.
-        sf = sim.get_speed_factor(veh_id) if self.options.longitudinal == "sumo" else None
+        sf = sim.get_speed_factor(veh_id) if self.options.longitudinal != "constant" else None
         a_lat = cfg.limits.a_lat_max if self.options.curve_cap else None
         decel = sim.get_decel(veh_id)
         env_key = (id(lp), a_lat, decel, sf)
@@ -421,10 +430,13 @@ class StepLoop:
                       f"has kinks or curvature beyond what the vehicle can drive (|kappa| <= "
                       f"{self.network.kappa_limit:.3g} 1/m at 90% of gamma_max; kappa_bar={veh.kappa_bar:.3g} 1/m): "
                       f"the path rounds it and leaves the lane centre by up to {lp.max_deviation:.2f} m there")
-        sim.prepare_ego(veh_id)
+        if self._driver is not None:  # hook (issue 11): keep SUMO's speed checks (speed mode 31)
+            self._driver.prepare(veh_id)
+        else:
+            sim.prepare_ego(veh_id)
         ego = _Ego(veh_id, cfg, make_controller(cfg.controller, cfg.gains, cfg.limits), lp, env,
                    x, y, psi, s, float(v), sim.get_accel(veh_id), decel, sim.time)
-        if self.options.longitudinal == "sumo":
+        if self.options.longitudinal != "constant":
             ego.max_speed = sim.get_max_speed(veh_id)
         self.egos[veh_id] = ego
         self._sync_out()
@@ -432,6 +444,10 @@ class StepLoop:
 
     def _finish(self, ego: _Ego, reason: str, completed: bool) -> None:
         self._sync_out()
+        if not completed and not self.sim.closed:  # hook (issue 11): SUMO gets the vehicle back
+            hand_back(self.sim, ego.veh_id)
+        if self._driver is not None:
+            self._driver.forget(ego.veh_id)
         st = ego.stats
         n = max(st["n"], 1)
         self.done.append(EgoSummary(
@@ -442,17 +458,21 @@ class StepLoop:
         _log.info("t=%.2f s: ego %s done (%s)", self.done[-1].end_time, ego.veh_id, reason)
 
     # -- longitudinal ------------------------------------------------------------
-    def _speed(self, ego: _Ego) -> float:
+    def _speed(self, ego: _Ego, lane_id: str = "", lane_pos: float = 0.0) -> float:
         o = self.options
+        v_env = float(np.interp(ego.s, ego.lane_path.path.s, ego.envelope))
         if o.longitudinal == "constant":
-            v = float(o.speed)
-        else:
-            v = self._sumo_speed(ego.veh_id, ego.v, ego.accel, ego.decel, ego.max_speed)
-        v = min(v, float(np.interp(ego.s, ego.lane_path.path.s, ego.envelope)))
-        return v
+            return min(float(o.speed), v_env)
+        if self._driver is not None:  # hook (issue 11): SUMO's driver, envelope on top
+            w = self._driver.speed(ego.veh_id, ego.v, lane_id, lane_pos)
+            return combine_speed(w, v_env, ego.v, ego.decel, self.dt)
+        v = self._sumo_speed(ego.veh_id, ego.v, ego.accel, ego.decel, ego.max_speed)
+        return min(v, v_env)
 
     def _sumo_speed(self, veh_id: str, v0: float, accel: float, decel: float, max_speed: float) -> float:
-        """SUMO's car-following speed for the next step (before the curve/lane envelope)."""
+        """Longitudinal mode "follow": a hand-written subset of SUMO's driver (the leader
+        through ``getFollowSpeed``, the next traffic light through ``getStopSpeed``), the
+        speed for the next step before the curve/lane envelope."""
         sim, o, dt = self.sim, self.options, self.dt
         v = min(v0 + accel * dt, max_speed)
         lead = sim.get_leader(veh_id, o.leader_range)
@@ -517,11 +537,14 @@ class StepLoop:
             proj = path.project(np.array([ego.x]), np.array([ego.y]), s_guess=np.array([ego.s]))
             ego.s = float(proj.s[0])
             b_ahead = veh.rear_to_bumper - veh.d
-            if ego.s + b_ahead >= path.length - 0.05 or ego.s >= path.length - 1e-6:
+            # with SUMO's driver (hook, issue 11) the ego arrives before a move past the route's end:
+            # SUMO clamps such a move to the lane's end and reads it as an emergency braking
+            ahead = b_ahead + (ego.v * dt if self._driver is not None else 0.0)
+            if ego.s + ahead >= path.length - 0.05 or ego.s >= path.length - 1e-6:
                 sim.remove(ego.veh_id, "arrived")
                 self._finish(ego, "arrived", True)
                 continue
-            v_next = self._speed(ego)
+            v_next = self._speed(ego, states.lane_id[i], float(states.lane_pos[i]))
             theta = float(wrap_angle(ego.psi - proj.psi[0]))
             obs = Observation(x=np.array([ego.x]), y=np.array([ego.y]), psi=np.array([ego.psi]),
                               v=np.array([max(v_next, 0.1)]), s=proj.s, e=proj.e, theta=np.array([theta]),
@@ -554,7 +577,10 @@ class StepLoop:
             piece = ego.lane_path.pieces[j]
             kr, mt = self._match(bool(ego.lane_path.single_visit[j]), abs(e),
                                  path.length - (ego.s + b_ahead), v_next * dt)
-            sim.set_speed(ego.veh_id, v_next)
+            if self._driver is not None:  # hook (issue 11): no setSpeed cap on SUMO's driver
+                sim.set_previous_speed(ego.veh_id, v_next)
+            else:
+                sim.set_speed(ego.veh_id, v_next)
             sim.move_to_xy(ego.veh_id, piece.edge_id, piece.lane_index, float(xb), float(yb),
                            float(math_rad_to_compass_deg(ego.psi)), kr, mt)
         if self.sink is not None and rows["t"]:
@@ -617,6 +643,8 @@ class StepLoop:
         s, e, _px, _py, ppsi, kap, _dk, g = ps.project(b.pid, b.x, b.y, b.s, small=small, hint=b.g)
         L = ps.length[b.pid]
         arr = (s + b.b_ahead >= L - 0.05) | (s >= L - 1e-6)
+        if self._driver is not None:  # hook (issue 11): arrive before a move past the route's end
+            arr |= s + b.b_ahead + b.v * dt >= L - 0.05
         any_arr = bool(arr.any())
         arrived: list[_Ego] = []
         if o.longitudinal == "constant":
@@ -633,13 +661,18 @@ class StepLoop:
                     sim.remove(vid, "arrived")
                     arrived.append(b.egos[i])
                     v_pre[i] = 0.0
+                elif self._driver is not None:  # hook (issue 11): SUMO's own driver
+                    v_pre[i] = self._driver.speed(vid, v0[i], states.lane_id[i], float(states.lane_pos[i]))
                 else:
                     v_pre[i] = self._sumo_speed(vid, v0[i], acc[i], dec[i], vmax[i])
         # speed envelope, exactly np.interp(s, path.s, envelope) on the segment g
         ei = g + b.env_shift
         env = b.env
         v_env = (env[ei + 1] - env[ei]) / ps.h[g] * (s - ps.s[g]) + env[ei]
-        v_next = np.minimum(v_pre, v_env)
+        if self._driver is not None:  # hook (issue 11): envelope brakes at most at decel (combine_speed)
+            v_next = np.minimum(v_pre, np.maximum(v_env, b.v - b.decel * dt))
+        else:
+            v_next = np.minimum(v_pre, v_env)
         theta = wrap_angle(b.psi - ppsi)
         v_obs = np.maximum(v_next, 0.1)
         if len(b.groups) == 1 and isinstance(b.groups[0][3], slice):
@@ -686,7 +719,8 @@ class StepLoop:
         kr, mt = self._match(b.piece_unique[pj], ae, L - (s + b.b_ahead), dist)
         if keep is None:
             sim.set_speed_move_xy(b.ids, v_next, [b.piece_edge[j] for j in pj.tolist()],
-                                  [b.piece_lane[j] for j in pj.tolist()], xb, yb, ang, kr, mt)
+                                  [b.piece_lane[j] for j in pj.tolist()], xb, yb, ang, kr, mt,
+                                  previous=self._driver is not None)
             b.x, b.y, b.psi, b.v, b.last_gamma = x1, y1, psi1, v_next, gamma
             b.distance = b.distance + dist
             b.stats = new
@@ -694,7 +728,8 @@ class StepLoop:
             ik = np.flatnonzero(keep)
             pjk = pj[ik].tolist()
             sim.set_speed_move_xy([b.ids[i] for i in ik], v_next[ik], [b.piece_edge[j] for j in pjk],
-                                  [b.piece_lane[j] for j in pjk], xb[ik], yb[ik], ang[ik], kr[ik], mt[ik])
+                                  [b.piece_lane[j] for j in pjk], xb[ik], yb[ik], ang[ik], kr[ik], mt[ik],
+                                  previous=self._driver is not None)
             b.x, b.y, b.psi = np.where(keep, x1, b.x), np.where(keep, y1, b.y), np.where(keep, psi1, b.psi)
             b.v, b.last_gamma = np.where(keep, v_next, b.v), np.where(keep, gamma, b.last_gamma)
             b.distance = np.where(keep, b.distance + dist, b.distance)
