@@ -177,7 +177,10 @@ def test_write_back_auto_equals_route_match_and_keeps_the_route_index(capfd):
     from sumo_pf.sumo.network import load_network
 
     files = ScenarioFiles.from_config(bundled_config("urban"))
-    runs = {m: run_sumo(RunRequest(files, EgoSelector(ids=frozenset({"ego"})), LoopOptions(write_back=m),
+    # "follow": a speed that does not react to SUMO's reading of the written pose (with SUMO's own
+    # driver, "sumo", the two matches' lane positions differ in the last digits, so do the speeds)
+    runs = {m: run_sumo(RunRequest(files, EgoSelector(ids=frozenset({"ego"})),
+                                   LoopOptions(write_back=m, longitudinal="follow"),
                                    step_length=0.1), keep_rows=True) for m in ("route", "auto")}
     (a,), (b,) = runs["route"][0].egos, runs["auto"][0].egos
     assert a.rms_e == b.rms_e and a.max_abs_e == b.max_abs_e and a.distance == b.distance

@@ -1,0 +1,145 @@
+"""Safety measured with SUMO's own tools: its warnings (collisions, emergency braking and stops,
+teleports, from the message log) and its SSM device (min TTC, max DRAC, min PET).
+
+``safety_args`` gives the SUMO options of a measured run; after the run ``read_safety``
+reads the files SUMO wrote. Pure file parsing: no SUMO calls here.
+"""
+
+from __future__ import annotations
+
+import math
+import re
+import xml.etree.ElementTree as ET
+from dataclasses import dataclass, field
+from pathlib import Path
+from typing import Iterable
+
+__all__ = ["VehicleSafety", "SafetyReport", "safety_args", "read_safety", "parse_message_log", "parse_ssm"]
+
+_BRAKE = re.compile(r"Vehicle '([^']+)' performs emergency braking .*?decel=([-0-9.]+)")
+_STOP = re.compile(r"Vehicle '([^']+)' performs emergency stop")
+_TELE = re.compile(r"Teleporting vehicle '([^']+)'")
+_COLL = re.compile(r"(?:Vehicle|Teleporting vehicle) '([^']+)'; (?:junction )?collision with (?:vehicle|person) '([^']+)'")
+
+
+@dataclass
+class VehicleSafety:
+    """Counts for one vehicle: emergency brakings it performed (max decel [m/s^2]), emergency
+    stops, teleports, collisions it was in (as either party); from SSM: min TTC [s], max DRAC
+    [m/s^2], min PET [s] over its conflicts (nan: none measured)."""
+
+    emergency_brakings: int = 0
+    max_emergency_decel: float = 0.0
+    emergency_stops: int = 0
+    teleports: int = 0
+    collisions: int = 0
+    min_ttc: float = math.nan
+    max_drac: float = math.nan
+    min_pet: float = math.nan
+
+
+@dataclass
+class SafetyReport:
+    """Per-vehicle safety (only vehicles with something to report) and the collision pairs."""
+
+    vehicles: dict[str, VehicleSafety] = field(default_factory=dict)
+    collisions: list[tuple[str, str]] = field(default_factory=list)
+    conflicts: list[tuple[str, str]] = field(default_factory=list)  # (ego, foe) of SSM conflicts
+
+    def of(self, veh_id: str) -> VehicleSafety:
+        return self.vehicles.get(veh_id, VehicleSafety())
+
+    def emergency_brakings(self, ids: Iterable[str] | None = None, exclude: Iterable[str] = ()) -> int:
+        """Emergency brakings of ``ids`` (all vehicles when None), without ``exclude``."""
+        ex = set(exclude)
+        sel = self.vehicles if ids is None else {i: self.of(i) for i in ids}
+        return sum(v.emergency_brakings for k, v in sel.items() if k not in ex)
+
+    def caused_brakings(self, egos: Iterable[str]) -> int:
+        """Emergency brakings of other vehicles in a conflict with an ego (SSM foe or collision
+        partner): an upper bound of the brakings the egos caused."""
+        egos = set(egos)
+        partners = {b if a in egos else a for a, b in self.collisions if (a in egos) != (b in egos)}
+        partners |= {f for e, f in self.conflicts if e in egos and f not in egos}
+        return sum(self.of(k).emergency_brakings for k in partners)
+
+
+def safety_args(log_file: str | Path, ssm_file: str | Path | None = None,
+                ssm_ids: Iterable[str] = ()) -> list[str]:
+    """SUMO options of a measured run: junction collisions checked, messages to ``log_file``,
+    and (with ``ssm_file`` and ids) the SSM device on those vehicles."""
+    args = ["--collision.check-junctions", "true", "--log", str(log_file)]
+    ids = sorted(set(ssm_ids))
+    if ssm_file is not None and ids:
+        args += ["--device.ssm.explicit", ",".join(ids), "--device.ssm.measures", "TTC DRAC PET",
+                 "--device.ssm.file", str(ssm_file)]
+    return args
+
+
+def parse_message_log(text: str, report: SafetyReport | None = None) -> SafetyReport:
+    """Count SUMO's warnings in a message log (``--log``)."""
+    rep = report or SafetyReport()
+    v = rep.vehicles
+    for line in text.splitlines():
+        m = _COLL.search(line)
+        if m:
+            a, b = m.group(1), m.group(2)
+            rep.collisions.append((a, b))
+            for x in (a, b):
+                v.setdefault(x, VehicleSafety()).collisions += 1
+        m = _BRAKE.search(line)
+        if m:
+            s = v.setdefault(m.group(1), VehicleSafety())
+            s.emergency_brakings += 1
+            s.max_emergency_decel = max(s.max_emergency_decel, float(m.group(2)))
+            continue
+        m = _STOP.search(line)
+        if m:
+            v.setdefault(m.group(1), VehicleSafety()).emergency_stops += 1
+            continue
+        m = _TELE.search(line)
+        if m and "ends teleporting" not in line:
+            v.setdefault(m.group(1), VehicleSafety()).teleports += 1
+    return rep
+
+
+def _num(el) -> float:
+    if el is None:
+        return math.nan
+    try:
+        return float(el.get("value", "nan"))
+    except ValueError:  # "NA"
+        return math.nan
+
+
+def parse_ssm(path: str | Path, report: SafetyReport | None = None) -> SafetyReport:
+    """Min TTC / max DRAC / min PET per ego from an SSM device output file."""
+    rep = report or SafetyReport()
+    root = ET.parse(str(path)).getroot()
+    for c in root.iter("conflict"):
+        ego = c.get("ego")
+        if ego is None:
+            continue
+        s = rep.vehicles.setdefault(ego, VehicleSafety())
+        if c.get("foe"):
+            rep.conflicts.append((ego, c.get("foe")))
+        ttc, drac, pet = _num(c.find("minTTC")), _num(c.find("maxDRAC")), _num(c.find("PET"))
+        if math.isfinite(ttc):
+            s.min_ttc = ttc if math.isnan(s.min_ttc) else min(s.min_ttc, ttc)
+        if math.isfinite(drac):
+            s.max_drac = drac if math.isnan(s.max_drac) else max(s.max_drac, drac)
+        if math.isfinite(pet):
+            s.min_pet = pet if math.isnan(s.min_pet) else min(s.min_pet, pet)
+    return rep
+
+
+def read_safety(log_file: str | Path, ssm_file: str | Path | None = None) -> SafetyReport:
+    """Read what SUMO wrote: the message log, then (when it exists) the SSM output."""
+    p = Path(log_file)
+    rep = parse_message_log(p.read_text(errors="replace") if p.exists() else "")
+    if ssm_file is not None and Path(ssm_file).exists() and Path(ssm_file).stat().st_size > 0:
+        try:
+            parse_ssm(ssm_file, rep)
+        except ET.ParseError:
+            pass  # SUMO still writing / cut short: no SSM figures
+    return rep

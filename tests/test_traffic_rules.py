@@ -1,0 +1,110 @@
+"""Issue 11: egos driven by sumo_pf obey the traffic rules as SUMO's own drivers do.
+
+Each scenario of networks/scenarios/ (built by tools/build_scenarios.py) runs twice: the egos
+driven by sumo_pf (longitudinal "sumo": SUMO's driver model chooses the speed), and the same
+vehicles left to SUMO (the reference). The egos must cause no collision, no more emergency
+brakings than SUMO's drivers, travel within 10 % of the reference and never cross a red light.
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import pytest
+
+from sumo_pf.app.run import RunRequest, run_sumo
+from sumo_pf.sumo.backend import open_backend
+from sumo_pf.sumo.loop import EgoSelector, LoopOptions
+from sumo_pf.sumo.safety import read_safety, safety_args
+from sumo_pf.sumo.scenario import ScenarioFiles
+
+ROOT = Path(__file__).resolve().parents[1] / "networks" / "scenarios"
+DT = 0.1
+EGOS = {"priority": 3, "right_before_left": 3, "traffic_light": 6, "stop": 2, "zipper": 4}
+
+
+def _files(name):
+    return ScenarioFiles.from_files(ROOT / name / "net.net.xml", [ROOT / name / "routes.rou.xml"])
+
+
+def reference(name, tmp_path):
+    """The scenario with every vehicle SUMO's: ego trip times [s], entry times into the
+    junction, and SUMO's safety report."""
+    log = tmp_path / "ref.log"
+    files = _files(name)
+    egos = {f"ego{i}" for i in range(EGOS[name])}
+    dep, trip = {}, {}
+    args = list(files.sumo_args) + ["--step-length", str(DT), "--no-step-log", "true"] + safety_args(log)
+    with open_backend("libsumo", args) as sim:
+        while sim.min_expected_number() > 0 and sim.time < 400:
+            sim.step()
+            for v in sim.departed_ids():
+                dep[v] = sim.time
+            for v in sim.arrived_ids():
+                if v in egos:
+                    trip[v] = sim.time - dep[v]
+    return trip, read_safety(log)
+
+
+def with_egos(name, tmp_path, longitudinal="sumo"):
+    log, ssm = tmp_path / "ego.log", tmp_path / "ssm.xml"
+    egos = sorted(f"ego{i}" for i in range(EGOS[name]))
+    req = RunRequest(_files(name), EgoSelector(ids=frozenset(egos)), LoopOptions(longitudinal=longitudinal),
+                     step_length=DT, extra_args=tuple(safety_args(log, ssm, egos)), stop_when_egos_done=False)
+    res, df = run_sumo(req, keep_rows=True, warn=lambda m: None)
+    trip = {e.veh_id: e.end_time - e.depart_time for e in res.egos if e.completed}
+    return trip, read_safety(log, ssm), res, df
+
+
+def red_crossings(df, net_file):
+    """Ego entries into a junction's internal lane while its link was red, from the log
+    rows and the light's program in the network (sumolib)."""
+    import sumolib
+
+    net = sumolib.net.readNet(str(net_file), withInternal=True, withPrograms=True)
+    crossings = 0
+    for vid, d in df.groupby("veh_id"):
+        lanes = d.lane_id.tolist()
+        for k in range(1, len(lanes)):
+            if lanes[k].startswith(":") and not lanes[k - 1].startswith(":"):
+                lane = net.getLane(lanes[k - 1])
+                for conn in lane.getOutgoing():
+                    if conn.getViaLaneID() != lanes[k] or conn.getTLSID() == "":
+                        continue
+                    tls = net.getTLS(conn.getTLSID())
+                    prog = list(tls.getPrograms().values())[0]
+                    phases = prog.getPhases()
+                    cycle = sum(p.duration for p in phases)
+                    t = float(d.t.iloc[k - 1]) % cycle
+                    for p in phases:
+                        if t < p.duration:
+                            if p.state[conn.getTLLinkIndex()] in "rR":
+                                crossings += 1
+                            break
+                        t -= p.duration
+    return crossings
+
+
+@pytest.mark.parametrize("name", sorted(EGOS))
+def test_egos_drive_like_sumo(name, tmp_path):
+    ref_trip, ref_safety = reference(name, tmp_path)
+    trip, safety, res, df = with_egos(name, tmp_path)
+    egos = sorted(f"ego{i}" for i in range(EGOS[name]))
+    assert sorted(trip) == egos, [(e.veh_id, e.end_reason) for e in res.egos]
+    for e in egos:  # travel time within 10 % of SUMO's own driver on the same trip
+        assert trip[e] == pytest.approx(ref_trip[e], rel=0.10), (e, trip[e], ref_trip[e])
+    assert not [c for c in safety.collisions if set(c) & set(egos)], safety.collisions
+    assert safety.emergency_brakings() <= ref_safety.emergency_brakings(), (safety.vehicles, ref_safety.vehicles)
+    assert sum(safety.of(e).teleports for e in egos) == 0
+    if name == "traffic_light":
+        assert red_crossings(df, ROOT / name / "net.net.xml") == 0
+
+
+def test_follow_mode_does_not_yield(tmp_path):
+    """The earlier hand-written subset ('follow') ignores right of way: on the priority
+    crossing its egos cross without waiting (the issue's report), far faster than SUMO's
+    drivers, which is what the 'sumo' mode fixes."""
+    ref_trip, _ = reference("priority", tmp_path)
+    trip, safety, res, _ = with_egos("priority", tmp_path, longitudinal="follow")
+    fast = [e for e in trip if trip[e] < 0.9 * ref_trip[e]]
+    assert fast or any(not e.completed for e in res.egos)

@@ -1,0 +1,117 @@
+"""Build the small traffic-rule scenarios of issue 11 into networks/scenarios/ (committed).
+
+Each scenario is a directory with ``net.net.xml`` (built here with netconvert from plain
+nodes/edges) and ``routes.rou.xml``: background traffic plus egos ``ego0``, ``ego1``, ...
+(plain SUMO vehicles: a run drives them with sumo_pf, the reference run leaves them to SUMO).
+
+    python tools/build_scenarios.py            # all
+    python tools/build_scenarios.py priority   # one
+
+Scenarios: priority (minor road crossing a busy main road), right_before_left, traffic_light
+(egos meeting red and yellow), stop (a stop in the route), zipper (two lanes merging).
+Not yet: a pedestrian crossing (netconvert's guessed sidewalks here gave people no route
+over the junction) and a roundabout.
+"""
+
+from __future__ import annotations
+
+import subprocess
+import sys
+import tempfile
+from pathlib import Path
+
+ROOT = Path(__file__).resolve().parents[1] / "networks" / "scenarios"
+
+_CAR = '<vType id="car" accel="2.6" decel="4.5" emergencyDecel="9" sigma="0" speedDev="0"/>'
+
+_CROSS_NODES = """<nodes>
+  <node id="W" x="-300" y="0"/><node id="E" x="300" y="0"/>
+  <node id="S" x="0" y="-300"/><node id="N" x="0" y="300"/>
+  <node id="C" x="0" y="0" type="{type}"/>
+</nodes>"""
+
+_CROSS_EDGES = """<edges>
+  <edge id="WC" from="W" to="C" priority="{main}" numLanes="1" speed="15"{sw}/>
+  <edge id="CE" from="C" to="E" priority="{main}" numLanes="1" speed="15"{sw}/>
+  <edge id="EC" from="E" to="C" priority="{main}" numLanes="1" speed="15"{sw}/>
+  <edge id="CW" from="C" to="W" priority="{main}" numLanes="1" speed="15"{sw}/>
+  <edge id="SC" from="S" to="C" priority="1" numLanes="1" speed="13.9"{sw}/>
+  <edge id="CN" from="C" to="N" priority="1" numLanes="1" speed="13.9"{sw}/>
+</edges>"""
+
+
+def _egos(n: int, first: float, every: float, frm: str, to: str, extra: str = "") -> str:
+    return "\n".join(f'  <trip id="ego{i}" type="car" depart="{first + i * every:g}" from="{frm}" to="{to}" '
+                     f'departSpeed="max"{extra}/>' for i in range(n))
+
+
+SCENARIOS: dict[str, dict] = {
+    # main road priority 3, minor 1; cross traffic every 4 s at 15 m/s both ways
+    "priority": dict(nodes=_CROSS_NODES.format(type="priority"), edges=_CROSS_EDGES.format(main=3, sw=""),
+                     routes=f"""{_CAR}
+  <flow id="we" type="car" begin="0" end="60" period="4" from="WC" to="CE" departSpeed="max"/>
+  <flow id="ew" type="car" begin="2" end="60" period="4" from="EC" to="CW" departSpeed="max"/>
+{_egos(3, 5, 4, "SC", "CN")}"""),
+    # all arms equal: the car from the right goes first
+    "right_before_left": dict(nodes=_CROSS_NODES.format(type="right_before_left"),
+                              edges=_CROSS_EDGES.format(main=1, sw=""),
+                              routes=f"""{_CAR}
+  <flow id="ew" type="car" begin="0" end="60" period="5" from="EC" to="CW" departSpeed="max"/>
+{_egos(3, 8, 6, "SC", "CN")}"""),
+    # a static light (netconvert's default program); egos reach it on red, yellow and green
+    "traffic_light": dict(nodes=_CROSS_NODES.format(type="traffic_light"), edges=_CROSS_EDGES.format(main=1, sw=""),
+                          routes=f"""{_CAR}
+  <flow id="we" type="car" begin="0" end="90" period="6" from="WC" to="CE" departSpeed="max"/>
+{_egos(6, 0, 7, "SC", "CN")}"""),
+    # a 15 s stop halfway along the route
+    "stop": dict(nodes=_CROSS_NODES.format(type="priority"), edges=_CROSS_EDGES.format(main=3, sw=""),
+                 routes=f"""{_CAR}
+  <trip id="ego0" type="car" depart="0" from="SC" to="CN" departSpeed="max">
+    <stop lane="SC_0" endPos="150" duration="15"/>
+  </trip>
+  <trip id="ego1" type="car" depart="3" from="SC" to="CN" departSpeed="max"/>"""),
+    # two single-lane roads merging at a zipper node
+    "zipper": dict(nodes="""<nodes>
+  <node id="A" x="-300" y="-20"/><node id="B" x="-300" y="20"/>
+  <node id="M" x="0" y="0" type="zipper"/><node id="E" x="300" y="0"/>
+</nodes>""", edges="""<edges>
+  <edge id="AM" from="A" to="M" numLanes="1" speed="13.9"/>
+  <edge id="BM" from="B" to="M" numLanes="1" speed="13.9"/>
+  <edge id="ME" from="M" to="E" numLanes="1" speed="13.9"/>
+</edges>""", routes=f"""{_CAR}
+  <flow id="b" type="car" begin="0" end="60" period="3" from="BM" to="ME" departSpeed="max"/>
+{_egos(4, 1, 3, "AM", "ME")}"""),
+}
+
+
+def build(name: str) -> Path:
+    sc = SCENARIOS[name]
+    out = ROOT / name
+    out.mkdir(parents=True, exist_ok=True)
+    from sumo_pf.sumo.backend import sumo_binary
+
+    netconvert = str(Path(sumo_binary()).with_name("netconvert"))
+    with tempfile.TemporaryDirectory() as tmp:
+        nod, edg = Path(tmp) / "n.nod.xml", Path(tmp) / "n.edg.xml"
+        nod.write_text(sc["nodes"])
+        edg.write_text(sc["edges"])
+        subprocess.run([netconvert, "-n", str(nod), "-e", str(edg), "-o", str(out / "net.net.xml"),
+                        "--no-turnarounds", "true", "--tls.default-type", "static", "--tls.cycle.time", "60",
+                        "--tls.yellow.time", "4", "--output.street-names", "false",
+                        *sc.get("netconvert", ())], check=True, capture_output=True, text=True)
+    (out / "routes.rou.xml").write_text(f"<routes>\n  {sc['routes'].strip()}\n</routes>\n")
+    return out
+
+
+def main(argv: list[str]) -> int:
+    names = argv or list(SCENARIOS)
+    for n in names:
+        if n not in SCENARIOS:
+            print(f"unknown scenario {n!r}: choose from {', '.join(SCENARIOS)}", file=sys.stderr)
+            return 2
+        print(build(n))
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main(sys.argv[1:]))
