@@ -78,7 +78,26 @@ def _files(args):
     return ScenarioFiles.from_config(bundled_config(cfg))
 
 
-def print_summary(result) -> None:
+def _step_length(args, files, extra) -> float | None:
+    """The step [s] to ask SUMO for: the command line's, else the config's (None: keep it, with a
+    warning above MAX_DESIGN_STEP_LENGTH), else DEFAULT_STEP_LENGTH (not SUMO's 1 s)."""
+    import sys
+
+    from ..sumo.scenario import DEFAULT_STEP_LENGTH, MAX_DESIGN_STEP_LENGTH
+
+    if args.step_length is not None or "--step-length" in extra:
+        return args.step_length
+    cfg = files.config_step_length()
+    if cfg is None:
+        return DEFAULT_STEP_LENGTH
+    if cfg > MAX_DESIGN_STEP_LENGTH:
+        print(f"sumo-pf: warning: the config's step length {cfg:g} s is above the {MAX_DESIGN_STEP_LENGTH:g} s "
+              f"the controller is designed for (README 'Step length'): pass --step-length "
+              f"{DEFAULT_STEP_LENGTH:g} for centimetre-level tracking", file=sys.stderr)
+    return None
+
+
+def print_summary(result, step_length: float | None = None) -> None:
     print(f"{'ego':<14} {'controller':<12} {'rms|e|[m]':>9} {'max|e|[m]':>9} {'max|th-th0|[deg]':>16} "
           f"{'max a_lat[m/s2]':>15} {'max rate[deg/s]':>15} {'dist[m]':>8} {'completed':>9}")
     for e in result.egos:
@@ -86,7 +105,8 @@ def print_summary(result) -> None:
               f"{math.degrees(e.max_abs_dtheta):>16.3f} {e.max_a_lat:>15.3f} "
               f"{math.degrees(e.max_gamma_rate):>15.2f} {e.distance:>8.1f} "
               f"{'yes' if e.completed else 'no (' + e.end_reason + ')':>9}")
-    print(f"{result.steps} steps, {result.sim_time:.2f} s simulated in {result.wall_time:.2f} s wall")
+    step = f" of {step_length:g} s" if step_length is not None else ""
+    print(f"{result.steps} steps{step}, {result.sim_time:.2f} s simulated in {result.wall_time:.2f} s wall")
 
 
 def execute_run(args) -> int:
@@ -118,13 +138,14 @@ def execute_run(args) -> int:
     options = LoopOptions(longitudinal=args.longitudinal, speed=args.speed, curve_cap=not args.no_curve_cap,
                           end=args.end, write_back=args.write_back, progress=True)
     extra = tuple(args.sumo_args or ())
+    step = _step_length(args, files, extra)
     req = RunRequest(files, selector, options, backend="gui" if args.gui else "traci" if args.traci else "libsumo",
-                     step_length=args.step_length, begin=args.begin, extra_args=extra,
+                     step_length=step, begin=args.begin, extra_args=extra,
                      stop_when_egos_done=not args.keep_going)
     params = {"command": "run", "vehicle": vehicle, "gains": gains, "limits": limits, "controller": controller,
               "overrides": overrides, "options": options}
     result, frame = run_sumo(req, out=out, keep_rows=bool(args.plot), params=params)
-    print_summary(result)
+    print_summary(result, step if step is not None else files.config_step_length())
     if out is not None:
         print(f"log: {out} ({result.rows_written} rows)")
     if args.plot:

@@ -10,9 +10,16 @@ from typing import Sequence
 
 from .errors import NetworkError
 
-__all__ = ["ScenarioFiles", "bundled_networks_dir", "bundled_config", "DEFAULT_SCENARIO"]
+__all__ = ["ScenarioFiles", "bundled_networks_dir", "bundled_config", "DEFAULT_SCENARIO",
+           "DEFAULT_STEP_LENGTH", "MAX_DESIGN_STEP_LENGTH"]
 
 DEFAULT_SCENARIO = "urban"
+#: Step [s] when neither the config nor the command line sets one (README "Step length": the
+#: controller stays at centimetre level up to 0.2 s; 0.05 s reproduces the paper's residual to
+#: 7.6 mm; SUMO's own default of 1 s gives 12-18x the rms error on a city map).
+DEFAULT_STEP_LENGTH = 0.05
+#: Steps [s] above this are beyond what the controller is designed for (a warning).
+MAX_DESIGN_STEP_LENGTH = 0.2
 
 
 def bundled_networks_dir() -> FsPath:
@@ -44,6 +51,16 @@ class ScenarioFiles:
     net_file: FsPath
     sumo_args: tuple[str, ...]
     config: FsPath | None = None
+
+    def config_step_length(self) -> float | None:
+        """The ``<step-length>`` [s] the config sets (None: no config, or it sets none)."""
+        if self.config is None:
+            return None
+        try:
+            el = ET.parse(self.config).getroot().find(".//step-length")
+            return float(el.get("value")) if el is not None and el.get("value") else None
+        except (ET.ParseError, ValueError, OSError):
+            return None
 
     @classmethod
     def from_config(cls, cfg: str | os.PathLike) -> "ScenarioFiles":
