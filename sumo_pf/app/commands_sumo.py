@@ -105,6 +105,17 @@ def print_summary(result, step_length: float | None = None) -> None:
               f"{math.degrees(e.max_abs_dtheta):>16.3f} {e.max_a_lat:>15.3f} "
               f"{math.degrees(e.max_gamma_rate):>15.2f} {e.distance:>8.1f} "
               f"{'yes' if e.completed else 'no (' + e.end_reason + ')':>9}")
+    rep = getattr(result, "safety", None)
+    if rep is not None:  # SUMO's own accounting (issue 11)
+        print(f"{'safety':<14} {'collisions':>10} {'emerg.brakings':>14} {'caused[<=]':>10} {'teleports':>9} "
+              f"{'minTTC[s]':>9} {'maxDRAC':>8} {'minPET[s]':>9}")
+        egos = [e.veh_id for e in result.egos]
+        for vid in egos:
+            v = rep.of(vid)
+            caused = rep.caused_brakings([vid])
+            print(f"{vid:<14} {v.collisions:>10d} {v.emergency_brakings:>14d} {caused:>10d} {v.teleports:>9d} "
+                  f"{v.min_ttc:>9.2f} {v.max_drac:>8.2f} {v.min_pet:>9.2f}")
+        print(f"all vehicles: {len(rep.collisions)} collision(s), {rep.emergency_brakings()} emergency braking(s)")
     step = f" of {step_length:g} s" if step_length is not None else ""
     print(f"{result.steps} steps{step}, {result.sim_time:.2f} s simulated in {result.wall_time:.2f} s wall")
 
@@ -141,7 +152,7 @@ def execute_run(args) -> int:
     step = _step_length(args, files, extra)
     req = RunRequest(files, selector, options, backend="gui" if args.gui else "traci" if args.traci else "libsumo",
                      step_length=step, begin=args.begin, extra_args=extra,
-                     stop_when_egos_done=not args.keep_going)
+                     stop_when_egos_done=not args.keep_going, measure_safety=True)
     params = {"command": "run", "vehicle": vehicle, "gains": gains, "limits": limits, "controller": controller,
               "overrides": overrides, "options": options}
     result, frame = run_sumo(req, out=out, keep_rows=bool(args.plot), params=params)

@@ -47,6 +47,7 @@ class RunRequest:
     extra_args: tuple[str, ...] = ()
     label: str = "sumo_pf"
     stop_when_egos_done: bool = True
+    measure_safety: bool = False  # SUMO's collision/emergency/teleport warnings and SSM on the --ego ids
 
     def sumo_args(self) -> list[str]:
         args = list(self.files.sumo_args)
@@ -107,14 +108,32 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
         if collector is not None:
             collector(row)
 
+    import tempfile
+
+    from ..sumo.safety import read_safety, safety_args
+
+    tmp = tempfile.TemporaryDirectory(prefix="sumo_pf_safety_") if req.measure_safety else None
+    args = req.sumo_args()
+    if tmp is not None:
+        log_file = FsPath(tmp.name) / "messages.log"
+        ssm_file = FsPath(tmp.name) / "ssm.xml"
+        extra = safety_args(log_file, ssm_file, req.selector.ids)
+        for opt in ("--log", "-l", "--message-log"):  # the user's own message log is read instead
+            if opt in args[:-1]:
+                log_file = FsPath(args[args.index(opt) + 1])
+                extra = extra[:2] + extra[4:]
+        args += extra
     try:
-        with open_backend(req.backend, req.sumo_args(), label=req.label) as sim:
+        with open_backend(req.backend, args, label=req.label) as sim:
             loop = StepLoop(sim, network, req.selector, req.options, sink=sink, warn=warn)
             result = loop.run(stop_when_egos_done=req.stop_when_egos_done)
             missing = loop.unseen(sorted(req.selector.ids))
     finally:
         if writer is not None:
             writer.close()
+    if tmp is not None:
+        result.safety = read_safety(log_file, ssm_file)
+        tmp.cleanup()
     if writer is not None:
         result.rows_written = writer.rows_written
     if missing:

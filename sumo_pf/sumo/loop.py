@@ -333,6 +333,7 @@ class RunResult:
     sim_time: float
     rows_written: int = 0
     warnings: list[str] = field(default_factory=list)
+    safety: object = None  # hook (issue 11): a sumo_pf.sumo.safety.SafetyReport when measured
 
     def to_pandas(self):
         import pandas as pd
