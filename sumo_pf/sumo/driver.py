@@ -29,13 +29,25 @@ probes on a priority crossing, /work/notes/p11 and tests/test_traffic_rules.py):
   (red, or yellow / closed for the ego), the ego's speed is also capped by the vType's own
   stopping speed (``getStopSpeed``) for the gap to the lane end, so it stops at the line as
   SUMO's drivers do.
+* SUMO derives the speed of a moveToXY-driven vehicle from the distance along its lanes to
+  the new pose. Where the pose moves to a parallel lane of the same edge (a lane change, or
+  from one internal lane of a junction to the one beside it) that distance is wrong (shorter:
+  lanes differ in length and shape), SUMO reads the step as a braking at emergencyDecel,
+  warns "performs emergency braking" and its followers see the wrong speed (the Hamburg test
+  field, 110 egos over 200 s: 100 such warnings, none a real braking). Such a step is written
+  with the exact recipe instead (speed mode 0 + ``setSpeed``); SUMO's driver choice of that
+  step is not used (the previous one is kept for one step), the next step restores speed mode
+  31 and ``setSpeed(-1)``.
 """
 
 from __future__ import annotations
 
 import math
+from typing import Sequence
 
-from .backend import SPEED_MODE_DEFAULT, SumoBackend
+import numpy as np
+
+from .backend import SPEED_MODE_ALL_CHECKS_OFF, SPEED_MODE_DEFAULT, SumoBackend
 
 __all__ = ["SumoDriver", "STOP_MARGIN", "combine_speed"]
 
@@ -70,6 +82,8 @@ class SumoDriver:
         self.dt = sim.step_length
         self._decel: dict[str, tuple[float, float]] = {}
         self._lane_length: dict[str, float] = {}
+        self._last_w: dict[str, float] = {}
+        self._switched: set[str] = set()  # egos written with the exact recipe in the last step
 
     def prepare(self, veh_id: str) -> None:
         """Take the ego over with SUMO's speed checks kept (speed mode 31)."""
@@ -78,6 +92,8 @@ class SumoDriver:
 
     def forget(self, veh_id: str) -> None:
         self._decel.pop(veh_id, None)
+        self._last_w.pop(veh_id, None)
+        self._switched.discard(veh_id)
 
     def _length(self, lane_id: str) -> float:
         n = self._lane_length.get(lane_id)
@@ -91,9 +107,16 @@ class SumoDriver:
         v_now: the ego's speed over the last step [m/s]; lane_id / lane_pos: SUMO's reading of
         its front bumper (lane, distance along it [m]) at the current time."""
         sim, dt = self.sim, self.dt
-        w = sim.get_speed_without_traci(veh_id)
+        if veh_id in self._switched:  # last step was a lane switch, written exactly: restore
+            self._switched.discard(veh_id)
+            sim.set_speed_mode(veh_id, self.speed_mode)
+            sim.set_speed(veh_id, -1.0)
+            w = self._last_w.get(veh_id, v_now)
+        else:
+            w = sim.get_speed_without_traci(veh_id)
         if not math.isfinite(w) or w < 0.0:  # not on the road (INVALID_DOUBLE_VALUE)
             return max(v_now, 0.0)
+        self._last_w[veh_id] = w
         if not lane_id:
             return w
         decel, edecel = self._decel.get(veh_id) or (sim.get_decel(veh_id), sim.get_emergency_decel(veh_id))
@@ -110,3 +133,34 @@ class SumoDriver:
             stop = sim.get_stop_speed(veh_id, v_now, max(gap - STOP_MARGIN, 0.0))
             w = min(w, max(stop, v_now - edecel * dt, 0.0))
         return w
+
+    def write_back(self, veh_ids: Sequence[str], speeds, edge_ids: Sequence[str], lane_indices: Sequence[int],
+                   x, y, angle_deg, keep_route, match_threshold, lane_ids_now: Sequence[str]) -> None:
+        """The write-back of this policy: ``setPreviousSpeed`` + ``moveToXY`` (the arguments of
+        :meth:`SumoBackend.set_speed_move_xy`), except for egos whose new pose lies on a
+        parallel lane of the edge they are on (``lane_ids_now``: SUMO's lane of each now):
+        speed mode 0 + ``setSpeed`` + ``moveToXY`` for those (see the module notes)."""
+        sim = self.sim
+        n = len(veh_ids)
+        switch = [i for i in range(n)
+                  if lane_ids_now[i] and lane_ids_now[i] != f"{edge_ids[i]}_{lane_indices[i]}"
+                  and lane_ids_now[i].rsplit("_", 1)[0] == edge_ids[i]]
+        if not switch:
+            sim.set_speed_move_xy(veh_ids, speeds, edge_ids, lane_indices, x, y, angle_deg, keep_route,
+                                  match_threshold, previous=True)
+            return
+        kr = np.broadcast_to(np.asarray(keep_route), (n,))
+        mt = np.broadcast_to(np.asarray(match_threshold), (n,))
+        sw = set(switch)
+        normal = [i for i in range(n) if i not in sw]
+        v, xx, yy, aa = (np.asarray(a, dtype=float) for a in (speeds, x, y, angle_deg))
+        for idx, previous in ((normal, True), (switch, False)):
+            if not idx:
+                continue
+            ids = [veh_ids[i] for i in idx]
+            if not previous:
+                for vid in ids:
+                    sim.set_speed_mode(vid, SPEED_MODE_ALL_CHECKS_OFF)
+                self._switched.update(ids)
+            sim.set_speed_move_xy(ids, v[idx], [edge_ids[i] for i in idx], [lane_indices[i] for i in idx],
+                                  xx[idx], yy[idx], aa[idx], kr[idx], mt[idx], previous=previous)

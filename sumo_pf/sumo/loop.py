@@ -578,10 +578,12 @@ class StepLoop:
             piece = ego.lane_path.pieces[j]
             kr, mt = self._match(bool(ego.lane_path.single_visit[j]), abs(e),
                                  path.length - (ego.s + b_ahead), v_next * dt)
-            if self._driver is not None:  # hook (issue 11): no setSpeed cap on SUMO's driver
-                sim.set_previous_speed(ego.veh_id, v_next)
-            else:
-                sim.set_speed(ego.veh_id, v_next)
+            if self._driver is not None:  # hook (issue 11): the driver's write-back (no setSpeed cap)
+                self._driver.write_back([ego.veh_id], [v_next], [piece.edge_id], [piece.lane_index], [float(xb)],
+                                        [float(yb)], [float(math_rad_to_compass_deg(ego.psi))], kr, mt,
+                                        [states.lane_id[i]])
+                continue
+            sim.set_speed(ego.veh_id, v_next)
             sim.move_to_xy(ego.veh_id, piece.edge_id, piece.lane_index, float(xb), float(yb),
                            float(math_rad_to_compass_deg(ego.psi)), kr, mt)
         if self.sink is not None and rows["t"]:
@@ -718,19 +720,23 @@ class StepLoop:
         ang = math_rad_to_compass_deg(psi1)
         pj = b.piece_index(s + b.b_ahead)
         kr, mt = self._match(b.piece_unique[pj], ae, L - (s + b.b_ahead), dist)
+        # hook (issue 11): with SUMO's driver, its own write-back (setPreviousSpeed, lane switches exact)
+        write = (sim.set_speed_move_xy if self._driver is None else
+                 lambda *a, lanes_now: self._driver.write_back(*a, lanes_now))
+        extra = {} if self._driver is None else {"lanes_now": states.lane_id}
         if keep is None:
-            sim.set_speed_move_xy(b.ids, v_next, [b.piece_edge[j] for j in pj.tolist()],
-                                  [b.piece_lane[j] for j in pj.tolist()], xb, yb, ang, kr, mt,
-                                  previous=self._driver is not None)
+            write(b.ids, v_next, [b.piece_edge[j] for j in pj.tolist()],
+                  [b.piece_lane[j] for j in pj.tolist()], xb, yb, ang, kr, mt, **extra)
             b.x, b.y, b.psi, b.v, b.last_gamma = x1, y1, psi1, v_next, gamma
             b.distance = b.distance + dist
             b.stats = new
         else:
             ik = np.flatnonzero(keep)
             pjk = pj[ik].tolist()
-            sim.set_speed_move_xy([b.ids[i] for i in ik], v_next[ik], [b.piece_edge[j] for j in pjk],
-                                  [b.piece_lane[j] for j in pjk], xb[ik], yb[ik], ang[ik], kr[ik], mt[ik],
-                                  previous=self._driver is not None)
+            if extra:
+                extra = {"lanes_now": [states.lane_id[i] for i in ik]}
+            write([b.ids[i] for i in ik], v_next[ik], [b.piece_edge[j] for j in pjk],
+                  [b.piece_lane[j] for j in pjk], xb[ik], yb[ik], ang[ik], kr[ik], mt[ik], **extra)
             b.x, b.y, b.psi = np.where(keep, x1, b.x), np.where(keep, y1, b.y), np.where(keep, psi1, b.psi)
             b.v, b.last_gamma = np.where(keep, v_next, b.v), np.where(keep, gamma, b.last_gamma)
             b.distance = np.where(keep, b.distance + dist, b.distance)

@@ -1,0 +1,183 @@
+"""Issue 11 "Done when": a real city scenario with its published demand, every N-th car an ego,
+against the same demand under SUMO alone.
+
+    python tools/city_compare.py [--config ../shared/nets/tavf_hamburg/run_simulation.sumocfg]
+                                 [--end 900] [--every 10] [--step-length 0.1] [--longitudinal sumo]
+
+Reports: red-light crossings by egos (an ego entering a junction while the light of its link
+shows red, from getNextTLS just before), collisions, emergency brakings, emergency stops and
+teleports (SUMO's own warnings, --collision.check-junctions), and the egos' travel times
+against the same cars driven by SUMO (ratio p5 / median / p95 / worst).
+"""
+
+from __future__ import annotations
+
+import argparse
+import re
+import sys
+import tempfile
+import time
+from pathlib import Path
+
+import numpy as np
+
+ROOT = Path(__file__).resolve().parents[1]
+sys.path.insert(0, str(ROOT))
+
+from sumo_pf.sumo.backend import open_backend  # noqa: E402
+from sumo_pf.sumo.loop import EgoSelector, LoopOptions, StepLoop  # noqa: E402
+from sumo_pf.sumo.network import load_network  # noqa: E402
+from sumo_pf.sumo.safety import read_safety, safety_args  # noqa: E402
+from sumo_pf.sumo.scenario import ScenarioFiles  # noqa: E402
+
+DEFAULT = ROOT.parent / "shared" / "nets" / "tavf_hamburg" / "run_simulation.sumocfg"
+
+
+def _ego_ids(files: ScenarioFiles, every: int, prefix: str) -> frozenset[str]:
+    """Every ``every``-th vehicle id of the form <prefix><number> in the route files."""
+    ids = set()
+    cfg_dir = files.config.parent if files.config else Path(".")
+    import gzip
+    import xml.etree.ElementTree as ET
+
+    root = ET.parse(files.config).getroot()
+    el = root.find(".//route-files")
+    for name in (el.get("value") if el is not None else "").split(","):
+        p = cfg_dir / name.strip()
+        if not p.exists():
+            continue
+        text = (gzip.open(p, "rt") if p.suffix == ".gz" else open(p)).read()
+        for m in re.finditer(r'id="(' + re.escape(prefix) + r'(\d+))"', text):
+            if int(m.group(2)) % every == 0:
+                ids.add(m.group(1))
+    return frozenset(ids)
+
+
+def _base_args(files, dt, end, log):
+    return (list(files.sumo_args) + ["--step-length", str(dt), "--end", str(end), "--no-step-log", "true",
+                                     "--no-warnings", "false", "--duration-log.disable", "true"]
+            + safety_args(log))
+
+
+def reference(files, dt, end, tmp):
+    log = tmp / "ref.log"
+    dep, trip = {}, {}
+    with open_backend("libsumo", _base_args(files, dt, end, log)) as sim:
+        while sim.time < end - 1e-9 and sim.min_expected_number() > 0:
+            sim.step()
+            for v in sim.departed_ids():
+                dep[v] = sim.time
+            for v in sim.arrived_ids():
+                if v in dep:
+                    trip[v] = sim.time - dep[v]
+    return trip, read_safety(log)
+
+
+class _RedLightWatch:
+    """Counts egos entering a junction while the next light of their lane showed red."""
+
+    def __init__(self, loop: StepLoop) -> None:
+        self.loop = loop
+        self.last: dict[str, tuple[str, str]] = {}
+        self.crossings: list[tuple[float, str, float]] = []
+
+    def before(self) -> None:
+        sim = self.loop.sim
+        self.last = {}
+        for vid in self.loop.egos:
+            try:
+                lane = sim.get_lane_id(vid)
+                tls = sim.get_next_tls(vid)
+                to_end = sim.lane_length(lane) - sim.get_lane_position(vid) if lane else 0.0
+            except Exception:  # noqa: BLE001 - gone this step
+                continue
+            # only a light at the end of the current lane: the junction the ego enters next
+            if tls and tls[0][2] <= to_end + 1.0:
+                self.last[vid] = (lane, tls[0][3])
+
+    def after(self) -> None:
+        sim = self.loop.sim
+        for vid, (lane, state) in self.last.items():
+            if vid not in self.loop.egos:
+                continue
+            try:
+                now = sim.get_lane_id(vid)
+            except Exception:  # noqa: BLE001
+                continue
+            if now.startswith(":") and not lane.startswith(":") and state in "rR":
+                self.crossings.append((sim.time, vid, sim.get_speed(vid)))
+
+
+def with_egos(files, dt, end, egos, longitudinal, tmp):
+    log = tmp / "ego.log"
+    net = load_network(files.net_file)
+    with open_backend("libsumo", _base_args(files, dt, end, log)) as sim:
+        loop = StepLoop(sim, net, EgoSelector(ids=egos), LoopOptions(longitudinal=longitudinal, end=end),
+                        warn=lambda m: None)
+        watch = _RedLightWatch(loop)
+        step = loop.step
+
+        def watched_step():
+            watch.before()
+            step()
+            watch.after()
+
+        loop.step = watched_step
+        res = loop.run()
+    trip = {e.veh_id: e.end_time - e.depart_time for e in res.egos if e.completed}
+    return trip, read_safety(log), watch.crossings, res
+
+
+def main(argv=None) -> int:
+    ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
+    ap.add_argument("--config", default=str(DEFAULT))
+    ap.add_argument("--end", type=float, default=900.0)
+    ap.add_argument("--every", type=int, default=10)
+    ap.add_argument("--prefix", default="PKW")
+    ap.add_argument("--step-length", type=float, default=0.1)
+    ap.add_argument("--longitudinal", default="sumo", choices=("sumo", "follow"))
+    ap.add_argument("--keep", default=None, help="keep SUMO's message logs in this folder")
+    a = ap.parse_args(argv)
+    if not Path(a.config).exists():
+        print(f"config {a.config} not found (../shared/nets is needed)", file=sys.stderr)
+        return 2
+    files = ScenarioFiles.from_config(a.config)
+    egos = _ego_ids(files, a.every, a.prefix)
+    with tempfile.TemporaryDirectory() as t:
+        tmp = Path(a.keep or t)
+        tmp.mkdir(parents=True, exist_ok=True)
+        t0 = time.perf_counter()
+        ref_trip, ref_s = reference(files, a.step_length, a.end, tmp)
+        t1 = time.perf_counter()
+        trip, s, red, res = with_egos(files, a.step_length, a.end, egos, a.longitudinal, tmp)
+        t2 = time.perf_counter()
+    driven = [e for e in res.egos if not e.end_reason.startswith("not driven")]
+    both = sorted(set(trip) & set(ref_trip))
+    ratio = np.array([trip[e] / ref_trip[e] for e in both])
+    print(f"{a.config}: {a.end:g} s at {a.step_length:g} s, longitudinal {a.longitudinal}, every {a.every}th "
+          f"{a.prefix} an ego: {len(driven)} egos driven ({len(res.egos) - len(driven)} left to SUMO)")
+    print(f"wall: reference {t1 - t0:.0f} s, with egos {t2 - t1:.0f} s")
+    print(f"red-light crossings by egos: {len(red)} by {len({v for _, v, _ in red})} egos"
+          + (f" (median speed {np.median([x for *_, x in red]):.1f} m/s)" if red else ""))
+    egoset = {e.veh_id for e in driven}
+    for label, rep in (("SUMO alone", ref_s), ("with egos", s)):
+        stops = sum(v.emergency_stops for v in rep.vehicles.values())
+        tele = sum(v.teleports for v in rep.vehicles.values())
+        print(f"{label:>11}: collisions {len(rep.collisions)}, emergency brakings {rep.emergency_brakings()}, "
+              f"emergency stops {stops}, teleports {tele}")
+    eb_ego = s.emergency_brakings(egoset)
+    col_ego = sum(1 for c in s.collisions if set(c) & egoset)
+    print(f"  of which involve egos: collisions {col_ego}, emergency brakings by egos {eb_ego}, "
+          f"by their collision/SSM partners {s.caused_brakings(egoset)}")
+    reasons = {}
+    for e in res.egos:
+        reasons[e.end_reason.split(":")[0]] = reasons.get(e.end_reason.split(":")[0], 0) + 1
+    print(f"ego end reasons: {reasons}")
+    if len(ratio):
+        print(f"travel time ego/SUMO over {len(ratio)} trips: p5 {np.percentile(ratio, 5):.3f}, median "
+              f"{np.median(ratio):.3f}, p95 {np.percentile(ratio, 95):.3f}, worst {ratio.max():.3f}")
+    return 0
+
+
+if __name__ == "__main__":
+    sys.exit(main())
