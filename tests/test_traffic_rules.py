@@ -96,6 +96,10 @@ def test_egos_drive_like_sumo(name, tmp_path):
     assert not [c for c in safety.collisions if set(c) & set(egos)], safety.collisions
     assert safety.emergency_brakings() <= ref_safety.emergency_brakings(), (safety.vehicles, ref_safety.vehicles)
     assert sum(safety.of(e).teleports for e in egos) == 0
+    # normal braking stays within the vType's decel (4.5 m/s^2 in every scenario)
+    for vid, d in df.groupby("veh_id"):
+        v = d.v.to_numpy()
+        assert ((v[:-1] - v[1:]) / DT).max() <= 4.5 + 1e-6, vid
     if name == "traffic_light":
         assert red_crossings(df, ROOT / name / "net.net.xml") == 0
 
@@ -108,3 +112,24 @@ def test_follow_mode_does_not_yield(tmp_path):
     trip, safety, res, _ = with_egos("priority", tmp_path, longitudinal="follow")
     fast = [e for e in trip if trip[e] < 0.9 * ref_trip[e]]
     assert fast or any(not e.completed for e in res.egos)
+
+
+def test_hand_back_when_control_ends(tmp_path):
+    """An ego whose run ends before its route does (here: the end of control) is SUMO's car
+    again: speed mode 31, lane-change mode 1621, no TraCI speed; SUMO's driver moves it on."""
+    from sumo_pf.sumo.loop import StepLoop
+    from sumo_pf.sumo.network import load_network
+
+    files = _files("stop")
+    with open_backend("libsumo", list(files.sumo_args) + ["--step-length", str(DT), "--no-step-log", "true"]) as sim:
+        loop = StepLoop(sim, load_network(files.net_file), EgoSelector(ids=frozenset({"ego0"})),
+                        LoopOptions(end=5.0), warn=lambda m: None)
+        res = loop.run()
+        (e,) = res.egos
+        assert e.end_reason == "simulation ended" and not e.completed
+        assert sim.get_speed_mode("ego0") == 31 and sim.get_lane_change_mode("ego0") == 1621
+        x0 = sim.get_lane_position("ego0")
+        for _ in range(20):
+            sim.step()
+        # SUMO drives it on at its own speed (the lane limit 13.9 m/s x speedFactor 1)
+        assert sim.get_lane_position("ego0") - x0 == pytest.approx(2.0 * sim.get_speed("ego0"), rel=0.05)

@@ -18,7 +18,8 @@ and demand, medians of ``--repeats`` fresh SUMO runs, after the egos were admitt
   moveToXY with precomputed poses (the lane centre at 20 m/s; keepRoute 2, 5 m: the
   call write-back "auto" makes there), simulationStep;
 * plugin: ``StepLoop.step()`` with the offset controller, a log sink that drops
-  the rows (so the log columns are built), longitudinal "constant" (and "sumo");
+  the rows (so the log columns are built), longitudinal "constant" (and "sumo": SUMO's own driver, and "follow": the earlier
+  leader + light subset);
 * before: the per-ego reference loop (``StepLoop(vectorised=False)``, the code
   before issue #5), up to ``--before-max`` egos.
 
@@ -164,7 +165,7 @@ def time_floor(kind, net, routes, dt, n, steps):
 # -------------------------------------------------------------------- the plugin
 def make_loop(sim, net, longitudinal, vectorised, sink):
     opts = (LoopOptions(longitudinal="constant", speed=SPEED) if longitudinal == "constant"
-            else LoopOptions(longitudinal="sumo"))
+            else LoopOptions(longitudinal=longitudinal))
     return StepLoop(sim, load_network(net), EgoSelector(types=frozenset({"ego"})), opts, sink=sink,
                     vectorised=vectorised)
 
@@ -404,7 +405,8 @@ def main(argv=None) -> int:
                 routes = write_routes(tmp, n)
                 modes = [("floor", None), ("plugin", ("constant", True))]
                 if not a.no_sumo_mode:
-                    modes.append(("plugin sumo-long", ("sumo", True)))
+                    modes.append(("plugin sumo-long", ("sumo", True)))  # SUMO's own driver (issue 11)
+                    modes.append(("plugin follow", ("follow", True)))  # the earlier subset
                 if n <= a.before_max:
                     modes.append(("before (per-ego)", ("constant", False)))
                 res = {}

@@ -581,6 +581,14 @@ class SumoBackend:
         """Speed-mode bitset (31 SUMO default, 0 all checks off)."""
         self._veh("setSpeedMode", str(veh_id), int(mode))
 
+    def get_speed_mode(self, veh_id: str) -> int:
+        """Speed-mode bitset of the vehicle."""
+        return int(self._veh("getSpeedMode", str(veh_id)))
+
+    def get_lane_change_mode(self, veh_id: str) -> int:
+        """Lane-change-mode bitset of the vehicle."""
+        return int(self._veh("getLaneChangeMode", str(veh_id)))
+
     def set_lane_change_mode(self, veh_id: str, mode: int) -> None:
         """Lane-change-mode bitset (0 = SUMO never changes lanes by itself)."""
         self._veh("setLaneChangeMode", str(veh_id), int(mode))
