@@ -112,8 +112,14 @@ def with_egos(files, dt, end, egos, longitudinal, tmp):
     log = tmp / "ego.log"
     net = load_network(files.net_file)
     with open_backend("libsumo", _base_args(files, dt, end, log)) as sim:
+        speeds: dict[str, list[float]] = {}
+
+        def sink(row):  # the egos' true speeds (SUMO's warnings also read its implied speed)
+            for vid, v in zip(row["veh_id"].tolist(), row["v"].tolist()):
+                speeds.setdefault(vid, []).append(v)
+
         loop = StepLoop(sim, net, EgoSelector(ids=egos), LoopOptions(longitudinal=longitudinal, end=end),
-                        warn=lambda m: None)
+                        sink=sink, warn=lambda m: None)
         watch = _RedLightWatch(loop)
         step = loop.step
 
@@ -125,6 +131,7 @@ def with_egos(files, dt, end, egos, longitudinal, tmp):
         loop.step = watched_step
         res = loop.run()
     trip = {e.veh_id: e.end_time - e.depart_time for e in res.egos if e.completed}
+    res.true_speeds = speeds
     return trip, read_safety(log), watch.crossings, res
 
 
@@ -169,6 +176,13 @@ def main(argv=None) -> int:
     col_ego = sum(1 for c in s.collisions if set(c) & egoset)
     print(f"  of which involve egos: collisions {col_ego}, emergency brakings by egos {eb_ego}, "
           f"by their collision/SSM partners {s.caused_brakings(egoset)}")
+    # SUMO's criterion (decel >= emergencyDecel, 9 m/s^2 here), on the egos' true speeds
+    hard = above = 0
+    for v in getattr(res, "true_speeds", {}).values():
+        dec = -np.diff(np.asarray(v)) / a.step_length if len(v) > 1 else np.zeros(0)
+        hard += int(np.sum((dec[1:] >= 9.0 - 1e-6) & (dec[:-1] < 9.0 - 1e-6))) + int(len(dec) > 0 and dec[0] >= 9.0 - 1e-6)
+        above += int(np.sum(dec > 4.5 + 1e-6))
+    print(f"  egos' true speeds: {hard} emergency braking onsets (>= 9 m/s^2), {above} steps braking above 4.5 m/s^2")
     reasons = {}
     for e in res.egos:
         reasons[e.end_reason.split(":")[0]] = reasons.get(e.end_reason.split(":")[0], 0) + 1
