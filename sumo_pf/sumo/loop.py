@@ -205,10 +205,10 @@ class _Ego:
     last_gamma: float = 0.0
     max_speed: float = math.inf
     stats: dict = field(default_factory=lambda: {"n": 0, "sum_e2": 0.0, "max_e": 0.0, "max_dtheta": 0.0,
-                                                 "max_alat": 0.0, "max_gamma_rate": 0.0})
+                                                 "max_alat": 0.0, "max_gamma_rate": 0.0, "max_decel": 0.0})
 
 
-_STAT_KEYS = ("n", "sum_e2", "max_e", "max_dtheta", "max_alat", "max_gamma_rate")
+_STAT_KEYS = ("n", "sum_e2", "max_e", "max_dtheta", "max_alat", "max_gamma_rate", "max_decel")
 
 
 class _Batch:
@@ -321,6 +321,7 @@ class EgoSummary:
     end_reason: str
     depart_time: float
     end_time: float
+    max_decel: float = 0.0  # hook (issue 11): largest braking of the ego's true speed [m/s^2]
 
 
 @dataclass
@@ -454,7 +455,7 @@ class StepLoop:
         self.done.append(EgoSummary(
             ego.veh_id, ego.cfg.controller, math.sqrt(st["sum_e2"] / n), st["max_e"], st["max_dtheta"],
             st["max_alat"], st["max_gamma_rate"], ego.distance, completed, reason, ego.depart_time,
-            self._t_last if self.sim.closed else self.sim.time))
+            self._t_last if self.sim.closed else self.sim.time, st["max_decel"]))
         self.egos.pop(ego.veh_id, None)
         _log.info("t=%.2f s: ego %s done (%s)", self.done[-1].end_time, ego.veh_id, reason)
 
@@ -562,6 +563,7 @@ class StepLoop:
             sts["max_alat"] = max(sts["max_alat"], abs(ego.v**2 * math.tan(ego.last_gamma) / veh.l))
             if sts["n"] > 1:
                 sts["max_gamma_rate"] = max(sts["max_gamma_rate"], abs(gamma - ego.last_gamma) / dt)
+                sts["max_decel"] = max(sts["max_decel"], (ego.v - v_next) / dt)
             for k, val in (("t", t), ("veh_id", ego.veh_id), ("x", ego.x), ("y", ego.y), ("psi", ego.psi),
                            ("s", ego.s), ("e", e), ("theta", theta), ("theta0", float(st.theta0[0])),
                            ("kappa", float(proj.kappa[0])), ("gamma", gamma),
@@ -702,6 +704,7 @@ class StepLoop:
             "max_gamma_rate": np.where(n1 > 1, np.maximum(sts["max_gamma_rate"],
                                                           np.abs(gamma - b.last_gamma) / dt),
                                        sts["max_gamma_rate"]),
+            "max_decel": np.where(n1 > 1, np.maximum(sts["max_decel"], (b.v - v_next) / dt), sts["max_decel"]),
         }
         if self.sink is not None and (keep is None or keep.any()):
             lane_id = np.asarray(states.lane_id)
