@@ -112,7 +112,7 @@ def _compare(a, b):
             assert getattr(p, f) == pytest.approx(getattr(q, f), abs=1e-9), f
 
 
-@pytest.mark.parametrize("longitudinal", ["constant", "sumo"])
+@pytest.mark.parametrize("longitudinal", ["constant", "follow"])
 def test_vectorised_loop_equals_per_ego_reference(tmp_path, longitudinal):
     net = bundled_networks_dir() / "paper" / "varying.net.xml"
     veh = []
@@ -126,7 +126,7 @@ def test_vectorised_loop_equals_per_ego_reference(tmp_path, longitudinal):
             "--no-warnings", "true", "--end", "40"]
     sel = EgoSelector(types=frozenset({"ego_car", "ego_b", "ego_pp"}))
     opts = (LoopOptions(longitudinal="constant", speed=15.0, initial_e=-1.0, end=40.0) if longitudinal == "constant"
-            else LoopOptions(end=40.0))
+            else LoopOptions(longitudinal="follow", end=40.0))
     a = _run(args, net, sel, opts, True, 400)
     b = _run(args, net, sel, opts, False, 400)
     _compare(a, b)
@@ -136,7 +136,7 @@ def test_vectorised_loop_equals_reference_urban_with_arrivals():
     files = ScenarioFiles.from_config(bundled_config("urban"))
     args = list(files.sumo_args) + ["--step-length", "0.1", "--no-step-log", "true", "--no-warnings", "true"]
     sel = EgoSelector(ids=frozenset({"ego"}), types=frozenset({"car"}), use_params=True)
-    opts = LoopOptions(end=120.0)
+    opts = LoopOptions(longitudinal="follow", end=120.0)
     a = _run(args, files.net_file, sel, opts, True, 1200)
     b = _run(args, files.net_file, sel, opts, False, 1200)
     _compare(a, b)

@@ -3,6 +3,7 @@
 from __future__ import annotations
 
 import hashlib
+import tempfile
 import logging
 from dataclasses import dataclass, replace
 from pathlib import Path as FsPath
@@ -50,6 +51,7 @@ class RunRequest:
     label: str = "sumo_pf"
     stop_when_egos_done: bool = True
     gui_overlay: str = "paths"
+    measure_safety: bool = False  # SUMO's collision/emergency/teleport warnings and SSM on the --ego ids
 
     def sumo_args(self) -> list[str]:
         args = list(self.files.sumo_args)
@@ -85,17 +87,38 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
     meta["sumo.version"] = sumo_version(req.backend)
     meta["network.file"] = str(req.files.net_file)
     meta["network.sha256"] = file_sha256(req.files.net_file)
-    with open_backend(req.backend, req.sumo_args(), label=req.label) as sim:  # type: ignore[arg-type]
-        options = req.options
-        if options.end is None:  # SUMO under TraCI does not stop at its end time by itself
-            options = replace(options, end=sim.end_time())
-        steering = attach(sim, selector=req.selector, options=options, network=network, out=out,
-                          metadata=meta, keep_log=keep_rows, warn=warn,
-                          stop_when_egos_done=req.stop_when_egos_done,
-                          overlay=req.backend == "gui" and req.gui_overlay == "paths")
-        result = steering.run(progress=options.progress)
-        missing = steering.unseen(sorted(req.selector.ids))
-        vtypes = sorted(sim.vtype_ids()) if req.selector.types else []
+    args = req.sumo_args()
+    tmp = tempfile.TemporaryDirectory(prefix="sumo_pf_safety_") if req.measure_safety else None
+    if tmp is not None:
+        from ..sumo.safety import safety_args
+
+        log_file = FsPath(tmp.name) / "messages.log"
+        ssm_file = FsPath(tmp.name) / "ssm.xml"
+        extra = safety_args(log_file, ssm_file, req.selector.ids)
+        for opt in ("--log", "-l", "--message-log"):  # the user's own message log is read instead
+            if opt in args[:-1]:
+                log_file = FsPath(args[args.index(opt) + 1])
+                extra = extra[:2] + extra[4:]
+        args += extra
+    try:
+        with open_backend(req.backend, args, label=req.label) as sim:  # type: ignore[arg-type]
+            options = req.options
+            if options.end is None:  # SUMO under TraCI does not stop at its end time by itself
+                options = replace(options, end=sim.end_time())
+            steering = attach(sim, selector=req.selector, options=options, network=network, out=out,
+                              metadata=meta, keep_log=keep_rows, warn=warn,
+                              stop_when_egos_done=req.stop_when_egos_done,
+                              overlay=req.backend == "gui" and req.gui_overlay == "paths")
+            result = steering.run(progress=options.progress)
+            missing = steering.unseen(sorted(req.selector.ids))
+            vtypes = sorted(sim.vtype_ids()) if req.selector.types else []
+        if tmp is not None:
+            from ..sumo.safety import read_safety
+
+            result.safety = read_safety(log_file, ssm_file)
+    finally:
+        if tmp is not None:
+            tmp.cleanup()
     unknown = sorted(set(req.selector.types) - set(vtypes))
     if unknown:  # a selector that matches nothing is a typo, not "no such vehicle yet"
         own = [t for t in vtypes if not t.startswith("DEFAULT_")] or vtypes

@@ -12,7 +12,7 @@ from __future__ import annotations
 import logging
 import math
 from dataclasses import dataclass, field
-from typing import Any, Callable, Hashable, Iterator, Mapping, cast
+from typing import Any, Callable, Hashable, Iterator, Mapping, Sequence, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -23,7 +23,7 @@ from ..core.params import Gains, Limits, ParameterError, Vehicle
 from ..core.path import PathError
 from ..core.pathset import PathSet
 from ..core.pipeline import ControllerGroup
-from .backend import SumoBackend
+from .backend import SumoBackend, SumoConnectionLost, SumoError
 from .conventions import bumper_to_point, compass_deg_to_math_rad
 from .errors import EgoError, RouteError
 from .longitudinal import LongitudinalPolicy, SpeedCaps, SpeedInputs
@@ -247,8 +247,8 @@ class EgoArrays:
             path_dev[sel] = lp.path_offset(s[sel])
         return lane_dev, path_dev
 
-    def speed_inputs(self) -> SpeedInputs:
-        return SpeedInputs(self.ids, self.v, self.accel, self.decel, self.max_speed)
+    def speed_inputs(self, lane_ids: Sequence[str] = (), lane_pos: Sequence[float] = ()) -> SpeedInputs:
+        return SpeedInputs(self.ids, self.v, self.accel, self.decel, self.max_speed, lane_ids, lane_pos)
 
     def piece_index(self, s: FloatArray) -> npt.NDArray[np.intp]:
         """Exactly ``LanePath.piece_index`` of each ego's lane path, as global piece indices."""
@@ -338,7 +338,8 @@ class EgoRegistry:
             x = float(p.x[0] - e0 * math.sin(p.psi[0]))
             y = float(p.y[0] + e0 * math.cos(p.psi[0]))
             psi = float(wrap_angle(p.psi[0] + self.initial_theta))
-        adm = self.longitudinal.admit(sim, veh_id)
+        modes = sim.get_speed_mode(veh_id), sim.get_lane_change_mode(veh_id)  # restored at hand-back
+        adm = self.longitudinal.admit(sim, veh_id)  # takes the vehicle over
         decel = sim.get_decel(veh_id)
         env = self.caps.envelope(lp, cfg.limits.a_lat_max if self.curve_cap else None, decel, adm.speed_factor)
         v_cap = float(np.interp(s, lp.path.s, env))
@@ -354,14 +355,27 @@ class EgoRegistry:
             worst = max(bad, key=lambda sh: sh.max_deviation)
             more = f" ({len(bad) - 1} more such lane(s) on the route)" if len(bad) > 1 else ""
             self._warn(f"ego {veh_id}: path deviation: {worst.describe()}{more}")
-        modes = sim.get_speed_mode(veh_id), sim.get_lane_change_mode(veh_id)
-        sim.prepare_ego(veh_id)
         ego = Ego(veh_id, cfg, make_controller(cfg.controller, cfg.gains, cfg.limits), lp, env,
                   x, y, psi, s, float(adm.v0), sim.get_accel(veh_id), decel, sim.time, max_speed=adm.max_speed,
                   speed_mode=modes[0], lane_change_mode=modes[1], s0=s)
         self.active[veh_id] = ego
         self._arrays = None  # the set changed (the caller stored the arrays' state before)
         return ego
+
+    def hand_back(self, ego: Ego) -> bool:
+        """Give an ego whose run ended early (teleport, collision, end of control) back to
+        SUMO: the speed and lane-change modes it had, ``setSpeed(-1)``, no subscription;
+        False when SUMO no longer knows the vehicle. Never raises for a vehicle that left."""
+        try:
+            self.sim.release_ego(ego.veh_id, ego.speed_mode, ego.lane_change_mode)
+        except SumoConnectionLost:
+            raise
+        except SumoError as exc:  # gone: nothing to hand back
+            _log.debug("hand-back of %s skipped: %s", ego.veh_id, exc)
+            return False
+        _log.info("t=%.2f s: %s handed back to SUMO (speed mode %d, lane-change mode %d)",
+                  self.sim.time, ego.veh_id, ego.speed_mode, ego.lane_change_mode)
+        return True
 
     def remove(self, veh_id: str) -> Ego | None:
         """Take an ego out of the active set (its record, state stored, or None)."""

@@ -23,8 +23,10 @@ FloatArray = npt.NDArray[np.float64]
 
 #: Accumulated per ego: steps, sum of e^2 [m^2], max |e| [m], max |theta - theta0| [rad],
 #: max lateral acceleration of R [m/s^2], max steering rate [rad/s], sum of lane_dev^2
-#: [m^2], max |lane_dev| [m] (A against the network lane the route means).
-STAT_KEYS = ("n", "sum_e2", "max_e", "max_dtheta", "max_alat", "max_gamma_rate", "sum_ld2", "max_ld")
+#: [m^2], max |lane_dev| [m] (A against the network lane the route means), largest braking
+#: of the ego's true speed [m/s^2].
+STAT_KEYS = ("n", "sum_e2", "max_e", "max_dtheta", "max_alat", "max_gamma_rate", "sum_ld2", "max_ld",
+             "max_decel")
 
 
 def empty_stats() -> dict[str, float]:
@@ -55,6 +57,7 @@ class EgoSummary:
     rms_lane_dev: float = math.nan
     max_abs_lane_dev: float = math.nan
     route_coverage: float = math.nan
+    max_decel: float = 0.0  #: largest braking of the ego's true speed [m/s^2]
 
 
 @dataclass
@@ -68,6 +71,7 @@ class RunResult:
     sim_time: float
     rows_written: int = 0
     warnings: list[str] = field(default_factory=list)
+    safety: Any = None  #: a :class:`sumo_pf.sumo.safety.SafetyReport` when measured (``run``)
 
     def to_pandas(self) -> "pd.DataFrame":
         """The per-ego summaries, one row each."""
@@ -85,7 +89,7 @@ class TrackStats:
 
     def update(self, e: FloatArray, theta: FloatArray, theta0: FloatArray, v: FloatArray, last_gamma: FloatArray,
                gamma: FloatArray, l: FloatArray, dt: float, keep: npt.NDArray[np.bool_] | None = None,
-               lane_dev: FloatArray | None = None) -> None:
+               lane_dev: FloatArray | None = None, v_next: FloatArray | None = None) -> None:
         """Add one step at time t (the state before the step; v, last_gamma: the last step's
         speed [m/s] and steering [rad]; lane_dev [m]: A against its network lane);
         ``keep``: only these egos count (None: all)."""
@@ -97,6 +101,8 @@ class TrackStats:
             "max_e": np.maximum(a["max_e"], np.abs(e)),
             "sum_ld2": a["sum_ld2"] + (0.0 if lane_dev is None else lane_dev * lane_dev),
             "max_ld": a["max_ld"] if lane_dev is None else np.maximum(a["max_ld"], np.abs(lane_dev)),
+            "max_decel": (a["max_decel"] if v_next is None else
+                          np.where(n1 > 1, np.maximum(a["max_decel"], (v - v_next) / dt), a["max_decel"])),
             "max_dtheta": np.maximum(a["max_dtheta"], np.abs(wrap_angle(theta - theta0))),
             "max_alat": np.maximum(a["max_alat"], np.abs(v**2 * np.tan(last_gamma) / l)),
             "max_gamma_rate": np.where(n1 > 1, np.maximum(a["max_gamma_rate"], np.abs(gamma - last_gamma) / dt),
@@ -120,7 +126,7 @@ def summarise(veh_id: str, controller: str, st: dict[str, Any], distance: float,
         completed = completed and route_coverage >= 0.99
     return EgoSummary(veh_id, controller, math.sqrt(st["sum_e2"] / n), st["max_e"], st["max_dtheta"],
                       st["max_alat"], st["max_gamma_rate"], distance, completed, reason, depart_time, end_time,
-                      math.sqrt(st["sum_ld2"] / n), st["max_ld"], route_coverage)
+                      math.sqrt(st["sum_ld2"] / n), st["max_ld"], route_coverage, st.get("max_decel", 0.0))
 
 
 def not_driven(veh_id: str, controller: str, reason: str, t: float) -> EgoSummary:
