@@ -124,7 +124,7 @@ class ReferenceLoop:
         v = self.options.speed if self.options.longitudinal == "constant" else sim.get_speed(veh_id)
         # SUMO mode anticipates lane speed limits (turns inside junctions are slower)
         # as SUMO's drivers do; constant mode is the paper's: only the curve cap.
-        sf = sim.get_speed_factor(veh_id) if self.options.longitudinal == "sumo" else None
+        sf = sim.get_speed_factor(veh_id) if self.options.longitudinal != "constant" else None
         a_lat = cfg.limits.a_lat_max if self.options.curve_cap else None
         decel = sim.get_decel(veh_id)
         env_key = (id(lp), a_lat, decel, sf)
@@ -143,7 +143,7 @@ class ReferenceLoop:
         sim.prepare_ego(veh_id)
         ego = _Ego(veh_id, cfg, make_controller(cfg.controller, cfg.gains, cfg.limits), lp, env,
                    x, y, psi, s, float(v), sim.get_accel(veh_id), decel, sim.time)
-        if self.options.longitudinal == "sumo":
+        if self.options.longitudinal != "constant":
             ego.max_speed = sim.get_max_speed(veh_id)
         self.egos[veh_id] = ego
 

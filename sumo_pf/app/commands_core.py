@@ -68,6 +68,18 @@ def margin_warnings(gains, vehicle, speed: float, kappa0: float, actuator: Actua
     return []
 
 
+def _metres(x: float) -> str:
+    """A deviation [m] for the table: below 1e-12 m (round-off of a converged run) as '< 1e-12'."""
+    return "< 1e-12" if abs(x) < 1e-12 else f"{x:.4g}"
+
+
+def _eigenvalue_text(re: float, im: float) -> str:
+    """-6.064 for a real eigenvalue, -0.41 +- 1.2j for a complex pair's member."""
+    if abs(im) <= 1e-12 * max(1.0, abs(re)):
+        return f"{re:.4g}"
+    return f"{re:.4g}{'+' if im > 0 else '-'}{abs(im):.4g}j"
+
+
 def configure_paper(p: argparse.ArgumentParser) -> None:
     p.add_argument("scenario", choices=SCENARIOS + ("noise",),
                    help="noise: rms e and steering rate against heading-noise sigma on the "
@@ -147,6 +159,10 @@ def execute_paper(args) -> int:
     scen = Scenario(rho=args.rho, e0=args.e0, theta0=math.radians(args.theta0),
                     speed=args.speed, duration=args.duration)
     out = check_writable(args.out) if args.out else None
+    if args.plot:
+        from .plots import check_figure_path
+
+        check_figure_path(args.plot)
     controller = args.controller or "offset"
     actuator, sensor, plant = stages_from_args(args)
     staged = not (actuator.ideal and sensor.ideal and plant == "kinematic")
@@ -191,23 +207,28 @@ def execute_paper(args) -> int:
     print(f"{'case':<44} {'settle[s]':>9} {'late max|e|[m]':>15} {'final|e|[m]':>12} {'max|gamma|[deg]':>16}")
     for run in runs:
         for row in summarize(run.result, late_start=args.late_start):
-            print(f"{run.label:<44} {row['settling_time']:>9.2f} {row['late_max_abs_e']:>15.4g} "
-                  f"{row['final_abs_e']:>12.4g} {math.degrees(row['max_abs_gamma']):>16.3f}")
+            print(f"{run.label:<44} {row['settling_time']:>9.2f} {_metres(row['late_max_abs_e']):>15} "
+                  f"{_metres(row['final_abs_e']):>12} {math.degrees(row['max_abs_gamma']):>16.3f}")
     if out is not None:
         meta = provenance({"command": "paper", "scenario": args.scenario, "backend": args.backend,
                            "vehicle": vehicle, "gains": gains, "limits": limits, "scenario_params": scen,
                            "dt": dt, "actuator": _json_params(actuator),
                            "sensor": _json_params(sensor), "plant": plant})
-        cols = CORE_COLUMNS + (STAGE_FIELDS if staged else ())
+        cols = CORE_COLUMNS + (STAGE_FIELDS if staged else ()) + ("case", "controller")
         with LogWriter(out, columns=cols, metadata=meta) as w:
             for run in runs:
                 for row in run.result.rows():
-                    w.append(row)
+                    w.append({**row, "veh_id": "ego", "case": run.label, "controller": run.controller})
         print(f"log: {out} ({w.rows_written} rows)")
     if args.plot:
         from .plots import plot_paper
 
-        plot_paper(path, runs, args.plot, title=f"{args.scenario} path, {args.backend} backend")
+        road = {"straight": "straight road", "circle": f"circle of radius {scen.rho:g} m",
+                "varying": "varying-curvature road",
+                "gains": "gains on the varying-curvature road: k1 = -l/d vs positive feedback"}[args.scenario]
+        plot_paper(path, runs, args.plot, late_start=args.late_start,
+                   title=f"paper: {road}\n{args.backend} backend, V = {scen.speed:g} m/s, "
+                         f"l = {vehicle.l:g} m, d = {vehicle.d:g} m")
         print(f"figure: {args.plot}")
     return 0
 
@@ -249,7 +270,7 @@ def analysis(gains, vehicle, speed: float, kappa0: float, actuator: Actuator = A
                                                     sensor, dt, "offset")
     return {
         "k1": gains.k1, "k2": gains.k2, "kappa0": kappa0, "l": vehicle.l, "d": vehicle.d,
-        "speed": speed, "gamma_max_deg": math.degrees(vehicle.gamma_max),
+        "speed": speed, "gamma_max_deg": round(math.degrees(vehicle.gamma_max), 9),
         "eigenvalues": [[float(z.real), float(z.imag)] for z in sorted(ev, key=lambda z: z.real)],
         "stable": bool(all(rh.values())),
         "conditions": {**{f"routh_hurwitz: {k}": bool(v) for k, v in rh.items()},
@@ -298,6 +319,10 @@ def _execute_design(args, vehicle, actuator, sensor) -> int:
 def execute_analyze(args) -> int:
     vehicle = vehicle_from_args(args)
     gains = gains_from_args(args)
+    if args.plot:
+        from .plots import check_figure_path
+
+        check_figure_path(args.plot)
     if args.dt is not None and args.dt <= 0:
         raise ParameterError(f"--dt must be > 0 s, got {args.dt:g}")
     actuator, sensor, _ = stages_from_args(args)
@@ -309,10 +334,9 @@ def execute_analyze(args) -> int:
     else:
         print(f"Gains k1={gains.k1:g}, k2={gains.k2:g} 1/m; l={vehicle.l:g} m, d={vehicle.d:g} m, "
               f"V={args.speed:g} m/s, kappa0={args.kappa0:g} 1/m")
-        print("eigenvalues [1/s]: " + ", ".join(
-            f"{re:.4g}{im:+.4g}j" for re, im in res["eigenvalues"]))
+        print("eigenvalues [1/s]: " + ", ".join(_eigenvalue_text(re, im) for re, im in res["eigenvalues"]))
         print(f"stable at kappa0: {'yes' if res['stable'] else 'NO'}; "
-              f"for every drivable curvature |kappa0| <= {vehicle.kappa_bar:.4g}: "
+              f"for every drivable curvature |kappa0| <= {vehicle.kappa_bar:.4g} 1/m: "
               f"{'yes' if res['stable_for_all_drivable_curvatures'] else 'NO'}")
         for k, v in res["conditions"].items():
             print(f"  [{'x' if v else ' '}] {k}")

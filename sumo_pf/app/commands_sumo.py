@@ -7,7 +7,6 @@ import logging
 import math
 
 from ..core.params import ParameterError
-from ..log import check_writable
 from .options import (
     add_controller_options,
     add_stage_options,
@@ -29,6 +28,8 @@ def configure_run(p: argparse.ArgumentParser) -> None:
                      "2 m ahead of the rear axle, turning at signalised junctions among traffic).")
     p.add_argument("config", nargs="?", default=None,
                    help="a .sumocfg, or a bundled scenario name (urban, highway, roundabout, rural, paper/circle ...)")
+    p.add_argument("-c", "--configuration-file", dest="config_file", default=None, metavar="SUMOCFG",
+                   help="the .sumocfg, SUMO's way (same as the positional CONFIG)")
     p.add_argument("--net", default=None, help="network file (.net.xml[.gz]) instead of a config")
     p.add_argument("--routes", action="append", default=None, help="route file(s) with --net (repeatable)")
     g = p.add_argument_group("egos")
@@ -40,8 +41,8 @@ def configure_run(p: argparse.ArgumentParser) -> None:
     add_vehicle_options(p)
     add_stage_options(p)
     g = p.add_argument_group("longitudinal")
-    g.add_argument("--longitudinal", choices=("sumo", "constant"), default="sumo",
-                   help="SUMO's car-following speed (default) or constant --speed (the paper)")
+    g.add_argument("--longitudinal", choices=("sumo", "follow", "constant"), default="sumo",
+                   help="the speed SUMO's own driver model chooses (default: right of way, lights, stops, car following), 'follow' (the earlier subset: leader + next light) or constant --speed (the paper)")
     g.add_argument("--speed", type=float, default=None, help="constant speed [m/s]")
     g.add_argument("--no-curve-cap", action="store_true",
                    help="do not cap speed at sqrt(a_lat_max/|kappa|) ahead of curves")
@@ -69,6 +70,10 @@ def configure_run(p: argparse.ArgumentParser) -> None:
 def _files(args):
     from ..sumo.scenario import DEFAULT_SCENARIO, ScenarioFiles, bundled_config
 
+    if getattr(args, "config_file", None):
+        if args.config:
+            raise ParameterError(f"give the config once: {args.config} or -c {args.config_file}")
+        args.config = args.config_file
     if args.net:
         if args.config:
             raise ParameterError("give either a config or --net/--routes, not both")
@@ -85,7 +90,26 @@ def _files(args):
     return ScenarioFiles.from_config(bundled_config(cfg))
 
 
-def print_summary(result) -> None:
+def _step_length(args, files, extra) -> float | None:
+    """The step [s] to ask SUMO for: the command line's, else the config's (None: keep it, with a
+    warning above MAX_DESIGN_STEP_LENGTH), else DEFAULT_STEP_LENGTH (not SUMO's 1 s)."""
+    import sys
+
+    from ..sumo.scenario import DEFAULT_STEP_LENGTH, MAX_DESIGN_STEP_LENGTH
+
+    if args.step_length is not None or "--step-length" in extra:
+        return args.step_length
+    cfg = files.config_step_length()
+    if cfg is None:
+        return DEFAULT_STEP_LENGTH
+    if cfg > MAX_DESIGN_STEP_LENGTH:
+        print(f"sumo-pf: warning: the config's step length {cfg:g} s is above the {MAX_DESIGN_STEP_LENGTH:g} s "
+              f"the controller is designed for (README 'Step length'): pass --step-length "
+              f"{DEFAULT_STEP_LENGTH:g} for centimetre-level tracking", file=sys.stderr)
+    return None
+
+
+def print_summary(result, step_length: float | None = None) -> None:
     print(f"{'ego':<14} {'controller':<12} {'rms|e|[m]':>9} {'max|e|[m]':>9} {'max|th-th0|[deg]':>16} "
           f"{'max a_lat[m/s2]':>15} {'max rate[deg/s]':>15} {'dist[m]':>8} "
           f"{'rms|lane_dev|[m]':>16} {'max|lane_dev|[m]':>16} {'coverage':>8} {'completed':>9}")
@@ -95,11 +119,29 @@ def print_summary(result) -> None:
               f"{math.degrees(e.max_gamma_rate):>15.2f} {e.distance:>8.1f} "
               f"{e.rms_lane_dev:>16.4f} {e.max_abs_lane_dev:>16.4f} {e.route_coverage:>8.3f} "
               f"{'yes' if e.completed else 'no (' + e.end_reason + ')':>9}")
-    print(f"{result.steps} steps, {result.sim_time:.2f} s simulated in {result.wall_time:.2f} s wall")
+    rep = getattr(result, "safety", None)
+    if rep is not None:  # SUMO's own accounting (issue 11)
+        print(f"{'safety of ego':<21} {'max decel':>9} {'collisions':>10} {'emerg.brakings':>14} {'caused[<=]':>10} {'teleports':>9} "
+              f"{'minTTC[s]':>9} {'maxDRAC':>8} {'minPET[s]':>9}")
+        egos = [e.veh_id for e in result.egos]
+        for vid in egos:
+            v = rep.of(vid)
+            caused = rep.caused_brakings([vid])
+            dec = next(e.max_decel for e in result.egos if e.veh_id == vid)
+            print(f"safety {vid:<14} {dec:>9.2f} {v.collisions:>10d} {v.emergency_brakings:>14d} {caused:>10d} {v.teleports:>9d} "
+                  f"{v.min_ttc:>9.2f} {v.max_drac:>8.2f} {v.min_pet:>9.2f}")
+        print(f"all vehicles: {len(rep.collisions)} collision(s), {rep.emergency_brakings()} emergency braking(s)")
+    step = f" of {step_length:g} s" if step_length is not None else ""
+    print(f"{result.steps} steps{step}, {result.sim_time:.2f} s simulated in {result.wall_time:.2f} s wall")
 
 
 def execute_run(args) -> int:
+    if args.gui:  # before any work: without a display sumo-gui would retry for a minute
+        from ..sumo.backend import check_display
+
+        check_display()
     from ..core.stages import describe
+    from ..log import check_writable
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
     from .run import RunRequest, run_sumo
 
@@ -109,6 +151,10 @@ def execute_run(args) -> int:
     limits = limits_from_args(args)
     controller = args.controller or "offset"
     out = check_writable(args.out) if args.out else None
+    if args.plot:
+        from .plots import check_figure_path
+
+        check_figure_path(args.plot)
     overrides: dict[str, float | str] = {}
     for name in ("k1", "k2", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "controller"):
         val = getattr(args, name, None)
@@ -130,18 +176,22 @@ def execute_run(args) -> int:
     options = LoopOptions(longitudinal=args.longitudinal, speed=args.speed, curve_cap=not args.no_curve_cap,
                           end=args.end, write_back=args.write_back, progress=True)
     extra = tuple(args.sumo_args or ())
+    step = _step_length(args, files, extra)
     req = RunRequest(files, selector, options, backend="gui" if args.gui else "traci" if args.traci else "libsumo",
-                     step_length=args.step_length, begin=args.begin, extra_args=extra,
-                     stop_when_egos_done=not args.keep_going, gui_overlay=args.gui_overlay)
+                     step_length=step, begin=args.begin, extra_args=extra,
+                     stop_when_egos_done=not args.keep_going, gui_overlay=args.gui_overlay, measure_safety=True)
     params = {"command": "run", "vehicle": vehicle, "gains": gains, "limits": limits, "controller": controller,
               "overrides": overrides, "options": options, "stages": describe(stages)}
     result, frame = run_sumo(req, out=out, keep_rows=bool(args.plot), params=params)
-    print_summary(result)
+    print_summary(result, step if step is not None else files.config_step_length())
     if out is not None:
         print(f"log: {out} ({result.rows_written} rows)")
     if args.plot:
         from .plots import plot_run
 
-        plot_run(frame, files.net_file, args.plot)
+        where = args.config or (files.config.name if files.config else files.net_file.name)
+        ctrls = ", ".join(sorted({e.controller for e in result.egos}))
+        plot_run(frame, files.net_file, args.plot,
+                 title=f"sumo-pf run {where}: {len(result.egos)} ego(s), controller {ctrls}")
         print(f"figure: {args.plot}")
     return 0

@@ -33,11 +33,12 @@ Pure numpy + scipy + osqp.
 from __future__ import annotations
 
 import math
+import warnings
 from dataclasses import dataclass
 
 import numpy as np
 from scipy import sparse
-from scipy.interpolate import Akima1DInterpolator, CubicSpline
+from scipy.interpolate import CubicSpline
 from scipy.linalg import solveh_banded
 from scipy.ndimage import maximum_filter1d
 
@@ -91,20 +92,9 @@ def _resample(P: np.ndarray, ds: float, kl: float) -> tuple[np.ndarray, float]:
     t = (edges - u[k])[:, None]
     F = cum[k] + t * P[k] + 0.5 * t * t * (P[k + 1] - P[k]) / seg_u[k, None]
     X = np.diff(F, axis=0) / np.diff(edges)[:, None]
-    if P.shape[0] >= 4 and np.max(seg_u) > 4.0 * (uu[1] - uu[0]):
-        # sparse vertices sampling a curve (gentle turns, similar spacing) stand for the
-        # curve through them (Akima: local), not for their chords; elsewhere (dense
-        # vertices, kinks, a long straight next to short segments) the cell means
-        dirs = np.arctan2(*np.diff(P, axis=0).T[::-1])
-        turn = np.abs(np.angle(np.exp(1j * np.diff(dirs))))  # at the inner vertices
-        ratio = seg_u[1:] / np.maximum(seg_u[:-1], 1e-12)
-        ok_v = (turn < math.radians(15.0)) & (ratio > 0.5) & (ratio < 2.0)
-        ok_v = np.concatenate([[False], ok_v, [False]])
-        curve_seg = (seg_u > 2.0) & ok_v[:-1] & ok_v[1:]
-        if np.any(curve_seg):
-            ak = Akima1DInterpolator(u, P, axis=0, method="makima")(uu)
-            js = np.clip(np.searchsorted(u, uu, side="right") - 1, 0, seg_u.size - 1)
-            X = np.where(curve_seg[js][:, None], ak, X)
+    # Sparse vertices are followed along their chords, not along a curve through them:
+    # the chords are the lane SUMO drives on (its lateral offset, and lane_dev, measure
+    # from them); a vertex whose turn needs more than kappa_limit becomes a departure.
     X[0], X[-1] = P[0], P[-1]
     # vertex spacing at each point (sets the smoothing bandwidth of sparse shapes)
     iseg = np.clip(np.searchsorted(u, uu, side="right") - 1, 0, seg_u.size - 1)
@@ -141,10 +131,9 @@ def _dtd_bands(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noise: float,
                  tolerance: float, P: np.ndarray, iv: np.ndarray) -> np.ndarray:
-    """Whittaker fit of X that removes the rounding noise and passes within ``tolerance``
-    of every vertex P (nearest sample iv) wherever its curvature stays below the limit
-    (bandwidth halved locally there). Between sparse vertices it is the smooth curve
-    they sample, not their chords."""
+    """Whittaker fit of X that removes the rounding noise and stays within ``tolerance``
+    of the drawn line X and of every vertex P (nearest sample iv) wherever its curvature
+    stays below the limit (bandwidth halved locally there)."""
     m = X.shape[0]
     U = h * (m - 1)
     b_noise = max(1.0, 100.0 * noise)  # [m]: averages SUMO's 1 cm rounding over >= 4 points
@@ -165,8 +154,10 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
         ab[2, :] = w + lam * main
         Z = solveh_banded(ab, w[:, None] * X, lower=False, check_finite=False)
         _, _, kap = _curvature(Z, h)
-        dev = np.zeros(m)
-        dev[iv] = _distance(Z, P, 3, np.clip(iv, 0, m - 2))
+        # distance from the lane: at the vertices, and at every point from the drawn
+        # line between them (the chords, or the curve through sparse vertices)
+        dev = _distance(X, Z, 2)
+        dev[iv] = np.maximum(dev[iv], _distance(Z, P, 3, np.clip(iv, 0, m - 2)))
         tight = (dev > tolerance) & (np.abs(kap) < 0.8 * target) & (w < w_max)
         if not np.any(tight):
             break
@@ -214,28 +205,46 @@ def _pattern(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]):
     return M.indices, M.indptr, M.data.astype(np.intp) - 1
 
 
+_D3C = (-1.0, 3.0, -3.0, 1.0)
+
+
+def _d3(v: np.ndarray) -> np.ndarray:
+    """Third differences D3 v (rows -1, 3, -3, 1)."""
+    return np.diff(v, 3, axis=0)
+
+
+def _d3t(w: np.ndarray, n: int) -> np.ndarray:
+    """D3^T w for D3 of n columns."""
+    r = np.zeros((n,) + w.shape[1:])
+    for k, c in enumerate(_D3C):
+        r[k:k + n - 3] += c * w
+    return r
+
+
 class _WindowQP:
     """The position-deviation QP of one window with a fixed sparsity pattern, so the
     SQP re-solves update OSQP's numbers instead of setting it up again."""
 
     def __init__(self, n: int, mu: float) -> None:
         self.n, self.mu = n, mu
-        D3 = _diff_matrix(n, 3)
-        M = (D3.T @ D3).todia()
-        # upper band of D3^T D3 (offsets 0..3): M_k[r] = (D3^T D3)[r, r + k]
-        self.M = [np.asarray((D3.T @ D3).diagonal(k)) for k in range(4)]
-        del M
-        pr, pc, pk = [], [], []
+        # upper band of D3^T D3 (offsets 0..3): M_k[r] = (D3^T D3)[r, r + k], D3 the third
+        # differences (row i: -1, 3, -3, 1 at columns i .. i + 3)
+        self.M = []
+        for k in range(4):
+            Mk = np.zeros(n - k)
+            for a in range(4 - k):
+                Mk[a:a + n - 3] += _D3C[a] * _D3C[a + k]
+            self.M.append(Mk)
+        pr, pc = [], []
         for k in range(4):
             r = np.arange(n - k)
-            pr.append(r), pc.append(r + k), pk.append(np.full(n - k, k))
-        self.p_rows, self.p_cols, self.p_k = np.concatenate(pr), np.concatenate(pc), np.concatenate(pk)
+            pr.append(r), pc.append(r + k)
+        self.p_rows, self.p_cols = np.concatenate(pr), np.concatenate(pc)
         self.p_idx, self.p_ptr, self.p_perm = _pattern(self.p_rows, self.p_cols, (n, n))
         i = np.arange(n - 2)
         a_rows = np.concatenate([i, i, i, n - 2 + np.arange(n)])
         a_cols = np.concatenate([i, i + 1, i + 2, np.arange(n)])
         self.a_idx, self.a_ptr, self.a_perm = _pattern(a_rows, a_cols, (2 * n - 2, n))
-        self.D3 = D3
         self.solver = None
 
     def solve(self, nrm: np.ndarray, c2: np.ndarray, q: np.ndarray, lo: np.ndarray,
@@ -256,18 +265,18 @@ class _WindowQP:
             P = sparse.csc_matrix((Px, self.p_idx, self.p_ptr), shape=(n, n))
             A = sparse.csc_matrix((Ax, self.a_idx, self.a_ptr), shape=(2 * n - 2, n))
             self.solver = osqp.OSQP()
-            self.solver.setup(P, q, A, lo, hi, verbose=False, eps_abs=1e-3, eps_rel=1e-3,
+            self.solver.setup(P, q, A, lo, hi, verbose=False, eps_abs=1e-2, eps_rel=1e-2,
                               max_iter=20000, polishing=True, rho=1.0)
         else:
             self.solver.update(Px=Px, Ax=Ax, q=q, l=lo, u=hi)
-        # A loose ADMM tolerance followed by OSQP's polishing (an exact solve on the
-        # active set it found) is as exact and far faster here; if polishing fails,
+        # A loose ADMM tolerance (1e-2) followed by OSQP's polishing (an exact solve on
+        # the active set it found) is as exact and far faster here; if polishing fails,
         # the ADMM runs to a tight tolerance.
         res = self.solver.solve(raise_error=False)
         if res.info.status_polish != 1:
             self.solver.update_settings(eps_abs=1e-6, eps_rel=1e-6)
             res = self.solver.solve(raise_error=False)
-            self.solver.update_settings(eps_abs=1e-3, eps_rel=1e-3)
+            self.solver.update_settings(eps_abs=1e-2, eps_rel=1e-2)
         if res.info.status_val not in (1, 2) or res.x is None or not np.all(np.isfinite(res.x)):
             return None
         return np.asarray(res.x)
@@ -296,12 +305,11 @@ def _frame(G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.column_stack([-d[:, 1], d[:, 0]]), 0.5 * (chord[1:] + chord[:-1])
 
 
-def _solve_window(R: np.ndarray, Zb: np.ndarray, h: float, kl: float, sharp: float,
-                  bound: float) -> np.ndarray | None:
+def _solve_window(R: np.ndarray, Zb: np.ndarray, h: float, kl: float, bound: float) -> np.ndarray | None:
     """FEM position-deviation QP on the window points R (n, 2) (the polyline), the first
     and last three points fixed to the on-lane fit Zb's. Sequential: each QP moves the
     points of the previous solution G along its normals by l (p = G + l n), with the
-    curvature and sharpness bounds on the normal parts of D2 p, D3 p at G's spacing
+    curvature bound on the normal part of D2 p at G's spacing, a |D3 p|^2 smoothing term
     (Apollo's fem_pos_deviation SQP, linearised the same way). None: no solution."""
     n = R.shape[0]
     G = _guide(R, Zb, h, kl)
@@ -311,7 +319,6 @@ def _solve_window(R: np.ndarray, Zb: np.ndarray, h: float, kl: float, sharp: flo
     fixed = np.zeros(n, bool)
     fixed[[0, 1, 2, -3, -2, -1]] = True
     qp = _WindowQP(n, mu)
-    D3 = qp.D3
     for _ in range(6):
         nrm, ell = _frame(G)
         # normal part of the second difference at the interior points j = i + 1:
@@ -319,8 +326,8 @@ def _solve_window(R: np.ndarray, Zb: np.ndarray, h: float, kl: float, sharp: flo
         c2 = 0.995 * ell**2 * kl
         b2 = np.einsum("ij,ij->i", nrm[1:-1], G[2:] - 2.0 * G[1:-1] + G[:-2])
         off = np.einsum("ij,ij->i", nrm, G - R)  # lateral offset of G from the polyline
-        d3g = np.column_stack([D3 @ G[:, 0], D3 @ G[:, 1]])
-        q = off + mu * (nrm[:, 0] * (D3.T @ d3g[:, 0]) + nrm[:, 1] * (D3.T @ d3g[:, 1]))
+        back = _d3t(_d3(G), n)  # D3^T D3 G, (n, 2)
+        q = off + mu * np.einsum("ij,ij->i", nrm, back)
         lb = np.where(fixed, 0.0, -bound - off)
         ub = np.where(fixed, 0.0, bound - off)
         lo = np.concatenate([(-c2 - b2) / c2, lb])
@@ -363,7 +370,7 @@ def _windows(bad: np.ndarray, margin: int, m: int) -> list[list[int]]:
     return out
 
 
-def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, sharp: float, bound: float,
+def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, bound: float,
             tolerance: float) -> np.ndarray:
     """Replace the fit Z by the QP solution around every spot sharper than the limit."""
     m = X.shape[0]
@@ -373,7 +380,7 @@ def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, sharp: float, bou
     if not np.any(bad):
         return Z
     Z = Z.copy()
-    margin_m = max(3.0 / kl, 10.0)
+    margin_m = max(1.5 / kl, 6.0)  # widened below where the departure reaches the border
     pending = _windows(bad, int(math.ceil(margin_m / h)), m)
     done: list[tuple[int, int]] = []
     for a, b in pending:
@@ -383,8 +390,12 @@ def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, sharp: float, bou
             if b0 - a0 < 8:
                 break
             R, Zb = X[a0:b0 + 1], Z[a0:b0 + 1]
-            sol = _solve_window(R, Zb, h, kl, sharp, bound)
+            sol = _solve_window(R, Zb, h, kl, bound)
             if sol is None:
+                warnings.warn(f"reference line: near ({R[len(R) // 2, 0]:.1f}, {R[len(R) // 2, 1]:.1f}) no path "
+                              f"within {bound:.1f} m of the lane keeps |kappa| <= {kl:.3g} 1/m (a U-turn "
+                              "tighter than the vehicle turns?): the path keeps the lane's curvature there",
+                              stacklevel=2)
                 break
             dev = _distance(R, sol, int(math.ceil(2.0 / h)))
             edge = max(int(0.15 * (b0 - a0)), 3)
@@ -402,14 +413,12 @@ def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, sharp: float, bou
 
 # ----------------------------------------------------------------- the reference line
 def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds: float = 0.5,
-                   tolerance: float = 0.02, transition_length: float = 3.0,
-                   max_departure: float | None = None) -> ReferenceLine:
+                   tolerance: float = 0.015, max_departure: float | None = None) -> ReferenceLine:
     """Reference line of the polyline P (n, 2) [m] with |kappa| <= kappa_limit [1/m].
 
     noise [m]: rounding of the vertices; ds [m]: sample step; tolerance [m]: distance
-    kept from the polyline where it is drivable; transition_length [m]: curvature goes
-    from 0 to kappa_limit over at least this length in a departure (dkappa/ds bound);
-    max_departure [m]: hard bound on the deviation in a departure (default 4 / kappa_limit).
+    kept from the polyline where it is drivable (1.5 cm: within 2 cm after the path's
+    interpolation between samples); max_departure [m]: hard bound on the deviation in a departure (default 4 / kappa_limit).
     """
     P = np.asarray(P, dtype=float)
     if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] < 2:
@@ -418,10 +427,9 @@ def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds
     if not kl > 0.0:
         raise ReferenceError(f"reference_line: kappa_limit must be > 0 1/m, got {kappa_limit!r}")
     bound = float(max_departure) if max_departure is not None else 4.0 / kl
-    sharp = kl / float(transition_length)
     X, h, gap, iv = _resample(P, ds, kl)
     Z = _on_lane_fit(X, h, gap, kl, noise, tolerance, P, iv)
-    Z = _depart(X, Z, h, kl, sharp, bound, tolerance)
+    Z = _depart(X, Z, h, kl, bound, tolerance)
     d1, _, kap = _curvature(Z, h)
     kap = np.where(np.isfinite(kap), kap, 0.0)
     chord = np.hypot(*np.diff(Z, axis=0).T)

@@ -8,6 +8,9 @@ measured with ``tools/probe_sumo_conventions.py`` (SUMO 1.28.0, step 0.1 s).
 
 from __future__ import annotations
 
+import contextlib
+import io
+import logging
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
@@ -30,6 +33,9 @@ __all__ = [
     "SumoBackend",
     "open_backend",
     "sumo_binary",
+    "sumo_version",
+    "sumo_option_names",
+    "check_display",
     "EGO_VARIABLES",
     "KEEP_ROUTE",
     "MAY_LEAVE_NETWORK",
@@ -37,6 +43,8 @@ __all__ = [
     "SPEED_MODE_ALL_CHECKS_OFF",
     "SPEED_MODE_DEFAULT",
     "LANE_CHANGE_MODE_OFF",
+    "LANE_CHANGE_MODE_DEFAULT",
+    "NextLink",
 ]
 
 BackendKind = Literal["libsumo", "traci", "gui"]
@@ -52,6 +60,24 @@ IGNORE_PERMISSIONS = 4  #: bit 2: ignore lane permissions when mapping (NOT "kee
 SPEED_MODE_DEFAULT = 31  #: SUMO's default speed mode (all safety checks on)
 SPEED_MODE_ALL_CHECKS_OFF = 0  #: no safe-speed / accel / decel / right-of-way checks
 LANE_CHANGE_MODE_OFF = 0  #: no autonomous lane changes at all
+LANE_CHANGE_MODE_DEFAULT = 1621  #: SUMO's default lane-change mode
+
+
+@dataclass(frozen=True)
+class NextLink:
+    """One upcoming link of a vehicle (``vehicle.getNextLinks``): the lane it leads to, whether
+    it has priority, is open now for the vehicle, has foes; its state char (SUMO's
+    ``linkState``: 'G' 'g' green/priority, 'y' yellow, 'r' red, 's' stop, 'w' allway, 'Z'
+    zipper, 'M' 'm' major/minor unregulated, ...) and the length [m] of the link (its internal
+    lane, 0 without). The first link is the one at the end of the vehicle's current lane."""
+
+    lane_id: str
+    has_priority: bool
+    is_open: bool
+    has_foe: bool
+    via_lane_id: str
+    state: str
+    length: float
 
 #: Variables subscribed per ego by :meth:`SumoBackend.subscribe_ego` (traci and libsumo share the values).
 EGO_VARIABLES: tuple[int, ...] = (
@@ -127,6 +153,44 @@ def sumo_binary(gui: bool = False) -> str:
     if not path.is_file():
         raise SumoError(f"SUMO binary not found at {path} (SUMO_HOME={sumo.SUMO_HOME})")
     return str(path)
+
+
+def sumo_version(kind: BackendKind = "libsumo") -> str:
+    """Version of the SUMO that ``kind`` runs (e.g. "1.28.0"): libsumo's own for
+    'libsumo', the eclipse-sumo wheel's binaries for 'traci'/'gui'."""
+    if kind == "libsumo":
+        import libsumo  # noqa: PLC0415
+
+        return str(libsumo.getVersion()[1]).removeprefix("SUMO").strip()
+    from importlib.metadata import PackageNotFoundError, version
+
+    try:
+        return version("eclipse-sumo")
+    except PackageNotFoundError:  # pragma: no cover - depends on the install
+        return str(traci.__version__)
+
+
+def sumo_option_names() -> frozenset[str]:
+    """SUMO's own command-line options (``--seed``, ``-e`` ...), as ``sumo --help`` lists them;
+    empty when the binary cannot be run."""
+    import re
+    import subprocess
+
+    try:
+        text = subprocess.run([sumo_binary(), "--help"], capture_output=True, text=True, timeout=30).stdout
+    except (SumoError, OSError, subprocess.SubprocessError):
+        return frozenset()
+    return frozenset(re.findall(r"(?<![\w-])(--?[A-Za-z][\w.-]*)", text))
+
+
+def check_display() -> None:
+    """sumo-gui needs a display; without one it would retry for a minute before failing."""
+    import os
+
+    if not (os.environ.get("DISPLAY") or os.environ.get("WAYLAND_DISPLAY")):
+        raise SumoError("sumo-gui needs a display, and neither DISPLAY nor WAYLAND_DISPLAY is set: "
+                        "run on a desktop, set DISPLAY (e.g. DISPLAY=:0 or ssh -X), or use a virtual "
+                        "display: xvfb-run -a sumo-pf run ... --gui")
 
 
 def _libsumo_program() -> str:
@@ -264,6 +328,7 @@ class SumoBackend:
             )
             self._fatal = (traci.connection.FatalTraCIError, OSError, EOFError)
             if kind == "gui":
+                check_display()
                 if "--start" not in args and "-S" not in args:
                     cmd.append("--start")
                 if "--quit-on-end" not in args and "-Q" not in args:
@@ -271,7 +336,16 @@ class SumoBackend:
             try:
                 # port=None: traci takes a free port (sumolib getFreeSocketPort) and retries on a clash;
                 # doSwitch=False: never touch traci's hidden global connection.
-                traci.start(cmd, label=self.label, doSwitch=False)
+                # traci prints " Retrying in 1 seconds" while SUMO loads: keep it off stdout
+                # (it would land in the middle of a command's output), log it instead.
+                chatter = io.StringIO()
+                try:
+                    with contextlib.redirect_stdout(chatter):
+                        traci.start(cmd, label=self.label, doSwitch=False)
+                finally:
+                    for line in chatter.getvalue().splitlines():
+                        if line.strip():
+                            logging.getLogger(__name__).debug("traci: %s", line.strip())
                 self._conn = traci.getConnection(self.label)
             except self._errors as e:
                 raise SumoConnectionLost(f"could not start {cmd[0]} via TraCI (label {self.label!r}): {e}") from e
@@ -521,6 +595,12 @@ class SumoBackend:
         self._veh("subscribe", str(veh_id), [int(v) for v in var_ids])
         self._subscribed.add(str(veh_id))
 
+    def unsubscribe(self, veh_id: str) -> None:
+        """End the variable subscription of a vehicle (no-op when it has none)."""
+        if str(veh_id) in self._subscribed:
+            self._subscribed.discard(str(veh_id))
+            self._veh("unsubscribe", str(veh_id))
+
     def subscribe_ego(self, veh_id: str) -> None:
         """Subscribe :data:`EGO_VARIABLES` for an ego (results are available immediately)."""
         self.subscribe(veh_id, EGO_VARIABLES)
@@ -609,13 +689,18 @@ class SumoBackend:
         angle_deg: npt.ArrayLike,
         keep_route: int | Sequence[int] = KEEP_ROUTE | MAY_LEAVE_NETWORK,
         match_threshold: float | Sequence[float] = 100.0,
+        previous: bool = False,
     ) -> None:
         """Batched write-back: ``set_speed(id, v)`` then ``move_to_xy(...)`` for every vehicle,
         in one loop (same calls, same order as one by one; arguments cast once).
-        keep_route / match_threshold [m]: one value for all, or one per vehicle."""
+        keep_route / match_threshold [m]: one value for all, or one per vehicle.
+        previous: ``setPreviousSpeed`` instead of ``setSpeed`` (the speed SUMO and the
+        followers see for this step, without capping SUMO's own driver: see
+        :mod:`sumo_pf.sumo.driver`)."""
         if self._closed:
             self._check_open("vehicle.moveToXY")
-        set_speed, move = self._vehicle.setSpeed, self._vehicle.moveToXY
+        set_speed = self._vehicle.setPreviousSpeed if previous else self._vehicle.setSpeed
+        move = self._vehicle.moveToXY
         n = len(veh_ids)
         kr = np.broadcast_to(np.asarray(keep_route, dtype=int), (n,)).tolist()
         mt = np.broadcast_to(np.asarray(match_threshold, dtype=float), (n,)).tolist()
@@ -643,17 +728,31 @@ class SumoBackend:
         """Fix the speed [m/s] SUMO uses and reports; -1 gives control back to SUMO."""
         self._veh("setSpeed", str(veh_id), float(speed))
 
+    def set_previous_speed(self, veh_id: str, speed: float) -> None:
+        """Set the speed [m/s] SUMO takes as the vehicle's current one (followers see it, the
+        driver model starts from it) without commanding a speed (no TraCI speed cap)."""
+        self._veh("setPreviousSpeed", str(veh_id), float(speed))
+
     def set_speed_mode(self, veh_id: str, mode: int) -> None:
         """Speed-mode bitset (31 SUMO default, 0 all checks off)."""
         self._veh("setSpeedMode", str(veh_id), int(mode))
+
+    def get_speed_mode(self, veh_id: str) -> int:
+        """Speed-mode bitset of the vehicle."""
+        return int(self._veh("getSpeedMode", str(veh_id)))
+
+    def get_lane_change_mode(self, veh_id: str) -> int:
+        """Lane-change-mode bitset of the vehicle."""
+        return int(self._veh("getLaneChangeMode", str(veh_id)))
 
     def set_lane_change_mode(self, veh_id: str, mode: int) -> None:
         """Lane-change-mode bitset (0 = SUMO never changes lanes by itself)."""
         self._veh("setLaneChangeMode", str(veh_id), int(mode))
 
-    def prepare_ego(self, veh_id: str) -> None:
-        """Hand an ego to an external controller: speed mode 0, lane-change mode 0, subscribe its state."""
-        self.set_speed_mode(veh_id, SPEED_MODE_ALL_CHECKS_OFF)
+    def prepare_ego(self, veh_id: str, speed_mode: int = SPEED_MODE_ALL_CHECKS_OFF) -> None:
+        """Hand an ego to an external controller: speed mode (0: all checks off; 31 when SUMO's
+        driver keeps choosing the speed), lane-change mode 0, subscribe its state."""
+        self.set_speed_mode(veh_id, speed_mode)
         self.set_lane_change_mode(veh_id, LANE_CHANGE_MODE_OFF)
         self.subscribe_ego(veh_id)
 
@@ -769,6 +868,26 @@ class SumoBackend:
         """Upcoming traffic lights: (tls id, link index, distance [m], state char)."""
         return [(str(a), int(b), float(c), str(d)) for a, b, c, d in self._veh("getNextTLS", str(veh_id))]
 
+    def get_speed_without_traci(self, veh_id: str) -> float:
+        """The speed [m/s] SUMO's own driver model chose in the last step (``getSpeedWithoutTraCI``);
+        capped by a ``setSpeed`` command, not by ``moveToXY``/``setPreviousSpeed``."""
+        return float(self._veh("getSpeedWithoutTraCI", str(veh_id)))
+
+    def get_next_links(self, veh_id: str) -> list[NextLink]:
+        """Upcoming links along the vehicle's best lanes (``vehicle.getNextLinks``)."""
+        out = []
+        for r in self._veh("getNextLinks", str(veh_id)):
+            out.append(NextLink(str(r[0]), bool(r[1]), bool(r[2]), bool(r[3]), str(r[4]), str(r[5]), float(r[7])))
+        return out
+
+    def get_waiting_time(self, veh_id: str) -> float:
+        """Time [s] the vehicle has been standing (speed < 0.1 m/s) since it last moved."""
+        return float(self._veh("getWaitingTime", str(veh_id)))
+
+    def get_emergency_decel(self, veh_id: str) -> float:
+        """Emergency (maximum physical) deceleration [m/s^2] of the vehicle."""
+        return float(self._veh("getEmergencyDecel", str(veh_id)))
+
     def get_allowed_speed(self, veh_id: str) -> float:
         """Lane speed limit times the vehicle's speed factor [m/s]."""
         return float(self._veh("getAllowedSpeed", str(veh_id)))
@@ -783,6 +902,10 @@ class SumoBackend:
     def get_decel(self, veh_id: str) -> float:
         """Comfortable deceleration [m/s^2] of the vehicle's type."""
         return float(self._veh("getDecel", str(veh_id)))
+
+    def get_emergency_decel(self, veh_id: str) -> float:
+        """Emergency deceleration [m/s^2] of the vehicle's type (SUMO's physical maximum)."""
+        return float(self._veh("getEmergencyDecel", str(veh_id)))
 
     def get_speed_factor(self, veh_id: str) -> float:
         """The vehicle's speed factor (multiplies lane speed limits)."""
@@ -838,6 +961,20 @@ class SumoBackend:
     def get_type_param(self, type_id: str, key: str) -> str:
         """Generic vType parameter ``key`` ('' if unset)."""
         return str(self._vt("getParameter", str(type_id), str(key)))
+
+    def end_time(self) -> float | None:
+        """The end time SUMO was started with (``--end`` or the config's ``<time><end>``) [s];
+        None when there is none (SUMO then runs until no vehicle is left)."""
+        end = float(self._sim_get("getEndTime"))
+        return end if end >= 0 else None
+
+    def vtype_ids(self) -> list[str]:
+        """Every vType SUMO knows (loaded so far), SUMO's defaults included."""
+        self._check_open("vehicletype.getIDList")
+        try:
+            return [str(t) for t in self._vtype.getIDList()]
+        except self._errors as e:
+            raise self._fail(e, "vehicletype.getIDList", None) from e
 
     def vtype_length(self, type_id: str) -> float:
         """vType length, bumper to bumper [m]."""

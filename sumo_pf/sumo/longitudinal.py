@@ -1,12 +1,14 @@
 """Longitudinal policy: each active ego's speed over the next step.
 
-A policy is any object with the two calls of :class:`LongitudinalPolicy`:
-``admit(sim, veh_id)`` once per ego (its initial speed and what its speed cap needs),
-then each step ``speeds(sim, egos, dt, arriving, remove) -> v`` [m/s] for the active
-egos (arrays in the loop's ego order). Built in: :class:`SumoCarFollowing` (SUMO's own
-car-following speed of the vType: leader and red lights) and :class:`ConstantSpeed`
-(the paper's V). Another policy (e.g. SUMO's own driver via getSpeedWithoutTraCI)
-slots in by implementing the same two calls.
+A policy is any object with the calls of :class:`LongitudinalPolicy`: ``admit(sim,
+veh_id)`` once per ego (its initial speed and what its speed cap needs; it also hands the
+vehicle to the loop), each step ``speeds(sim, egos, dt, arriving, remove) -> v`` [m/s]
+for the active egos (arrays in the loop's ego order) and ``send(...)`` (the write-back of
+speed and pose), and ``forget(veh_id)`` when an ego's run ends. Built in:
+:class:`SumoDriverSpeed` ("sumo": the speed SUMO's own driver model chooses, so right of
+way, lights, stops and car following are SUMO's; :mod:`sumo_pf.sumo.driver`),
+:class:`SumoCarFollowing` ("follow": the earlier hand-written subset, leader and red
+lights) and :class:`ConstantSpeed` ("constant": the paper's V).
 
 The curve cap (:class:`SpeedCaps`) applies to every policy: v <= the braking envelope of
 sqrt(a_lat_max/|kappa|) (and the lane limits in SUMO mode) along the ego's path.
@@ -23,18 +25,19 @@ import numpy.typing as npt
 
 from ..core.params import ParameterError
 from ..core.speed import speed_envelope
-from .backend import SumoBackend, SumoConnectionLost, SumoError
+from .backend import SPEED_MODE_ALL_CHECKS_OFF, SumoBackend, SumoConnectionLost, SumoError
+from .driver import SumoDriver
 
 if TYPE_CHECKING:
     from ..core.pathset import PathSet
     from .network import LanePath
 
-__all__ = ["LongitudinalPolicy", "SpeedInputs", "Admitted", "SumoCarFollowing", "ConstantSpeed",
-           "SpeedCaps", "make_longitudinal", "LONGITUDINAL_MODES"]
+__all__ = ["LongitudinalPolicy", "SpeedInputs", "Admitted", "SumoDriverSpeed", "SumoCarFollowing",
+           "ConstantSpeed", "SpeedCaps", "make_longitudinal", "LONGITUDINAL_MODES"]
 
 FloatArray = npt.NDArray[np.float64]
 
-LONGITUDINAL_MODES = ("sumo", "constant")
+LONGITUDINAL_MODES = ("sumo", "follow", "constant")
 
 
 @dataclass(frozen=True)
@@ -50,18 +53,39 @@ class Admitted:
 @dataclass(frozen=True)
 class SpeedInputs:
     """The active egos as the policy sees them (loop order): ids, last speed v [m/s],
-    comfortable accel / decel [m/s^2], max speed [m/s]."""
+    comfortable accel / decel [m/s^2], max speed [m/s]; SUMO's reading of each front
+    bumper now: lane id and position along it [m] (empty when not read)."""
 
     ids: Sequence[str]
     v: FloatArray
     accel: FloatArray
     decel: FloatArray
     max_speed: FloatArray
+    lane_ids: Sequence[str] = ()
+    lane_pos: Sequence[float] = ()
 
 
 class LongitudinalPolicy(Protocol):
+    #: True: an ego arrives one step before its path's end (a policy whose speed SUMO
+    #: computes: a move past the route's end reads as an emergency braking there)
+    arrive_early: bool
+    #: True: the curve/lane envelope brakes at most at the vType's decel (the policy's
+    #: own braking is SUMO's and may be harder in a real emergency)
+    gentle_cap: bool
+
     def admit(self, sim: SumoBackend, veh_id: str) -> Admitted:
-        """Read what the policy needs of a new ego."""
+        """Read what the policy needs of a new ego and take it over (speed / lane-change modes)."""
+        ...
+
+    def forget(self, veh_id: str) -> None:
+        """The ego's run ended."""
+        ...
+
+    def send(self, sim: SumoBackend, ids: Sequence[str], v: FloatArray, edges: Sequence[str], lanes: Sequence[int],
+             xb: FloatArray, yb: FloatArray, angle_deg: FloatArray, keep_route: npt.ArrayLike,
+             threshold: npt.ArrayLike, lanes_now: Sequence[str]) -> None:
+        """Write speed and pose back (the arguments of :meth:`SumoBackend.set_speed_move_xy`;
+        ``lanes_now``: SUMO's lane of each ego now)."""
         ...
 
     def speeds(self, sim: SumoBackend, egos: SpeedInputs, dt: float, arriving: npt.NDArray[np.bool_],
@@ -74,8 +98,64 @@ class LongitudinalPolicy(Protocol):
         ...
 
 
+class _ExactSpeed:
+    """Policies whose speed is sumo_pf's own: speed mode 0, ``setSpeed`` + ``moveToXY``."""
+
+    arrive_early = False
+    gentle_cap = False
+
+    def take_over(self, sim: SumoBackend, veh_id: str) -> None:
+        sim.prepare_ego(veh_id, speed_mode=SPEED_MODE_ALL_CHECKS_OFF)
+
+    def forget(self, veh_id: str) -> None:
+        pass
+
+    def send(self, sim: SumoBackend, ids: Sequence[str], v: FloatArray, edges: Sequence[str], lanes: Sequence[int],
+             xb: FloatArray, yb: FloatArray, angle_deg: FloatArray, keep_route: npt.ArrayLike,
+             threshold: npt.ArrayLike, lanes_now: Sequence[str]) -> None:
+        sim.set_speed_move_xy(ids, v, edges, lanes, xb, yb, angle_deg, keep_route, threshold)  # type: ignore[arg-type]
+
+
+class SumoDriverSpeed:
+    """Mode "sumo": each ego's speed is the one SUMO's own driver model chooses for it
+    (:class:`~sumo_pf.sumo.driver.SumoDriver`: speed mode 31, ``setPreviousSpeed`` +
+    ``moveToXY``, ``getSpeedWithoutTraCI`` with a stop-line guard), so right of way,
+    traffic lights, stops, zipper merges and car following are SUMO's."""
+
+    arrive_early = True
+    gentle_cap = True
+
+    def __init__(self, sim: SumoBackend) -> None:
+        self.driver = SumoDriver(sim)
+
+    def admit(self, sim: SumoBackend, veh_id: str) -> Admitted:
+        adm = Admitted(sim.get_speed(veh_id), sim.get_speed_factor(veh_id), sim.get_max_speed(veh_id))
+        self.driver.prepare(veh_id)
+        return adm
+
+    def forget(self, veh_id: str) -> None:
+        self.driver.forget(veh_id)
+
+    def speeds(self, sim: SumoBackend, egos: SpeedInputs, dt: float, arriving: npt.NDArray[np.bool_],
+               remove: Callable[[int], None]) -> FloatArray:
+        out = np.empty(len(egos.ids))
+        v0, arr = egos.v.tolist(), arriving.tolist()
+        for i, vid in enumerate(egos.ids):
+            if arr[i]:
+                remove(i)
+                out[i] = 0.0
+            else:
+                out[i] = self.driver.speed(vid, v0[i], egos.lane_ids[i], float(egos.lane_pos[i]))
+        return out
+
+    def send(self, sim: SumoBackend, ids: Sequence[str], v: FloatArray, edges: Sequence[str], lanes: Sequence[int],
+             xb: FloatArray, yb: FloatArray, angle_deg: FloatArray, keep_route: npt.ArrayLike,
+             threshold: npt.ArrayLike, lanes_now: Sequence[str]) -> None:
+        self.driver.write_back(ids, v, edges, lanes, xb, yb, angle_deg, keep_route, threshold, lanes_now)
+
+
 @dataclass(frozen=True)
-class ConstantSpeed:
+class ConstantSpeed(_ExactSpeed):
     """The paper's longitudinal model: every ego at ``speed`` [m/s] (> 0)."""
 
     speed: float
@@ -85,6 +165,7 @@ class ConstantSpeed:
             raise ParameterError("constant longitudinal mode needs speed > 0 m/s (the paper assumes V > 0)")
 
     def admit(self, sim: SumoBackend, veh_id: str) -> Admitted:
+        self.take_over(sim, veh_id)
         return Admitted(float(self.speed), None, math.inf)
 
     def speeds(self, sim: SumoBackend, egos: SpeedInputs, dt: float, arriving: npt.NDArray[np.bool_],
@@ -95,8 +176,9 @@ class ConstantSpeed:
 
 
 @dataclass(frozen=True)
-class SumoCarFollowing:
-    """SUMO's car-following speed through the vType's own model: free acceleration up to
+class SumoCarFollowing(_ExactSpeed):
+    """Mode "follow" (the earlier hand-written subset of SUMO's driver, kept for
+    comparisons): SUMO's car-following speed through the vType's own model: free acceleration up to
     max speed, ``getFollowSpeed`` behind a leader within ``leader_range`` [m], and
     ``getStopSpeed`` before a red/yellow light that can still be stopped for
     comfortably; never braking harder than twice the comfortable decel."""
@@ -106,7 +188,9 @@ class SumoCarFollowing:
     def admit(self, sim: SumoBackend, veh_id: str) -> Admitted:
         # SUMO mode anticipates lane speed limits (turns inside junctions are slower) as
         # SUMO's drivers do.
-        return Admitted(sim.get_speed(veh_id), sim.get_speed_factor(veh_id), sim.get_max_speed(veh_id))
+        adm = Admitted(sim.get_speed(veh_id), sim.get_speed_factor(veh_id), sim.get_max_speed(veh_id))
+        self.take_over(sim, veh_id)
+        return adm
 
     def speeds(self, sim: SumoBackend, egos: SpeedInputs, dt: float, arriving: npt.NDArray[np.bool_],
                remove: Callable[[int], None]) -> FloatArray:
@@ -143,9 +227,15 @@ class SumoCarFollowing:
         return max(v, v0 - 2.0 * decel * dt, 0.0)
 
 
-def make_longitudinal(mode: str, speed: float | None = None, leader_range: float = 150.0) -> LongitudinalPolicy:
-    """The built-in policy by name: "sumo" or "constant" (with ``speed`` [m/s])."""
+def make_longitudinal(mode: str, speed: float | None = None, leader_range: float = 150.0,
+                      sim: SumoBackend | None = None) -> LongitudinalPolicy:
+    """The built-in policy by name: "sumo" (needs ``sim``), "follow" or "constant" (with
+    ``speed`` [m/s])."""
     if mode == "sumo":
+        if sim is None:
+            raise ParameterError("longitudinal mode 'sumo' reads SUMO's driver: it needs the simulation")
+        return SumoDriverSpeed(sim)
+    if mode == "follow":
         return SumoCarFollowing(leader_range)
     if mode == "constant":
         return ConstantSpeed(speed)  # type: ignore[arg-type]
@@ -170,6 +260,16 @@ class SpeedCaps:
             env.setflags(write=False)
             self._cache[key] = env
         return env
+
+    @staticmethod
+    def admission_ramp(env: FloatArray, s_samples: FloatArray, s: float, v: float, a_em: float) -> FloatArray:
+        """The envelope of an ego admitted at v [m/s] above it at s [m]: braking from v at
+        ``a_em`` [m/s^2] (the vType's emergencyDecel) until it meets the envelope, never a
+        jump of the speed (read-only array)."""
+        ramp = np.sqrt(np.maximum(v * v - 2.0 * a_em * (s_samples - s), 0.0))
+        out = np.maximum(env, ramp)
+        out.setflags(write=False)
+        return out
 
     @staticmethod
     def cap(v: FloatArray, env: FloatArray, env_shift: npt.NDArray[np.intp], ps: "PathSet", s: FloatArray,

@@ -109,7 +109,7 @@ class StepLoop:
         self.overlay = overlay
         self._warn_fn = warn or (lambda m: _log.warning("%s", m))
         self.dt = sim.step_length
-        self.longitudinal = make_longitudinal(options.longitudinal, options.speed, options.leader_range)
+        self.longitudinal = make_longitudinal(options.longitudinal, options.speed, options.leader_range, sim)
         self.writeback = WriteBack(options.write_back)
         self.registry = EgoRegistry(sim, network, selector, self.longitudinal, SpeedCaps(), options.curve_cap,
                                     options.initial_e, options.initial_theta, warn=self.warn)
@@ -178,6 +178,9 @@ class StepLoop:
         ego = self.registry.remove(veh_id)
         if ego is None:
             return
+        self.longitudinal.forget(veh_id)
+        if not completed and not self.sim.closed:  # SUMO gets the vehicle back as one of its own
+            self.registry.hand_back(ego)
         cov = ego.lane_path.route_coverage(ego.s0, ego.s, ego.cfg.vehicle)
         if self.overlay is not None:
             self.overlay.remove(veh_id)
@@ -249,14 +252,21 @@ class StepLoop:
             self.overlay.update(b.ids, b.x, b.y, foot.x, foot.y)
         L = ps.length[b.pid]
         arr = (s + b.b_ahead >= L - 0.05) | (s >= L - 1e-6)
+        pol = self.longitudinal
+        if pol.arrive_early:  # a move past the route's end would read as a braking in SUMO
+            arr |= s + b.b_ahead + b.v * dt >= L - 0.05
         arrived: list[str] = []
 
         def remove(i: int) -> None:
             sim.remove(b.ids[i], "arrived")
             arrived.append(b.ids[i])
 
-        v_pre = self.longitudinal.speeds(sim, b.speed_inputs(), dt, arr, remove)
-        v_next = SpeedCaps.cap(v_pre, b.env, b.env_shift, ps, s, foot.g)
+        v_pre = pol.speeds(sim, b.speed_inputs(states.lane_id, states.lane_pos), dt, arr, remove)
+        if pol.gentle_cap:  # the path's envelope brakes at most at decel; SUMO's own choice as it is
+            v_env = SpeedCaps.cap(np.full(n, np.inf), b.env, b.env_shift, ps, s, foot.g)
+            v_next = np.minimum(v_pre, np.maximum(v_env, b.v - b.decel * dt))
+        else:
+            v_next = SpeedCaps.cap(v_pre, b.env, b.env_shift, ps, s, foot.g)
         dist = v_next * dt
         out = self.pipeline.step(self._pstate, b.groups, b.x, b.y, b.psi, v_next, foot, dist, b.l, b.d, t, dt,
                                  stages=self._stages, locate=locate if self._stages is not None else None)
@@ -264,7 +274,7 @@ class StepLoop:
         keep = ~arr if arr.any() else None
         # statistics and log at time t (state before the step)
         lane_dev, path_dev = b.lane_true(s)
-        self._stats.update(e, out.obs.theta, st.theta0, b.v, b.last_gamma, gamma, b.l, dt, keep, lane_dev)
+        self._stats.update(e, out.obs.theta, st.theta0, b.v, b.last_gamma, gamma, b.l, dt, keep, lane_dev, v_next)
         if self.sink is not None and (keep is None or keep.any()):
             row = {"t": np.full(n, t), "veh_id": b.ids_arr, "x": b.x, "y": b.y, "psi": b.psi, "s": s, "e": e,
                    "theta": out.obs.theta, "theta0": st.theta0, "kappa": foot.kappa, "gamma": gamma,
@@ -281,8 +291,10 @@ class StepLoop:
         ik = np.arange(n) if keep is None else np.flatnonzero(keep)
         ids = b.ids if keep is None else [b.ids[i] for i in ik.tolist()]
         pjk = pj[ik].tolist()
+        lanes_now = [states.lane_id[i] for i in ik.tolist()]
         self.writeback.write(sim, ids, v_next[ik], [b.piece_edge[j] for j in pjk], [b.piece_lane[j] for j in pjk],
-                             out.x1[ik], out.y1[ik], out.psi1[ik], b.rtb[ik], b.d[ik], kr[ik], mt[ik])
+                             out.x1[ik], out.y1[ik], out.psi1[ik], b.rtb[ik], b.d[ik], kr[ik], mt[ik],
+                             send=lambda *a: pol.send(sim, *a, lanes_now=lanes_now))
         if keep is None:
             b.x, b.y, b.psi, b.v, b.last_gamma = out.x1, out.y1, out.psi1, v_next, gamma
             b.distance = b.distance + dist

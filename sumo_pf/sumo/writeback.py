@@ -12,7 +12,7 @@ the route's end) and "route" elsewhere (tools/writeback_study.py).
 from __future__ import annotations
 
 from dataclasses import dataclass
-from typing import Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -62,9 +62,11 @@ class WriteBack:
     def write(self, sim: SumoBackend, ids: Sequence[str], v: npt.ArrayLike, edges: Sequence[str],
               lanes: Sequence[int], x: npt.ArrayLike, y: npt.ArrayLike, psi: npt.ArrayLike,
               rear_to_bumper: npt.ArrayLike, d: npt.ArrayLike, keep_route: npt.ArrayLike,
-              threshold: npt.ArrayLike) -> None:
+              threshold: npt.ArrayLike, send: "Callable[..., None] | None" = None) -> None:
         """Tell SUMO the pose of sensor points A = (x, y, psi) [m, rad] as front-bumper
-        positions and compass angles, with speed v [m/s] and lane hints (edge, lane index)."""
+        positions and compass angles, with speed v [m/s] and lane hints (edge, lane index);
+        ``send``: the call that writes them (the longitudinal policy's; default
+        ``sim.set_speed_move_xy``), same arguments without ``sim``."""
         xb, yb = point_to_bumper(x, y, psi, rear_to_bumper, d)
-        sim.set_speed_move_xy(ids, v, edges, lanes, xb, yb, math_rad_to_compass_deg(psi),
-                              keep_route, threshold)  # type: ignore[arg-type]
+        (send or sim.set_speed_move_xy)(ids, v, edges, lanes, xb, yb, math_rad_to_compass_deg(psi),
+                                        keep_route, threshold)
