@@ -7,7 +7,7 @@ import math
 import numpy as np
 import pytest
 
-from sumo_pf.core.controllers import Observation, make_controller, rear_axle_from_sensor
+from sumo_pf.core.controllers import make_controller, rear_axle_from_sensor
 from sumo_pf.core.params import Vehicle
 from sumo_pf.core.path import Path
 from sumo_pf.core.simulate import InitialState, simulate_sampled

@@ -63,7 +63,7 @@ def red_crossings(df, net_file):
 
     net = sumolib.net.readNet(str(net_file), withInternal=True, withPrograms=True)
     crossings = 0
-    for vid, d in df.groupby("veh_id"):
+    for _vid, d in df.groupby("veh_id"):
         lanes = d.lane_id.tolist()
         for k in range(1, len(lanes)):
             if lanes[k].startswith(":") and not lanes[k - 1].startswith(":"):

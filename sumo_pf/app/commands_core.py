@@ -238,7 +238,7 @@ def execute_paper(args) -> int:
                                    plant=plant)
         except LoopDiverged as exc:
             k0 = kap if args.scenario in ("straight", "circle") else 0.0
-            print(f"sumo-pf paper: error: "
+            print("sumo-pf paper: error: "
                   + _diverged_message(exc, gains, vehicle, scen.speed, k0, actuator, sensor, dt,
                                       controller), file=sys.stderr)
             return 1
@@ -385,7 +385,8 @@ def execute_analyze(args) -> int:
         print(f"M_max={res['M_max']:.4g} m^2 at omega_m={res['omega_m']:.4g} rad/s "
               "(curvature [1/m] -> lateral deviation [m])")
         print(f"recommended k1 = -l/d = {res['k1_recommended']:.4g} (Claim 2)")
-        print(f"loop broken at the steering command ({'dt=' + format(args.dt, 'g') + ' s hold' if args.dt else 'continuous time'}, "
+        hold = "dt=" + format(args.dt, "g") + " s hold" if args.dt else "continuous time"
+        print(f"loop broken at the steering command ({hold}, "
               f"steer lag {actuator.steer_tau:g} s): crossover {res['crossover_rad_s']:.4g} rad/s, "
               f"phase margin {res['phase_margin_deg']:.4g} deg, delay margin {res['delay_margin_s']:.4g} s")
         print(f"configured delay {res['configured_delay_s']:g} s (steering + sensor): "

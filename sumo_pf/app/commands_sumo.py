@@ -38,7 +38,9 @@ def configure_run(p: argparse.ArgumentParser) -> None:
     add_vehicle_options(p)
     g = p.add_argument_group("longitudinal")
     g.add_argument("--longitudinal", choices=("sumo", "follow", "constant"), default="sumo",
-                   help="the speed SUMO's own driver model chooses (default: right of way, lights, stops, car following), 'follow' (the earlier subset: leader + next light) or constant --speed (the paper)")
+                   help="the speed SUMO's own driver model chooses (default: right of way, lights, stops, "
+                        "car following), 'follow' (the earlier subset: leader + next light) or constant --speed "
+                        "(the paper)")
     g.add_argument("--speed", type=float, default=None, help="constant speed [m/s]")
     g.add_argument("--no-curve-cap", action="store_true",
                    help="do not cap speed at sqrt(a_lat_max/|kappa|) ahead of curves")
@@ -117,14 +119,16 @@ def print_summary(result, step_length: float | None = None) -> None:
               f"{'yes' if e.completed else 'no (' + e.end_reason + ')':>9}")
     rep = getattr(result, "safety", None)
     if rep is not None:  # SUMO's own accounting (issue 11)
-        print(f"{'safety of ego':<21} {'max decel':>9} {'collisions':>10} {'emerg.brakings':>14} {'caused[<=]':>10} {'teleports':>9} "
+        print(f"{'safety of ego':<21} {'max decel':>9} {'collisions':>10} {'emerg.brakings':>14} "
+              f"{'caused[<=]':>10} {'teleports':>9} "
               f"{'minTTC[s]':>9} {'maxDRAC':>8} {'minPET[s]':>9}")
         egos = [e.veh_id for e in result.egos]
         for vid in egos:
             v = rep.of(vid)
             caused = rep.caused_brakings([vid])
             dec = next(e.max_decel for e in result.egos if e.veh_id == vid)
-            print(f"safety {vid:<14} {dec:>9.2f} {v.collisions:>10d} {v.emergency_brakings:>14d} {caused:>10d} {v.teleports:>9d} "
+            print(f"safety {vid:<14} {dec:>9.2f} {v.collisions:>10d} {v.emergency_brakings:>14d} "
+                  f"{caused:>10d} {v.teleports:>9d} "
                   f"{v.min_ttc:>9.2f} {v.max_drac:>8.2f} {v.min_pet:>9.2f}")
         print(f"all vehicles: {len(rep.collisions)} collision(s), {rep.emergency_brakings()} emergency braking(s)")
     step = f" of {step_length:g} s" if step_length is not None else ""

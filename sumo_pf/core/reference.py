@@ -418,7 +418,8 @@ def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds
 
     noise [m]: rounding of the vertices; ds [m]: sample step; tolerance [m]: distance
     kept from the polyline where it is drivable (1.5 cm: within 2 cm after the path's
-    interpolation between samples); max_departure [m]: hard bound on the deviation in a departure (default 4 / kappa_limit).
+    interpolation between samples); max_departure [m]: hard bound on the deviation in a
+    departure (default 4 / kappa_limit).
     """
     P = np.asarray(P, dtype=float)
     if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] < 2:

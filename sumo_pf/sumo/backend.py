@@ -159,7 +159,7 @@ def sumo_version(kind: BackendKind = "libsumo") -> str:
     """Version of the SUMO that ``kind`` runs (e.g. "1.28.0"): libsumo's own for
     'libsumo', the eclipse-sumo wheel's binaries for 'traci'/'gui'."""
     if kind == "libsumo":
-        import libsumo  # noqa: PLC0415
+        import libsumo
 
         return str(libsumo.getVersion()[1]).removeprefix("SUMO").strip()
     from importlib.metadata import PackageNotFoundError, version
@@ -756,14 +756,6 @@ class SumoBackend:
         self.set_lane_change_mode(veh_id, LANE_CHANGE_MODE_OFF)
         self.subscribe_ego(veh_id)
 
-    def get_speed_mode(self, veh_id: str) -> int:
-        """Speed-mode bitset of the vehicle."""
-        return int(self._veh("getSpeedMode", str(veh_id)))
-
-    def get_lane_change_mode(self, veh_id: str) -> int:
-        """Lane-change-mode bitset of the vehicle."""
-        return int(self._veh("getLaneChangeMode", str(veh_id)))
-
     def release_ego(self, veh_id: str, speed_mode: int = SPEED_MODE_DEFAULT, lane_change_mode: int = 1621) -> None:
         """Hand an ego back to SUMO: its speed mode and lane-change mode (the ones it had),
         ``setSpeed(-1)`` (SUMO's own speed), and no more state subscription. A moveToXY
@@ -902,10 +894,6 @@ class SumoBackend:
     def get_decel(self, veh_id: str) -> float:
         """Comfortable deceleration [m/s^2] of the vehicle's type."""
         return float(self._veh("getDecel", str(veh_id)))
-
-    def get_emergency_decel(self, veh_id: str) -> float:
-        """Emergency deceleration [m/s^2] of the vehicle's type (SUMO's physical maximum)."""
-        return float(self._veh("getEmergencyDecel", str(veh_id)))
 
     def get_speed_factor(self, veh_id: str) -> float:
         """The vehicle's speed factor (multiplies lane speed limits)."""

@@ -19,7 +19,9 @@ __all__ = ["VehicleSafety", "SafetyReport", "safety_args", "read_safety", "parse
 _BRAKE = re.compile(r"Vehicle '([^']+)' performs emergency braking .*?decel=([-0-9.]+)")
 _STOP = re.compile(r"Vehicle '([^']+)' performs emergency stop")
 _TELE = re.compile(r"Teleporting vehicle '([^']+)'")
-_COLL = re.compile(r"(?:Vehicle|Teleporting vehicle) '([^']+)'; (?:junction )?collision with (?:vehicle|person) '([^']+)'")
+_COLL = re.compile(
+    r"(?:Vehicle|Teleporting vehicle) '([^']+)'; (?:junction )?collision with (?:vehicle|person) '([^']+)'"
+)
 
 
 @dataclass
