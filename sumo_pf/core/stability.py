@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, field
-from typing import Any
+from typing import Any, Callable
 
 import numpy as np
 import numpy.typing as npt
@@ -231,8 +231,12 @@ def check_gains(
 
 # --- Frequency-domain margins of the loop broken at the steering command ------------------
 
+# A loop frequency response: omega [rad/s] -> L(j omega).
+_Response = Callable[[npt.NDArray[np.float64]], npt.NDArray[np.complex128]]
 
-def loop_plant(gains: Gains, kappa0: float, vehicle: Vehicle, speed: float):
+
+def loop_plant(gains: Gains, kappa0: float, vehicle: Vehicle,
+               speed: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """(A_p, B_p, K): eq. ``EOM_gen_point`` linearised about eq. ``equil_D`` with the
     steering angle as input, state (e~, theta^~), and the linearised feedback
     gamma~ = K x (wrapper slope g'(0) = 1). A_p + B_p K is eq. ``lin_model``'s A.
@@ -248,18 +252,19 @@ def loop_plant(gains: Gains, kappa0: float, vehicle: Vehicle, speed: float):
     return A, B, K
 
 
-def _zoh(omega, period: float | None):
+def _zoh(omega: npt.NDArray[np.float64], period: float | None) -> npt.NDArray[np.complex128]:
     """Frequency response of a sample-and-hold of ``period`` [s] (fundamental only):
     exp(-j w T/2) sin(w T/2)/(w T/2)."""
     if not period:
         return np.ones_like(omega, dtype=complex)
     x = omega * period / 2.0
-    return np.sinc(x / np.pi) * np.exp(-1j * x)
+    h: npt.NDArray[np.complex128] = np.sinc(x / np.pi) * np.exp(-1j * x)
+    return h
 
 
-def loop_response(omega, gains: Gains, vehicle: Vehicle, speed: float, kappa0: float = 0.0,
+def loop_response(omega: npt.ArrayLike, gains: Gains, vehicle: Vehicle, speed: float, kappa0: float = 0.0,
                   actuator: Actuator = Actuator(), sensor: Sensor = Sensor(),
-                  dt: float | None = None, delay: float = 0.0) -> np.ndarray:
+                  dt: float | None = None, delay: float = 0.0) -> npt.NDArray[np.complex128]:
     """Loop transfer L(j omega) broken at the steering command (negative-feedback
     convention: the loop is 1 + L), omega [rad/s]:
 
@@ -285,7 +290,8 @@ def loop_response(omega, gains: Gains, vehicle: Vehicle, speed: float, kappa0: f
         L = L * _zoh(w, 1.0 / sensor.rate)
     if sensor.bandwidth is not None:
         L = L / (1.0 + s / (2.0 * math.pi * sensor.bandwidth))
-    return L * np.exp(-s * delay)
+    out: npt.NDArray[np.complex128] = L * np.exp(-s * delay)
+    return out
 
 
 @dataclass(frozen=True)
@@ -309,12 +315,12 @@ class LoopMargins:
     phase_margin_with_delay_deg: float
     nominally_stable: bool
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         return {k: (bool(v) if isinstance(v, (bool, np.bool_)) else float(v))
                 for k, v in self.__dict__.items()}
 
 
-def _crossings(fn, w_lo: float = 1e-3, w_hi: float = 1e4, n: int = 1400):
+def _crossings(fn: _Response, w_lo: float = 1e-3, w_hi: float = 1e4, n: int = 1400) -> list[float]:
     """Frequencies where |L| crosses 1 (log grid, refined with brentq)."""
     from scipy.optimize import brentq
 
@@ -322,12 +328,12 @@ def _crossings(fn, w_lo: float = 1e-3, w_hi: float = 1e4, n: int = 1400):
     g = np.log(np.abs(fn(w)))
     out = []
     for i in np.nonzero(np.sign(g[:-1]) != np.sign(g[1:]))[0]:
-        out.append(brentq(lambda x: math.log(abs(fn(np.array([x]))[0])), w[i], w[i + 1],
-                          xtol=1e-12, rtol=1e-12))
+        out.append(float(brentq(lambda x: math.log(abs(fn(np.array([x]))[0])), w[i], w[i + 1],
+                                xtol=1e-12, rtol=1e-12)))
     return out
 
 
-def _margin(fn):
+def _margin(fn: _Response) -> tuple[float, float, float]:
     """(crossover, phase margin [rad], delay margin [s]) over all gain crossovers."""
     best = (math.nan, math.nan, math.inf)
     for wc in _crossings(fn):
@@ -351,10 +357,10 @@ def loop_margins(gains: Gains, vehicle: Vehicle, speed: float, kappa0: float = 0
     tau_c = actuator.steer_delay + sensor.delay
     stable0 = bool(all(routh_hurwitz(gains, kappa0, vehicle).values()))
 
-    def base(w):
+    def base(w: npt.NDArray[np.float64]) -> npt.NDArray[np.complex128]:
         return loop_response(w, gains, vehicle, speed, kappa0, actuator, sensor, dt, 0.0)
 
-    def delayed(w):
+    def delayed(w: npt.NDArray[np.float64]) -> npt.NDArray[np.complex128]:
         return loop_response(w, gains, vehicle, speed, kappa0, actuator, sensor, dt, tau_c)
 
     wc, pm, dm = _margin(base)
@@ -388,7 +394,7 @@ class GainDesign:
     claim2: bool
     notes: tuple[str, ...] = field(default=())
 
-    def as_dict(self) -> dict:
+    def as_dict(self) -> dict[str, Any]:
         return {"k1": self.gains.k1, "k2": self.gains.k2, "feasible": self.feasible,
                 "crossover_min_rad_s": self.crossover_min_rad_s,
                 "delay_margin_min_s": self.delay_margin_min_s,
@@ -397,7 +403,7 @@ class GainDesign:
                 "speeds": list(self.speeds), "claim2_k1": self.claim2, "notes": list(self.notes)}
 
 
-def design_gains(vehicle: Vehicle, speeds=(20.0,), actuator: Actuator = Actuator(),
+def design_gains(vehicle: Vehicle, speeds: npt.ArrayLike = (20.0,), actuator: Actuator = Actuator(),
                  sensor: Sensor = Sensor(), dt: float | None = 0.01, *,
                  headroom: float = 2.0, min_delay_margin_s: float = 0.1,
                  min_phase_margin_deg: float = 30.0, k2_max: float = 1.0,
@@ -426,11 +432,13 @@ def design_gains(vehicle: Vehicle, speeds=(20.0,), actuator: Actuator = Actuator
     k2s = np.geomspace(k2_lo, k2_max, n_k2)
     k1_claim = k1_recommended(vehicle)
 
-    def margins(g):
+    def margins(g: Gains) -> npt.NDArray[np.float64]:
         out = []
         for v in speeds:
-            wc, pm, dm = _margin(lambda w: loop_response(w, g, vehicle, v, 0.0, actuator,
-                                                          sensor, dt, 0.0))
+            def response(w: npt.NDArray[np.float64], v: float = v) -> npt.NDArray[np.complex128]:
+                return loop_response(w, g, vehicle, v, 0.0, actuator, sensor, dt, 0.0)
+
+            wc, pm, dm = _margin(response)
             out.append((wc, math.degrees(pm), dm))
         return np.array(out)
 
