@@ -13,6 +13,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from .params import positive_number
 
@@ -50,10 +51,12 @@ def _lowpass(x: np.ndarray, dt: float, fc: float) -> np.ndarray:
     if len(x) <= 12 or fc >= 0.5 * fs:
         return np.asarray(x, float).copy()
     b, a = butter(2, fc / (0.5 * fs))
-    return filtfilt(b, a, x, padlen=min(len(x) - 1, 3 * max(len(a), len(b))))
+    y: np.ndarray = filtfilt(b, a, x, padlen=min(len(x) - 1, 3 * max(len(a), len(b))))
+    return y
 
 
-def comfort_signals(t, v, gamma, l: float, limits: ComfortLimits = ComfortLimits()
+def comfort_signals(t: npt.ArrayLike, v: npt.ArrayLike, gamma: npt.ArrayLike, l: float,
+                    limits: ComfortLimits = ComfortLimits()
                     ) -> tuple[np.ndarray, np.ndarray]:
     """(a_lat [m/s^2], jerk [m/s^3]) of one ego's run: t [s], v [m/s], gamma [rad],
     wheelbase l [m]."""
@@ -70,15 +73,20 @@ def comfort_signals(t, v, gamma, l: float, limits: ComfortLimits = ComfortLimits
     return af, j
 
 
-def _worst(sig, t, x, y):
+def _worst(sig: npt.NDArray[np.float64], t: npt.NDArray[np.float64], x: npt.NDArray[np.float64] | None,
+           y: npt.NDArray[np.float64] | None) -> tuple[float, float, float, float]:
     if len(sig) == 0:
         return math.nan, math.nan, math.nan, math.nan
     i = int(np.argmax(np.abs(sig)))
-    pick = (lambda z: float(z[i]) if z is not None else math.nan)
+
+    def pick(z: npt.NDArray[np.float64] | None) -> float:
+        return float(z[i]) if z is not None else math.nan
+
     return float(abs(sig[i])), float(t[i]), pick(x), pick(y)
 
 
-def comfort_check(t, a_lat, jerk, x=None, y=None,
+def comfort_check(t: npt.ArrayLike, a_lat: npt.ArrayLike, jerk: npt.ArrayLike,
+                  x: npt.ArrayLike | None = None, y: npt.ArrayLike | None = None,
                   limits: ComfortLimits = ComfortLimits()) -> dict[str, float | bool]:
     """Pass/fail of the filtered signals against the limits, worst values and where
     (keys :data:`COMFORT_COLUMNS`). An empty run passes with NaN worst values."""

@@ -35,8 +35,10 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
+from typing import Any
 
 import numpy as np
+import numpy.typing as npt
 from scipy import sparse
 from scipy.interpolate import CubicSpline
 from scipy.linalg import solveh_banded
@@ -78,9 +80,10 @@ class ReferenceLine:
 
 
 # ----------------------------------------------------------------- resampling
-def _resample(P: np.ndarray, ds: float, kl: float) -> tuple[np.ndarray, float]:
+def _resample(P: np.ndarray, ds: float, kl: float) -> tuple[np.ndarray, float, np.ndarray, np.ndarray]:
     """Uniform points along the polyline P (box-filtered: the mean of the polyline over
-    each cell, so dense noisy vertices are averaged), ends pinned; and the step h [m]."""
+    each cell, so dense noisy vertices are averaged), ends pinned; the step h [m]; the
+    vertex spacing at each point; and the nearest point to each vertex."""
     u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
     U = float(u[-1])
     m = max(int(math.ceil(U / min(ds, 0.5, 0.1 / kl, max(U / 40.0, 0.05)))) + 1, 5)
@@ -98,7 +101,8 @@ def _resample(P: np.ndarray, ds: float, kl: float) -> tuple[np.ndarray, float]:
     X[0], X[-1] = P[0], P[-1]
     # vertex spacing at each point (sets the smoothing bandwidth of sparse shapes)
     iseg = np.clip(np.searchsorted(u, uu, side="right") - 1, 0, seg_u.size - 1)
-    return X, float(uu[1] - uu[0]), seg_u[iseg], np.clip(np.round(u / (uu[1] - uu[0])).astype(int), 0, m - 1)
+    iv = np.clip(np.round(u / (uu[1] - uu[0])).astype(int), 0, m - 1)
+    return X, float(uu[1] - uu[0]), seg_u[iseg], iv
 
 
 def _curvature(Z: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
@@ -152,7 +156,7 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
     target = 0.97 * kl
     for _ in range(6):
         ab[2, :] = w + lam * main
-        Z = solveh_banded(ab, w[:, None] * X, lower=False, check_finite=False)
+        Z: np.ndarray = solveh_banded(ab, w[:, None] * X, lower=False, check_finite=False)
         _, _, kap = _curvature(Z, h)
         # distance from the lane: at the vertices, and at every point from the drawn
         # line between them (the chords, or the curve through sparse vertices)
@@ -191,14 +195,15 @@ def _guide(R: np.ndarray, Zb: np.ndarray, h: float, kl: float) -> np.ndarray | N
         ab[0, 2:] = lam * off2
         ab[1, 1:] = lam * off1
         ab[2, :] = w + lam * main
-        G = solveh_banded(ab, w[:, None] * target, lower=False, check_finite=False)
+        G: np.ndarray = solveh_banded(ab, w[:, None] * target, lower=False, check_finite=False)
         _, _, k = _curvature(G, h)
         if np.all(np.abs(k[3:-3]) <= 1.5 * kl):
             return G
     return None
 
 
-def _pattern(rows: np.ndarray, cols: np.ndarray, shape: tuple[int, int]):
+def _pattern(rows: np.ndarray, cols: np.ndarray,
+             shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """CSC structure (indices, indptr) of distinct entries (rows, cols) and the order
     that maps values given in (rows, cols) order to CSC data order."""
     M = sparse.csc_matrix((np.arange(1.0, rows.size + 1.0), (rows, cols)), shape=shape)
@@ -238,14 +243,15 @@ class _WindowQP:
         pr, pc = [], []
         for k in range(4):
             r = np.arange(n - k)
-            pr.append(r), pc.append(r + k)
+            pr.append(r)
+            pc.append(r + k)
         self.p_rows, self.p_cols = np.concatenate(pr), np.concatenate(pc)
         self.p_idx, self.p_ptr, self.p_perm = _pattern(self.p_rows, self.p_cols, (n, n))
         i = np.arange(n - 2)
         a_rows = np.concatenate([i, i, i, n - 2 + np.arange(n)])
         a_cols = np.concatenate([i, i + 1, i + 2, np.arange(n)])
         self.a_idx, self.a_ptr, self.a_perm = _pattern(a_rows, a_cols, (2 * n - 2, n))
-        self.solver = None
+        self.solver: Any = None  # osqp.OSQP once set up (osqp has no type information)
 
     def solve(self, nrm: np.ndarray, c2: np.ndarray, q: np.ndarray, lo: np.ndarray,
               hi: np.ndarray) -> np.ndarray | None:
@@ -361,7 +367,7 @@ def _windows(bad: np.ndarray, margin: int, m: int) -> list[list[int]]:
     """Index windows [a, b] covering runs of ``bad`` with ``margin`` points each side, merged."""
     idx = np.flatnonzero(bad)
     out: list[list[int]] = []
-    for i in idx:
+    for i in idx.tolist():
         a, b = max(i - margin, 0), min(i + margin, m - 1)
         if out and a <= out[-1][1]:
             out[-1][1] = max(out[-1][1], b)
@@ -453,7 +459,8 @@ def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds
     return ReferenceLine(s, Z[:, 0], Z[:, 1], psi, kap, dk, _departures(X, Z, s, h, kl, noise, tolerance))
 
 
-def _departures(X, Z, s, h, kl, noise, tolerance) -> tuple[Departure, ...]:
+def _departures(X: np.ndarray, Z: np.ndarray, s: np.ndarray, h: float, kl: float, noise: float,
+                tolerance: float) -> tuple[Departure, ...]:
     dev = _distance(X, Z, int(math.ceil(4.0 / h)))
     off = dev > tolerance + noise
     if not np.any(off):
@@ -485,7 +492,7 @@ def _box(X: np.ndarray, k: int) -> np.ndarray:
     return Y
 
 
-def lane_radius(shape, step: float = 0.25, window: float = 1.5) -> float:
+def lane_radius(shape: npt.ArrayLike, step: float = 0.25, window: float = 1.5) -> float:
     """The tightest radius [m] of a lane's drawn centre line: the smallest circumradius
     of points ``window`` m before and after each point along it (exact on an arc; a kink
     of angle phi gets ~ window / phi); inf for a straight or short shape."""
