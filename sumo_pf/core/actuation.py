@@ -26,6 +26,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 
 from .params import Actuator, ParameterError, Vehicle
 
@@ -43,12 +44,13 @@ class ActuatorState:
     hist_u: np.ndarray
     u_before: np.ndarray
 
-    def take(self, idx) -> "ActuatorState":
+    def take(self, idx: npt.NDArray[np.intp] | npt.NDArray[np.bool_]) -> "ActuatorState":
         """The state of the egos ``idx`` (an index array or boolean mask): egos that left."""
         return ActuatorState(self.gamma[idx], self.hist_t, self.hist_u[:, idx], self.u_before[idx])
 
 
-def lag_segment(y0, u, h: float, tau: float, rate: float):
+def lag_segment(y0: npt.ArrayLike, u: npt.ArrayLike, h: float, tau: float,
+                rate: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """Exact rate-limited first-order lag over ``h`` [s] with the input ``u`` held.
 
     Returns (y at the end, integral of y over the segment). Phase 1: |u - y| > rate*tau,
@@ -88,12 +90,12 @@ class SteeringActuator:
     def ideal(self) -> bool:
         return self.params.ideal
 
-    def reset(self, n: int, gamma0=0.0) -> ActuatorState:
+    def reset(self, n: int, gamma0: npt.ArrayLike = 0.0) -> ActuatorState:
         g = np.broadcast_to(np.asarray(gamma0, dtype=float), (n,)).copy()
         return ActuatorState(gamma=g, hist_t=np.empty(0), hist_u=np.empty((0, n)),
                              u_before=g.copy())
 
-    def step(self, state: ActuatorState, command, t: float, dt: float
+    def step(self, state: ActuatorState, command: npt.ArrayLike, t: float, dt: float
              ) -> tuple[np.ndarray, ActuatorState]:
         """Apply ``command`` [rad] from ``t`` [s] on; advance to t + dt.
 

@@ -31,6 +31,7 @@ import math
 from dataclasses import dataclass, replace
 
 import numpy as np
+import numpy.typing as npt
 
 from .model import wrap_angle
 from .params import ParameterError, Sensor
@@ -63,7 +64,7 @@ class SensorState:
     dropout: np.ndarray
     held: np.ndarray | None
 
-    def take(self, idx) -> "SensorState":
+    def take(self, idx: npt.NDArray[np.intp] | npt.NDArray[np.bool_]) -> "SensorState":
         """The state of the egos ``idx`` (an index array or boolean mask): egos that left.
         The Generator is shared, so the kept egos' noise differs from a run without them."""
         return replace(self, hist_x=self.hist_x[:, idx], drift=self.drift[idx],
@@ -73,17 +74,20 @@ class SensorState:
                        held=None if self.held is None else self.held[idx])
 
 
-def _interp(t_hist, x_hist, tq: float, angle_mask) -> np.ndarray:
+def _interp(t_hist: npt.NDArray[np.float64], x_hist: npt.NDArray[np.float64], tq: float,
+            angle_mask: npt.NDArray[np.bool_]) -> npt.NDArray[np.float64]:
     """Truth at tq by linear interpolation (angles along the short way)."""
     i = int(np.searchsorted(t_hist, tq, side="right")) - 1
     i = min(max(i, 0), len(t_hist) - 1)
     if i == len(t_hist) - 1 or t_hist[i] == tq:
-        return x_hist[i].copy()
+        now: npt.NDArray[np.float64] = x_hist[i].copy()
+        return now
     f = (tq - t_hist[i]) / (t_hist[i + 1] - t_hist[i])
     a, b = x_hist[i], x_hist[i + 1]
     diff = b - a
     diff[:, angle_mask] = wrap_angle(diff[:, angle_mask])
-    return a + f * diff
+    out: npt.NDArray[np.float64] = a + f * diff
+    return out
 
 
 @dataclass(frozen=True)
@@ -111,7 +115,8 @@ class SensorModel:
                            dropout=np.zeros(n, dtype=bool), held=None)
 
     # -- one sample -------------------------------------------------------------------
-    def _sample(self, st: SensorState, x: np.ndarray, gap: float):
+    def _sample(self, st: SensorState, x: np.ndarray,
+                gap: float) -> tuple[SensorState, np.ndarray, npt.NDArray[np.bool_]]:
         """Corrupt the true sample x (n, 3) taken ``gap`` [s] after the previous one."""
         p = self.params
         rng = st.rng
@@ -156,7 +161,7 @@ class SensorModel:
             drop = np.where(drop, ~leave, enter)
         return replace(st, drift=drift, filt=filt, dropout=drop), filt, ~drop
 
-    def step(self, state: SensorState, truth, t: float, dt: float
+    def step(self, state: SensorState, truth: npt.ArrayLike, t: float, dt: float
              ) -> tuple[np.ndarray, SensorState]:
         """Take the truth (n, 3) at time t [s]; return what is measured at t."""
         p = self.params
