@@ -33,6 +33,7 @@ import math
 from dataclasses import dataclass
 
 import numpy as np
+import numpy.typing as npt
 from scipy.linalg import expm
 
 from .model import move_along_axis, step_exact, wrap_angle
@@ -59,14 +60,15 @@ class PlantState:
     """Single-track only: (u, h) per ego [m/s, s] and the matching exp(M h), shape
     (n, 4, 4), kept so that a constant speed does not recompute the exponential."""
 
-    def take(self, idx) -> "PlantState":
+    def take(self, idx: npt.NDArray[np.intp] | npt.NDArray[np.bool_]) -> "PlantState":
         """The state of the egos ``idx`` (an index array or boolean mask): egos that left."""
         return PlantState(self.x[idx], self.y[idx], self.psi[idx], self.vy[idx], self.r[idx],
                           None if self.flow_key is None else self.flow_key[idx],
                           None if self.flow is None else self.flow[idx])
 
 
-def _kinematic_lateral(vehicle: Vehicle, b: float, gamma, speed):
+def _kinematic_lateral(vehicle: Vehicle, b: float, gamma: npt.NDArray[np.float64],
+                       speed: npt.NDArray[np.float64]) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     r = speed * np.tan(gamma) / vehicle.l
     return b * r, r
 
@@ -78,13 +80,13 @@ class KinematicPlant:
     vehicle: Vehicle
     name: str = "kinematic"
 
-    def reset(self, n: int, x, y, psi) -> PlantState:
+    def reset(self, n: int, x: npt.ArrayLike, y: npt.ArrayLike, psi: npt.ArrayLike) -> PlantState:
         z = np.zeros(n)
         return PlantState(np.broadcast_to(np.asarray(x, float), (n,)).copy(),
                           np.broadcast_to(np.asarray(y, float), (n,)).copy(),
                           np.broadcast_to(np.asarray(psi, float), (n,)).copy(), z, z.copy())
 
-    def step(self, state: PlantState, gamma, t: float, dt: float, speed
+    def step(self, state: PlantState, gamma: npt.ArrayLike, t: float, dt: float, speed: npt.ArrayLike
              ) -> tuple[PlantState, PlantState]:
         v = np.broadcast_to(np.asarray(speed, float), state.x.shape)
         x, y, psi = step_exact(state.x, state.y, state.psi, gamma, v * dt,
@@ -94,7 +96,8 @@ class KinematicPlant:
         return new, new
 
 
-def single_track_matrices(params: SingleTrack, vehicle: Vehicle, u: float):
+def single_track_matrices(params: SingleTrack, vehicle: Vehicle,
+                          u: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """(A, B) of d/dt (v_y, r) = A (v_y, r) + B tan(gamma) at speed u > 0 [m/s]."""
     m, iz = params.mass, params.yaw_inertia
     a = params.cog_to_front
@@ -106,7 +109,8 @@ def single_track_matrices(params: SingleTrack, vehicle: Vehicle, u: float):
     return A, B
 
 
-def steady_state_cornering(params: SingleTrack, vehicle: Vehicle, u: float, gamma: float):
+def steady_state_cornering(params: SingleTrack, vehicle: Vehicle, u: float,
+                           gamma: float) -> tuple[float, float]:
     """(r, beta) at steady state from the matrices: r [rad/s], side slip of G
     beta = v_y / u [rad]."""
     A, B = single_track_matrices(params, vehicle, u)
@@ -130,19 +134,20 @@ class SingleTrackPlant:
     def b(self) -> float:
         return self.vehicle.l - self.params.cog_to_front
 
-    def reset(self, n: int, x, y, psi) -> PlantState:
+    def reset(self, n: int, x: npt.ArrayLike, y: npt.ArrayLike, psi: npt.ArrayLike) -> PlantState:
         return KinematicPlant(self.vehicle).reset(n, x, y, psi)
 
-    def _flow(self, u: float, h: float):
+    def _flow(self, u: float, h: float) -> npt.NDArray[np.float64]:
         """exp(M h) for the augmented state (v_y, r, psi, tan gamma)."""
         A, B = single_track_matrices(self.params, self.vehicle, u)
         M = np.zeros((4, 4))
         M[:2, :2] = A
         M[:2, 3] = B
         M[2, 1] = 1.0
-        return expm(M * h)
+        E: npt.NDArray[np.float64] = expm(M * h)
+        return E
 
-    def step(self, state: PlantState, gamma, t: float, dt: float, speed
+    def step(self, state: PlantState, gamma: npt.ArrayLike, t: float, dt: float, speed: npt.ArrayLike
              ) -> tuple[PlantState, PlantState]:
         if not dt > 0:
             raise ParameterError(f"plant step dt must be > 0 s, got {dt!r}")
@@ -170,11 +175,11 @@ class SingleTrackPlant:
                 flows[i] = self._flow(u, h)
             E = flows[i]
             z = np.array([vy[i], r[i], 0.0, math.tan(g[i])])
-            traj = [z]
+            zs = [z]
             for _ in range(k):
                 z = E @ z
-                traj.append(z)
-            traj = np.array(traj)
+                zs.append(z)
+            traj = np.array(zs)
             ph = psi[i] + traj[:, 2]
             vx_w = u * np.cos(ph) - traj[:, 0] * np.sin(ph)
             vy_w = u * np.sin(ph) + traj[:, 0] * np.cos(ph)
@@ -191,7 +196,8 @@ class SingleTrackPlant:
         return new, new
 
 
-def make_plant(name: str, vehicle: Vehicle, params: SingleTrack = SingleTrack()):
+def make_plant(name: str, vehicle: Vehicle,
+               params: SingleTrack = SingleTrack()) -> KinematicPlant | SingleTrackPlant:
     """Plant by its CLI name (``PLANT_NAMES``)."""
     if name == "kinematic":
         return KinematicPlant(vehicle)
