@@ -172,7 +172,8 @@ class RearAxleController:
         return _finish(ff, fb, np.zeros_like(kappa), vehicle)
 
 
-def rear_axle_from_sensor(e, theta, kappa, d: float):
+def rear_axle_from_sensor(e: npt.ArrayLike, theta: npt.ArrayLike, kappa: npt.ArrayLike,
+                          d: float) -> tuple[npt.NDArray[np.float64], npt.NDArray[np.float64]]:
     """(e_R, theta_R) of the rear axle centre R from what a lane sensor at A reports.
 
     A is at (0, e) in the path frame at D (x along the tangent, y to the left), R is d

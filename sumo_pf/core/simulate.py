@@ -10,14 +10,15 @@ gamma over the step ``dt`` and advance with the exact arc of
 from __future__ import annotations
 
 from dataclasses import dataclass, field
-from typing import Any, Iterator, Sequence
+from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
+import numpy.typing as npt
 from scipy.integrate import solve_ivp
 
 from .actuation import SteeringActuator
 from .controllers import Controller, Observation, Steering
-from .dynamics import KinematicPlant
+from .dynamics import KinematicPlant, SingleTrackPlant
 from .model import wrap_angle
 from .params import Actuator, Sensor, Vehicle
 from .path import Path, Projection
@@ -44,7 +45,7 @@ class LoopDiverged(RuntimeError):
                          f"({why})")
 
 
-def divergence_limit(e0s) -> float:
+def divergence_limit(e0s: npt.ArrayLike) -> float:
     """|e| [m] beyond which a run is stopped as diverged: 5x the largest initial
     deviation, at least 20 m."""
     return max(20.0, 5.0 * float(np.max(np.abs(np.asarray(e0s, dtype=float)))))
@@ -120,7 +121,7 @@ def simulate_sampled(
     *,
     actuator: Actuator = Actuator(),
     sensor: Sensor = Sensor(),
-    plant=None,
+    plant: KinematicPlant | SingleTrackPlant | None = None,
     e_limit: float | None = None,
 ) -> SimulationResult:
     """Sampled-data loop: steering computed at t_k and held over [t_k, t_k + dt).
@@ -195,6 +196,17 @@ def simulate_sampled(
     return SimulationResult(t_out, ids, out, meta=meta)
 
 
+@dataclass(frozen=True)
+class _TerminalEvent:
+    """A ``solve_ivp`` event that stops the integration (solve_ivp reads ``terminal``)."""
+
+    fn: Callable[[float, npt.NDArray[np.float64]], float]
+    terminal: bool = True
+
+    def __call__(self, t: float, z: npt.NDArray[np.float64]) -> float:
+        return self.fn(t, z)
+
+
 def simulate_continuous(
     path: Path,
     controller: Controller,
@@ -237,17 +249,17 @@ def simulate_continuous(
 
     limit = divergence_limit([initial.e0]) if e_limit is None else float(e_limit)
 
-    def off_path(t, z):  # |e| reaches the divergence limit
-        return limit - abs(z[1])
+    def off_path(t: float, z: npt.NDArray[np.float64]) -> float:  # |e| reaches the divergence limit
+        return float(limit - abs(z[1]))
 
-    def near_centre(t, z):  # e kappa reaches 1/2: the path frame turns singular
-        return 0.5 - z[1] * path.evaluate(np.atleast_1d(z[0])).kappa[0]
+    # e kappa reaches 1/2: the path frame turns singular
+    def near_centre(t: float, z: npt.NDArray[np.float64]) -> float:
+        return float(0.5 - z[1] * path.evaluate(np.atleast_1d(z[0])).kappa[0])
 
-    off_path.terminal = near_centre.terminal = True
     t_eval = np.arange(0.0, duration + 0.5 * output_dt, output_dt)
     sol = solve_ivp(rhs, (0.0, t_eval[-1]), [initial.s0, initial.e0, initial.theta0],
                     method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol,
-                    max_step=0.05, events=(off_path, near_centre))
+                    max_step=0.05, events=(_TerminalEvent(off_path), _TerminalEvent(near_centre)))
     if not sol.success:
         raise RuntimeError(f"continuous simulation failed: {sol.message}")
     for ev, why in zip(sol.t_events, (f"beyond the {limit:g} m divergence limit",
