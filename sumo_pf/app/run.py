@@ -11,7 +11,7 @@ from typing import TYPE_CHECKING, Callable, Mapping
 
 from ..log import provenance
 from ..sumo.attach import attach
-from ..sumo.backend import open_backend, sumo_version
+from ..sumo.backend import BackendKind, open_backend, sumo_version
 from ..sumo.egos import EgoSelector
 from ..sumo.errors import EgoError
 from ..sumo.loop import LoopOptions
@@ -44,7 +44,7 @@ class RunRequest:
     files: ScenarioFiles
     selector: EgoSelector
     options: LoopOptions = LoopOptions()
-    backend: str = "libsumo"
+    backend: BackendKind = "libsumo"
     step_length: float | None = None
     begin: float | None = None
     extra_args: tuple[str, ...] = ()
@@ -101,7 +101,7 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
                 extra = extra[:2] + extra[4:]
         args += extra
     try:
-        with open_backend(req.backend, args, label=req.label) as sim:  # type: ignore[arg-type]
+        with open_backend(req.backend, args, label=req.label) as sim:
             options = req.options
             if options.end is None:  # SUMO under TraCI does not stop at its end time by itself
                 options = replace(options, end=sim.end_time())

@@ -687,8 +687,8 @@ class SumoBackend:
         x: npt.ArrayLike,
         y: npt.ArrayLike,
         angle_deg: npt.ArrayLike,
-        keep_route: int | Sequence[int] = KEEP_ROUTE | MAY_LEAVE_NETWORK,
-        match_threshold: float | Sequence[float] = 100.0,
+        keep_route: npt.ArrayLike = KEEP_ROUTE | MAY_LEAVE_NETWORK,
+        match_threshold: npt.ArrayLike = 100.0,
         previous: bool = False,
     ) -> None:
         """Batched write-back: ``set_speed(id, v)`` then ``move_to_xy(...)`` for every vehicle,

@@ -247,7 +247,7 @@ class EgoArrays:
             path_dev[sel] = lp.path_offset(s[sel])
         return lane_dev, path_dev
 
-    def speed_inputs(self, lane_ids: Sequence[str] = (), lane_pos: Sequence[float] = ()) -> SpeedInputs:
+    def speed_inputs(self, lane_ids: Sequence[str] = (), lane_pos: Sequence[float] | FloatArray = ()) -> SpeedInputs:
         return SpeedInputs(self.ids, self.v, self.accel, self.decel, self.max_speed, lane_ids, lane_pos)
 
     def piece_index(self, s: FloatArray) -> npt.NDArray[np.intp]:

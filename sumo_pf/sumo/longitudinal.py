@@ -62,7 +62,7 @@ class SpeedInputs:
     decel: FloatArray
     max_speed: FloatArray
     lane_ids: Sequence[str] = ()
-    lane_pos: Sequence[float] = ()
+    lane_pos: Sequence[float] | FloatArray = ()
 
 
 class LongitudinalPolicy(Protocol):
@@ -113,7 +113,7 @@ class _ExactSpeed:
     def send(self, sim: SumoBackend, ids: Sequence[str], v: FloatArray, edges: Sequence[str], lanes: Sequence[int],
              xb: FloatArray, yb: FloatArray, angle_deg: FloatArray, keep_route: npt.ArrayLike,
              threshold: npt.ArrayLike, lanes_now: Sequence[str]) -> None:
-        sim.set_speed_move_xy(ids, v, edges, lanes, xb, yb, angle_deg, keep_route, threshold)  # type: ignore[arg-type]
+        sim.set_speed_move_xy(ids, v, edges, lanes, xb, yb, angle_deg, keep_route, threshold)
 
 
 class SumoDriverSpeed:

@@ -22,6 +22,7 @@ import logging
 import math
 import time
 from dataclasses import dataclass
+from functools import partial
 from typing import Callable, Iterable, Mapping
 
 import numpy as np
@@ -258,7 +259,7 @@ class StepLoop:
         lanes_now = [states.lane_id[i] for i in ik.tolist()]
         self.writeback.write(sim, ids, v_next[ik], [b.piece_edge[j] for j in pjk], [b.piece_lane[j] for j in pjk],
                              out.x1[ik], out.y1[ik], out.psi1[ik], b.rtb[ik], b.d[ik], kr[ik], mt[ik],
-                             send=lambda *a: pol.send(sim, *a, lanes_now=lanes_now))
+                             send=partial(pol.send, sim, lanes_now=lanes_now))
         if keep is None:
             b.x, b.y, b.psi, b.v, b.last_gamma = out.x1, out.y1, out.psi1, v_next, gamma
             b.distance = b.distance + dist

@@ -123,8 +123,9 @@ def parse_ssm(path: str | Path, report: SafetyReport | None = None) -> SafetyRep
         if ego is None:
             continue
         s = rep.vehicles.setdefault(ego, VehicleSafety())
-        if c.get("foe"):
-            rep.conflicts.append((ego, c.get("foe")))
+        foe = c.get("foe")
+        if foe:
+            rep.conflicts.append((ego, foe))
         ttc, drac, pet = _num(c.find("minTTC")), _num(c.find("maxDRAC")), _num(c.find("PET"))
         if math.isfinite(ttc):
             s.min_ttc = ttc if math.isnan(s.min_ttc) else min(s.min_ttc, ttc)

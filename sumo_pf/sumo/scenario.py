@@ -58,7 +58,8 @@ class ScenarioFiles:
             return None
         try:
             el = ET.parse(self.config).getroot().find(".//step-length")
-            return float(el.get("value")) if el is not None and el.get("value") else None
+            value = el.get("value") if el is not None else None
+            return float(value) if value else None
         except (ET.ParseError, ValueError, OSError):
             return None
 
