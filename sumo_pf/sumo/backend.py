@@ -159,7 +159,7 @@ def sumo_version(kind: BackendKind = "libsumo") -> str:
     """Version of the SUMO that ``kind`` runs (e.g. "1.28.0"): libsumo's own for
     'libsumo', the eclipse-sumo wheel's binaries for 'traci'/'gui'."""
     if kind == "libsumo":
-        import libsumo  # noqa: PLC0415
+        import libsumo
 
         return str(libsumo.getVersion()[1]).removeprefix("SUMO").strip()
     from importlib.metadata import PackageNotFoundError, version
@@ -687,8 +687,8 @@ class SumoBackend:
         x: npt.ArrayLike,
         y: npt.ArrayLike,
         angle_deg: npt.ArrayLike,
-        keep_route: int | Sequence[int] = KEEP_ROUTE | MAY_LEAVE_NETWORK,
-        match_threshold: float | Sequence[float] = 100.0,
+        keep_route: npt.ArrayLike = KEEP_ROUTE | MAY_LEAVE_NETWORK,
+        match_threshold: npt.ArrayLike = 100.0,
         previous: bool = False,
     ) -> None:
         """Batched write-back: ``set_speed(id, v)`` then ``move_to_xy(...)`` for every vehicle,
@@ -755,14 +755,6 @@ class SumoBackend:
         self.set_speed_mode(veh_id, speed_mode)
         self.set_lane_change_mode(veh_id, LANE_CHANGE_MODE_OFF)
         self.subscribe_ego(veh_id)
-
-    def get_speed_mode(self, veh_id: str) -> int:
-        """Speed-mode bitset of the vehicle."""
-        return int(self._veh("getSpeedMode", str(veh_id)))
-
-    def get_lane_change_mode(self, veh_id: str) -> int:
-        """Lane-change-mode bitset of the vehicle."""
-        return int(self._veh("getLaneChangeMode", str(veh_id)))
 
     def release_ego(self, veh_id: str, speed_mode: int = SPEED_MODE_DEFAULT, lane_change_mode: int = 1621) -> None:
         """Hand an ego back to SUMO: its speed mode and lane-change mode (the ones it had),
@@ -902,10 +894,6 @@ class SumoBackend:
     def get_decel(self, veh_id: str) -> float:
         """Comfortable deceleration [m/s^2] of the vehicle's type."""
         return float(self._veh("getDecel", str(veh_id)))
-
-    def get_emergency_decel(self, veh_id: str) -> float:
-        """Emergency deceleration [m/s^2] of the vehicle's type (SUMO's physical maximum)."""
-        return float(self._veh("getEmergencyDecel", str(veh_id)))
 
     def get_speed_factor(self, veh_id: str) -> float:
         """The vehicle's speed factor (multiplies lane speed limits)."""
