@@ -124,10 +124,12 @@ def test_lane_change_is_a_quintic_blend_ending_before_the_edge_end():
     assert (net.lane_change_length, net.lane_change_margin) == (60.0, 5.0)  # the documented defaults
     a = np.array([[0.0, 0.0], [200.0, 0.0]])
     b = np.array([[0.0, 3.2], [200.0, 3.2]])
-    pts, (mid, s_mid) = net._blend(a, b)
+    pts, (mid, s_mid), (p_start, s_start, p_end, s_end) = net._blend(a, b)
     u = np.clip((pts[:, 0] - 135.0) / 60.0, 0.0, 1.0)
     np.testing.assert_allclose(pts[:, 1], 3.2 * u**3 * (10 - 15 * u + 6 * u**2), atol=1e-9)
     assert s_mid == pytest.approx(165.0) and mid == pytest.approx([165.0, 1.6])
+    assert (s_start, s_end) == pytest.approx((135.0, 195.0))  # the blend's own ends, on a and on b
+    assert p_start == pytest.approx([135.0, 0.0]) and p_end == pytest.approx([195.0, 3.2])
     # C2: the blend's lateral slope and curvature are zero where it starts and ends
     y = pts[:, 1]
     assert np.all(y[pts[:, 0] <= 135.0] == 0.0) and np.allclose(y[pts[:, 0] >= 195.0], 3.2)
@@ -214,10 +216,6 @@ def _tls_net(tmp_path):
 
 
 @pytest.mark.sumo
-@pytest.mark.xfail(strict=True, reason=(
-    "sumo/loop.py _sumo_speed runs the red light: SUMO's getStopSpeed starts braking exactly where a stop "
-    "at decel is still possible, and after one braking step the loop's can_stop test "
-    "(v0^2/(2 decel) <= dist - 0.5) fails and it 'goes on' at full speed (measured: 13.9 m/s through red)"))
 def test_ego_stops_at_a_red_light_and_goes_on_green(tmp_path, capsys):
     from sumo_pf.app.cli import main
 
@@ -253,6 +251,11 @@ def test_curve_cap_holds_sqrt_alat_over_kappa_on_the_ring(tmp_path, capsys):
         df = pd.read_csv(out)
         late[name] = df[df.t > 20]
     c = late["cap"]
-    assert np.abs(c.v - math.sqrt(1.0 * 200.0)).max() < 0.015  # the lane's curvature is 1/200 to 0.2 %
-    np.testing.assert_array_less(c.v, np.sqrt(1.0 / np.abs(c.kappa)) * 1.002)
+    # the path lies on the lane polyline (chords of the R = 200 m ring), so its curvature
+    # ripples around 1/200 1/m; the cap holds at every step against the path's own curvature
+    # and comes from it: at most the local cap, at least the cap of the sharpest point
+    cap = np.sqrt(1.0 / np.abs(c.kappa))
+    np.testing.assert_array_less(c.v, cap * (1 + 1e-9))
+    assert c.v.min() >= cap.min() - 1e-9
+    assert abs(c.v.mean() - math.sqrt(1.0 * 200.0)) < 0.01 * math.sqrt(200.0)  # R = 200 m on average
     assert np.abs(late["nocap"].v - 20.0).max() < 1e-9

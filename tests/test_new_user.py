@@ -34,10 +34,10 @@ def test_config_end_time_stops_the_run_and_the_command_line_wins(tmp_path, capsy
 <time><begin value="0"/><end value="20"/><step-length value="0.1"/></time></configuration>""")
     assert main(["run", str(cfg)]) == 0  # the ego's 12 quarter circles take 377 s: the config's end stops it
     last = capsys.readouterr().out.strip().splitlines()[-1]
-    assert last.startswith("200 steps, 20.00 s simulated"), last
+    assert last.startswith("200 steps of 0.1 s, 20.00 s simulated"), last
     assert main(["run", str(cfg), "--end", "7.5"]) == 0
     last = capsys.readouterr().out.strip().splitlines()[-1]
-    assert last.startswith("75 steps, 7.50 s simulated"), last
+    assert last.startswith("75 steps of 0.1 s, 7.50 s simulated"), last
 
 
 def test_printed_study_tables_carry_units():

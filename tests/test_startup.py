@@ -77,7 +77,7 @@ def test_traci_run_keeps_tracis_retry_chatter_off_stdout():
     assert p.returncode == 0, p.stderr
     lines = p.stdout.splitlines()
     assert lines[0].split()[:2] == ["ego", "controller"] and "Retrying" not in p.stdout
-    assert lines[-1].startswith("600 steps, 60.00 s simulated")
+    assert lines[-1].startswith("600 steps of 0.1 s, 60.00 s simulated")
 
 
 def test_probe_tool_help_does_not_run_the_probe():

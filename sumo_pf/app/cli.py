@@ -117,11 +117,24 @@ class _CliFormatter(logging.Formatter):
         return f"sumo-pf: {msg}"
 
 
+class _StderrHandler(logging.StreamHandler):  # type: ignore[type-arg]
+    """A stream handler on whatever ``sys.stderr`` is when a record comes (not the stream
+    of the first call: ``main`` may run many times in one process, e.g. under pytest)."""
+
+    @property  # type: ignore[override]
+    def stream(self):  # noqa: ANN201
+        return sys.stderr
+
+    @stream.setter
+    def stream(self, _value) -> None:  # noqa: ANN001
+        pass
+
+
 def _show_library_logs(level: int) -> None:
     """Library records (logger ``sumo_pf``) go to stderr as ``sumo-pf: message``."""
     lib = logging.getLogger("sumo_pf")
     if not any(getattr(h, "_sumo_pf_cli", False) for h in lib.handlers):
-        h = logging.StreamHandler(sys.stderr)
+        h = _StderrHandler()
         h.setFormatter(_CliFormatter())
         h._sumo_pf_cli = True  # type: ignore[attr-defined]
         lib.addHandler(h)

@@ -60,7 +60,7 @@ def configure_evaluate(p: argparse.ArgumentParser) -> None:
                    help="background traffic [veh/h] on random routes (default 0: the ego alone)")
     add_controller_options(p, multiple=True)
     add_vehicle_options(p)
-    add_stage_options(p, seed=False)
+    add_stage_options(p, seed=None)
     g = p.add_argument_group("simulation")
     g.add_argument("--step-length", type=float, default=0.1, help="SUMO step length [s] (default 0.1)")
     g.add_argument("--longitudinal", choices=("sumo", "follow", "constant"), default="sumo",

@@ -39,7 +39,7 @@ def configure_run(p: argparse.ArgumentParser) -> None:
                    help="ignore sumo_pf.controller params in the route file when choosing egos")
     add_controller_options(p)
     add_vehicle_options(p)
-    add_stage_options(p)
+    add_stage_options(p, seed="--noise-seed")  # --seed after '--' is SUMO's
     g = p.add_argument_group("longitudinal")
     g.add_argument("--longitudinal", choices=("sumo", "follow", "constant"), default="sumo",
                    help="the speed SUMO's own driver model chooses (default: right of way, lights, stops, "

@@ -68,11 +68,12 @@ STAGE_OPTIONS: tuple[str, ...] = ("steer_delay", "steer_tau", "steer_rate_max", 
 (:data:`sumo_pf.sumo.egos.STAGE_KEYS`) and the study keys, in command-line units."""
 
 
-def add_stage_options(p: argparse.ArgumentParser, sensing: bool = True, seed: bool = True) -> None:
+def add_stage_options(p: argparse.ArgumentParser, sensing: bool = True, seed: str | None = "--seed") -> None:
     """Options of the real ego: actuator, sensor and plant (defaults: ideal, kinematic).
 
-    sensing: also the noise, sensor mode, seed and plant options; seed: add ``--seed``
-    (False for a command whose ``--seed`` already seeds the whole run)."""
+    sensing: also the noise, sensor mode, seed and plant options; seed: the option that
+    seeds the sensor noise (``--noise-seed`` in ``run``, whose ``--seed`` is SUMO's after
+    ``--``; None for a command whose ``--seed`` already seeds the whole run)."""
     g = p.add_argument_group("real ego: steering actuator, sensor at A, plant (default: ideal)")
     g.add_argument("--steer-delay", type=float, default=None, metavar="S",
                    help="steering dead time [s] (exact, not rounded to steps; default 0)")
@@ -95,7 +96,7 @@ def add_stage_options(p: argparse.ArgumentParser, sensing: bool = True, seed: bo
         g.add_argument("--noise-kappa", type=float, default=None, metavar="1/M",
                        help="white noise sigma on kappa [1/m] (default 0)")
         if seed:
-            g.add_argument("--seed", type=int, default=None, help="seed of the sensor noise (default 0)")
+            g.add_argument(seed, dest="seed", type=int, default=None, help="seed of the sensor noise (default 0)")
         g.add_argument("--plant", choices=PLANT_NAMES, default=None,
                        help="kinematic (the paper's, default) or dynamic (linear single-track with tyre slip)")
 
