@@ -21,8 +21,8 @@ from .core.simulate import STAGE_FIELDS
 if TYPE_CHECKING:
     import pandas as pd
 
-__all__ = ["CORE_COLUMNS", "SUMO_COLUMNS", "STAGE_COLUMNS", "sumo_columns", "LogWriter", "LogCollector", "LogTee", "OutputError",
-           "check_writable", "provenance"]
+__all__ = ["CORE_COLUMNS", "SUMO_COLUMNS", "STAGE_COLUMNS", "sumo_columns", "LogWriter", "LogCollector", "LogTee",
+           "OutputError", "check_writable", "provenance"]
 
 CORE_COLUMNS: tuple[str, ...] = (
     "t", "veh_id", "x", "y", "psi", "s", "e", "theta", "theta0",

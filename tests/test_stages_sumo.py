@@ -44,8 +44,8 @@ def test_actuator_state_concat_keeps_each_egos_delayed_input():
     act = SteeringActuator(Actuator(steer_delay=0.037, steer_tau=0.05), V)
     dt = 0.01
     a = act.reset(1)
-    cmd_a = lambda t: 0.1 * math.sin(3.0 * t)  # noqa: E731
-    cmd_b = lambda t: -0.05 + 0.02 * t  # noqa: E731
+    cmd_a = lambda t: 0.1 * math.sin(3.0 * t)
+    cmd_b = lambda t: -0.05 + 0.02 * t
     for k in range(30):
         _, a = act.step(a, np.array([cmd_a(k * dt)]), k * dt, dt)
     b = act.reset(1, gamma0=0.02)

@@ -17,7 +17,8 @@ a_lat_max [m/s^2] (the ego's parameters), speed [m/s] (constant-speed longitudin
 step_length [s], scale (SUMO's ``--scale`` of the demand), traffic [veh/h] (background on
 maps given as a bare network), and the real-ego stages (the ``sumo_pf.*`` route-file keys):
 steer_delay, steer_tau [s], steer_rate_max [deg/s], sensor_delay [s], sensor_rate [Hz],
-noise_e [m], noise_heading [deg], noise_kappa [1/m] (the noise seed is the run's seed). Maps: a bundled name, a .sumocfg (its egos: the vehicles
+noise_e [m], noise_heading [deg], noise_kappa [1/m] (the noise seed is the run's seed).
+Maps: a bundled name, a .sumocfg (its egos: the vehicles
 with a ``sumo_pf.controller`` param, or ``egos = [...]``), or a .net.xml[.gz] (``routes``
 random ego routes are generated, as by ``sumo-pf evaluate``).
 

@@ -122,11 +122,11 @@ class _StderrHandler(logging.StreamHandler):  # type: ignore[type-arg]
     of the first call: ``main`` may run many times in one process, e.g. under pytest)."""
 
     @property  # type: ignore[override]
-    def stream(self):  # noqa: ANN201
+    def stream(self):
         return sys.stderr
 
     @stream.setter
-    def stream(self, _value) -> None:  # noqa: ANN001
+    def stream(self, _value) -> None:
         pass
 
 

@@ -12,8 +12,7 @@ import numpy as np
 import dataclasses
 import sys
 
-from ..core.dynamics import PLANT_NAMES
-from ..core.params import SENSOR_MODES, Actuator, ParameterError, Scenario, Sensor
+from ..core.params import Actuator, ParameterError, Scenario, Sensor
 from ..core.simulate import STAGE_FIELDS, LoopDiverged
 from ..core.stages import StageConfig
 from ..core.stability import (
@@ -28,7 +27,7 @@ from ..core.stability import (
     routh_hurwitz,
 )
 from ..log import CORE_COLUMNS, LogWriter, check_writable, provenance
-from .options import (  # noqa: F401  (add_stage_options, stages_from_args: re-exported)
+from .options import (
     add_controller_options,
     add_stage_options,
     stages_from_args,

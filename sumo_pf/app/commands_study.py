@@ -81,8 +81,9 @@ def _overrides(args) -> dict[str, float | str]:
     for name in ("k1", "k2", "l", "d", "front_overhang", "gamma_max", "a_lat_max"):
         v = getattr(args, name, None)
         if v is not None:
-            ov[name] = float(v)
-            if not math.isfinite(ov[name]):
+            fv = float(v)
+            ov[name] = fv
+            if not math.isfinite(fv):
                 raise ParameterError(f"--{name.replace('_', '-')} must be finite")
     stages = {k: v for k, v in stage_values(args).items() if k != "seed"}
     if stages:  # the real-ego stages, as sumo_pf.* keys (command-line units); noise seeded by --seed

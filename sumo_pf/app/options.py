@@ -101,7 +101,7 @@ def add_stage_options(p: argparse.ArgumentParser, sensing: bool = True, seed: st
                        help="kinematic (the paper's, default) or dynamic (linear single-track with tyre slip)")
 
 
-def stage_values(args) -> dict[str, object]:
+def stage_values(args) -> dict[str, float | str]:
     """The stage options given on the command line (command-line units), by their key."""
     return {k: getattr(args, k) for k in STAGE_OPTIONS if getattr(args, k, None) is not None}
 
@@ -110,12 +110,15 @@ def stages_from_args(args) -> tuple[Actuator, Sensor, str]:
     """(Actuator, Sensor, plant name) from the options; degrees to radians."""
     v = stage_values(args)
     rate = v.get("steer_rate_max")
-    act = Actuator(steer_delay=v.get("steer_delay", 0.0), steer_tau=v.get("steer_tau", 0.0),
-                   steer_rate_max=math.inf if rate is None else math.radians(rate))
-    sens = Sensor(mode=v.get("sensor_mode", "lane"), delay=v.get("sensor_delay", 0.0),
-                  rate=v.get("sensor_rate"), bandwidth=v.get("sensor_bandwidth"),
-                  noise_e=v.get("noise_e", 0.0), noise_heading=math.radians(v.get("noise_heading", 0.0)),
-                  noise_kappa=v.get("noise_kappa", 0.0), seed=v.get("seed", 0))
+    srate = v.get("sensor_rate")
+    bw = v.get("sensor_bandwidth")
+    act = Actuator(steer_delay=float(v.get("steer_delay", 0.0)), steer_tau=float(v.get("steer_tau", 0.0)),
+                   steer_rate_max=math.inf if rate is None else math.radians(float(rate)))
+    sens = Sensor(mode=str(v.get("sensor_mode", "lane")), delay=float(v.get("sensor_delay", 0.0)),
+                  rate=None if srate is None else float(srate), bandwidth=None if bw is None else float(bw),
+                  noise_e=float(v.get("noise_e", 0.0)),
+                  noise_heading=math.radians(float(v.get("noise_heading", 0.0))),
+                  noise_kappa=float(v.get("noise_kappa", 0.0)), seed=int(v.get("seed", 0)))
     return act, sens, str(v.get("plant", "kinematic"))
 
 

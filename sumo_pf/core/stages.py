@@ -20,7 +20,7 @@ from __future__ import annotations
 import math
 import zlib
 from dataclasses import dataclass, replace
-from typing import Callable, Hashable, Sequence
+from typing import Callable, Sequence
 
 import numpy as np
 
@@ -108,16 +108,29 @@ class StageSet:
                 st = self._fresh(configs[i], vehicles[i], ids[i], x[i], y[i], psi[i], s[i])
             full.append(st)
         self._states = full
-        keyed: dict[Hashable, list[int]] = {}
+        keyed: dict[tuple[StageConfig, Vehicle], list[int]] = {}
         for i in np.flatnonzero(self.staged).tolist():
             keyed.setdefault((configs[i], vehicles[i]), []).append(i)
         self.groups: list[_Group] = []
         for (cfg, veh), idx in keyed.items():
-            sts = [full[i] for i in idx]
-            plant = make_plant(cfg.plant, veh) if cfg.plant != "kinematic" else None
-            pstate = PlantState.concat([st.plant for st in sts]) if plant is not None else None  # type: ignore[misc]
+            sts: list[EgoStageState] = []
+            for i in idx:
+                st_i = full[i]
+                assert st_i is not None  # every staged ego has a state (reset above if new)
+                sts.append(st_i)
+            plant: SingleTrackPlant | None = None
+            pstate: PlantState | None = None
+            if cfg.plant != "kinematic":
+                made = make_plant(cfg.plant, veh)
+                assert isinstance(made, SingleTrackPlant)  # the only non-kinematic plant
+                plant = made
+                pstates: list[PlantState] = []
+                for st_i in sts:
+                    assert st_i.plant is not None  # reset with a plant state when its plant is dynamic
+                    pstates.append(st_i.plant)
+                pstate = PlantState.concat(pstates)
             self.groups.append(_Group(np.array(idx, dtype=np.intp), cfg, SteeringActuator(cfg.actuator, veh),
-                                      ActuatorState.concat([st.actuator for st in sts]),  # type: ignore[union-attr]
+                                      ActuatorState.concat([st_i.actuator for st_i in sts]),
                                       plant, pstate))
         self.sensors = {i: SensorModel(configs[i].sensor) for i in np.flatnonzero(self.staged).tolist()
                         if not configs[i].sensor.ideal}
@@ -173,7 +186,9 @@ class StageSet:
             ps, pe, ppsi, pk = locate(sel, x[sel], y[sel], guess)
             s[sel], e[sel], th[sel], kap[sel] = ps, pe, wrap_angle(psi[sel] - ppsi), pk
             for k, i in enumerate(pose):
-                self._states[i] = replace(self._states[i], s_meas=float(ps[k]))  # type: ignore[arg-type]
+                st_p = self._states[i]
+                assert st_p is not None
+                self._states[i] = replace(st_p, s_meas=float(ps[k]))
         return Observation(x, y, psi, obs.v, s, e, th, kap, obs.path)
 
     def actuate(self, command: np.ndarray, t: float, dt: float) -> np.ndarray:
