@@ -254,8 +254,14 @@ def test_curve_cap_holds_sqrt_alat_over_kappa_on_the_ring(tmp_path, capsys):
     # the path lies on the lane polyline (chords of the R = 200 m ring), so its curvature
     # ripples around 1/200 1/m; the cap holds at every step against the path's own curvature
     # and comes from it: at most the local cap, at least the cap of the sharpest point
-    cap = np.sqrt(1.0 / np.abs(c.kappa))
-    np.testing.assert_array_less(c.v, cap * (1 + 1e-9))
-    assert c.v.min() >= cap.min() - 1e-9
+    # (the logged v is the speed over the step that led to t, chosen from the curvature at the
+    # previous step's foot point; the envelope interpolates its path samples: 1e-4 relative)
+    cap = np.sqrt(1.0 / np.abs(c.kappa.to_numpy()))
+    v = c.v.to_numpy()
+    np.testing.assert_array_less(v[1:], cap[:-1] * (1 + 1e-4))
+    assert v.min() >= cap.min() * (1 - 1e-4)
     assert abs(c.v.mean() - math.sqrt(1.0 * 200.0)) < 0.01 * math.sqrt(200.0)  # R = 200 m on average
-    assert np.abs(late["nocap"].v - 20.0).max() < 1e-9
+    # without the cap SUMO's own driver keeps the lane's 20 m/s, dawdling as Krauss does
+    # (sigma 0.5 of the default vType: at most sigma * accel * dt = 0.5 * 2.6 * 0.1 m/s below)
+    free = late["nocap"].v
+    assert free.max() <= 20.0 + 1e-9 and free.min() >= 20.0 - 0.5 * 2.6 * 0.1 - 1e-9
