@@ -72,6 +72,18 @@ def test_entry_point_name_resolves(tmp_path, monkeypatch):
     assert c.name == "tiny" and c.gains == Gains(0.9, 0.2) and is_controller(c)
 
 
+def test_a_study_accepts_an_installed_controller(tmp_path, monkeypatch):
+    """batch studies take entry-point names like run and evaluate; unknown names stay errors."""
+    from sumo_pf.app.batch import StudyError, parse_study
+
+    study = {"name": "s", "maps": ["urban"], "controllers": ["offset", "tiny"]}
+    with pytest.raises(StudyError, match="unknown controller 'tiny'"):
+        parse_study(study)
+    _install_tiny(tmp_path)
+    monkeypatch.syspath_prepend(str(tmp_path))
+    assert "tiny" in parse_study(study).controllers
+
+
 @pytest.mark.sumo
 def test_sumo_pf_run_with_an_entry_point_controller(tmp_path):
     """`sumo-pf run --controller tiny` drives the ego with the installed package's law: the

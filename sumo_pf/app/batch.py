@@ -154,7 +154,7 @@ def _unknown(where: str, keys, allowed) -> None:
 
 def parse_study(data: Mapping[str, Any], source: str = "<study>", base_dir: str = ".") -> Study:
     """Validate a decoded study (dict) into a :class:`Study`; errors name ``source`` and the key."""
-    from ..core.controllers import CONTROLLER_NAMES
+    from ..core.controllers import controller_names
 
     if not isinstance(data, Mapping):
         raise StudyError(f"{source}: a study is a table of keys, got {type(data).__name__}")
@@ -192,10 +192,11 @@ def parse_study(data: Mapping[str, Any], source: str = "<study>", base_dir: str 
         ctrls = [ctrls]
     if not isinstance(ctrls, list) or not ctrls:
         raise StudyError(f"{source}: controllers must be a non-empty list")
+    known = controller_names()  # built-in and installed packages' (entry points)
     for c in ctrls:
-        if c not in CONTROLLER_NAMES:
+        if c not in known:
             raise StudyError(f"{source}: controllers: unknown controller {c!r}; choose from "
-                             f"{', '.join(CONTROLLER_NAMES)}")
+                             f"{', '.join(known)}")
     seeds = data.get("seeds", [42])
     if isinstance(seeds, int) and not isinstance(seeds, bool):
         seeds = [seeds]
