@@ -26,7 +26,7 @@ from scipy.ndimage import maximum_filter1d
 from scipy.spatial import cKDTree
 
 from .params import finite_number, positive_number
-from .reference import ReferenceError, reference_line
+from .reference import ReferenceError, _dtd_bands, reference_line
 
 __all__ = ["Path", "PathPoint", "Projection", "PathError"]
 
@@ -678,16 +678,6 @@ def _diff2(Z: np.ndarray, h: float) -> np.ndarray:
     d[0] = (2.0 * Z[0] - 5.0 * Z[1] + 4.0 * Z[2] - Z[3]) / (h * h)
     d[-1] = (2.0 * Z[-1] - 5.0 * Z[-2] + 4.0 * Z[-3] - Z[-4]) / (h * h)
     return d
-
-
-def _dtd_bands(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """Bands of D^T D for the (m-2) x m second-difference matrix D."""
-    i = np.arange(m)
-    main = (i <= m - 3) * 1.0 + ((i >= 1) & (i <= m - 2)) * 4.0 + (i >= 2) * 1.0
-    j = np.arange(m - 1)
-    off1 = -2.0 * (j <= m - 3) - 2.0 * ((j >= 1) & (j <= m - 2))
-    off2 = np.ones(max(m - 2, 0))
-    return main, off1, off2
 
 
 def _polyline_samples(P: np.ndarray, kl: float, noise: float, ds: float, max_iter: int):
