@@ -217,7 +217,10 @@ def test_example_gui_overlay_under_xvfb():
     xvfb = subprocess.Popen(["Xvfb", f":{num}", "-screen", "0", "1280x1024x24"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
     try:
-        time.sleep(1.5)
+        t0 = time.monotonic()
+        while not os.path.exists(f"/tmp/.X11-unix/X{num}"):  # the display is up when its socket exists
+            assert xvfb.poll() is None and time.monotonic() - t0 < 60.0, "Xvfb did not start"
+            time.sleep(0.05)
         done = _example("gui_overlay.py", "--seconds", "40", env={**os.environ, "DISPLAY": f":{num}"})
         assert done.returncode == 0, done.stderr
         assert "overlay: up to 2 POIs" in done.stdout  # A and D of the one ego, drawn while it drove

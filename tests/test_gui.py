@@ -19,7 +19,12 @@ def display():
     num = 90 + os.getpid() % 50
     xvfb = subprocess.Popen(["Xvfb", f":{num}", "-screen", "0", "1280x1024x24"],
                             stdout=subprocess.DEVNULL, stderr=subprocess.DEVNULL)
-    time.sleep(1.5)
+    sock = f"/tmp/.X11-unix/X{num}"
+    t0 = time.monotonic()
+    while not os.path.exists(sock):  # the display is up when its socket exists
+        if xvfb.poll() is not None or time.monotonic() - t0 > 60.0:
+            pytest.fail(f"Xvfb :{num} did not start (exit {xvfb.poll()})")
+        time.sleep(0.05)
     try:
         yield f":{num}"
     finally:
@@ -42,7 +47,7 @@ def test_gui_run_equals_the_libsumo_run(display, tmp_path):
                             "--step-length", "0.1", "--out", str(out)],
                            env=env, capture_output=True, text=True, timeout=300)
         assert p.returncode == 0, p.stderr
-        ego = [ln.split() for ln in p.stdout.splitlines() if ln.startswith("ego ")]
+        ego = [ln.split() for ln in p.stdout.splitlines() if ln.startswith("ego ") and "controller" not in ln]
         assert ego and ego[0][-1] == "yes", p.stdout  # completed its route
         params = json.loads(json.loads((tmp_path / f"{name}.csv.meta.json").read_text())["sumo_pf.params"])
         assert params["backend"] == name
