@@ -2,7 +2,8 @@
 
 A nonlinear path-following controller whose feedback sensor sits a distance d ahead
 of the rear axle (Qin & Li), driving chosen ego vehicles in SUMO. ``sumo_pf.core``
-is pure numpy; ``sumo_pf.sumo`` owns every SUMO call; ``sumo_pf.app`` is the CLI.
+is pure numpy; ``sumo_pf.sumo`` owns every SUMO call; ``sumo_pf.study`` holds the studies
+(evaluate, batch, report, the paper's figures); ``sumo_pf.app`` is the CLI.
 
 The public API is listed in ``__all__``; names are imported on first use, so
 ``import sumo_pf`` stays cheap (no pandas, scipy or libsumo)::

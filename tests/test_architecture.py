@@ -1,5 +1,6 @@
-"""The three layers (issue #14): core/ is pure numpy/scipy; sumo/ owns every SUMO call;
-app/ parses, calls the library and prints. Importing the package does no work."""
+"""The layers (issue #14): core/ is pure numpy/scipy; sumo/ owns every SUMO call; study/ builds
+studies on core/ and sumo/ without calling SUMO itself; app/ parses, calls the library and prints.
+Importing the package does no work."""
 
 import ast
 import subprocess
@@ -8,8 +9,8 @@ from pathlib import Path
 
 PKG = Path(__file__).resolve().parents[1] / "sumo_pf"
 SUMO_MODULES = ("libsumo", "traci", "sumolib")
-#: app modules that still reach SUMO directly, with why; the list may only shrink.
-APP_PENDING = {"plots.py": "sumolib: reads lane shapes for the run figure (to move behind sumo/)"}
+#: study modules that still reach SUMO directly, with why; the list may only shrink.
+STUDY_PENDING = {"plots.py": "sumolib: reads lane shapes for the run figure (to move behind sumo/)"}
 
 
 def _imports(f: Path) -> set[str]:
@@ -32,9 +33,19 @@ def test_core_imports_no_sumo():
 
 
 def test_app_imports_no_sumo_directly():
-    found = _sumo_importers(PKG / "app")
-    assert set(found) <= set(APP_PENDING), f"app modules importing SUMO: {found}"
-    assert set(found) == set(APP_PENDING), "a pending exception was fixed: drop it from APP_PENDING"
+    assert _sumo_importers(PKG / "app") == {}
+
+
+def test_study_imports_no_sumo_directly():
+    found = _sumo_importers(PKG / "study")
+    assert set(found) <= set(STUDY_PENDING), f"study modules importing SUMO: {found}"
+    assert set(found) == set(STUDY_PENDING), "a pending exception was fixed: drop it from STUDY_PENDING"
+
+
+def test_app_holds_only_the_cli():
+    """app/ is the CLI: every module there is the parser, options or a command module."""
+    names = {f.name for f in (PKG / "app").glob("*.py")}
+    assert names <= {"__init__.py", "cli.py", "options.py"} | {n for n in names if n.startswith("commands_")}, names
 
 
 def test_only_sumo_layer_calls_sumo_and_only_the_backend_imports_traci():
@@ -51,6 +62,16 @@ def test_core_imports_no_other_layer():
         for node in ast.walk(tree):
             if isinstance(node, ast.ImportFrom) and node.level >= 2:
                 raise AssertionError(f"core/{f.name} imports from a layer above: {node.module}")
+
+
+def test_lower_layers_import_no_layer_above():
+    """sumo/ never imports study/ or app/; study/ never imports app/."""
+    above = {"sumo": ("study", "app"), "study": ("app",)}
+    for layer, banned in above.items():
+        for f in (PKG / layer).glob("*.py"):
+            for node in ast.walk(ast.parse(f.read_text())):
+                if isinstance(node, ast.ImportFrom) and node.level >= 2 and node.module:
+                    assert node.module.split(".")[0] not in banned, f"{layer}/{f.name} imports {node.module}"
 
 
 def test_importing_core_loads_no_sumo_module():

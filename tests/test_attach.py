@@ -10,7 +10,7 @@ import pandas as pd
 import pytest
 
 import sumo_pf
-from sumo_pf.app.run import RunRequest, run_sumo
+from sumo_pf.sumo.run import RunRequest, run_sumo
 from sumo_pf.core.controllers import OffsetController, Steering as SteeringCommand
 from sumo_pf.core.params import Vehicle
 from sumo_pf.sumo.egos import EgoConfig, EgoSelector

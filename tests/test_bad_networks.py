@@ -9,7 +9,7 @@ import numpy as np
 import pytest
 
 from sumo_pf.app.cli import main
-from sumo_pf.app.run import RunRequest, run_sumo
+from sumo_pf.sumo.run import RunRequest, run_sumo
 from sumo_pf.sumo.backend import sumo_binary
 from sumo_pf.sumo.loop import EgoSelector, LoopOptions
 from sumo_pf.sumo.scenario import ScenarioFiles, bundled_networks_dir

@@ -7,9 +7,9 @@ import os
 
 import pytest
 
-from sumo_pf.app import batch
-from sumo_pf.app.batch import StudyError, expand_study, load_results, load_study, parse_study, run_study
-from sumo_pf.app.report import report
+from sumo_pf.study import batch
+from sumo_pf.study.batch import StudyError, expand_study, load_results, load_study, parse_study, run_study
+from sumo_pf.study.report import report
 
 STUDY = """
 name = "tiny"
@@ -147,7 +147,7 @@ def test_report_aggregates_are_the_group_statistics():
     import numpy as np
     import pandas as pd
 
-    from sumo_pf.app.report import aggregate
+    from sumo_pf.study.report import aggregate
 
     rows = []
     rms = {("a", "offset", -0.8): [0.01, 0.03, 0.05], ("a", "offset", -1.5): [0.02, 0.04, np.nan],

@@ -37,7 +37,7 @@ def test_stability_figure_draws_the_routh_hurwitz_boundary(tmp_path):
     within two grid cells there are stable and unstable gains (stable_mask, eq. stab_cond_nec_suff)."""
     import numpy as np
 
-    from sumo_pf.app.plots import plot_stability_region
+    from sumo_pf.study.plots import plot_stability_region
     from sumo_pf.core.params import Vehicle
     from sumo_pf.core.stability import stable_mask
 

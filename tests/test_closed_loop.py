@@ -6,7 +6,7 @@ import numpy as np
 import pytest
 from scipy.optimize import brentq
 
-from sumo_pf.app.paper import run_paper
+from sumo_pf.study.paper import run_paper
 from sumo_pf.core.controllers import gamma_sat, make_controller, wrapper
 from sumo_pf.core.params import Gains, Limits, Vehicle
 from sumo_pf.core.path import Path

@@ -74,7 +74,7 @@ def test_entry_point_name_resolves(tmp_path, monkeypatch):
 
 def test_a_study_accepts_an_installed_controller(tmp_path, monkeypatch):
     """batch studies take entry-point names like run and evaluate; unknown names stay errors."""
-    from sumo_pf.app.batch import StudyError, parse_study
+    from sumo_pf.study.batch import StudyError, parse_study
 
     study = {"name": "s", "maps": ["urban"], "controllers": ["offset", "tiny"]}
     with pytest.raises(StudyError, match="unknown controller 'tiny'"):

@@ -9,7 +9,7 @@ import pandas as pd
 import pytest
 
 from sumo_pf.app.cli import main
-from sumo_pf.app.evaluate import (EvalOptions, comfort_signals, evaluate, generate_routes, resolve_network,
+from sumo_pf.study.evaluate import (EvalOptions, comfort_signals, evaluate, generate_routes, resolve_network,
                                   routes_from_file, segment_metrics, summarize)
 from sumo_pf.sumo.errors import NetworkError, RouteError
 from sumo_pf.sumo.network import load_network
@@ -152,7 +152,7 @@ def test_uturn_route_is_refused_geometrically(tmp_path):
 
 def test_circuit_lap_is_a_valid_route(tmp_path):
     net = load_network(_road_nets().circuit_net(tmp_path, radius=60.0))
-    from sumo_pf.app.evaluate import _check_route
+    from sumo_pf.study.evaluate import _check_route
 
     routes = generate_routes(net, 2, seed=0)  # default flags still find routes on a circuit
     assert routes and all(r.length >= 300.0 for r in routes)
@@ -174,7 +174,7 @@ def test_net_without_routes_is_a_row_and_names_come_from_folders(tmp_path):
 
 
 def test_lane_metrics_of_an_offset_trajectory_have_their_closed_forms(tmp_path):
-    from sumo_pf.app.evaluate import lane_departures
+    from sumo_pf.study.evaluate import lane_departures
     from sumo_pf.core.params import Vehicle
 
     veh = Vehicle()

@@ -2,7 +2,7 @@
 
 import io
 
-from sumo_pf.app.progress import Progress
+from sumo_pf.study.progress import Progress
 
 
 def test_log_gets_plain_lines_and_each_warning_once():

@@ -9,9 +9,9 @@ import numpy as np
 import pandas as pd
 import pytest
 
-from sumo_pf.app.paper import run_paper
-from sumo_pf.app.paper_sumo import run_paper_sumo
-from sumo_pf.app.run import RunRequest, run_sumo
+from sumo_pf.study.paper import run_paper
+from sumo_pf.study.paper_sumo import run_paper_sumo
+from sumo_pf.sumo.run import RunRequest, run_sumo
 from sumo_pf.core.actuation import ActuatorState, SteeringActuator
 from sumo_pf.core.params import Actuator, Gains, Scenario, Sensor, Vehicle
 from sumo_pf.core.stability import loop_margins

@@ -3,9 +3,9 @@
 import numpy as np
 import pytest
 
-from sumo_pf.app.paper import run_paper
-from sumo_pf.app.paper_sumo import run_paper_sumo
-from sumo_pf.app.run import RunRequest, run_sumo
+from sumo_pf.study.paper import run_paper
+from sumo_pf.study.paper_sumo import run_paper_sumo
+from sumo_pf.sumo.run import RunRequest, run_sumo
 from sumo_pf.core.params import Scenario
 from sumo_pf.sumo.loop import EgoSelector, LoopOptions
 from sumo_pf.sumo.scenario import ScenarioFiles, bundled_config, bundled_networks_dir

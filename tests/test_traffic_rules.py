@@ -12,7 +12,7 @@ from pathlib import Path
 
 import pytest
 
-from sumo_pf.app.run import RunRequest, run_sumo
+from sumo_pf.sumo.run import RunRequest, run_sumo
 from sumo_pf.sumo.backend import open_backend
 from sumo_pf.sumo.loop import EgoSelector, LoopOptions
 from sumo_pf.sumo.safety import read_safety, safety_args

@@ -11,8 +11,8 @@ from __future__ import annotations
 
 import argparse
 
-from sumo_pf.app.paper import run_paper
-from sumo_pf.app.paper_sumo import run_paper_sumo
+from sumo_pf.study.paper import run_paper
+from sumo_pf.study.paper_sumo import run_paper_sumo
 from sumo_pf.core.simulate import summarize
 
 

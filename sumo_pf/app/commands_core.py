@@ -37,7 +37,7 @@ from .options import (
     vehicle_from_args,
     warn_gains,
 )
-from .paper import SCENARIOS
+from ..study.paper import SCENARIOS
 
 __all__ = ["configure_paper", "execute_paper", "configure_analyze", "execute_analyze",
            "add_stage_options", "stages_from_args", "margin_warnings"]
@@ -126,7 +126,7 @@ def _diverged_message(exc: LoopDiverged, gains, vehicle, speed, kappa0, actuator
 
 
 def _execute_noise(args, vehicle, gains, limits, scen, actuator, sensor, plant) -> int:
-    from .paper import NOISE_SIGMAS_DEG, noise_study, plot_noise
+    from ..study.paper import NOISE_SIGMAS_DEG, noise_study, plot_noise
 
     dt = 0.01 if args.dt is None else args.dt
     rows = noise_study(NOISE_SIGMAS_DEG, vehicle=vehicle, gains=gains, limits=limits,
@@ -147,7 +147,7 @@ def _execute_noise(args, vehicle, gains, limits, scen, actuator, sensor, plant) 
 
 
 def execute_paper(args) -> int:
-    from .paper import run_paper
+    from ..study.paper import run_paper
     from ..core.simulate import summarize
 
     vehicle = vehicle_from_args(args)
@@ -159,7 +159,7 @@ def execute_paper(args) -> int:
                     speed=args.speed, duration=args.duration)
     out = check_writable(args.out) if args.out else None
     if args.plot:
-        from .plots import check_figure_path
+        from ..study.plots import check_figure_path
 
         check_figure_path(args.plot)
     controller = args.controller or "offset"
@@ -181,7 +181,7 @@ def execute_paper(args) -> int:
                                  controller):
             print(f"sumo-pf: warning: {m}", file=sys.stderr)
     if args.backend == "sumo":
-        from .paper_sumo import run_paper_sumo
+        from ..study.paper_sumo import run_paper_sumo
 
         dt = 0.01 if args.dt is None else args.dt
         path, runs = run_paper_sumo(args.scenario, controller=controller, vehicle=vehicle,
@@ -220,7 +220,7 @@ def execute_paper(args) -> int:
                     w.append({**row, "veh_id": "ego", "case": run.label, "controller": run.controller})
         print(f"log: {out} ({w.rows_written} rows)")
     if args.plot:
-        from .plots import plot_paper
+        from ..study.plots import plot_paper
 
         road = {"straight": "straight road", "circle": f"circle of radius {scen.rho:g} m",
                 "varying": "varying-curvature road",
@@ -319,7 +319,7 @@ def execute_analyze(args) -> int:
     vehicle = vehicle_from_args(args)
     gains = gains_from_args(args)
     if args.plot:
-        from .plots import check_figure_path
+        from ..study.plots import check_figure_path
 
         check_figure_path(args.plot)
     if args.dt is not None and args.dt <= 0:
@@ -355,7 +355,7 @@ def execute_analyze(args) -> int:
         for m in res["notes"]:
             print(f"note: {m}")
     if args.plot:
-        from .plots import plot_stability_region
+        from ..study.plots import plot_stability_region
 
         plot_stability_region(vehicle, args.speed, args.kappa0, args.plot,
                               marks=[("gains", gains.k1, gains.k2)])

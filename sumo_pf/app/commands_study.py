@@ -96,8 +96,8 @@ def execute_evaluate(args) -> int:
     import tempfile
 
     from ..log import check_writable
-    from .evaluate import EvalOptions, evaluate, plot_evaluation, summarize, table_warnings
-    from .report import format_table
+    from ..study.evaluate import EvalOptions, evaluate, plot_evaluation, summarize, table_warnings
+    from ..study.report import format_table
 
     if args.routes < 1:
         raise ParameterError(f"--routes must be >= 1, got {args.routes}")
@@ -153,7 +153,7 @@ def configure_batch(p: argparse.ArgumentParser) -> None:
 
 
 def execute_batch(args) -> int:
-    from .batch import expand_study, load_study, run_study
+    from ..study.batch import expand_study, load_study, run_study
 
     study = load_study(args.study)
     out = FsPath(args.out_dir) if args.out_dir else FsPath("runs") / study.name
@@ -183,7 +183,7 @@ def configure_report(p: argparse.ArgumentParser) -> None:
 
 
 def execute_report(args) -> int:
-    from .report import format_table, report
+    from ..study.report import format_table, report
 
     rep = report(args.study_dir, plots=not args.no_plots)
     print("per map x controller:")

@@ -147,7 +147,7 @@ def execute_run(args) -> int:
     from ..core.stages import describe
     from ..log import check_writable
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
-    from .run import RunRequest, run_sumo
+    from ..sumo.run import RunRequest, run_sumo
 
     files = _files(args)
     vehicle = vehicle_from_args(args)
@@ -156,7 +156,7 @@ def execute_run(args) -> int:
     controller = args.controller or "offset"
     out = check_writable(args.out) if args.out else None
     if args.plot:
-        from .plots import check_figure_path
+        from ..study.plots import check_figure_path
 
         check_figure_path(args.plot)
     overrides: dict[str, float | str] = {}
@@ -191,7 +191,7 @@ def execute_run(args) -> int:
     if out is not None:
         print(f"log: {out} ({result.rows_written} rows)")
     if args.plot:
-        from .plots import plot_run
+        from ..study.plots import plot_run
 
         where = args.config or (files.config.name if files.config else files.net_file.name)
         ctrls = ", ".join(sorted({e.controller for e in result.egos}))

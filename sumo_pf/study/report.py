@@ -51,7 +51,7 @@ def _agg(df, keys):
 
 
 def aggregate(df) -> dict:
-    """The report's tables from :func:`~sumo_pf.app.batch.load_results` rows."""
+    """The report's tables from :func:`~sumo_pf.study.batch.load_results` rows."""
     swept = swept_parameters(df)
     df = df.copy()
     df["completed"] = df["completed"].astype(bool) & (df["status"] == "ok")

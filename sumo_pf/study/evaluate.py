@@ -649,7 +649,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
     from ..sumo.network import load_network
     from ..sumo.scenario import ScenarioFiles
-    from .run import RunRequest, run_sumo
+    from ..sumo.run import RunRequest, run_sumo
 
     work = FsPath(work_dir)
     work.mkdir(parents=True, exist_ok=True)

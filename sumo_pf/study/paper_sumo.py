@@ -52,7 +52,7 @@ def run_paper_sumo(
     from ..sumo.loop import LoopOptions
     from ..sumo.network import load_network
     from ..sumo.scenario import ScenarioFiles, bundled_config
-    from .run import RunRequest, run_sumo
+    from ..sumo.run import RunRequest, run_sumo
 
     road = {"gains": "varying"}.get(name, name)
     if road == "circle" and scenario.rho != Scenario().rho:

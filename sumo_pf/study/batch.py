@@ -22,7 +22,7 @@ Maps: a bundled name, a .sumocfg (its egos: the vehicles
 with a ``sumo_pf.controller`` param, or ``egos = [...]``), or a .net.xml[.gz] (``routes``
 random ego routes are generated, as by ``sumo-pf evaluate``).
 
-Each run is one :func:`~sumo_pf.app.run.run_sumo` call with libsumo in a worker process;
+Each run is one :func:`~sumo_pf.sumo.run.run_sumo` call with libsumo in a worker process;
 its rows land in ``OUT/results/run_id=<id>/part.parquet`` (written atomically: temp file and
 rename) as soon as it finishes, so a killed study resumes where it stopped. A failing run
 (exception, or a worker process that died) is recorded there with ``status = "failed"`` and
@@ -472,7 +472,7 @@ def simulate(spec: RunSpec, warn=None):
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
     from ..sumo.scenario import ScenarioFiles
     from .evaluate import segment_metrics
-    from .run import RunRequest, run_sumo
+    from ..sumo.run import RunRequest, run_sumo
 
     if spec.prepare_error:
         raise NetworkError(spec.prepare_error)

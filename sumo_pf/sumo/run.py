@@ -10,14 +10,14 @@ from pathlib import Path as FsPath
 from typing import TYPE_CHECKING, Callable, Mapping
 
 from ..log import provenance
-from ..sumo.attach import attach
-from ..sumo.backend import BackendKind, open_backend, sumo_version
-from ..sumo.egos import EgoSelector
-from ..sumo.errors import EgoError
-from ..sumo.loop import LoopOptions
-from ..sumo.network import RoadNetwork, load_network
-from ..sumo.scenario import ScenarioFiles
-from ..sumo.stats import RunResult
+from .attach import attach
+from .backend import BackendKind, open_backend, sumo_version
+from .egos import EgoSelector
+from .errors import EgoError
+from .loop import LoopOptions
+from .network import RoadNetwork, load_network
+from .scenario import ScenarioFiles
+from .stats import RunResult
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -90,7 +90,7 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
     args = req.sumo_args()
     tmp = tempfile.TemporaryDirectory(prefix="sumo_pf_safety_") if req.measure_safety else None
     if tmp is not None:
-        from ..sumo.safety import safety_args
+        from .safety import safety_args
 
         log_file = FsPath(tmp.name) / "messages.log"
         ssm_file = FsPath(tmp.name) / "ssm.xml"
@@ -113,7 +113,7 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
             missing = steering.unseen(sorted(req.selector.ids))
             vtypes = sorted(sim.vtype_ids()) if req.selector.types else []
         if tmp is not None:
-            from ..sumo.safety import read_safety
+            from .safety import read_safety
 
             result.safety = read_safety(log_file, ssm_file)
     finally:
