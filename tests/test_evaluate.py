@@ -152,7 +152,7 @@ def test_uturn_route_is_refused_geometrically(tmp_path):
 
 def test_circuit_lap_is_a_valid_route(tmp_path):
     net = load_network(_road_nets().circuit_net(tmp_path, radius=60.0))
-    from sumo_pf.study.evaluate import _check_route
+    from sumo_pf.sumo.routes import check_route as _check_route
 
     routes = generate_routes(net, 2, seed=0)  # default flags still find routes on a circuit
     assert routes and all(r.length >= 300.0 for r in routes)

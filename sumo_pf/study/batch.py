@@ -397,7 +397,7 @@ def expand_study(study: Study, out_dir: str | os.PathLike) -> list[RunSpec]:
 def _net_targets(m: MapSpec, path: FsPath, study: Study, out: FsPath) -> list[dict]:
     """Random ego routes on a bare network; a route file per (route, traffic level)."""
     from ..sumo.network import load_network
-    from .evaluate import _background, generate_routes, write_route_file
+    from ..sumo.routes import background_flows, generate_routes, write_route_file
 
     s = study.settings
     network = load_network(path)
@@ -406,7 +406,7 @@ def _net_targets(m: MapSpec, path: FsPath, study: Study, out: FsPath) -> list[di
     targets = []
     for r in routes:
         def make(traffic: float, r=r) -> tuple[str, ...]:
-            bg = _background(network, traffic, s.route_seed) if traffic > 0 else []
+            bg = background_flows(network, traffic, s.route_seed) if traffic > 0 else []
             depart = s.warmup if bg else 0.0
             f = write_route_file(out / "routes" / m.name / f"{r.route_id}_tr{traffic:g}.rou.xml", r, depart, bg)
             return ("-n", str(path.resolve()), "-r", str(f.resolve()))
