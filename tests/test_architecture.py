@@ -10,7 +10,7 @@ from pathlib import Path
 PKG = Path(__file__).resolve().parents[1] / "sumo_pf"
 SUMO_MODULES = ("libsumo", "traci", "sumolib")
 #: study modules that still reach SUMO directly, with why; the list may only shrink.
-STUDY_PENDING = {"plots.py": "sumolib: reads lane shapes for the run figure (to move behind sumo/)"}
+STUDY_PENDING: dict[str, str] = {}
 
 
 def _imports(f: Path) -> set[str]:

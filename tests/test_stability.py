@@ -100,6 +100,18 @@ def test_claim1_bounds():
     assert 0 < VEH.lambda1_bar <= 1
 
 
+@pytest.mark.parametrize("veh", [VEH, Vehicle(d=-1.0), Vehicle(l=3.2, d=4.0, gamma_max=math.radians(35))])
+def test_path_curvature_bound_keeps_a_steering_reserve(veh):
+    """kappa_limit_for (core.params): the curvature A follows at 90 % of gamma_max, so the
+    feedforward there is exactly 0.9 gamma_max; at the full angle it is kappa_bar."""
+    from sumo_pf.core.params import kappa_limit_for
+
+    k = kappa_limit_for(veh)
+    assert math.isclose(feedforward(k, veh), 0.9 * veh.gamma_max, rel_tol=1e-12)
+    assert math.isclose(kappa_limit_for(veh, 1.0), veh.kappa_bar, rel_tol=1e-12)
+    assert k < veh.kappa_bar
+
+
 def test_prop1_conditions_are_sufficient():
     # Whatever satisfies Proposition 1 is Routh-Hurwitz stable over all drivable curvature.
     for k1 in (-3.0, -1.0, -0.2, 0.3, 2.0):

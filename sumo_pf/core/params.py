@@ -10,7 +10,7 @@ import math
 from dataclasses import dataclass, replace
 
 __all__ = ["ParameterError", "Vehicle", "Gains", "Limits", "Scenario", "Actuator", "Sensor",
-           "SingleTrack", "finite_number", "positive_number"]
+           "SingleTrack", "finite_number", "positive_number", "kappa_limit_for"]
 
 
 class ParameterError(ValueError):
@@ -296,3 +296,11 @@ class SingleTrack:
             raise ParameterError(
                 f"cog_to_front {self.cog_to_front:g} m must be < wheelbase l {vehicle.l:g} m")
         return self
+
+
+def kappa_limit_for(vehicle: Vehicle, steer_fraction: float = 0.9) -> float:
+    """Path curvature bound [1/m]: what point A follows at ``steer_fraction`` of gamma_max,
+    keeping a steering reserve for feedback (and |d kappa| < 1). The reference paths of
+    SUMO routes are smoothed to it (``RoadNetwork.kappa_limit``)."""
+    t = math.tan(steer_fraction * vehicle.gamma_max)
+    return t / math.sqrt(vehicle.l**2 + vehicle.d**2 * t**2)

@@ -138,19 +138,11 @@ def plot_stability_region(vehicle, speed: float, kappa0: float, file: str,
 
 def _draw_network(ax, net_file, bbox=None) -> None:
     """Lane centre lines of a network (light grey), only those within bbox if given."""
-    import sumolib
     from matplotlib.collections import LineCollection
 
-    net = sumolib.net.readNet(str(net_file), withInternal=False)
-    segs = []
-    for edge in net.getEdges():
-        for lane in edge.getLanes():
-            xy = np.asarray(lane.getShape())
-            if bbox is not None:
-                x0, x1, y0, y1 = bbox
-                if xy[:, 0].max() < x0 or xy[:, 0].min() > x1 or xy[:, 1].max() < y0 or xy[:, 1].min() > y1:
-                    continue
-            segs.append(xy)
+    from ..sumo.network import lane_shapes
+
+    segs = lane_shapes(net_file, bbox)
     ax.add_collection(LineCollection(segs, colors="0.75", linewidths=0.6, zorder=1))
     ax.autoscale_view()
 

@@ -29,19 +29,13 @@ from typing import Sequence
 
 import numpy as np
 
-from ..core.params import Vehicle
+from ..core.params import Vehicle, kappa_limit_for
 from ..core.path import Path
 from ..core.reference import lane_radius
 from .errors import NetworkError, RouteError
 
-__all__ = ["LanePiece", "LanePath", "SharpLane", "RoadNetwork", "load_network", "kappa_limit_for"]
-
-
-def kappa_limit_for(vehicle: Vehicle, steer_fraction: float = 0.9) -> float:
-    """Path curvature bound [1/m]: what point A follows at ``steer_fraction`` of gamma_max,
-    keeping a steering reserve for feedback (and |d kappa| < 1)."""
-    t = math.tan(steer_fraction * vehicle.gamma_max)
-    return t / math.sqrt(vehicle.l**2 + vehicle.d**2 * t**2)
+__all__ = ["LanePiece", "LanePath", "SharpLane", "RoadNetwork", "load_network", "kappa_limit_for",
+           "lane_shapes"]
 
 
 @dataclass(frozen=True)
@@ -591,3 +585,28 @@ def load_network(file: str | os.PathLike, vehicle: Vehicle = Vehicle(), **kw) ->
         raise NetworkError(f"network {file} has no edges")
     rn = RoadNetwork(net, file, vehicle, **kw)
     return rn
+
+
+def lane_shapes(file: str | os.PathLike, bbox: tuple[float, float, float, float] | None = None) -> list[np.ndarray]:
+    """Centre lines of the network's lanes (internal lanes left out), each an (n, 2) array
+    of SUMO x, y [m], in the file's edge order; with ``bbox`` (x0, x1, y0, y1) [m] only the
+    lanes whose bounding box meets it. For figures: plotting code needs no sumolib."""
+    import sumolib
+
+    file = os.fspath(file)
+    if not os.path.exists(file):
+        raise NetworkError(f"network file {file} does not exist")
+    try:
+        net = sumolib.net.readNet(file, withInternal=False)
+    except Exception as exc:  # sumolib raises xml parser errors of several kinds
+        raise NetworkError(f"cannot read network {file}: {exc.__class__.__name__}: {exc}") from None
+    out = []
+    for edge in net.getEdges():
+        for lane in edge.getLanes():
+            xy = np.asarray(lane.getShape(), dtype=float)
+            if bbox is not None:
+                x0, x1, y0, y1 = bbox
+                if xy[:, 0].max() < x0 or xy[:, 0].min() > x1 or xy[:, 1].max() < y0 or xy[:, 1].min() > y1:
+                    continue
+            out.append(xy)
+    return out
