@@ -1,6 +1,7 @@
 """Small SUMO networks with hard road geometry, built with netconvert from node/edge
 files: hairpins and switchbacks (one lane, a curved edge of a given radius and turn), a
-U-turn between two lanes a given gap apart, and a closed circuit of two edges.
+U-turn between two lanes a given gap apart, a closed circuit of two edges, and a right-angle
+corner of multi-lane roads (each lane turns on its own internal lane).
 
 Used by the tests (into pytest's tmp_path) and for measurements::
 
@@ -16,7 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["bend_net", "uturn_net", "circuit_net", "netconvert_binary"]
+__all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "netconvert_binary"]
 
 
 def netconvert_binary() -> str:
@@ -30,16 +31,16 @@ def _shape(pts) -> str:
 
 
 def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: float,
-           connections: list[tuple] = ()) -> Path:
+           connections: list[tuple] = (), lanes: int = 1) -> Path:
     """nodes: (id, x, y); edges: (id, from, to, shape points); connections: (from edge,
-    to edge) added to netconvert's own. Returns the .net.xml."""
+    to edge) added to netconvert's own; lanes: per edge. Returns the .net.xml."""
     out.mkdir(parents=True, exist_ok=True)
     nod = out / f"{name}.nod.xml"
     edg = out / f"{name}.edg.xml"
     nod.write_text("<nodes>\n" + "".join(f'    <node id="{i}" x="{x:.3f}" y="{y:.3f}" type="priority"/>\n'
                                          for i, x, y in nodes) + "</nodes>\n")
     edg.write_text("<edges>\n" + "".join(
-        f'    <edge id="{i}" from="{a}" to="{b}" numLanes="1" speed="13.89" width="{width:g}" '
+        f'    <edge id="{i}" from="{a}" to="{b}" numLanes="{lanes}" speed="13.89" width="{width:g}" '
         f'spreadType="center" shape="{_shape(pts)}"/>\n' for i, a, b, pts in edges) + "</edges>\n")
     net = out / f"{name}.net.xml"
     extra = []
@@ -97,6 +98,16 @@ def circuit_net(out: Path, radius: float = 60.0, step: float = 2.0, width: float
     nodes = [("a", radius, 0.0), ("b", -radius, 0.0)]
     edges = [("north", "a", "b", up), ("south", "b", "a", down)]
     return _write(out, "circuit", nodes, edges, width)
+
+
+def corner_net(out: Path, width: float = 3.2, lanes: int = 2, length: float = 100.0,
+               name: str = "corner") -> Path:
+    """Edge ``in`` (east, ``lanes`` lanes of ``width`` m) turning right at a right angle onto
+    ``down`` (south): route ``in down``, netconvert connecting lane k to lane k, each lane on
+    its own internal lane (the left lane's is the tighter one in netconvert's geometry)."""
+    nodes = [("a", -length, 0.0), ("j", 0.0, 0.0), ("b", 0.0, -length)]
+    edges = [("in", "a", "j", [(-length, 0.0), (0.0, 0.0)]), ("down", "j", "b", [(0.0, 0.0), (0.0, -length)])]
+    return _write(out, name, nodes, edges, width, lanes=lanes)
 
 
 def main(argv: list[str]) -> int:

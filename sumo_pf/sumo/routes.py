@@ -23,7 +23,7 @@ import numpy as np
 
 from .errors import RouteError
 
-__all__ = ["EgoRoute", "generate_routes", "routes_from_file", "write_route_file", "check_route",
+__all__ = ["EgoRoute", "generate_routes", "routes_from_file", "write_route_file", "check_route", "departure_lanes",
            "background_flows", "roundabout_lanes", "lane_path_of"]
 
 
@@ -65,10 +65,25 @@ def _is_u_turn(a, b, radius: float) -> bool:
     return cos < math.cos(math.radians(150.0)) and float(np.hypot(*(pb[0] - pa[-1]))) < 2.0 * radius
 
 
-def check_route(network, edges: Sequence, lap: bool = False) -> bool:
+def departure_lanes(network, edges: Sequence, vclass: str | None = None) -> list[int]:
+    """Lane indices of the route's first edge an ego may depart on with ``departLane="best"``
+    (a superset of SUMO's choice, which also weighs occupancy): the lanes allowing
+    ``vclass`` (default the network's) that connect straight to the second route edge
+    (all allowed lanes for a one-edge route, or when none connects); ``[0]`` if none allows it."""
+    vclass = vclass or network.vclass
+    first = edges[0].getLanes()
+    allowed = [ln for ln in first if ln.allows(vclass)]
+    if len(edges) > 1:
+        direct = [ln for ln in allowed if any(c.getTo() == edges[1] for c in ln.getOutgoing())]
+        allowed = direct or allowed
+    return [ln.getIndex() for ln in allowed] or [0]
+
+
+def check_route(network, edges: Sequence, lap: bool = False, vclass: str | None = None) -> bool:
     """No repeated edges (a lap may end on its first edge), no geometric U-turns, lane
     connections all along (the loop's lane path), and no lane the vehicle cannot drive
-    within (``LanePath.sharp``)."""
+    within (``LanePath.sharp``) on the lane chain of any lane it may depart on
+    (:func:`departure_lanes`): the loop drives the chain of the lane SUMO puts it on."""
     ids = [e.getID() for e in edges]
     inner = ids[:-1] if lap and len(ids) > 2 and ids[0] == ids[-1] else ids
     if len(set(inner)) != len(inner):
@@ -78,10 +93,10 @@ def check_route(network, edges: Sequence, lap: bool = False) -> bool:
         return False
     try:
         network.lane_sequence(ids, 0)
-        lp = network.lane_path(ids, 0)
+        paths = [network.lane_path(ids, k) for k in departure_lanes(network, edges, vclass)]
     except (RouteError, ValueError):
         return False
-    return all(sh.drivable_in_lane for sh in lp.sharp)
+    return all(sh.drivable_in_lane for lp in paths for sh in lp.sharp)
 
 
 def _path(net, a, b, vclass: str, max_cost: float):
@@ -103,7 +118,8 @@ def generate_routes(network, n: int, seed: int = 0, min_length: float = 300.0, m
     class and routed by sumolib's shortest path (length cost); a route is kept when it
     is ``min_length`` to ``max_length`` m long, crosses at least ``min_junctions``
     junctions, repeats no edge (a lap back to its first edge is allowed), makes no
-    geometric U-turn and has no lane the vehicle cannot drive within. The limits adapt
+    geometric U-turn and has no lane the vehicle cannot drive within, on the lane chain
+    of every lane it may depart on (:func:`check_route`). The limits adapt
     to the map: ``max_length`` grows to three times the longest edge (freeways with
     edges of kilometres); on a map with roundabouts every second route is made to pass
     through one while that keeps working (the quota drops when the length does not
@@ -168,7 +184,7 @@ def generate_routes(network, n: int, seed: int = 0, min_length: float = 300.0, m
                     rb_fail += 1
                 continue
             ids = tuple(e.getID() for e in route)
-            if ids in seen or not check_route(network, route, lap=lap):
+            if ids in seen or not check_route(network, route, lap=lap, vclass=vclass):
                 if via:
                     rb_fail += 1
                 continue
