@@ -390,7 +390,12 @@ def expand_study(study: Study, out_dir: str | os.PathLike) -> list[RunSpec]:
     ids = [sp.run_id for sp in specs]
     if len(set(ids)) != len(ids):  # identical runs listed twice (e.g. a repeated grid value)
         seen: set[str] = set()
-        specs = [sp for sp in specs if not (sp.run_id in seen or seen.add(sp.run_id))]
+        unique = []
+        for sp in specs:
+            if sp.run_id not in seen:
+                seen.add(sp.run_id)
+                unique.append(sp)
+        specs = unique
     return specs
 
 
@@ -476,7 +481,7 @@ def simulate(spec: RunSpec, warn=None):
 
     if spec.prepare_error:
         raise NetworkError(spec.prepare_error)
-    overrides = {k: v for k, v in spec.params if k in _EGO_KEYS}
+    overrides: dict[str, float | str] = {k: v for k, v in spec.params if k in _EGO_KEYS}
     overrides["controller"] = spec.controller
     if any(k in overrides for k in _STAGE_GRID):
         overrides["seed"] = spec.seed  # the sensor noise: reproducible per run
@@ -486,8 +491,9 @@ def simulate(spec: RunSpec, warn=None):
     options = LoopOptions(longitudinal=spec.longitudinal, speed=speed, curve_cap=spec.curve_cap, end=spec.end,
                           write_back=spec.write_back)
     extra = ["--seed", str(spec.seed), "--no-warnings", "true"]
-    if spec.param("scale") is not None:
-        extra += ["--scale", repr(float(spec.param("scale")))]
+    scale = spec.param("scale")
+    if scale is not None:
+        extra += ["--scale", repr(float(scale))]
     files = ScenarioFiles(FsPath(spec.net_file), spec.sumo_args)
     if not FsPath(spec.net_file).exists():
         raise NetworkError(f"network file {spec.net_file} does not exist")
@@ -584,7 +590,7 @@ def run_study(study: Study, out_dir: str | os.PathLike, n_workers: int = 2, sche
 
         bar = Progress(len(todo), study.name)
 
-    def record(sp: RunSpec, outcome: Mapping[str, object]) -> None:
+    def record(sp: RunSpec, outcome: Mapping[str, Any]) -> None:
         res.executed.append(sp.run_id)
         failed = outcome["status"] != "ok"
         if failed:

@@ -95,7 +95,8 @@ def plot_paper(path, runs: Sequence, file: str, title: str = "", late_start: flo
 
 
 def plot_stability_region(vehicle, speed: float, kappa0: float, file: str,
-                          k1_range=(-4.0, 4.0), k2_range=(-1.5, 1.5), n: int = 401,
+                          k1_range: tuple[float, float] = (-4.0, 4.0),
+                          k2_range: tuple[float, float] = (-1.5, 1.5), n: int = 401,
                           marks: Sequence[tuple[str, float, float]] = ()) -> dict:
     """Stable region of eq. ``stab_cond_nec_suff`` in the (k1, k2) plane for kappa0 = 0
     (shaded) with M_max contours (eq. ``Mag_max``), and its boundary at kappa_bar/2,
@@ -103,7 +104,8 @@ def plot_stability_region(vehicle, speed: float, kappa0: float, file: str,
     from ..core.stability import amplification_peak_grid, stable_mask
 
     plt = _plt()
-    K1, K2 = np.meshgrid(np.linspace(*k1_range, n), np.linspace(*k2_range, n))
+    (k1_lo, k1_hi), (k2_lo, k2_hi) = k1_range, k2_range
+    K1, K2 = np.meshgrid(np.linspace(k1_lo, k1_hi, n), np.linspace(k2_lo, k2_hi, n))
     fig, ax = plt.subplots(figsize=(7, 6))
     base = stable_mask(K1, K2, 0.0, vehicle)
     ax.contourf(K1, K2, base.astype(float), levels=[0.5, 1.5], colors=["#cde8f6"])

@@ -7,7 +7,7 @@ import tempfile
 import logging
 from dataclasses import dataclass, replace
 from pathlib import Path as FsPath
-from typing import TYPE_CHECKING, Callable, Mapping
+from typing import TYPE_CHECKING, Callable, Literal, Mapping, overload
 
 from ..log import provenance
 from .attach import attach
@@ -63,6 +63,18 @@ class RunRequest:
             args += ["--end", repr(float(self.options.end))]
         args += ["--no-step-log", "true", "--duration-log.disable", "true"]
         return args + list(self.extra_args)
+
+
+@overload
+def run_sumo(req: RunRequest, out: str | FsPath | None = None, *, keep_rows: Literal[True],
+             params: Mapping[str, object] | None = None, network: RoadNetwork | None = None,
+             warn: Callable[[str], None] | None = None) -> "tuple[RunResult, pd.DataFrame]": ...
+
+
+@overload
+def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool = False,
+             params: Mapping[str, object] | None = None, network: RoadNetwork | None = None,
+             warn: Callable[[str], None] | None = None) -> "tuple[RunResult, pd.DataFrame | None]": ...
 
 
 def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool = False,
