@@ -227,3 +227,41 @@ def test_example_gui_overlay_under_xvfb():
     finally:
         xvfb.terminate()
         xvfb.wait(timeout=10)
+
+
+_TWO_LIBSUMO_RUNS = """
+import sys, warnings
+warnings.simplefilter("ignore")
+import libsumo
+import sumo_pf
+from sumo_pf.sumo.scenario import bundled_config
+
+args = ["sumo", "-c", str(bundled_config("paper/circle")), "--no-step-log", "true", "--no-warnings", "true"]
+libsumo.start(args)
+steering = sumo_pf.attach(libsumo, egos=["ego"])
+for _ in range(40):
+    libsumo.simulationStep()
+steering.detach(flush=sys.argv[1] == "flush")
+libsumo.close()  # no step of the script's own after detach
+libsumo.start(args)
+for _ in range(40):
+    libsumo.simulationStep()
+print("ego" in libsumo.vehicle.getIDList())
+libsumo.close()
+"""
+
+
+@pytest.mark.parametrize("flush", [True, False])
+def test_detach_flush_lets_libsumo_close_at_once(flush):
+    """Two libsumo simulations in one process (a subprocess of its own): with
+    ``detach(flush=True)`` and ``close()`` right after, the next simulation's ego (same id)
+    is inserted. Without the flush libsumo keeps a pointer to the closed simulation's ego
+    (see Steering.detach): the next simulation then crashes (segmentation fault, most runs
+    on SUMO 1.28) or never inserts its ego, which is what the flush is for."""
+    cmd = [sys.executable, "-c", _TWO_LIBSUMO_RUNS, "flush" if flush else "plain"]
+    out = subprocess.run(cmd, capture_output=True, text=True, timeout=300, cwd=ROOT)
+    last = (out.stdout.strip().splitlines() or [""])[-1]
+    if flush:
+        assert out.returncode == 0 and last == "True", out.stderr[-2000:]
+    else:
+        assert out.returncode != 0 or last == "False"

@@ -157,13 +157,22 @@ class Steering:
         if self._writer is not None:
             self._writer.close()
 
-    def detach(self) -> RunResult:
+    def detach(self, flush: bool = False) -> RunResult:
         """Stop steering: the listener goes, every ego still steered is handed back to SUMO
         (its speed mode and lane-change mode restored, ``setSpeed(-1)``) and ends as
         "detached". Safe to call twice and after SUMO closed. The poses sent by the last
-        control step still apply at the next step; with libsumo make that step before
-        ``libsumo.close()`` (closing with a moveToXY pending makes a vehicle of the same id
-        never appear in the process's next libsumo simulation, measured on SUMO 1.28)."""
+        control step still apply at the next step.
+
+        With libsumo that step must come before ``libsumo.close()``: libsumo keeps the moved
+        vehicles (pointers) in a process-wide table that only the end of a simulation step
+        empties (``Helper::postProcessRemoteControl``), not ``close()``. When a vehicle of the
+        same id exists at the first step of the process's next libsumo simulation, that step
+        uses the freed vehicle: the process crashes (segmentation fault) or the vehicle is
+        never inserted (SUMO 1.28, measured). Nothing short of a step clears the table: a
+        moveToXY to the current pose, ``setSpeed(-1)`` first, a ``moveTo`` or
+        ``simulation.executeMove()`` all leave it pending (measured).
+        ``flush=True`` makes that one ``simulationStep`` here (libsumo, with a move
+        pending; the simulation advances one step), so the script may close right after."""
         if self.detached:
             return self.result
         self.detached = True
@@ -173,6 +182,8 @@ class Steering:
                 self.sim.release_ego(ego.veh_id, ego.speed_mode, ego.lane_change_mode)
         self.loop.finish_all("detached")
         self._close_log()
+        if flush and not self.sim.closed and self.sim.kind == "libsumo" and self.sim.moves_pending:
+            self.sim.step()
         return self.result
 
 

@@ -272,8 +272,10 @@ class SumoBackend:
     * libsumo pitfalls: a second ``libsumo.start`` silently replaces a running
       simulation (refused here).  Closing libsumo while a moveToXY is still
       pending (no step after it) poisons the NEXT libsumo simulation of the process:
-      a vehicle with the same id is never inserted (getPosition = -1073741824);
-      :meth:`close` therefore performs one step first when moves are pending.
+      a vehicle with the same id is never inserted (getPosition = -1073741824), or the
+      process crashes (libsumo's table of moved vehicles keeps the freed pointer);
+      :meth:`close` therefore performs one step first when moves are pending
+      (``Steering.detach(flush=True)`` likewise for a simulation the caller owns).
       Importing libsumo rebinds ``traci.exceptions.TraCIException`` to libsumo's
       class while ``traci.connection`` keeps raising the original: errors are
       caught by the classes traci.connection actually raises.
@@ -436,6 +438,12 @@ class SumoBackend:
     def closed(self) -> bool:
         """True once :meth:`close` ran or SUMO was lost."""
         return self._closed
+
+    @property
+    def moves_pending(self) -> bool:
+        """True while a moveToXY / moveTo sent since the last simulation step has not yet
+        applied (it applies at the next step)."""
+        return self._moves_pending
 
     def close(self) -> None:
         """End the simulation and SUMO; harmless when called twice or after SUMO died."""
