@@ -4,16 +4,16 @@ Every sumolib graph walk of the studies lives here (``sumo-pf evaluate`` and ``b
 it): random origin/destination pairs routed by sumolib's shortest path (length cost) and
 filtered for drivability, ego routes read from a SUMO route file, background flows, and the
 route file of one evaluation run. Lengths in metres, traffic in vehicles per hour, times in
-seconds.
+seconds. Warnings go to the logger ``sumo_pf.sumo.routes`` (the CLI prints them).
 """
 
 from __future__ import annotations
 
 import gzip
+import logging
 import math
 import os
 import random
-import sys
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path as FsPath
@@ -22,6 +22,8 @@ from typing import Sequence
 import numpy as np
 
 from .errors import RouteError
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["EgoRoute", "generate_routes", "routes_from_file", "write_route_file", "check_route", "departure_lanes",
            "background_flows", "roundabout_lanes", "lane_path_of"]
@@ -198,8 +200,8 @@ def generate_routes(network, n: int, seed: int = 0, min_length: float = 300.0, m
     if not out and min_junctions > 1:
         tries += attempt(1, max_tries, False)
         if out:
-            print(f"sumo-pf: warning: network {network.file}: no route crosses {min_junctions} junctions; "
-                  f"took routes with fewer (lower --min-junctions to silence this)", file=sys.stderr)
+            _log.warning(f"network {network.file}: no route crosses {min_junctions} junctions; "
+                         f"took routes with fewer (lower --min-junctions to silence this)")
     if not out:
         hint = (f"raise --max-length (its longest edge is {longest:.0f} m)" if longest * 2 > max_length
                 else "lower --min-length / --min-junctions or raise --max-length")
@@ -207,8 +209,8 @@ def generate_routes(network, n: int, seed: int = 0, min_length: float = 300.0, m
                          f"crossing >= {min_junctions} junctions found in {tries} tries (is the network "
                          f"connected? {hint})")
     if len(out) < n:
-        print(f"sumo-pf: warning: network {network.file}: found only {len(out)} of {n} routes "
-              "(lower --min-length / --min-junctions or raise --max-length for more)", file=sys.stderr)
+        _log.warning(f"network {network.file}: found only {len(out)} of {n} routes "
+                     "(lower --min-length / --min-junctions or raise --max-length for more)")
     return out
 
 
@@ -261,12 +263,12 @@ def routes_from_file(network, route_file: str | os.PathLike, vclass: str = "pass
     out: list[EgoRoute] = []
     for src, ids in cands:
         if not ids:
-            print(f"sumo-pf: warning: {path}: {src!r} has no route on {network.file}; skipped", file=sys.stderr)
+            _log.warning(f"{path}: {src!r} has no route on {network.file}; skipped")
             continue
         try:
             network.lane_sequence(ids, 0)
         except RouteError as exc:
-            print(f"sumo-pf: warning: {path}: {src!r} skipped: {exc}", file=sys.stderr)
+            _log.warning(f"{path}: {src!r} skipped: {exc}")
             continue
         length = sum(net.getEdge(e).getLength() for e in ids)
         out.append(EgoRoute(f"r{len(out)}", tuple(ids), float(length), len(ids) - 1, src))
