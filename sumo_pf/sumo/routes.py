@@ -17,11 +17,16 @@ import random
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass
 from pathlib import Path as FsPath
-from typing import Sequence
+from typing import TYPE_CHECKING, Any, Sequence
 
 import numpy as np
 
 from .errors import RouteError
+
+if TYPE_CHECKING:
+    import pandas as pd
+
+    from .network import LanePath, RoadNetwork
 
 _log = logging.getLogger(__name__)
 
@@ -45,13 +50,13 @@ class EgoRoute:
         return f"ego_{self.route_id}"
 
 
-def _drivable_edges(net, vclass: str) -> list:
+def _drivable_edges(net: Any, vclass: str) -> list[Any]:
     return [e for e in net.getEdges(withInternal=False)
             if e.getFunction() not in ("internal", "walkingarea", "crossing", "connector")
             and e.allows(vclass) and any(l.allows(vclass) for l in e.getLanes())]
 
 
-def _is_u_turn(a, b, radius: float) -> bool:
+def _is_u_turn(a: Any, b: Any, radius: float) -> bool:
     """Geometric U-turn from edge a onto edge b: the lanes reverse direction (> 150 deg)
     within less than two vehicle radii [m] (a turn the vehicle cannot drive); node ids
     are not used, so a two-edge circuit A->B->A is no U-turn."""
@@ -67,7 +72,7 @@ def _is_u_turn(a, b, radius: float) -> bool:
     return cos < math.cos(math.radians(150.0)) and float(np.hypot(*(pb[0] - pa[-1]))) < 2.0 * radius
 
 
-def departure_lanes(network, edges: Sequence, vclass: str | None = None) -> list[int]:
+def departure_lanes(network: "RoadNetwork", edges: Sequence[Any], vclass: str | None = None) -> list[int]:
     """Lane indices of the route's first edge an ego may depart on with ``departLane="best"``
     (a superset of SUMO's choice, which also weighs occupancy): the lanes allowing
     ``vclass`` (default the network's) that connect straight to the second route edge
@@ -81,7 +86,7 @@ def departure_lanes(network, edges: Sequence, vclass: str | None = None) -> list
     return [ln.getIndex() for ln in allowed] or [0]
 
 
-def check_route(network, edges: Sequence, lap: bool = False, vclass: str | None = None) -> bool:
+def check_route(network: "RoadNetwork", edges: Sequence[Any], lap: bool = False, vclass: str | None = None) -> bool:
     """No repeated edges (a lap may end on its first edge), no geometric U-turns, lane
     connections all along (the loop's lane path), and no lane the vehicle cannot drive
     within (``LanePath.sharp``) on the lane chain of any lane it may depart on
@@ -101,7 +106,7 @@ def check_route(network, edges: Sequence, lap: bool = False, vclass: str | None 
     return all(sh.drivable_in_lane for lp in paths for sh in lp.sharp)
 
 
-def _path(net, a, b, vclass: str, max_cost: float):
+def _path(net: Any, a: Any, b: Any, vclass: str, max_cost: float) -> tuple[list[Any] | None, float]:
     try:
         edges, cost = net.getShortestPath(a, b, maxCost=max_cost, vClass=vclass)
     except Exception:  # sumolib raises on odd graphs; treat as unreachable
@@ -111,9 +116,9 @@ def _path(net, a, b, vclass: str, max_cost: float):
     return list(edges), float(cost)
 
 
-def generate_routes(network, n: int, seed: int = 0, min_length: float = 300.0, max_length: float = 2000.0,
-                    min_junctions: int = 3, vclass: str = "passenger", max_tries: int | None = None,
-                    prefix: str = "r") -> list[EgoRoute]:
+def generate_routes(network: "RoadNetwork", n: int, seed: int = 0, min_length: float = 300.0,
+                    max_length: float = 2000.0, min_junctions: int = 3, vclass: str = "passenger",
+                    max_tries: int | None = None, prefix: str = "r") -> list[EgoRoute]:
     """``n`` random routes drivable by ``vclass`` on a :class:`~sumo_pf.sumo.network.RoadNetwork`.
 
     Origin and destination edges are drawn at random among the edges allowing the
@@ -177,9 +182,10 @@ def generate_routes(network, n: int, seed: int = 0, min_length: float = 300.0, m
                     continue
                 route = p1 + p2[1:]
             else:
-                route, _ = _path(net, a, b, vclass, max_len)
-                if not route:
+                direct, _ = _path(net, a, b, vclass, max_len)
+                if not direct:
                     continue
+                route = direct
             length = sum(e.getLength() for e in route)
             if length < min_length or length > max_len or len(route) - 1 < min_j:
                 if via:
@@ -214,14 +220,15 @@ def generate_routes(network, n: int, seed: int = 0, min_length: float = 300.0, m
     return out
 
 
-def _open_xml(path: FsPath):
+def _open_xml(path: FsPath) -> ET.Element:
     if str(path).endswith(".gz"):
         with gzip.open(path) as fh:
             return ET.parse(fh).getroot()
     return ET.parse(path).getroot()
 
 
-def routes_from_file(network, route_file: str | os.PathLike, vclass: str = "passenger") -> list[EgoRoute]:
+def routes_from_file(network: "RoadNetwork", route_file: str | os.PathLike[str],
+                     vclass: str = "passenger") -> list[EgoRoute]:
     """Ego routes from a SUMO route file: every ``<vehicle>`` (inline ``<route>`` or
     ``route=`` id), every ``<trip>``/``<flow>`` with from/to (routed by sumolib), or,
     with none of those, every top-level ``<route>``. Routes that do not fit the network
@@ -233,7 +240,7 @@ def routes_from_file(network, route_file: str | os.PathLike, vclass: str = "pass
         root = _open_xml(path)
     except (ET.ParseError, OSError, EOFError) as exc:
         raise RouteError(f"route file {path} is not valid XML: {exc}") from None
-    named = {r.get("id"): r.get("edges", "") for r in root.findall("route") if r.get("id")}
+    named = {str(r.get("id")): r.get("edges", "") for r in root.findall("route") if r.get("id")}
     net = network.net
     cands: list[tuple[str, list[str]]] = []
     for el in root:
@@ -256,8 +263,8 @@ def routes_from_file(network, route_file: str | os.PathLike, vclass: str = "pass
                     break
                 route += seg[1:]
             cands.append((el.get("id", "?"), [e.getID() for e in route]))
-        elif el.tag == "flow" and el.find("route") is not None:
-            cands.append((el.get("id", "?"), el.find("route").get("edges", "").split()))
+        elif el.tag == "flow" and (inline := el.find("route")) is not None:
+            cands.append((el.get("id", "?"), inline.get("edges", "").split()))
     if not cands:
         cands = [(rid, edges.split()) for rid, edges in named.items()]
     out: list[EgoRoute] = []
@@ -277,7 +284,8 @@ def routes_from_file(network, route_file: str | os.PathLike, vclass: str = "pass
     return out
 
 
-def background_flows(network, traffic: float, seed: int, n_flows: int = 8, vclass: str = "passenger"):
+def background_flows(network: "RoadNetwork", traffic: float, seed: int, n_flows: int = 8,
+                     vclass: str = "passenger") -> list[tuple[tuple[str, ...], float]]:
     """Background flows [(edges, veh/h)] totalling ``traffic`` veh/h (routes like the ego's,
     shorter ones allowed)."""
     if traffic <= 0:
@@ -290,7 +298,7 @@ def background_flows(network, traffic: float, seed: int, n_flows: int = 8, vclas
     return [(r.edges, traffic / len(routes)) for r in routes]
 
 
-def write_route_file(path: str | os.PathLike, route: EgoRoute, depart: float = 0.0,
+def write_route_file(path: str | os.PathLike[str], route: EgoRoute, depart: float = 0.0,
                      background: Sequence[tuple[Sequence[str], float]] = (),
                      background_end: float = 3600.0) -> FsPath:
     """A SUMO route file with the ego ``ego_<route_id>`` (vType ``ego_car``, passenger,
@@ -316,7 +324,7 @@ def write_route_file(path: str | os.PathLike, route: EgoRoute, depart: float = 0
     return path
 
 
-def roundabout_lanes(network) -> frozenset[str]:
+def roundabout_lanes(network: "RoadNetwork") -> frozenset[str]:
     """Ids of the lanes of every roundabout netconvert detected (``net.getRoundabouts()``),
     internal lanes of its junctions included."""
     net = network.net
@@ -335,7 +343,7 @@ def roundabout_lanes(network) -> frozenset[str]:
     return frozenset(lanes)
 
 
-def lane_path_of(network, route: EgoRoute, frame):
+def lane_path_of(network: "RoadNetwork", route: EgoRoute, frame: "pd.DataFrame") -> "LanePath | None":
     """The LanePath the loop drove (its first lane index from the log's first lane id),
     or None when there is no log."""
     if len(frame) == 0:
