@@ -375,15 +375,239 @@ def memory_check(net, tmp, n, steps, dt=0.1):
     return dict(egos=n, steps=steps, at_20pct=marks[0], at_end=marks[1], growth_per_step=growth,
                 peak_traced=peak, maxrss_mb=resource.getrusage(resource.RUSAGE_SELF).ru_maxrss / 1024)
 
+# ------------------------------------------------- the use: one ego, real maps (issue #13)
+NETS = FsPath(__import__("os").environ.get("SUMO_PF_NETS", ROOT.parent / "shared" / "nets"))
+REPLAY = ROOT / "tools" / "bench_replay.py"
+
+
+def child(cmd: list[str]) -> dict:
+    """Run a child process; its wall and CPU (user + sys) time [s] and its JSON line."""
+    import json
+    import os
+
+    env = dict(os.environ, PYTHONPATH=str(ROOT))
+    before = resource.getrusage(resource.RUSAGE_CHILDREN)
+    t0 = time.time()
+    env["BENCH_T0"] = repr(t0)
+    p = subprocess.run(cmd, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE, text=True)
+    wall = time.time() - t0
+    after = resource.getrusage(resource.RUSAGE_CHILDREN)
+    if p.returncode != 0:
+        raise SystemExit(f"bench child failed ({p.returncode}): {' '.join(cmd)}\n{p.stderr[-2000:]}")
+    out: dict = {"wall": wall, "cpu": (after.ru_utime - before.ru_utime) + (after.ru_stime - before.ru_stime)}
+    for line in p.stdout.splitlines()[::-1]:
+        if line.startswith("{"):
+            out.update(json.loads(line))
+            break
+    return out
+
+
+CITIES = {  # real city maps of ../shared/nets: network, the trips a route is taken from
+    "tavf_hamburg": ("network.net.xml.gz", "PKW_automatic.rou.xml.gz"),
+    "port_cologne": ("osm.net.xml.gz", "osm.passenger.trips.xml"),
+}
+
+
+def city_routes(tmp: FsPath, city: str, k: int = 1, lo: float = 1800.0, hi: float = 2200.0):
+    """k routes of lo..hi m from the city's own demand (consecutive qualifying trips), as
+    (network file, [(trip id, edges, length)])."""
+    import sumolib
+
+    netf, tripf = CITIES[city]
+    net = sumolib.net.readNet(str(NETS / city / netf), withInternal=False)
+    found, seen = [], set()
+    import gzip
+    import re
+
+    text = (gzip.open(NETS / city / tripf, "rt") if tripf.endswith(".gz") else open(NETS / city / tripf)).read()
+    for m in re.finditer(r"<trip\b[^>]*>", text):
+        a = dict(re.findall(r'(\w+)="([^"]*)"', m.group(0)))
+        if not (net.hasEdge(a.get("from", "")) and net.hasEdge(a.get("to", ""))) or (a["from"], a["to"]) in seen:
+            continue
+        seen.add((a["from"], a["to"]))
+        r, _ = net.getShortestPath(net.getEdge(a["from"]), net.getEdge(a["to"]), vClass="passenger")
+        length = sum(e.getLength() for e in r) if r else 0.0
+        if r and lo <= length <= hi:
+            found.append((a["id"], [e.getID() for e in r], length))
+            if len(found) == k:
+                return NETS / city / netf, found
+    raise SystemExit(f"only {len(found)} trips of {lo:g}-{hi:g} m in {city}")
+
+
+def write_ego_routes(path: FsPath, routes, ids=None) -> FsPath:
+    lines = ["<routes>"]
+    for i, (_, edges, _) in enumerate(routes):
+        vid = ids[i] if ids else f"r{i}"
+        lines.append(f'<vehicle id="{vid}" depart="0"><route edges="{" ".join(edges)}"/></vehicle>')
+    path.write_text("\n".join(lines) + "\n</routes>\n")
+    return path
+
+
+def one_ego(tmp: FsPath, name: str, run_args: list[str], repeats: int) -> dict:
+    """``sumo-pf run`` (recorded) against its replay floor, medians of ``repeats`` pairs."""
+    res: dict[str, list[dict]] = {"plugin": [], "floor": []}
+    rec = tmp / f"rec_{name.replace('/', '_').replace(' ', '_')}.json"
+    for _ in range(repeats):
+        res["plugin"].append(child([sys.executable, str(REPLAY), "record", str(rec), "--", "run", *run_args]))
+        res["floor"].append(child([sys.executable, str(REPLAY), "replay", str(rec)]))
+    med = {k: {f: statistics.median(r[f] for r in v) for f in ("wall", "cpu", "first_step", "first_step_cpu",
+                                                                    "loop", "loop_cpu")}
+           for k, v in res.items()}
+    med["steps"] = res["plugin"][0]["loop_steps"]
+    return med
+
+
+def print_one_ego(name: str, m: dict) -> None:
+    p, f, n = m["plugin"], m["floor"], max(m["steps"], 1)
+    print(f"{name:34} {n:6d} | process {p['wall']:6.2f} / {f['wall']:5.2f} s wall ({p['wall'] / f['wall']:5.1f}x), "
+          f"{p['cpu']:6.2f} / {f['cpu']:5.2f} s CPU ({p['cpu'] / f['cpu']:5.1f}x) | first step "
+          f"{p['first_step']:5.2f} / {f['first_step']:5.2f} s ({p['first_step'] / f['first_step']:4.1f}x) | loop "
+          f"{p['loop_cpu'] / n * 1e6:6.0f} / {f['loop_cpu'] / n * 1e6:4.0f} us/step CPU "
+          f"({p['loop_cpu'] / f['loop_cpu']:5.1f}x), wall {p['loop'] / f['loop']:5.1f}x", flush=True)
+
+
+def many_egos(tmp: FsPath, end: float, dt: float, every: int = 10) -> dict:
+    """tavf_hamburg with its demand (cars, trucks, buses), every ``every``-th car an ego (a
+    ``sumo_pf.controller`` param on the trip): ``sumo-pf run`` against ``sumo`` alone on
+    the same files to ``end`` [s]."""
+    import gzip
+    import re
+
+    city = NETS / "tavf_hamburg"
+    text = gzip.open(city / "PKW_automatic.rou.xml.gz", "rt").read()
+    count = [0]
+
+    def mark(m):
+        count[0] += 1
+        if (count[0] - 1) % every:
+            return m.group(0)
+        return m.group(0)[:-2].rstrip() + '><param key="sumo_pf.controller" value="offset"/></trip>'
+    (tmp / "PKW_egos.rou.xml").write_text(re.sub(r"<trip\b[^>]*/>", mark, text))
+    routes = [city / "bus_route.rou.xml", city / "vType.xml", tmp / "PKW_egos.rou.xml",
+              city / "LKW_automatic.rou.xml"]
+    sumo_opts = ["--additional-files", str(city / "busStops.add.xml"), "--seed", "121294", "--no-warnings", "true"]
+    alone = child([sumo_bin("sumo"), "-n", str(city / "network.net.xml.gz"), "-r", ",".join(map(str, routes)),
+                   "--step-length", repr(dt), "--end", repr(end), "--no-step-log", "true",
+                   "--duration-log.disable", "true", *sumo_opts])
+    rec = tmp / "rec_many.json"
+    run = child([sys.executable, str(REPLAY), "record", str(rec), "--", "run",
+                 "--net", str(city / "network.net.xml.gz"), *[a for r in routes for a in ("--routes", str(r))], "--step-length", repr(dt), "--end", repr(end),
+                 "--", *sumo_opts])
+    egos = sum(1 for s in __import__("json").load(open(rec))["steps"] for ev in s if ev[0] == "p")
+    return dict(alone=alone, run=run, egos=egos, steps=run["steps"], cars=count[0])
+
+
+def evaluate_throughput(tmp: FsPath, k: int, dt: float = 0.05) -> dict:
+    """``sumo-pf evaluate`` on k real city routes (tavf_hamburg, 1.0-2.5 km, the ego alone):
+    runs per minute, against ``sumo`` running each route alone."""
+    net, routes = city_routes(tmp, "tavf_hamburg", k, 1000.0, 2500.0)
+    rf = write_ego_routes(tmp / f"eval{k}.rou.xml", routes)
+    ev = child([sys.executable, "-m", "sumo_pf.app.cli", "evaluate", str(net), "--route-file", str(rf),
+                "--step-length", repr(dt), "--work-dir", str(tmp / "eval_work"), "--out", str(tmp / "eval.csv")])
+    alone = {"wall": 0.0, "cpu": 0.0}
+    for i, r in enumerate(routes):
+        one = write_ego_routes(tmp / f"eval_alone{i}.rou.xml", [r])
+        c = child([sumo_bin("sumo"), "-n", str(net), "-r", str(one), "--step-length", repr(dt), "--no-step-log",
+                   "true", "--duration-log.disable", "true", "--no-warnings", "true"])
+        alone["wall"] += c["wall"]
+        alone["cpu"] += c["cpu"]
+    return dict(k=k, evaluate=ev, alone=alone, km=sum(r[2] for r in routes) / 1000.0)
+
+
+def start_times(repeats: int) -> dict:
+    """Mean wall time [s] of ``sumo-pf --help`` / ``--version`` and ``python -c "import libsumo"``."""
+    cmds = {"--help": [sys.executable, "-m", "sumo_pf.app.cli", "--help"],
+            "--version": [sys.executable, "-m", "sumo_pf.app.cli", "--version"],
+            "import libsumo": [sys.executable, "-c", "import libsumo"]}
+    out: dict[str, list[float]] = {k: [] for k in cmds}
+    for _ in range(repeats):
+        for k, c in cmds.items():
+            out[k].append(child(c)["wall"])
+    return {k: statistics.mean(v) for k, v in out.items()}
+
+
+class Targets:
+    """The issue-13 (and issue-5) targets: each ratio printed with PASS/MISS."""
+
+    def __init__(self) -> None:
+        self.rows: list[tuple[str, float, float]] = []
+
+    def add(self, what: str, ratio: float, limit: float) -> None:
+        self.rows.append((what, ratio, limit))
+
+    def print(self) -> None:
+        print("\n# targets (benchmark figures, this run)")
+        for what, r, lim in self.rows:
+            print(f"{'PASS' if r <= lim else 'MISS'}  {r:7.2f}x  (target <= {lim:g}x)  {what}")
+
+
+def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None:
+    if not NETS.is_dir():
+        print(f"\n# the use (issue 13): skipped, no {NETS} (set SUMO_PF_NETS)")
+        return
+    print(f"\n# the use: ONE ego, `sumo-pf run` (libsumo, SUMO's driver for the speed) against its replay "
+          f"floor: a process importing only libsumo that starts SUMO with the same command and makes the same "
+          f"subscription read, setSpeed/setPreviousSpeed and moveToXY calls each step with the poses the run "
+          f"sent ({REPLAY.name}); medians of {repeats}. plugin / floor; loop = steps after the first pose; "
+          f"CPU = user + sys (the machine is shared: CPU ratios are the steadier ones)")
+    print(f"{'case':34} {'steps':>6} |")
+    cases = [("bundled urban (dt 0.05)", ["urban"]), ("bundled rural (dt 0.05)", ["rural"])]
+    cities = ["tavf_hamburg"] if quick else ["tavf_hamburg", "port_cologne"]
+    for city in cities:
+        net, routes = city_routes(tmp, city)
+        rf = write_ego_routes(tmp / f"{city}_ego.rou.xml", routes, ids=["ego"])
+        cases.append((f"{city} {routes[0][2] / 1000:.2f} km (dt 0.02)",
+                      ["--net", str(net), "--routes", str(rf), "--ego", "ego", "--step-length", "0.02"]))
+        t0, c0 = time.perf_counter(), time.process_time()
+        rn = load_network(net)
+        t1, c1 = time.perf_counter(), time.process_time()
+        lp = rn.lane_path(routes[0][1], 0)
+        t2, c2 = time.perf_counter(), time.process_time()
+        print(f"{city}: reading the network {t1 - t0:.2f} s ({c1 - c0:.2f} s CPU); the route's lane path "
+              f"({len(routes[0][1])} edges, {lp.length:.0f} m) {t2 - t1:.2f} s ({c2 - c1:.2f} s CPU)")
+    for name, args in cases:
+        m = one_ego(tmp, name, args, repeats)
+        print_one_ego(name, m)
+        if name.startswith("tavf_hamburg"):
+            targets.add(f"one ego, {name}: `sumo-pf run` process CPU / replay-floor process",
+                        m["plugin"]["cpu"] / m["floor"]["cpu"], 2.0)
+            targets.add(f"one ego, {name}: loop CPU / floor loop",
+                        m["plugin"]["loop_cpu"] / m["floor"]["loop_cpu"], 5.0)
+            targets.add(f"one ego, {name}: process start to first step / floor's",
+                        m["plugin"]["first_step"] / m["floor"]["first_step"], 2.0)
+    end = 60.0 if quick else 300.0
+    me = many_egos(tmp, end, 0.1)
+    a, r = me["alone"], me["run"]
+    print(f"\n# many egos in real traffic: tavf_hamburg with its demand (cars every 0.18 s, trucks, buses), "
+          f"every 10th car an ego ({me['egos']} egos over the run), dt 0.1 s, to t = {end:g} s ({me['steps']} steps)")
+    print(f"sumo alone {a['wall']:.2f} s wall, {a['cpu']:.2f} s CPU; sumo-pf run {r['wall']:.2f} s wall, "
+          f"{r['cpu']:.2f} s CPU ({r['wall'] / a['wall']:.2f}x wall, {r['cpu'] / a['cpu']:.2f}x CPU)")
+    targets.add(f"many egos (tavf_hamburg, every 10th car, {end:g} s): sumo-pf run CPU / sumo alone",
+                r["cpu"] / a["cpu"], 1.5)
+    k = 2 if quick else 5
+    ev = evaluate_throughput(tmp, k)
+    e, s = ev["evaluate"], ev["alone"]
+    print(f"\n# evaluate throughput: {k} tavf_hamburg routes ({ev['km']:.1f} km), one offset run each, dt 0.05 s, "
+          "the ego alone")
+    print(f"sumo-pf evaluate {60 * k / e['wall']:.1f} runs/min ({e['wall']:.1f} s wall, {e['cpu']:.1f} s CPU); "
+          f"sumo alone on the same routes {60 * k / s['wall']:.1f} runs/min ({s['wall']:.1f} s wall, "
+          f"{s['cpu']:.1f} s CPU): {e['wall'] / s['wall']:.1f}x wall, {e['cpu'] / s['cpu']:.1f}x CPU")
+    st = start_times(3 if quick else 10)
+    print(f"\n# start: sumo-pf --help {st['--help']:.2f} s, --version {st['--version']:.2f} s, "
+          f"python -c 'import libsumo' {st['import libsumo']:.2f} s (mean wall)")
+    targets.add("sumo-pf --help / import libsumo", st["--help"] / st["import libsumo"], 1.3)
+    targets.add("sumo-pf --version / import libsumo", st["--version"] / st["import libsumo"], 1.3)
+
 
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="short version: 1 repeat, fewer steps")
     ap.add_argument("--repeats", type=int, default=None, help="fresh SUMO runs per configuration (default 3)")
     ap.add_argument("--steps", type=int, default=None, help="timed steps per run (default 200; quick 60)")
-    ap.add_argument("--egos", type=int, nargs="*", default=[1, 10, 100, 1000])
-    ap.add_argument("--dt", type=float, nargs="*", default=[0.1, 0.01])
-    ap.add_argument("--backends", nargs="*", default=["libsumo", "traci"])
+    ap.add_argument("--egos", type=int, nargs="*", default=None, help="default 1 10 100 1000 (quick: 1 1000)")
+    ap.add_argument("--dt", type=float, nargs="*", default=None, help="default 0.1 0.01 (quick: 0.1)")
+    ap.add_argument("--backends", nargs="*", default=None, help="default libsumo traci (quick: libsumo)")
+    ap.add_argument("--no-use", action="store_true", help="skip the one-ego / real-map / evaluate / start tables")
     ap.add_argument("--traci-max", type=int, default=100, help="largest ego count on TraCI (default 100)")
     ap.add_argument("--before-max", type=int, default=100, help="largest ego count for the per-ego loop")
     ap.add_argument("--no-sumo-mode", action="store_true", help="skip the longitudinal 'sumo' rows")
@@ -392,9 +616,21 @@ def main(argv=None) -> int:
     ap.add_argument("--background", type=int, default=1000,
                     help="SUMO-driven cars of the in-traffic table (default 1000; 0 skips it)")
     a = ap.parse_args(argv)
+    if a.quick:  # a couple of minutes: the use tables, and the straight road at 1 and 1000 egos
+        a.egos = a.egos or [1, 1000]
+        a.dt = a.dt or [0.1]
+        a.backends = a.backends or ["libsumo"]
+        a.no_sumo_mode = a.no_ring = a.no_lanes = True
+        a.before_max = min(a.before_max, 1)
+        a.background = 0
+    a.egos, a.dt, a.backends = a.egos or [1, 10, 100, 1000], a.dt or [0.1, 0.01], a.backends or ["libsumo", "traci"]
     R = a.repeats or (1 if a.quick else 3)
     steps = a.steps or (60 if a.quick else 200)
     tmp = FsPath(tempfile.mkdtemp(prefix="sumo_pf_bench_"))
+    targets = Targets()
+    if not a.no_use:
+        use_tables(tmp, a.quick, R, targets)
+        print()
     net = build_straight(tmp)
     print(f"# sumo_pf bench: straight {LANES}-lane road {ROAD:g} m, egos {SPACING:g} m apart per lane at "
           f"{SPEED:g} m/s; {steps} timed steps, median of {R} runs; tmp {tmp}")
@@ -424,6 +660,9 @@ def main(argv=None) -> int:
                             w = time_plugin(kind, net, routes, dt, n, steps, *cfg)
                         res.setdefault(name, []).append(w)
                 floor = statistics.median(res["floor"])
+                if kind == "libsumo" and n == 1000:
+                    targets.add(f"1000 egos, straight road, libsumo dt {dt:g}: plugin loop / floor loop (issue 5)",
+                                statistics.median(res["plugin"]) / floor, 1.3)
                 for name, _ in modes:
                     w = statistics.median(res[name])
                     sps = steps / w
@@ -445,6 +684,7 @@ def main(argv=None) -> int:
     if not a.no_ring:
         ring_table(tmp, 100, steps, R)
     vec, one = core_cost()
+    targets.add("controller + projection + integration, 1000 egos: us/ego/step over 2 us (issue 5)", vec / 2.0, 1.0)
     print(f"\ncontroller + projection + integration, vectorised over 1000 egos: {vec:.2f} us/ego/step "
           f"(one Path.project on a 1-element array: {one:.0f} us)")
     if not a.no_lanes:
@@ -452,11 +692,13 @@ def main(argv=None) -> int:
         print(f"lane paths: {lp['lanes']} lanes (grid from netgenerate), every lane's path built in {lp['all']:.2f} s "
               f"({lp['all'] / lp['lanes'] * 1e6:.0f} us/lane; reading the network with sumolib {lp['load']:.2f} s); "
               f"one route of {lp['route_edges']} edges ({lp['route_len']:.0f} m): {lp['route'] * 1e3:.1f} ms")
+        targets.add(f"lane paths of {lp['lanes']} lanes: build time over 5 s (issue 5)", lp["all"] / 5.0, 1.0)
     mem = memory_check(net, tmp, 100, 500 if a.quick else 3000)
     print(f"memory ({mem['egos']} egos, {mem['steps']} steps, libsumo, rows streamed to a null sink): "
           f"traced {mem['at_20pct'] / 1e6:.2f} MB at 20% -> {mem['at_end'] / 1e6:.2f} MB at the end "
           f"({mem['growth_per_step']:+.1f} B/step), traced peak {mem['peak_traced'] / 1e6:.2f} MB, "
           f"process max RSS {mem['maxrss_mb']:.0f} MB")
+    targets.print()
     return 0
 
 
