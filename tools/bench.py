@@ -23,6 +23,9 @@ and demand, medians of ``--repeats`` fresh SUMO runs, after the egos were admitt
 * before: the per-ego reference loop (``StepLoop(vectorised=False)``, the code
   before issue #5), up to ``--before-max`` egos.
 
+Loop times are CPU times of the process on libsumo (SUMO runs in it) and wall times on
+TraCI (SUMO is another process); the "steps/s" and "RTF" columns derive from them.
+
 Also: a curvy ring (SUMO's moveToXY map matching costs with the number of lane shape
 points; the floor with keepRoute 3 and 2 against the plugin's write-back modes "route"
 and "auto"), controller + projection + integration alone for 1000 egos (vectorised
@@ -111,6 +114,12 @@ def sumo_args(net, routes, dt):
 
 
 # --------------------------------------------------------------------- the floor
+def clock(kind: str) -> float:
+    """The loop timer: CPU time of this process for libsumo (SUMO runs in it; the shared
+    machine's load barely moves it), wall time for TraCI (SUMO is another process)."""
+    return time.process_time() if kind == "libsumo" else time.perf_counter()
+
+
 def prepare_floor(veh, sim, n):
     """Insert, then set up the n egos (ids v...) like the plugin does: speed mode 0,
     no lane changes, its subscription. Returns (ids, subscription results)."""
@@ -148,7 +157,7 @@ def time_floor(kind, net, routes, dt, n, steps):
         # precomputed poses: the lane centre at SPEED
         poses = [[(v, start[v][0] + SPEED * dt * (k + 1), start[v][1]) for v in ids] for k in range(steps)]
         set_speed, move, read, step = veh.setSpeed, veh.moveToXY, veh.getAllSubscriptionResults, sim.step
-        t0 = time.perf_counter()
+        t0 = clock(kind)
         for k in range(steps):
             res = read()
             for v, x, y in poses[k]:
@@ -156,7 +165,7 @@ def time_floor(kind, net, routes, dt, n, steps):
                 set_speed(v, SPEED)
                 move(v, "road", lanes[v], x, y, 90.0, 2, 5.0)  # what write-back "auto" sends here
             step()
-        wall = time.perf_counter() - t0
+        wall = clock(kind) - t0
     finally:
         close()
     return wall
@@ -184,10 +193,10 @@ def time_plugin(kind, net, routes, dt, n, steps, longitudinal="constant", vector
         for _ in range(3):  # insertion + admission (lane paths, envelopes) are not timed
             loop.step()
         assert len(loop.egos) == n, (len(loop.egos), n)
-        t0 = time.perf_counter()
+        t0 = clock(kind)
         for _ in range(steps):
             loop.step()
-        wall = time.perf_counter() - t0
+        wall = clock(kind) - t0
         assert len(loop.egos) == n
     return wall
 
@@ -248,7 +257,7 @@ def time_ring_floor(net, routes, dt, n, steps, keep_route, threshold):
                 ang = (90.0 - math.degrees(p + math.pi / 2)) % 360.0
                 poses[k].append((v, edge, lane, r * math.cos(p), r * math.sin(p), ang))
         set_speed, move, read, step = veh.setSpeed, veh.moveToXY, veh.getAllSubscriptionResults, sim.step
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for k in range(steps):
             res = read()
             for v, edge, lane, x, y, ang in poses[k]:
@@ -256,7 +265,7 @@ def time_ring_floor(net, routes, dt, n, steps, keep_route, threshold):
                 set_speed(v, SPEED)
                 move(v, edge, lane, x, y, ang, keep_route, threshold)
             step()
-        return time.perf_counter() - t0
+        return time.process_time() - t0
     finally:
         conn.close()
 
@@ -269,10 +278,10 @@ def time_ring_plugin(net, routes, dt, n, steps, write_back):
         for _ in range(3):
             loop.step()
         assert len(loop.egos) == n, (len(loop.egos), n)
-        t0 = time.perf_counter()
+        t0 = time.process_time()
         for _ in range(steps):
             loop.step()
-        return time.perf_counter() - t0
+        return time.process_time() - t0
 
 
 def ring_table(tmp: FsPath, n: int, steps: int, repeats: int, dt: float = 0.1) -> None:
@@ -310,7 +319,7 @@ def core_cost(n=1000, reps=200):
     dt = 0.1
     g = ps.segment(pid, s)
     e_abs = np.zeros(n)
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     for _ in range(reps):
         small = 2.0 * e_abs + v * dt + 1.0
         s, e, _, _, ppsi, kap, _, g = ps.project(pid, x, y, s, small=small, hint=g)
@@ -318,13 +327,13 @@ def core_cost(n=1000, reps=200):
         st = ctrl.steer(Observation(x, y, psi, v, s, e, theta, kap, None), veh)
         x, y, psi = step_exact(x, y, psi, st.gamma, v * dt, veh.l, veh.d)
         e_abs = np.abs(e)
-    vec = (time.perf_counter() - t0) / reps / n * 1e6
+    vec = (time.process_time() - t0) / reps / n * 1e6
     # the old way: one Path.project per ego on a 1-element array
-    t0 = time.perf_counter()
+    t0 = time.process_time()
     m = 50
     for i in range(m):
         path.project(np.array([x[i]]), np.array([y[i]]), s_guess=np.array([s[i]]))
-    one = (time.perf_counter() - t0) / m * 1e6
+    one = (time.process_time() - t0) / m * 1e6
     return vec, one
 
 
@@ -581,7 +590,9 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
     print(f"\n# many egos in real traffic: tavf_hamburg with its demand (cars every 0.18 s, trucks, buses), "
           f"every 10th car an ego ({me['egos']} egos over the run), dt 0.1 s, to t = {end:g} s ({me['steps']} steps)")
     print(f"sumo alone {a['wall']:.2f} s wall, {a['cpu']:.2f} s CPU; sumo-pf run {r['wall']:.2f} s wall, "
-          f"{r['cpu']:.2f} s CPU ({r['wall'] / a['wall']:.2f}x wall, {r['cpu'] / a['cpu']:.2f}x CPU)")
+          f"{r['cpu']:.2f} s CPU ({r['wall'] / a['wall']:.2f}x wall, {r['cpu'] / a['cpu']:.2f}x CPU); of it "
+          f"{r['first_step_cpu']:.2f} s CPU to the first step and {r['loop_cpu']:.2f} s CPU from the first ego "
+          "pose on (ego admissions with their lane paths included)")
     targets.add(f"many egos (tavf_hamburg, every 10th car, {end:g} s): sumo-pf run CPU / sumo alone",
                 r["cpu"] / a["cpu"], 1.5)
     k = 2 if quick else 5

@@ -274,6 +274,7 @@ class EgoArrays:
         for i, e in enumerate(egos):
             key = (_group_key(e.controller), e.cfg.vehicle, id(e.lane_path) if e.controller.uses_path else None)
             groups.setdefault(key, []).append(i)
+        self._lane_groups: list[tuple[LanePath, slice | npt.NDArray[np.intp]]] | None = None  # for lane_true
         self.groups: list[ControllerGroup] = []
         for idx in groups.values():
             sel: slice | npt.NDArray[np.intp] = (slice(None) if len(idx) == len(egos)
@@ -285,17 +286,42 @@ class EgoArrays:
     def __len__(self) -> int:
         return len(self.ids)
 
-    def lane_true(self, s: FloatArray) -> tuple[FloatArray, FloatArray]:
+    def lane_true(self, s: FloatArray, path: bool = True) -> tuple[FloatArray, FloatArray | None]:
         """(lane_dev, path_dev) [m] of every ego: A's signed distance from the centre line of
         the lane its route means, and the path's own at D, measured on the network's lanes
-        (``LanePath.lane_offset`` / ``path_offset``), one call per lane path."""
-        lane_dev, path_dev = np.empty(len(self.ids)), np.empty(len(self.ids))
-        for k in np.unique(self.pid):
-            sel = self.pid == k
-            lp = self.egos[int(np.flatnonzero(sel)[0])].lane_path
-            lane_dev[sel] = lp.lane_offset(self.x[sel], self.y[sel], s[sel])
-            path_dev[sel] = lp.path_offset(s[sel])
-        return lane_dev, path_dev
+        (``LanePath.lane_offset`` / ``path_offset``, the same arithmetic), one call per lane path.
+        ``path`` False: path_dev (a log column only) is not computed (None)."""
+        n = len(self.ids)
+        if self._lane_groups is None:
+            self._lane_groups = []
+            for k in np.unique(self.pid):
+                sel = np.flatnonzero(self.pid == k)
+                self._lane_groups.append((self.egos[int(sel[0])].lane_path,
+                                          slice(None) if len(sel) == n else sel))
+        if len(self._lane_groups) == 1:
+            lp, _ = self._lane_groups[0]
+            return self._lane_true_one(lp, self.x, self.y, s, path)
+        lane_dev, path_dev = np.empty(n), np.empty(n)
+        for lp, idx in self._lane_groups:
+            ld, pd = self._lane_true_one(lp, self.x[idx], self.y[idx], s[idx], path)
+            lane_dev[idx] = ld
+            if pd is not None:
+                path_dev[idx] = pd
+        return lane_dev, (path_dev if path else None)
+
+    @staticmethod
+    def _lane_true_one(lp: LanePath, x: FloatArray, y: FloatArray, s: FloatArray,
+                       path: bool = True) -> tuple[FloatArray, FloatArray | None]:
+        """lane_dev and path_dev of egos on one lane path: both at the piece of s, in one call."""
+        m = len(s)
+        if not lp.shapes:
+            return np.full(m, np.nan), (np.full(m, np.nan) if path else None)
+        pj = lp.piece_index(s)
+        if not path:
+            return lp.piece_offset(x, y, pj), None
+        p = lp.path.evaluate(s)
+        both = lp.piece_offset(np.concatenate((x, p.x)), np.concatenate((y, p.y)), np.concatenate((pj, pj)))
+        return both[:m], both[m:]
 
     def speed_inputs(self, lane_ids: Sequence[str] = (), lane_pos: Sequence[float] | FloatArray = ()) -> SpeedInputs:
         return SpeedInputs(self.ids, self.v, self.accel, self.decel, self.max_speed, lane_ids, lane_pos)

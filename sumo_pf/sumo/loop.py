@@ -274,9 +274,10 @@ class StepLoop:
         st, gamma = out.steering, out.gamma
         keep = ~arr if arr.any() else None
         # statistics and log at time t (state before the step)
-        lane_dev, path_dev = b.lane_true(s)
+        lane_dev, path_dev = b.lane_true(s, path=self.sink is not None)  # path_dev: a log column only
         self._stats.update(e, out.obs.theta, st.theta0, b.v, b.last_gamma, gamma, b.l, dt, keep, lane_dev, v_next)
         if self.sink is not None and (keep is None or keep.any()):
+            assert path_dev is not None  # computed whenever there is a sink
             row = {"t": np.full(n, t), "veh_id": b.ids_arr, "x": b.x, "y": b.y, "psi": b.psi, "s": s, "e": e,
                    "theta": out.obs.theta, "theta0": st.theta0, "kappa": foot.kappa, "gamma": gamma,
                    "gamma_ff": st.gamma_ff, "gamma_fb": st.gamma_fb, "v": b.v,
@@ -289,13 +290,18 @@ class StepLoop:
         # write-back of the pose after the step, then the new state
         pj = b.piece_index(s + b.b_ahead)
         kr, mt = self.writeback.match(b.piece_unique[pj], np.abs(e), L - (s + b.b_ahead), dist)
-        ik = np.arange(n) if keep is None else np.flatnonzero(keep)
-        ids = b.ids if keep is None else [b.ids[i] for i in ik.tolist()]
-        pjk = pj[ik].tolist()
-        lanes_now = [states.lane_id[i] for i in ik.tolist()]
-        self.writeback.write(sim, ids, v_next[ik], [b.piece_edge[j] for j in pjk], [b.piece_lane[j] for j in pjk],
-                             out.x1[ik], out.y1[ik], out.psi1[ik], b.rtb[ik], b.d[ik], kr[ik], mt[ik],
-                             send=partial(pol.send, sim, lanes_now=lanes_now))
+        if keep is None:  # every ego (no copies)
+            ids, pjk, lanes_now = b.ids, pj.tolist(), list(states.lane_id)
+            wv, wx, wy, wpsi, wrtb, wd, wkr, wmt = v_next, out.x1, out.y1, out.psi1, b.rtb, b.d, kr, mt
+        else:
+            ik = np.flatnonzero(keep)
+            ids = [b.ids[i] for i in ik.tolist()]
+            pjk = pj[ik].tolist()
+            lanes_now = [states.lane_id[i] for i in ik.tolist()]
+            wv, wx, wy, wpsi, wrtb, wd, wkr, wmt = (v_next[ik], out.x1[ik], out.y1[ik], out.psi1[ik], b.rtb[ik],
+                                                    b.d[ik], kr[ik], mt[ik])
+        self.writeback.write(sim, ids, wv, [b.piece_edge[j] for j in pjk], [b.piece_lane[j] for j in pjk],
+                             wx, wy, wpsi, wrtb, wd, wkr, wmt, send=partial(pol.send, sim, lanes_now=lanes_now))
         if keep is None:
             b.x, b.y, b.psi, b.v, b.last_gamma = out.x1, out.y1, out.psi1, v_next, gamma
             b.distance = b.distance + dist

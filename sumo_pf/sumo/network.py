@@ -104,6 +104,7 @@ class LanePath:
     lane_lengths: np.ndarray = field(repr=False, compare=False, default=None)
     blends: tuple = field(repr=False, compare=False, default=())
     sharp: tuple = field(repr=False, compare=False, default=())
+    _segment_cache: dict | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_starts", np.array([p.s_start for p in self.pieces]))
@@ -133,14 +134,36 @@ class LanePath:
         Each lane's polyline is continued 3 m straight past its ends, so a point just
         beyond a lane's end is measured across the lane, not to its end vertex."""
         x, y, s = np.broadcast_arrays(np.asarray(x, float), np.asarray(y, float), np.asarray(s, float))
-        out = np.full(x.shape, np.nan)
         if not self.shapes:
-            return out
+            return np.full(x.shape, np.nan)
         pj = self.piece_index(s)
+        return self.piece_offset(x.ravel(), y.ravel(), pj.ravel()).reshape(x.shape)
+
+    def piece_offset(self, x: np.ndarray, y: np.ndarray, pj: np.ndarray) -> np.ndarray:
+        """Signed distance [m] (> 0: left) of points (x, y) [m] (1-D float arrays) from
+        the centre line of piece ``pj`` (per point; see :meth:`lane_offset`). The lane
+        polylines' segments are prepared once per piece."""
+        if not self.shapes:
+            return np.full(x.shape, np.nan)
+        j0 = int(pj[0]) if len(pj) else 0
+        if len(pj) == 1 or bool(np.all(pj == j0)):  # one piece (one ego, or egos on one lane)
+            return _segment_distance(self._segments(j0), x, y)
+        out = np.full(x.shape, np.nan)
         for j in np.unique(pj):
             sel = pj == j
-            out[sel] = _signed_distance(self.shapes[int(j)], x[sel], y[sel])
+            out[sel] = _segment_distance(self._segments(int(j)), x[sel], y[sel])
         return out
+
+    def _segments(self, j: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+        """Piece j's extended centre line as segments (start points, vectors, squared lengths)."""
+        cache = self._segment_cache
+        if cache is None:
+            cache = {}
+            object.__setattr__(self, "_segment_cache", cache)
+        seg = cache.get(j)
+        if seg is None:
+            seg = cache[j] = _polyline_segments(self.shapes[j])
+        return seg
 
     def path_offset(self, s=None) -> np.ndarray:
         """The path's own signed distance [m] from the lane centre line at arc lengths s
@@ -222,9 +245,9 @@ class LanePath:
         return self.path.length
 
 
-def _signed_distance(shape: np.ndarray, x: np.ndarray, y: np.ndarray, extend: float = 3.0) -> np.ndarray:
-    """Signed distance [m] (> 0: left of the travel direction) of points from a polyline
-    continued ``extend`` m straight beyond both ends."""
+def _polyline_segments(shape: np.ndarray, extend: float = 3.0) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """Segments of a polyline continued ``extend`` m straight beyond both ends: start
+    points A (m, 2), vectors AB (m, 2), squared lengths (m,) (at least 1e-18)."""
     P = np.asarray(shape, float)
     if len(P) >= 2:
         t0 = P[1] - P[0]
@@ -233,7 +256,13 @@ def _signed_distance(shape: np.ndarray, x: np.ndarray, y: np.ndarray, extend: fl
         t1 = t1 / max(np.hypot(*t1), 1e-12)
         P = np.vstack([P[0] - extend * t0, P, P[-1] + extend * t1])
     A, AB = P[:-1], np.diff(P, axis=0)
-    L2 = np.maximum(np.einsum("ij,ij->i", AB, AB), 1e-18)
+    return A, AB, np.maximum(np.einsum("ij,ij->i", AB, AB), 1e-18)
+
+
+def _segment_distance(seg: tuple[np.ndarray, np.ndarray, np.ndarray], x: np.ndarray, y: np.ndarray) -> np.ndarray:
+    """Signed distance [m] (> 0: left of the travel direction) of points from segments
+    (:func:`_polyline_segments`): the nearest segment's."""
+    A, AB, L2 = seg
     rx = x[:, None] - A[None, :, 0]
     ry = y[:, None] - A[None, :, 1]
     t = np.clip((rx * AB[None, :, 0] + ry * AB[None, :, 1]) / L2[None, :], 0.0, 1.0)
@@ -243,6 +272,12 @@ def _signed_distance(shape: np.ndarray, x: np.ndarray, y: np.ndarray, extend: fl
     r = np.arange(len(x))
     cross = AB[k, 0] * ry[r, k] - AB[k, 1] * rx[r, k]
     return np.sign(cross) * np.sqrt(d2[r, k])
+
+
+def _signed_distance(shape: np.ndarray, x: np.ndarray, y: np.ndarray, extend: float = 3.0) -> np.ndarray:
+    """Signed distance [m] (> 0: left of the travel direction) of points from a polyline
+    continued ``extend`` m straight beyond both ends."""
+    return _segment_distance(_polyline_segments(shape, extend), x, y)
 
 
 def _smoothstep5(u):
