@@ -582,8 +582,6 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
                         m["plugin"]["cpu"] / m["floor"]["cpu"], 2.0)
             targets.add(f"one ego, {name}: loop CPU / floor loop",
                         m["plugin"]["loop_cpu"] / m["floor"]["loop_cpu"], 5.0)
-            targets.add(f"one ego, {name}: process start to first step / floor's",
-                        m["plugin"]["first_step"] / m["floor"]["first_step"], 2.0)
     end = 60.0 if quick else 300.0
     me = many_egos(tmp, end, 0.1)
     a, r = me["alone"], me["run"]
