@@ -134,7 +134,7 @@ def _dtd_bands(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
 
 
 def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noise: float,
-                 tolerance: float, P: np.ndarray, iv: np.ndarray) -> np.ndarray:
+                 tolerance: float, P: np.ndarray, iv: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     """Whittaker fit of X that removes the rounding noise and stays within ``tolerance``
     of the drawn line X and of every vertex P (nearest sample iv) wherever its curvature
     stays below the limit (bandwidth halved locally there)."""
@@ -169,7 +169,7 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
         rad = max(int(math.ceil(2.0 * float(np.max(b_now[tight])) / h)), 1)
         grow = maximum_filter1d(np.where(tight, 16.0, 1.0), size=min(2 * rad + 1, 2 * m + 1), mode="nearest")
         w = np.minimum(w * grow, np.maximum(w_max, w))
-    return Z
+    return Z, dev
 
 
 # ----------------------------------------------------------------- departures (QP)
@@ -226,66 +226,96 @@ def _d3t(w: np.ndarray, n: int) -> np.ndarray:
     return r
 
 
-class _WindowQP:
-    """The position-deviation QP of one window with a fixed sparsity pattern, so the
-    SQP re-solves update OSQP's numbers instead of setting it up again."""
+class _WindowLP:
+    """The position-deviation program of one window, as a linear program (HiGHS, via
+    scipy.optimize.linprog) in the moves l of the points along their normals.
 
-    def __init__(self, n: int, mu: float) -> None:
-        self.n, self.mu = n, mu
-        # upper band of D3^T D3 (offsets 0..3): M_k[r] = (D3^T D3)[r, r + k], D3 the third
-        # differences (row i: -1, 3, -3, 1 at columns i .. i + 3)
-        self.M = []
-        for k in range(4):
-            Mk = np.zeros(n - k)
-            for a in range(4 - k):
-                Mk[a:a + n - 3] += _D3C[a] * _D3C[a + k]
-            self.M.append(Mk)
-        pr, pc = [], []
-        for k in range(4):
-            r = np.arange(n - k)
-            pr.append(r)
-            pc.append(r + k)
-        self.p_rows, self.p_cols = np.concatenate(pr), np.concatenate(pc)
-        self.p_idx, self.p_ptr, self.p_perm = _pattern(self.p_rows, self.p_cols, (n, n))
-        i = np.arange(n - 2)
-        a_rows = np.concatenate([i, i, i, n - 2 + np.arange(n)])
-        a_cols = np.concatenate([i, i + 1, i + 2, np.arange(n)])
-        self.a_idx, self.a_ptr, self.a_perm = _pattern(a_rows, a_cols, (2 * n - 2, n))
-        self.solver: Any = None  # osqp.OSQP once set up (osqp has no type information)
+    Per SQP step, with d = off + l the points' signed deviation from the lane and
+    k3 the normal part of their third differences (the curvature's rate):
 
-    def solve(self, nrm: np.ndarray, c2: np.ndarray, q: np.ndarray, lo: np.ndarray,
-              hi: np.ndarray) -> np.ndarray | None:
-        """Solve with normals nrm (n, 2), curvature bounds c2 (n - 2,), linear cost q and
-        constraint bounds lo, hi (rows: scaled normal second differences, then l)."""
-        import osqp
+        minimise   sum_i (W t_i + eps u_i + mu v_i)
+        subject to t_i >= |d_i| - tol, t >= 0    (deviation beyond the band: L1)
+                   u_i >= |d_i|                  (pull to the centre line inside it)
+                   v_j >= |k3_j|                 (piecewise-linear curvature: clothoids)
+                   |n_j . D2 p_j| <= c2_j        (curvature bound)
+                   v_j <= h^3 sigma              (curvature rate bound: continuous curvature)
+                   |d_i| <= bound, l = 0 at the fixed points.
 
-        n = self.n
-        dots = np.einsum("ij,ij->i", nrm[self.p_rows], nrm[self.p_cols])
-        pv = self.mu * np.concatenate([self.M[k] for k in range(4)]) * dots
-        pv[: n] += 1.0
-        a0 = np.einsum("ij,ij->i", nrm[1:-1], nrm[:-2]) / c2
-        a2 = np.einsum("ij,ij->i", nrm[1:-1], nrm[2:]) / c2
-        av = np.concatenate([a0, -2.0 / c2, a2, np.ones(n)])
-        Px, Ax = pv[self.p_perm], av[self.a_perm]
-        if self.solver is None:
-            P = sparse.csc_matrix((Px, self.p_idx, self.p_ptr), shape=(n, n))
-            A = sparse.csc_matrix((Ax, self.a_idx, self.a_ptr), shape=(2 * n - 2, n))
-            self.solver = osqp.OSQP()
-            self.solver.setup(P, q, A, lo, hi, verbose=False, eps_abs=1e-2, eps_rel=1e-2,
-                              max_iter=20000, polishing=True, rho=1.0)
-        else:
-            self.solver.update(Px=Px, Ax=Ax, q=q, l=lo, u=hi)
-        # A loose ADMM tolerance (1e-2) followed by OSQP's polishing (an exact solve on
-        # the active set it found) is as exact and far faster here; if polishing fails,
-        # the ADMM runs to a tight tolerance.
-        res = self.solver.solve(raise_error=False)
-        if res.info.status_polish != 1:
-            self.solver.update_settings(eps_abs=1e-6, eps_rel=1e-6)
-            res = self.solver.solve(raise_error=False)
-            self.solver.update_settings(eps_abs=1e-2, eps_rel=1e-2)
-        if res.info.status_val not in (1, 2) or res.x is None or not np.all(np.isfinite(res.x)):
-            return None
-        return np.asarray(res.x)
+    Every term is linear (sparse L1 objectives): a departure is not spread over the
+    window, each point pays only its own excess, and the solve is exact (simplex)."""
+
+    def __init__(self, n: int, weight: float, eps: float, mu: float) -> None:
+        self.n = n
+        m3 = n - 3
+        self.cost = np.concatenate([np.zeros(n), np.full(n, weight), np.full(n, eps), np.full(m3, mu)])
+        i, j, k = np.arange(n - 2), np.arange(n), np.arange(m3)
+        # column offsets of t, u, v in x = (l, t, u, v)
+        ct, cu, cv = n, 2 * n, 3 * n
+        r0 = n - 2  # rows: curvature (n-2) | t-rows (2n) | u-rows (2n) | v-rows (2 m3)
+        self.rows = np.concatenate([
+            i, i, i,
+            r0 + j, r0 + j, r0 + n + j, r0 + n + j,
+            r0 + 2 * n + j, r0 + 2 * n + j, r0 + 3 * n + j, r0 + 3 * n + j,
+            np.repeat(r0 + 4 * n + k, 5), np.repeat(r0 + 4 * n + m3 + k, 5)])
+        self.cols = np.concatenate([
+            i, i + 1, i + 2,
+            j, ct + j, j, ct + j,
+            j, cu + j, j, cu + j,
+            np.column_stack([k, k + 1, k + 2, k + 3, cv + k]).ravel(),
+            np.column_stack([k, k + 1, k + 2, k + 3, cv + k]).ravel()])
+        self.shape = (n - 2 + 4 * n + 2 * m3, 3 * n + m3)
+
+    def program(self, nrm: np.ndarray, c2: np.ndarray, b2: np.ndarray, off: np.ndarray, b3: np.ndarray,
+                tol: float, lo_l: np.ndarray, hi_l: np.ndarray,
+                v_max: np.ndarray) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
+        """(cost, A_ub, b_ub, bounds) of the LP in x = (l, t, u, v) for the normals nrm
+        (n, 2). c2, b2: the curvature bounds and the normal second differences of the
+        points now (n - 2,); off: their signed deviation (n,); b3: their normal third
+        differences (n - 3,); lo_l, hi_l: bounds on l; v_max: bound on |k3| (n - 3,)."""
+        n, m3 = self.n, self.n - 3
+        a0 = np.einsum("ij,ij->i", nrm[1:-1], nrm[:-2])
+        a2 = np.einsum("ij,ij->i", nrm[1:-1], nrm[2:])
+        one = np.ones(n)
+        # third differences at j (rows -1, 3, -3, 1 over points j .. j + 3), normal of j + 1
+        c = nrm[1:-2]
+        d3 = np.column_stack([np.einsum("ij,ij->i", c, nrm[s:s + m3]) * _D3C[s] for s in range(4)])
+        vals = np.concatenate([
+            a0 / c2, -2.0 / c2, a2 / c2,
+            one, one, -one, one,  # t + d >= -tol, t - d >= -tol
+            one, one, -one, one,  # u + d >= 0, u - d >= 0
+            np.column_stack([-d3, np.ones(m3)]).ravel(),  # v - k3 >= 0
+            np.column_stack([d3, np.ones(m3)]).ravel()])  # v + k3 >= 0
+        A = sparse.csr_matrix((vals, (self.rows, self.cols)), shape=self.shape)
+        # as A_ub x <= b_ub: the curvature rows both ways, the others as -(row) <= -(lower)
+        lo = np.concatenate([(-c2 - b2) / c2, -off - tol, off - tol, -off, off, b3, -b3])
+        A_ub = sparse.vstack([A[: n - 2], -A], format="csr")
+        b_ub = np.concatenate([(c2 - b2) / c2, -lo])
+        bounds = np.column_stack([np.concatenate([lo_l, np.zeros(2 * n + m3)]),
+                                  np.concatenate([hi_l, np.full(2 * n, np.inf), v_max])])
+        return self.cost, A_ub, b_ub, bounds
+
+
+def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
+                    sizes: list[int]) -> list[np.ndarray | None]:
+    """Solve the windows' LPs as one (block diagonal: one HiGHS call per SQP step for
+    all windows); the moves l of each, None for a window without a solution."""
+    from scipy.optimize import linprog
+
+    def one(group: list[int]) -> np.ndarray | None:
+        c = np.concatenate([progs[i][0] for i in group])
+        A = sparse.block_diag([progs[i][1] for i in group], format="csr")
+        b = np.concatenate([progs[i][2] for i in group])
+        bnd = np.vstack([progs[i][3] for i in group])
+        res = linprog(c, A_ub=A, b_ub=b, bounds=bnd, method="highs-ds", options={"presolve": False})
+        return np.asarray(res.x) if res.status == 0 and res.x is not None else None
+
+    x = one(list(range(len(progs))))
+    if x is None:  # tell the window(s) without a solution from the others
+        xs = [one([i]) for i in range(len(progs))]
+    else:
+        cuts = np.cumsum([0] + [p[0].size for p in progs])
+        xs = [x[cuts[i]:cuts[i + 1]] for i in range(len(progs))]
+    return [None if xi is None else xi[:n] for xi, n in zip(xs, sizes)]
 
 
 def _uniform(G: np.ndarray) -> np.ndarray:
@@ -311,40 +341,90 @@ def _frame(G: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
     return np.column_stack([-d[:, 1], d[:, 0]]), 0.5 * (chord[1:] + chord[:-1])
 
 
-def _solve_window(R: np.ndarray, Zb: np.ndarray, h: float, kl: float, bound: float) -> np.ndarray | None:
-    """FEM position-deviation QP on the window points R (n, 2) (the polyline), the first
-    and last three points fixed to the on-lane fit Zb's. Sequential: each QP moves the
-    points of the previous solution G along its normals by l (p = G + l n), with the
-    curvature bound on the normal part of D2 p at G's spacing, a |D3 p|^2 smoothing term
-    (Apollo's fem_pos_deviation SQP, linearised the same way). None: no solution."""
-    n = R.shape[0]
-    G = _guide(R, Zb, h, kl)
-    if G is None:
-        return None
-    mu = 200.0  # |D3 p|^2 weight: bandwidth h mu^(1/6) ~ 1.2 m, a smooth curvature onset
-    fixed = np.zeros(n, bool)
-    fixed[[0, 1, 2, -3, -2, -1]] = True
-    qp = _WindowQP(n, mu)
-    for _ in range(6):
-        nrm, ell = _frame(G)
-        # normal part of the second difference at the interior points j = i + 1:
-        # n_j . (D2 G)_j + (n_j . n_i) l_i - 2 l_j + (n_j . n_k) l_k, k = i + 2
-        c2 = 0.995 * ell**2 * kl
-        b2 = np.einsum("ij,ij->i", nrm[1:-1], G[2:] - 2.0 * G[1:-1] + G[:-2])
-        off = np.einsum("ij,ij->i", nrm, G - R)  # lateral offset of G from the polyline
-        back = _d3t(_d3(G), n)  # D3^T D3 G, (n, 2)
-        q = off + mu * np.einsum("ij,ij->i", nrm, back)
-        lb = np.where(fixed, 0.0, -bound - off)
-        ub = np.where(fixed, 0.0, bound - off)
-        lo = np.concatenate([(-c2 - b2) / c2, lb])
-        hi = np.concatenate([(c2 - b2) / c2, ub])
-        l = qp.solve(nrm, c2, q, lo, hi)
-        if l is None:
-            return None
-        G = _uniform(G + l[:, None] * nrm)
-        if float(np.max(np.abs(l))) < 3e-3:
+def _signed_offset(Z: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Signed distance [m] (> 0: left of P's direction) of each point Z from the
+    polyline P (its nearest segment; every segment searched: P is a window's part)."""
+    A, AB = P[:-1], np.diff(P, axis=0)
+    L2 = np.maximum(np.einsum("ij,ij->i", AB, AB), 1e-18)
+    r = Z[:, None, :] - A[None, :, :]
+    t = np.clip(np.einsum("ijk,jk->ij", r, AB) / L2[None, :], 0.0, 1.0)
+    dv = r - t[:, :, None] * AB[None, :, :]
+    d2 = np.einsum("ijk,ijk->ij", dv, dv)
+    k = np.argmin(d2, axis=1)
+    rows = np.arange(Z.shape[0])
+    cross = AB[k, 0] * r[rows, k, 1] - AB[k, 1] * r[rows, k, 0]
+    return np.where(cross >= 0.0, 1.0, -1.0) * np.sqrt(d2[rows, k])
+
+
+# weights of the window program, per point
+_W = 1.0  # [1/m] deviation beyond the tolerance band (the exact L1 penalty)
+_EPS = 1e-2  # [1/m] deviation inside the band (pulls to the centre line)
+_MU = 2e-3  # [m^2] |normal third difference| / h^2: the curvature's total variation
+_RAMP = 1.5  # [m]: the curvature changes by kappa_limit over no less than this
+
+
+def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: float, kl: float, bound: float,
+                   tolerance: float) -> list[np.ndarray | None]:
+    """Position-deviation programs on windows (R, Zb, lane): the window points R (n, 2)
+    (the polyline samples), the first and last three points fixed to the on-lane fit
+    Zb's, the drawn lane ``lane`` (its vertices there). Sequential, as Apollo's
+    fem_pos_deviation SQP: each step moves the points of the previous solution G along
+    its normals by l (p = G + l n), with the curvature bound on the normal part of
+    D2 p at G's spacing (linearised about G) and the deviation from the lane beyond
+    ``tolerance`` paid per point (L1, see _WindowLP); all windows in one LP per step.
+    None: no solution for that window."""
+    Gs: list[np.ndarray | None] = []
+    for R, Zb, _ in wins:
+        _, _, kz = _curvature(Zb, h)
+        Gs.append(Zb.copy() if np.all(np.abs(kz[3:-3]) <= 1.5 * kl) else _guide(R, Zb, h, kl))
+    lps = {i: _WindowLP(len(w[0]), _W, _EPS, _MU / h**2) for i, w in enumerate(wins)}
+    active = [i for i, G in enumerate(Gs) if G is not None]
+    for _ in range(8):
+        if not active:
             break
-    return G
+        progs, frames = [], []
+        for i in active:
+            G = Gs[i]
+            assert G is not None
+            n = G.shape[0]
+            nrm, ell = _frame(G)
+            c2 = 0.97 * ell**2 * kl
+            b2 = np.einsum("ij,ij->i", nrm[1:-1], G[2:] - 2.0 * G[1:-1] + G[:-2])
+            b3 = np.einsum("ij,ij->i", nrm[1:-2], _d3(G))
+            off = _signed_offset(G, wins[i][2])  # along G's normal: the lane's, to first order
+            free = np.ones(n, bool)
+            free[[0, 1, 2, -3, -2, -1]] = False
+            # the curvature's rate |kappa'| <= kl / _RAMP (rows reaching a fixed end may keep
+            # the on-lane fit's own)
+            v_max = np.full(n - 3, h**3 * kl / _RAMP)
+            v_max[[0, 1, 2, -3, -2, -1]] = np.maximum(v_max[[0, 1, 2, -3, -2, -1]], 1.01 * np.abs(b3[[0, 1, 2, -3, -2, -1]]))
+            progs.append(lps[i].program(nrm, c2, b2, off, b3, tolerance, np.where(free, -bound - off, 0.0),
+                                        np.where(free, bound - off, 0.0), v_max))
+            frames.append(nrm)
+        moves = _solve_programs(progs, [lps[i].n for i in active])
+        still = []
+        for i, nrm, l in zip(active, frames, moves):
+            G = Gs[i]
+            if l is None or G is None:
+                Gs[i] = None
+                continue
+            Gs[i] = _uniform(G + l[:, None] * nrm)
+            if float(np.max(np.abs(l))) >= 2e-3:
+                still.append(i)
+        active = still
+    return Gs
+
+
+def _lane_normal(Z: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Left unit normal (n, 2) of the polyline P's segment nearest each point Z."""
+    A, AB = P[:-1], np.diff(P, axis=0)
+    L2 = np.maximum(np.einsum("ij,ij->i", AB, AB), 1e-18)
+    r = Z[:, None, :] - A[None, :, :]
+    t = np.clip(np.einsum("ijk,jk->ij", r, AB) / L2[None, :], 0.0, 1.0)
+    dv = r - t[:, :, None] * AB[None, :, :]
+    k = np.argmin(np.einsum("ijk,ijk->ij", dv, dv), axis=1)
+    u = AB[k] / np.sqrt(L2[k])[:, None]
+    return np.column_stack([-u[:, 1], u[:, 0]])
 
 
 def _distance(X: np.ndarray, Z: np.ndarray, k: int, near: np.ndarray | None = None) -> np.ndarray:
@@ -363,12 +443,16 @@ def _distance(X: np.ndarray, Z: np.ndarray, k: int, near: np.ndarray | None = No
     return best
 
 
-def _windows(bad: np.ndarray, margin: int, m: int) -> list[list[int]]:
-    """Index windows [a, b] covering runs of ``bad`` with ``margin`` points each side, merged."""
+def _windows(bad: np.ndarray, margin: np.ndarray | int, m: int) -> list[list[int]]:
+    """Index windows [a, b] covering runs of ``bad`` with ``margin`` points (per point or
+    one for all) each side, merged."""
     idx = np.flatnonzero(bad)
+    mg = np.broadcast_to(np.asarray(margin, dtype=np.intp), bad.shape)
+    lo = np.maximum(idx - mg[idx], 0)
+    hi = np.minimum(idx + mg[idx], m - 1)
+    order = np.argsort(lo, kind="stable")
     out: list[list[int]] = []
-    for i in idx.tolist():
-        a, b = max(i - margin, 0), min(i + margin, m - 1)
+    for a, b in zip(lo[order].tolist(), hi[order].tolist()):
         if out and a <= out[-1][1]:
             out[-1][1] = max(out[-1][1], b)
         else:
@@ -376,44 +460,57 @@ def _windows(bad: np.ndarray, margin: int, m: int) -> list[list[int]]:
     return out
 
 
-def _depart(X: np.ndarray, Z: np.ndarray, h: float, kl: float, bound: float,
-            tolerance: float) -> np.ndarray:
-    """Replace the fit Z by the QP solution around every spot sharper than the limit."""
+def _depart(X: np.ndarray, Z: np.ndarray, dev: np.ndarray, h: float, kl: float, bound: float,
+            tolerance: float, P: np.ndarray, iv: np.ndarray) -> np.ndarray:
+    """Replace the fit Z by the program's solution around every spot sharper than the
+    limit or farther than ``tolerance`` from the lane (``dev``: the fit's distance from
+    it; P the polyline, iv the sample nearest each of its vertices)."""
     m = X.shape[0]
     _, _, kap = _curvature(Z, h)
-    bad = np.abs(kap) > 0.97 * kl
+    bad = (np.abs(kap) > 0.97 * kl) | (dev > tolerance)
     bad[:3] = bad[-3:] = False
     if not np.any(bad):
         return Z
     Z = Z.copy()
-    margin_m = max(1.5 / kl, 6.0)  # widened below where the departure reaches the border
-    pending = _windows(bad, int(math.ceil(margin_m / h)), m)
-    done: list[tuple[int, int]] = []
-    for a, b in pending:
-        grow = 0
-        while True:
-            a0, b0 = max(a, 0), min(b, m - 1)
-            if b0 - a0 < 8:
-                break
-            R, Zb = X[a0:b0 + 1], Z[a0:b0 + 1]
-            sol = _solve_window(R, Zb, h, kl, bound)
+    # window margins [m] (widened below where the departure reaches the border): around
+    # a spot sharper than the limit, its turn at the limit and its way back; around a
+    # kink within the limit that the fit could not follow closely enough, its rounding
+    sharp = np.abs(kap) > 0.97 * kl
+    margin = np.where(sharp, int(math.ceil(max(1.5 / kl, 6.0) / h)), int(math.ceil(max(0.6 / kl, 3.0) / h)))
+    spans = [(a, b) for a, b in _windows(bad, margin, m) if b - a >= 8]
+    extra = int(math.ceil(4.0 / h))
+    for grow in range(4):
+        wins = []
+        for a0, b0 in spans:
+            # the lane's own vertices around the window (the drawn line, not the samples)
+            vk = np.flatnonzero((iv >= a0 - extra) & (iv <= b0 + extra))
+            lane = P[max(int(vk[0]) - 1, 0):min(int(vk[-1]) + 2, P.shape[0])] if vk.size else X[a0:b0 + 1]
+            wins.append((X[a0:b0 + 1], Z[a0:b0 + 1], lane if lane.shape[0] >= 2 else X[a0:b0 + 1]))
+        regrow = []
+        for (a0, b0), (R, _, lane), sol in zip(spans, wins, _solve_windows(wins, h, kl, bound, tolerance)):
             if sol is None:
                 warnings.warn(f"reference line: near ({R[len(R) // 2, 0]:.1f}, {R[len(R) // 2, 1]:.1f}) no path "
                               f"within {bound:.1f} m of the lane keeps |kappa| <= {kl:.3g} 1/m (a U-turn "
                               "tighter than the vehicle turns?): the path keeps the lane's curvature there",
-                              stacklevel=2)
-                break
-            dev = _distance(R, sol, int(math.ceil(2.0 / h)))
+                              stacklevel=3)
+                continue
+            d_sol = np.abs(_signed_offset(sol, lane))
             edge = max(int(0.15 * (b0 - a0)), 3)
-            at_border = max(dev[3:edge].max(initial=0.0), dev[-edge:-3].max(initial=0.0)) > tolerance
+            # (the solution may sit on the band's edge: a departure is what exceeds it)
+            at_border = max(d_sol[3:edge].max(initial=0.0), d_sol[-edge:-3].max(initial=0.0)) > tolerance + 2e-3
             if at_border and grow < 3 and (a0 > 0 or b0 < m - 1):
                 span = b0 - a0
-                a, b = a0 - span // 2, b0 + span // 2
-                grow += 1
+                regrow.append((max(a0 - span // 2, 0), min(b0 + span // 2, m - 1)))
                 continue
             Z[a0:b0 + 1] = sol
-            done.append((a0, b0))
+        if not regrow:
             break
+        spans = []
+        for a0, b0 in sorted(regrow):  # grown windows that now overlap are solved as one
+            if spans and a0 <= spans[-1][1]:
+                spans[-1] = (spans[-1][0], max(spans[-1][1], b0))
+            else:
+                spans.append((a0, b0))
     return Z
 
 
@@ -435,8 +532,8 @@ def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds
         raise ReferenceError(f"reference_line: kappa_limit must be > 0 1/m, got {kappa_limit!r}")
     bound = float(max_departure) if max_departure is not None else 4.0 / kl
     X, h, gap, iv = _resample(P, ds, kl)
-    Z = _on_lane_fit(X, h, gap, kl, noise, tolerance, P, iv)
-    Z = _depart(X, Z, h, kl, bound, tolerance)
+    Z, dev = _on_lane_fit(X, h, gap, kl, noise, tolerance, P, iv)
+    Z = _depart(X, Z, dev, h, kl, bound, tolerance, P, iv)
     d1, _, kap = _curvature(Z, h)
     kap = np.where(np.isfinite(kap), kap, 0.0)
     chord = np.hypot(*np.diff(Z, axis=0).T)
