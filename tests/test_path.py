@@ -372,6 +372,17 @@ def test_random_polylines_give_valid_paths(xy: np.ndarray, kl: float) -> None:
     assert np.max(np.abs(pr.e)) < 1e-6
 
 
+def test_near_hairpin_near_an_end_keeps_heading_consistent() -> None:
+    # a near-hairpin 3 m from the start (turns of ~108 and 90 deg within 1 m): the smoothed
+    # points are unevenly spaced there; the stored heading must still be the direction of
+    # the positions (it was 2.95e-3 rad off when taken from differences on the points' own
+    # parameter instead of their arc length)
+    xy = np.array([[3.0, 0.0], [0.0, 1.0]] + [[0.0, 0.0]] * 5 + [[-12.0, 0.0]])
+    p = Path.from_polyline(xy, 0.19)
+    _assert_consistent(p, tol_psi=1e-3)
+    assert np.max(np.abs(p.evaluate(np.linspace(0.0, p.length, 2001)).kappa)) <= 0.19
+
+
 # ------------------------------------------------ fast paths equal the general code
 def _same_path(p: Path, q: Path) -> None:
     for a, b in ((p.s, q.s), (p.x, q.x), (p.y, q.y), (p.psi, q.psi), (p.kappa, q.kappa), (p.dkappa, q.dkappa)):

@@ -70,6 +70,44 @@ def test_sharp_bend_is_left_by_at_most_the_inner_tangent_arc(turn_deg: float) ->
     assert dev[far].max() <= 0.02
 
 
+def _chord_distance(Z: np.ndarray, P: np.ndarray) -> np.ndarray:
+    """Distance [m] of each point Z from the polyline P (its nearest segment)."""
+    A, AB = P[:-1], np.diff(P, axis=0)
+    r = Z[:, None, :] - A[None]
+    t = np.clip(np.einsum("ijk,jk->ij", r, AB) / np.einsum("jk,jk->j", AB, AB), 0.0, 1.0)
+    return np.min(np.hypot(*(r - t[..., None] * AB[None]).transpose(2, 0, 1)), axis=1)
+
+
+def _kink(phi: float, leg: float = 30.0) -> np.ndarray:
+    """Two straight legs meeting at a corner of turn phi [rad] at the origin, vertices every
+    metre (a sparse OSM shape: the lane is the chords)."""
+    a = [(-leg + i, 0.0) for i in range(int(leg))] + [(0.0, 0.0)]
+    b = [(u * math.cos(phi), u * math.sin(phi)) for u in np.arange(1.0, leg + 1e-9, 1.0)]
+    return np.array(a + b)
+
+
+@pytest.mark.parametrize("turn_deg", [6.0, 10.0, 14.0, 20.0, 30.0])
+def test_kink_is_left_by_no_more_than_its_rounding_needs(turn_deg: float) -> None:
+    # A corner of turn phi cannot be followed by a path of radius >= R = 1 / kappa_limit:
+    # the least largest distance from the chords is R tan^2(phi / 4) (the arc tangent to
+    # the legs shifted out by that same distance), the inner tangent arc leaves the corner
+    # by R (1 / cos(phi / 2) - 1). Kinks whose least deviation fits the 1.5 cm band are
+    # followed within 2 cm; sharper ones depart, between the two closed forms, locally.
+    phi, R = math.radians(turn_deg), 1.0 / KL
+    P = _kink(phi)
+    p = Path.from_lanes(P, KL)
+    q = p.evaluate(np.arange(0.0, p.length, 0.02))
+    dev = _chord_distance(np.column_stack([q.x, q.y]), P)
+    least, inner = R * math.tan(phi / 4) ** 2, R * (1 / math.cos(phi / 2) - 1)
+    if least <= 0.015:
+        assert dev.max() <= 0.02
+    else:
+        assert least - 1e-3 <= dev.max() <= inner + 2e-3
+    assert np.max(np.abs(q.kappa)) <= KL
+    far = np.hypot(q.x, q.y) > 8.0  # local: the legs are followed
+    assert dev[far].max() <= 0.016
+
+
 def test_departures_are_reported_with_the_needed_radius() -> None:
     r = 0.8 * R_VEH
     ref = reference_line(_bend(r, math.radians(120.0)), KL)

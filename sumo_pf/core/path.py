@@ -26,7 +26,7 @@ from scipy.ndimage import maximum_filter1d
 from scipy.spatial import cKDTree
 
 from .params import finite_number, positive_number
-from .reference import ReferenceError, _dtd_bands, reference_line
+from .reference import ReferenceError, _arc_table, _dtd_bands, reference_line
 
 __all__ = ["Path", "PathPoint", "Projection", "PathError"]
 
@@ -693,7 +693,8 @@ def _polyline_samples(P: np.ndarray, kl: float, noise: float, ds: float, max_ite
     3. Curvature from central differences. Where |kappa| > 0.97 kappa_limit, divide
        the weights around the spot by (ratio * 1.3)^4 (bandwidth x ratio * 1.3) and
        refit; after a few rounds also raise lam globally; stop when the bound holds.
-    4. Arc length from the chords of the smoothed points (+ chord-to-arc term).
+    4. Arc length from the chords of the smoothed points (+ chord-to-arc term); heading
+       and curvature from the C2 spline through them at those arc lengths.
     """
     u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
     U = float(u[-1])
@@ -759,13 +760,11 @@ def _polyline_samples(P: np.ndarray, kl: float, noise: float, ds: float, max_ite
             return None
     else:
         return None
-    chord = np.hypot(*np.diff(Z, axis=0).T)
-    kmid = 0.5 * (kap[1:] + kap[:-1])
-    ds_arc = chord * (1.0 + (chord * kmid) ** 2 / 24.0)
-    if np.any(ds_arc <= 0.0):
+    # heading and curvature of the spline through the points at their arc lengths (the
+    # smoothed points are unevenly spaced near a sharp corner: differences on their own
+    # parameter tilt the heading by ~ kappa x the spacing change, off the positions)
+    table = _arc_table(Z, np.where(ok, kap, 0.0), kl)
+    if table is None:
         return None
-    s = np.concatenate([[0.0], np.cumsum(ds_arc)])
-    psi = np.unwrap(np.arctan2(d1[:, 1], d1[:, 0]))
-    kap = np.clip(kap, -kl, kl)  # no-op after convergence; guards round-off only
-    dk = np.gradient(kap, s, edge_order=2) if s.size > 2 else np.zeros_like(s)
+    s, psi, kap, dk = table
     return s, Z[:, 0], Z[:, 1], psi, kap, dk

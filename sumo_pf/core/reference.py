@@ -534,16 +534,29 @@ def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds
     X, h, gap, iv = _resample(P, ds, kl)
     Z, dev = _on_lane_fit(X, h, gap, kl, noise, tolerance, P, iv)
     Z = _depart(X, Z, dev, h, kl, bound, tolerance, P, iv)
-    d1, _, kap = _curvature(Z, h)
-    kap = np.where(np.isfinite(kap), kap, 0.0)
+    _, _, kap = _curvature(Z, h)
+    table = _arc_table(Z, np.where(np.isfinite(kap), kap, 0.0), kl)
+    if table is None:
+        raise ReferenceError("reference_line: the polyline folds onto itself: drop its repeated vertices")
+    s, psi, kap, dk = table
+    return ReferenceLine(s, Z[:, 0], Z[:, 1], psi, kap, dk, _departures(X, Z, s, h, kl, noise, tolerance))
+
+
+def _arc_table(Z: np.ndarray, kap: np.ndarray,
+               kl: float) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None:
+    """(s, psi, kappa, dkappa) of the points Z (m, 2) by arc length, kap their curvature
+    from differences (kept at the two ends); None when two points coincide.
+
+    Heading and curvature are those of the C2 spline through the points at their arc
+    lengths, so they agree with the positions between samples (the Path's Hermite
+    interpolation) also where the points are unevenly spaced; differences on the
+    points' own parameter would tilt the heading there by ~ kappa x the spacing change."""
     chord = np.hypot(*np.diff(Z, axis=0).T)
     kmid = 0.5 * (kap[1:] + kap[:-1])
     ds_arc = chord * (1.0 + (chord * kmid) ** 2 / 24.0)
     if np.any(ds_arc <= 0.0):
-        raise ReferenceError("reference_line: the polyline folds onto itself: drop its repeated vertices")
+        return None
     s = np.concatenate([[0.0], np.cumsum(ds_arc)])
-    # heading and curvature of the C2 spline through the points at their arc lengths:
-    # consistent with the positions between samples (the Path's Hermite interpolation)
     cs = CubicSpline(s, Z, axis=0, bc_type="natural")
     v, a = cs(s, 1), cs(s, 2)
     psi = np.unwrap(np.arctan2(v[:, 1], v[:, 0]))
@@ -551,9 +564,9 @@ def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds
         ks = (v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) / np.hypot(*v.T) ** 3
     # the ends: the spline's natural condition is not the geometry's, keep the differences'
     ks[[0, -1]] = kap[[0, -1]]
-    kap = np.clip(np.where(np.isfinite(ks), ks, kap), -kl, kl)
-    dk = np.gradient(kap, s, edge_order=2) if s.size > 2 else np.zeros_like(s)
-    return ReferenceLine(s, Z[:, 0], Z[:, 1], psi, kap, dk, _departures(X, Z, s, h, kl, noise, tolerance))
+    k = np.clip(np.where(np.isfinite(ks), ks, kap), -kl, kl)
+    dk = np.gradient(k, s, edge_order=2) if s.size > 2 else np.zeros_like(s)
+    return s, psi, k, dk
 
 
 def _departures(X: np.ndarray, Z: np.ndarray, s: np.ndarray, h: float, kl: float, noise: float,

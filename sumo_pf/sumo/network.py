@@ -24,7 +24,7 @@ from __future__ import annotations
 import gzip
 import math
 import os
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Sequence
 
 import numpy as np
@@ -75,8 +75,16 @@ class SharpLane:
     drivable_in_lane: bool
     s_start: float = math.nan  # [m] the lane's span on the path
     s_end: float = math.nan
+    #: "radius": the lane is tighter than the vehicle turns; "kink": a corner where lane
+    #: polylines meet (or a sparse vertex) that a path within kappa_limit cannot follow
+    #: within 2 cm of the centre line, though the lane's radius is not below the vehicle's
+    kind: str = "radius"
 
     def describe(self) -> str:
+        if self.kind == "kink":
+            return (f"edge {self.edge_id} (lane {self.lane_id}) has a corner the path cannot follow within "
+                    f"2 cm at its curvature limit: the path leaves the lane centre by up to "
+                    f"{self.max_deviation:.2f} m there (path s={self.s:.0f} m)")
         return (f"edge {self.edge_id} (lane {self.lane_id}) needs a radius of {self.needed_radius:.1f} m, "
                 f"below the vehicle's minimum {self.vehicle_radius:.1f} m: the path leaves the lane centre "
                 f"by up to {self.max_deviation:.2f} m there (path s={self.s:.0f} m)")
@@ -89,7 +97,8 @@ class LanePath:
     shapes: each piece's lane centre line (n, 2) [m] as SUMO draws it; widths: lane
     widths [m]; lane_lengths: each piece's length along its lane [m] (lane-change
     pieces: their share of the edge); blends: (s_start, s_end) [m] of the lane-change
-    blends on the path; sharp: lanes sharper than the vehicle can turn."""
+    blends on the path; sharp: lanes sharper than the vehicle can turn (kind "radius")
+    and corners the path cannot follow within 2 cm at kappa_limit (kind "kink")."""
 
     path: Path
     pieces: tuple[LanePiece, ...]
@@ -429,7 +438,8 @@ class RoadNetwork:
         widths = np.array([float(m[0].getWidth()) for m in meta])
         lp = LanePath(path, tuple(pieces), tuple(route), dev, dev_s, shapes=tuple(shapes), widths=widths,
                       lane_lengths=np.array(lengths), blends=tuple(blends))
-        object.__setattr__(lp, "sharp", self._sharp_lanes(lp))
+        object.__setattr__(lp, "sharp", self._sharp_lanes(lp))  # (kinks are found away from these)
+        object.__setattr__(lp, "sharp", self._kinks(lp))
         self._cache[key] = lp
         return lp
 
@@ -472,6 +482,41 @@ class RoadNetwork:
             edge = first.edge_id if not first.internal else self._route_edge(lp, first)
             out.append(SharpLane(first.lane_id, edge, r, r_veh, dev, float(s[i]), bool(ok), float(s0), float(s1)))
         return tuple(out)
+
+    def _kinks(self, lp: LanePath, tolerance: float = 0.02, step: float = 0.25) -> tuple[SharpLane, ...]:
+        """``lp.sharp`` and the corners the path cannot follow at kappa_limit: where it
+        leaves the lane centre by more than ``tolerance`` [m] outside the lane-change
+        blends and the sharp lanes (``kind="kink"``; ``drivable_in_lane`` when the body
+        stays in the lane). A sharp lane's departure that runs on into the lanes next to
+        it widens that sharp lane's span instead."""
+        s = np.arange(0.0, lp.length, step)
+        sharp = list(lp.sharp)
+        if s.size < 2:
+            return tuple(sharp)
+        off = np.abs(lp.path_offset(s))
+        away = (off > tolerance) & ~lp.in_sharp_lane(s, 1.0) & ~lp.in_lane_change(s)
+        idx = np.flatnonzero(away)
+        if not idx.size:
+            return tuple(sharp)
+        r_veh = 1.0 / self.vehicle.kappa_bar
+        near = 1.0 + 2.0 * step  # [m] a run this close to a sharp lane's span is its departure
+        out = []
+        for g in np.split(idx, np.flatnonzero(np.diff(idx) > int(2.0 / step)) + 1):
+            a, b = float(s[g[0]]), float(s[g[-1]])
+            i = int(g[np.argmax(off[g])])
+            k = next((k for k, sh in enumerate(sharp) if a <= sh.s_end + near and b >= sh.s_start - near), None)
+            if k is not None:
+                sh = sharp[k]
+                sharp[k] = replace(sh, s_start=min(sh.s_start, a), s_end=max(sh.s_end, b))
+                continue
+            piece = lp.piece_at(float(s[i]))
+            j = int(lp.piece_index(float(s[i])))
+            edge = piece.edge_id if not piece.internal else self._route_edge(lp, piece)
+            width = float(lp.widths[j]) if lp.widths is not None else 3.2
+            ok = float(off[i]) + 0.5 * self.vehicle_width <= 0.5 * width
+            out.append(SharpLane(piece.lane_id, edge, lane_radius(lp.shapes[j]), r_veh, float(off[i]), float(s[i]),
+                                 bool(ok), a, b, kind="kink"))
+        return tuple(sharp) + tuple(out)
 
     @staticmethod
     def _route_edge(lp: LanePath, piece: LanePiece) -> str:
