@@ -7,27 +7,34 @@ Two parts, both on points resampled at a uniform step h along the polyline:
 1. **On the lanes** (everywhere): a Whittaker smoother (discrete cubic smoothing
    spline, one banded Cholesky) with a small local bandwidth that only removes the
    shape's centimetre rounding. Where the fit is farther than ``tolerance`` from the
-   polyline while its curvature is within the limit, the bandwidth is halved there and
-   the fit repeated: drivable geometry is followed to within the tolerance.
+   polyline while its curvature is within the limit, the bandwidth is narrowed there
+   and the fit repeated.
 2. **Departures** (only around spots where that fit is sharper than ``kappa_limit``,
-   e.g. a junction's internal lane tighter than the car can turn): in a window around
-   the spot, the FEM position-deviation smoother of Apollo's reference-line module
-   (``fem_pos_deviation_smoother``), a quadratic program solved with OSQP:
+   e.g. a junction's internal lane tighter than the car can turn, or still farther
+   than ``tolerance`` from the lane, e.g. a corner between two lane polylines that no
+   curve within the limit follows that closely): in a window around the spot, the
+   position-deviation smoother of Apollo's reference-line module
+   (``fem_pos_deviation_smoother``, its SQP variant) with a sparse objective, a
+   linear program solved with HiGHS (scipy.optimize.linprog):
 
-       minimise   sum_i (n_i . (p_i - r_i))^2 + mu sum_i |D3 p_i|^2
+       minimise   sum_i W max(|d_i| - tol, 0) + eps |d_i| + mu |D3 p_i|
        subject to |n_i . D2 p_i| <= l_i^2 kappa_limit   (curvature)
-                  |n_i . (p_i - r_i)| <= max_departure  (bounded deviation)
+                  |n_i . D3 p_i| <= h^3 kappa_limit / ramp  (continuous curvature)
+                  |d_i| <= max_departure                 (bounded deviation)
                   p = the on-lane fit at the window's first and last three points,
 
-   with r the polyline points, D2/D3 second/third differences, n_i the normals and
-   l_i the spacing of the previous solution G (p_i = G_i + l n_i: one unknown per
-   point). As in Apollo's SQP variant the curvature constraint is linearised about
-   the previous solution, which is respaced uniformly by arc length after each QP;
-   a few QPs converge (change < 3 mm). The |D3 p|^2 term (bandwidth ~1.2 m) gives a
-   continuous curvature onset. A window whose departure reaches its own border is
-   widened. Nothing outside the windows changes.
+   with d_i the signed distance of p_i from the drawn lane (its vertices, not the
+   samples), D2/D3 second/third differences, n_i the normals and l_i the spacing of
+   the previous solution G (p_i = G_i + l n_i: one unknown per point). Each point
+   pays only for its own deviation beyond the tolerance band (an exact L1 penalty):
+   the departure stays where the geometry needs it instead of being spread over the
+   window as a least-squares objective does. As in Apollo's SQP the curvature
+   constraint is linearised about the previous solution, respaced uniformly by arc
+   length after each step; a few steps converge (change < 2 mm). All windows of a
+   step are one block-diagonal LP. A window whose departure reaches its own border
+   is widened. Nothing outside the windows changes.
 
-Pure numpy + scipy + osqp.
+Pure numpy + scipy.
 """
 
 from __future__ import annotations
@@ -202,28 +209,12 @@ def _guide(R: np.ndarray, Zb: np.ndarray, h: float, kl: float) -> np.ndarray | N
     return None
 
 
-def _pattern(rows: np.ndarray, cols: np.ndarray,
-             shape: tuple[int, int]) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
-    """CSC structure (indices, indptr) of distinct entries (rows, cols) and the order
-    that maps values given in (rows, cols) order to CSC data order."""
-    M = sparse.csc_matrix((np.arange(1.0, rows.size + 1.0), (rows, cols)), shape=shape)
-    return M.indices, M.indptr, M.data.astype(np.intp) - 1
-
-
 _D3C = (-1.0, 3.0, -3.0, 1.0)
 
 
 def _d3(v: np.ndarray) -> np.ndarray:
     """Third differences D3 v (rows -1, 3, -3, 1)."""
     return np.diff(v, 3, axis=0)
-
-
-def _d3t(w: np.ndarray, n: int) -> np.ndarray:
-    """D3^T w for D3 of n columns."""
-    r = np.zeros((n,) + w.shape[1:])
-    for k, c in enumerate(_D3C):
-        r[k:k + n - 3] += c * w
-    return r
 
 
 class _WindowLP:
@@ -353,7 +344,8 @@ def _signed_offset(Z: np.ndarray, P: np.ndarray) -> np.ndarray:
     k = np.argmin(d2, axis=1)
     rows = np.arange(Z.shape[0])
     cross = AB[k, 0] * r[rows, k, 1] - AB[k, 1] * r[rows, k, 0]
-    return np.where(cross >= 0.0, 1.0, -1.0) * np.sqrt(d2[rows, k])
+    out: np.ndarray = np.where(cross >= 0.0, 1.0, -1.0) * np.sqrt(d2[rows, k])
+    return out
 
 
 # weights of the window program, per point
@@ -397,7 +389,8 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
             # the curvature's rate |kappa'| <= kl / _RAMP (rows reaching a fixed end may keep
             # the on-lane fit's own)
             v_max = np.full(n - 3, h**3 * kl / _RAMP)
-            v_max[[0, 1, 2, -3, -2, -1]] = np.maximum(v_max[[0, 1, 2, -3, -2, -1]], 1.01 * np.abs(b3[[0, 1, 2, -3, -2, -1]]))
+            ends = [0, 1, 2, -3, -2, -1]
+            v_max[ends] = np.maximum(v_max[ends], 1.01 * np.abs(b3[ends]))
             progs.append(lps[i].program(nrm, c2, b2, off, b3, tolerance, np.where(free, -bound - off, 0.0),
                                         np.where(free, bound - off, 0.0), v_max))
             frames.append(nrm)
