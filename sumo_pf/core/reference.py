@@ -30,7 +30,7 @@ Two parts, both on points resampled at a uniform step h along the polyline:
    the departure stays where the geometry needs it instead of being spread over the
    window as a least-squares objective does. As in Apollo's SQP the curvature
    constraint is linearised about the previous solution, respaced uniformly by arc
-   length after each step; a few steps converge (change < 2 mm). All windows of a
+   length after each step; a few steps converge (change < 5 mm). All windows of a
    step are one block-diagonal LP. A window whose departure reaches its own border
    is widened. Nothing outside the windows changes.
 
@@ -300,13 +300,30 @@ def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
         res = linprog(c, A_ub=A, b_ub=b, bounds=bnd, method="highs-ds", options={"presolve": False})
         return np.asarray(res.x) if res.status == 0 and res.x is not None else None
 
-    x = one(list(range(len(progs))))
-    if x is None:  # tell the window(s) without a solution from the others
-        xs = [one([i]) for i in range(len(progs))]
-    else:
-        cuts = np.cumsum([0] + [p[0].size for p in progs])
-        xs = [x[cuts[i]:cuts[i + 1]] for i in range(len(progs))]
+    # windows in groups of about _GROUP points: fewer calls than one per window, and
+    # smaller LPs than one for all (the simplex's work grows faster than its size)
+    groups: list[list[int]] = [[]]
+    count = 0
+    for i, n in enumerate(sizes):
+        if groups[-1] and count + n > _GROUP:
+            groups.append([])
+            count = 0
+        groups[-1].append(i)
+        count += n
+    xs: list[np.ndarray | None] = [None] * len(progs)
+    for g in groups:
+        x = one(g)
+        if x is None:  # tell the window(s) without a solution from the others
+            for i in g:
+                xs[i] = one([i])
+            continue
+        cuts = np.cumsum([0] + [progs[i][0].size for i in g])
+        for k, i in enumerate(g):
+            xs[i] = x[cuts[k]:cuts[k + 1]]
     return [None if xi is None else xi[:n] for xi, n in zip(xs, sizes)]
+
+
+_GROUP = 300  # [points] per LP
 
 
 def _uniform(G: np.ndarray) -> np.ndarray:
@@ -402,7 +419,7 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
                 Gs[i] = None
                 continue
             Gs[i] = _uniform(G + l[:, None] * nrm)
-            if float(np.max(np.abs(l))) >= 2e-3:
+            if float(np.max(np.abs(l))) >= 5e-3:
                 still.append(i)
         active = still
     return Gs
