@@ -30,7 +30,8 @@ Two parts, both on points resampled at a uniform step h along the polyline:
    the departure stays where the geometry needs it instead of being spread over the
    window as a least-squares objective does. As in Apollo's SQP the curvature
    constraint is linearised about the previous solution, respaced uniformly by arc
-   length after each step; a few steps converge (change < 5 mm). All windows of a
+   length after each step; the steps converge linearly (each moves ~ 1/3 of the one
+   before; stop after a step of < 1.6 cm). All windows of a
    step are one block-diagonal LP. A window whose departure reaches its own border
    is widened. Nothing outside the windows changes.
 
@@ -419,7 +420,7 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
                 Gs[i] = None
                 continue
             Gs[i] = _uniform(G + l[:, None] * nrm)
-            if float(np.max(np.abs(l))) >= 5e-3:
+            if float(np.max(np.abs(l))) >= 1.6e-2:  # the next step would move ~ 1/3 of this
                 still.append(i)
         active = still
     return Gs
