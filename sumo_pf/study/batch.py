@@ -35,8 +35,8 @@ import hashlib
 import itertools
 import json
 import math
+import logging
 import os
-import sys
 import time
 import uuid
 from dataclasses import asdict, dataclass, field
@@ -44,6 +44,8 @@ from pathlib import Path as FsPath
 from typing import Any, Mapping, Sequence
 
 from ..core.params import ParameterError
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["StudyError", "MapSpec", "Settings", "Study", "RunSpec", "BatchResult", "GRID_KEYS",
            "SETTINGS_KEYS", "load_study", "parse_study", "expand_study", "execute_run", "run_study",
@@ -599,7 +601,7 @@ def run_study(study: Study, out_dir: str | os.PathLike, n_workers: int = 2, sche
             if bar is not None:
                 bar.warn(f"{sp.map}: {w}")
             else:
-                print(f"sumo-pf: warning: {sp.map}: {w}", file=sys.stderr)
+                _log.warning("%s: %s", sp.map, w)
         if bar is not None:
             bar.update(1, failed=failed)
 

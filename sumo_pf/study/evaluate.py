@@ -38,9 +38,9 @@ length). The gap between ``e`` and ``lane_dev`` is the path's own error.
 
 from __future__ import annotations
 
+import logging
 import math
 import os
-import sys
 from dataclasses import dataclass, field
 from pathlib import Path as FsPath
 from typing import Iterable, Mapping, Sequence
@@ -51,6 +51,8 @@ from ..sumo.errors import NetworkError, RouteError
 from ..sumo.routes import EgoRoute, generate_routes, roundabout_lanes, routes_from_file, write_route_file
 from ..sumo.routes import background_flows as _background
 from ..sumo.routes import lane_path_of as _lane_path_of
+
+_log = logging.getLogger(__name__)
 
 __all__ = ["EgoRoute", "EvalNetwork", "EvalOptions", "STRAIGHT_KAPPA", "CURVE_BINS", "METRIC_COLUMNS",
            "resolve_network", "generate_routes", "routes_from_file", "write_route_file",
@@ -385,7 +387,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                          "segment": "all", **_stats(np.zeros(0, bool), {}, 0.0), "completed": False,
                          "end_reason": f"no routes: {exc}", "distance": 0.0, "wall_time": math.nan,
                          "warnings": ""})
-            print(f"sumo-pf: warning: {exc}", file=sys.stderr)
+            _log.warning("%s", exc)
             continue
         bg = _background(network, options.traffic, options.seed)
         depart = options.warmup if bg else 0.0
