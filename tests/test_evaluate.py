@@ -93,6 +93,41 @@ def test_segment_metrics_classes():
     assert rows["all"]["rms_e"] == pytest.approx(math.sqrt((0.01 + 0.09) / 2))
 
 
+def test_segment_comfort_columns_are_the_limits_against_the_closed_form():
+    # 30 s at 15 m/s: straight, then a steady turn with a = v^2 tan(gamma)/l = 4 m/s^2 > 3,
+    # then straight again; the filtered a_lat reaches the closed form on the turn, the worst
+    # jerk sits at the turn's ends, and a = 4 fails UN R79's 3 m/s^2 only on the turn.
+    l, v, dt = 2.57, 15.0, 0.05
+    t = np.arange(0.0, 30.0, dt)
+    a_turn = 4.0
+    g_turn = math.atan(a_turn * l / v**2)
+    turn = (t >= 10.0) & (t < 20.0)
+    gamma = np.where(turn, g_turn, 0.0)
+    n = len(t)
+    f = pd.DataFrame({"t": t, "veh_id": "x", "x": v * t, "y": 0.0, "psi": 0.0, "s": v * t, "e": 0.0,
+                      "theta": 0.0, "theta0": 0.0, "kappa": np.where(turn, a_turn / v**2, 0.0), "gamma": gamma,
+                      "gamma_ff": gamma, "gamma_fb": 0.0, "v": v, "lane_id": ["a_0"] * n, "lane_lat": 0.0})
+    rows = {r["segment"]: r for r in segment_metrics(f, l)}
+    cur, st, al = rows["curve"], rows["straight"], rows["all"]
+    from scipy.signal import butter, filtfilt
+
+    b, a = butter(2, 0.5 / (0.5 / dt))  # the evaluation's filter, applied independently
+    ref = filtfilt(b, a, v**2 * np.tan(gamma) / l, padlen=6)
+    assert cur["worst_abs_a_lat"] == pytest.approx(np.abs(ref[turn]).max(), rel=1e-9)
+    # the zero-phase Butterworth's step overshoots by a few per cent, never below the level
+    assert a_turn <= cur["worst_abs_a_lat"] <= 1.05 * a_turn and not cur["a_lat_ok"]
+    assert 10.0 < cur["t_worst_a_lat"] < 20.0 and cur["x_worst_a_lat"] == pytest.approx(v * cur["t_worst_a_lat"])
+    assert st["worst_abs_a_lat"] < 3.0 and st["a_lat_ok"]  # the filter's tails stay under the limit here
+    assert not al["a_lat_ok"] and al["worst_abs_a_lat"] == pytest.approx(cur["worst_abs_a_lat"])
+    # the 0.5 Hz filter of a 4 m/s^2 step: jerk peaks near the step, same value both ends
+    assert min(abs(al["t_worst_jerk"] - 10.0), abs(al["t_worst_jerk"] - 20.0)) < 1.0
+    assert 0.0 < al["worst_abs_jerk"] < 5.0 and al["jerk_ok"]
+    s = summarize(pd.DataFrame([{"net": "n", "controller": "c", "route_id": "r", "rms_e": 0.0, "max_abs_e": 0.0,
+                                 "rms_lane_lat": 0.0, "p95_abs_lane_dev": 0.0, "path_dev": 0.0,
+                                 "route_coverage": 1.0, "lane_departures": 0, "completed": True, **al}]))
+    assert s.a_lat_ok_rate.iloc[0] == 0.0 and s.jerk_ok_rate.iloc[0] == 1.0
+
+
 def test_errors_name_the_file(tmp_path, capsys):
     with pytest.raises(NetworkError, match="nope.net.xml"):
         resolve_network(str(tmp_path / "nope.net.xml"))
@@ -197,3 +232,45 @@ def test_lane_metrics_of_an_offset_trajectory_have_their_closed_forms(tmp_path):
     assert lp.route_coverage(veh.length - ahead, lp.length - ahead, veh) == pytest.approx(1.0, abs=1e-9)
     half = lp.route_coverage(veh.length - ahead, 0.5 * lp.length - ahead, veh)
     assert half == pytest.approx(0.5, abs=0.01)
+
+
+def _offset_fb(frame, gains, vehicle):
+    """The offset law's feedback steering [rad] on the logged observations of A."""
+    from sumo_pf.core.controllers import Observation, make_controller
+
+    obs = Observation(x=frame.x.to_numpy(), y=frame.y.to_numpy(), psi=frame.psi.to_numpy(), v=frame.v.to_numpy(),
+                      s=frame.s.to_numpy(), e=frame.e.to_numpy(), theta=frame.theta.to_numpy(),
+                      kappa=frame.kappa.to_numpy(), path=None)
+    return make_controller("offset", gains).steer(obs, vehicle).gamma_fb
+
+
+def test_run_by_default_steers_with_gains_designed_for_the_ego_not_table_1(tmp_path, capsys):
+    import re
+
+    from sumo_pf.core.params import Actuator, Gains, Sensor, Vehicle
+    from sumo_pf.core.stability import design_gains, design_speeds
+
+    out = tmp_path / "run.csv"
+    assert main(["run", "roundabout", "--end", "60", "--out", str(out)]) == 0
+    text = capsys.readouterr().out
+    m = re.search(r"gains of ego: designed for ([\d.]+)-([\d.]+) m/s: k1=(\S+) k2=(\S+)", text)
+    assert m, text
+    v_lo, v_top, k1, k2 = (float(x) for x in m.groups())
+    # the design for the ego's vehicle, top speed, ideal stages and the run's 0.05 s step,
+    # redone here from the functions of the analysis
+    des = design_gains(Vehicle(), design_speeds(v_top), Actuator(), Sensor(), 0.05)
+    assert des.speeds[0] == pytest.approx(v_lo, rel=1e-3) and 8.0 < v_top <= 31.0
+    assert (k1, k2) == (pytest.approx(des.gains.k1, rel=1e-3), pytest.approx(des.gains.k2, rel=1e-3))
+    # and these gains, not Table I's, made the logged feedback steering
+    df = pd.read_csv(out)
+    df = df[df.veh_id == "ego"]
+    # the law's wrapper bound uses the speed of the step it steers (the next row's v)
+    df = df.assign(v=df.v.shift(-1)).iloc[:-1]
+    df = df[df.v > 1.0]
+    fb = df.gamma_fb.to_numpy()
+    assert np.abs(fb).max() > 1e-4  # there is feedback to tell the gains apart
+    designed = _offset_fb(df, des.gains, Vehicle())
+    table1 = _offset_fb(df, Gains(), Vehicle())
+    err_d, err_t = np.abs(designed - fb).max(), np.abs(table1 - fb).max()
+    assert err_d < 1e-4 * np.abs(fb).max()  # the log's CSV precision
+    assert err_t > 100.0 * err_d and err_t > 0.05 * np.abs(fb).max()

@@ -143,3 +143,107 @@ def test_unstable_gains_on_the_circle_end_with_the_predicted_instability(capsys)
     err = capsys.readouterr().err
     assert rc == 1
     assert "diverged at t=" in err and "the linear analysis predicted it" in err
+
+
+# --- designed gains: the defaults of run / evaluate / batch ---------------------------------
+_PROP1 = "1: k1 < 0 and k2 > (d/l) tan^2(gmax)/sqrt(l^2 + d^2 tan^2(gmax))"
+_CASES = [  # (actuator, sensor, step [s], top speed [m/s])
+    (Actuator(), Sensor(), 0.1, 14.0),
+    (Actuator(steer_delay=0.1, steer_tau=0.1), Sensor(), 0.1, 14.0),
+    (Actuator(steer_delay=0.05), Sensor(delay=0.05, rate=20.0), 0.05, 25.0),
+]
+
+
+@pytest.mark.parametrize("act, sens, dt, v_top", _CASES)
+def test_designed_gains_satisfy_claim2_prop1_and_the_delay_headroom_by_construction(act, sens, dt, v_top):
+    from sumo_pf.core.stability import design_speeds, prop1_conditions
+
+    speeds = design_speeds(v_top)
+    des = design_gains(V, speeds, act, sens, dt)
+    assert des.feasible and des.speeds == speeds
+    g = des.gains
+    assert prop1_conditions(g, V)[_PROP1]  # stable on every constant curvature
+    configured = act.steer_delay + sens.delay
+    need = max(2.0 * configured, 0.1)
+    assert des.required_delay_margin_s == pytest.approx(need)
+    for v in np.linspace(speeds[0], speeds[-1], 7):  # between the design speeds too
+        m = loop_margins(g, V, float(v), actuator=act, sensor=sens, dt=dt)
+        assert m.nominally_stable and m.delay_margin_s >= need * (1 - 1e-3)
+        assert m.stable_with_delay and m.phase_margin_deg >= 30.0 * (1 - 1e-3)
+    # Claim 2 (k1 = -l/d) is kept whenever some k2 meets the constraints with it
+    assert des.claim2 == (g.k1 == pytest.approx(-V.l / V.d))
+    if not des.claim2:
+        claim = [Gains(-V.l / V.d, float(k2)) for k2 in np.geomspace(1.05 * 0.0921, 1.0, 16)]
+        for c in claim:
+            ms = [loop_margins(c, V, v, actuator=act, sensor=sens, dt=dt) for v in speeds]
+            assert min(m.delay_margin_s for m in ms) < need or min(m.phase_margin_deg for m in ms) < 30.0
+
+
+def test_designed_gains_settle_the_simulated_loop_with_1_9x_the_configured_delay():
+    # The headroom is physical: the nonlinear sampled loop at the top speed, with the
+    # lag of the design and 1.9x its dead time, still settles from a 0.3 m offset (slowly:
+    # 1.9x is near the margin); at 2.2x, beyond the 2x the design guarantees (and its
+    # delay margin), it does not.
+    from sumo_pf.core.stability import design_speeds
+
+    act, dt, v = Actuator(steer_delay=0.1, steer_tau=0.1), 0.01, 14.0
+    des = design_gains(V, design_speeds(v), act, Sensor(), dt)
+    dm = loop_margins(des.gains, V, v, actuator=act, dt=dt).delay_margin_s
+    assert 0.2 <= dm < 0.22
+
+    def late(factor: float, duration: float = 50.0) -> float:
+        path = Path.straight(v * duration + 100.0)
+        try:
+            res = simulate_sampled(path, make_controller("offset", des.gains), V, v, InitialState(0.0, -0.3, 0.0),
+                                   duration, dt, actuator=Actuator(steer_delay=factor * act.steer_delay,
+                                                                   steer_tau=act.steer_tau))
+        except LoopDiverged:
+            return math.inf
+        return float(np.abs(res["e"][res.t >= duration - 5.0, 0]).max())
+
+    assert late(1.9) < 0.01 * 0.3
+    assert late(2.2) > 0.1 * 0.3
+
+
+def test_scheduled_gains_at_each_grid_speed_are_that_speeds_design_and_keep_the_margins_between():
+    from sumo_pf.core.params import GainSchedule
+    from sumo_pf.core.stability import design_schedule, schedule_speeds
+
+    act, dt = Actuator(steer_delay=0.1, steer_tau=0.1), 0.1
+    grid = schedule_speeds(14.0)
+    assert grid == (2.5, 5.0, 7.5, 10.0, 12.5, 15.0)  # up to the first grid speed >= the top speed
+    sched, designs = design_schedule(V, grid, act, Sensor(), dt)
+    assert isinstance(sched, GainSchedule) and sched.speeds == grid
+    for v, d in zip(grid, designs):
+        alone = design_gains(V, (v,), act, Sensor(), dt).gains  # the design at that speed alone
+        k1, k2 = sched.at(v)
+        assert (float(k1), float(k2)) == (alone.k1, alone.k2) == (d.gains.k1, d.gains.k2)
+    # vectorised per ego: one call for many speeds
+    vs = np.array([1.0, 2.5, 3.0, 7.5, 14.9, 40.0])
+    k1, k2 = sched.at(vs)
+    idx = [0, 0, 1, 2, 5, 5]  # the grid speed at or above each speed (held beyond the ends)
+    np.testing.assert_array_equal(k1, [designs[i].gains.k1 for i in idx])
+    np.testing.assert_array_equal(k2, [designs[i].gains.k2 for i in idx])
+    # between grid speeds the margins required still hold (gains for a higher speed)
+    need = designs[0].required_delay_margin_s
+    for v in np.linspace(1.0, grid[-1], 29):
+        m = loop_margins(sched.gains(float(v)), V, float(v), actuator=act, dt=dt)
+        assert m.delay_margin_s >= need * (1 - 1e-3) and m.phase_margin_deg >= 30.0 * (1 - 1e-3)
+    # the schedule uses the bandwidth a single design over the range gives away at low speed
+    fixed = design_gains(V, grid, act, Sensor(), dt).gains
+    assert all(abs(d.gains.k1) >= abs(fixed.k1) - 1e-12 for d in designs)
+    assert abs(designs[0].gains.k1) > 2.0 * abs(fixed.k1)
+
+
+def test_gain_designer_resolves_requests_once_per_ego_kind_and_rounds_the_top_speed_up():
+    from sumo_pf.core.params import GainSchedule
+    from sumo_pf.core.stability import DesignedGains, GainDesigner, design_speeds
+
+    des = GainDesigner()
+    assert des.top_speed(13.2) == 14.0 and des.top_speed(14.0) == 14.0 and des.top_speed(math.inf) == 1.0
+    g, ds = des.resolve(DesignedGains(), V, Actuator(), Sensor(), 0.1, 13.2)
+    assert ds[0].speeds == design_speeds(14.0) and g == ds[0].gains
+    again, _ = des.resolve(DesignedGains(), V, Actuator(), Sensor(), 0.1, 13.9)
+    assert again is g  # cached: same vehicle, stages, step and rounded top speed
+    s, sds = des.resolve(DesignedGains(scheduled=True), V, Actuator(), Sensor(), 0.1, 13.2)
+    assert isinstance(s, GainSchedule) and len(sds) == len(s.speeds) == 6

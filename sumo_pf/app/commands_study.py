@@ -58,7 +58,7 @@ def configure_evaluate(p: argparse.ArgumentParser) -> None:
     g.add_argument("--min-junctions", type=int, default=3, help="junctions a random route crosses at least (3)")
     g.add_argument("--traffic", type=float, default=0.0, metavar="VEH_PER_HOUR",
                    help="background traffic [veh/h] on random routes (default 0: the ego alone)")
-    add_controller_options(p, multiple=True)
+    add_controller_options(p, multiple=True, designed=True)
     add_vehicle_options(p)
     add_stage_options(p, seed=None)
     g = p.add_argument_group("simulation")
@@ -85,6 +85,8 @@ def _overrides(args) -> dict[str, float | str]:
             ov[name] = fv
             if not math.isfinite(fv):
                 raise ParameterError(f"--{name.replace('_', '-')} must be finite")
+    if getattr(args, "gains", None) and "k1" not in ov and "k2" not in ov:
+        ov["gains"] = args.gains  # else designed for each ego (study/evaluate's default)
     stages = {k: v for k, v in stage_values(args).items() if k != "seed"}
     if stages:  # the real-ego stages, as sumo_pf.* keys (command-line units); noise seeded by --seed
         ov.update(stages)

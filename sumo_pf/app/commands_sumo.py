@@ -6,12 +6,12 @@ import argparse
 import logging
 import math
 
-from ..core.params import ParameterError
+from ..core.params import Gains, ParameterError
 from .options import (
     add_controller_options,
     add_stage_options,
     add_vehicle_options,
-    gains_from_args,
+    gains_request_from_args,
     limits_from_args,
     stage_config_from_args,
     stage_values,
@@ -37,7 +37,7 @@ def configure_run(p: argparse.ArgumentParser) -> None:
     g.add_argument("--ego-type", action="append", default=None, metavar="TYPE", help="every vehicle of this vType")
     g.add_argument("--no-param-egos", action="store_true",
                    help="ignore sumo_pf.controller params in the route file when choosing egos")
-    add_controller_options(p)
+    add_controller_options(p, designed=True)
     add_vehicle_options(p)
     add_stage_options(p, seed="--noise-seed")  # --seed after '--' is SUMO's
     g = p.add_argument_group("longitudinal")
@@ -121,6 +121,9 @@ def print_summary(result, step_length: float | None = None) -> None:
               f"{math.degrees(e.max_gamma_rate):>15.2f} {e.distance:>8.1f} "
               f"{e.rms_lane_dev:>16.4f} {e.max_abs_lane_dev:>16.4f} {e.route_coverage:>8.3f} "
               f"{'yes' if e.completed else 'no (' + e.end_reason + ')':>9}")
+    for e in result.egos:  # which gains drove each ego (designed for it unless --k1/--k2/--gains paper)
+        if e.gains:
+            print(f"gains of {e.veh_id}: {e.gains}")
     rep = getattr(result, "safety", None)
     if rep is not None:  # SUMO's own accounting (issue 11)
         print(f"{'safety of ego':<21} {'max decel':>9} {'collisions':>10} {'emerg.brakings':>14} "
@@ -151,7 +154,7 @@ def execute_run(args) -> int:
 
     files = _files(args)
     vehicle = vehicle_from_args(args)
-    gains = gains_from_args(args)
+    gains = gains_request_from_args(args)
     limits = limits_from_args(args)
     controller = args.controller or "offset"
     out = check_writable(args.out) if args.out else None
@@ -173,7 +176,8 @@ def execute_run(args) -> int:
                              f"got {args.speed:g}")
     stages = stage_config_from_args(args)
     overrides.update(stage_values(args))  # the command line wins over sumo_pf.* route-file params
-    warn_gains(gains, vehicle, None, controller)
+    if isinstance(gains, Gains):
+        warn_gains(gains, vehicle, None, controller)
     selector = EgoSelector(ids=frozenset(args.ego or ()), types=frozenset(args.ego_type or ()),
                            use_params=not args.no_param_egos,
                            base=EgoConfig(vehicle, controller, gains, limits, stages), overrides=overrides)

@@ -13,10 +13,11 @@ from ..core.controllers import CONTROLLER_NAMES, ENTRY_POINT_GROUP, controller_n
 from ..core.dynamics import PLANT_NAMES
 from ..core.params import SENSOR_MODES, Actuator, Gains, Limits, Sensor, Vehicle
 from ..core.stages import StageConfig
-from ..core.stability import check_gains
+from ..core.stability import DesignedGains, check_gains
 
 __all__ = ["add_vehicle_options", "add_controller_options", "vehicle_from_args",
-           "gains_from_args", "limits_from_args", "warn_gains", "add_stage_options", "stages_from_args",
+           "gains_from_args", "gains_request_from_args", "GAIN_CHOICES", "limits_from_args", "warn_gains",
+           "add_stage_options", "stages_from_args",
            "stage_values", "stage_config_from_args", "STAGE_OPTIONS"]
 
 _D = Vehicle()
@@ -45,7 +46,12 @@ def controller_arg(name: str) -> str:
     return name
 
 
-def add_controller_options(p: argparse.ArgumentParser, multiple: bool = False) -> None:
+GAIN_CHOICES = ("designed", "scheduled", "paper")
+
+
+def add_controller_options(p: argparse.ArgumentParser, multiple: bool = False, designed: bool = False) -> None:
+    """Controller, gains and limit options. designed: the command's default gains are
+    designed for each ego (``--gains``; run, evaluate); else the paper's Table I."""
     g = p.add_argument_group("controller")
     names = (f"{', '.join(CONTROLLER_NAMES)}, or one an installed package registers "
              f"(entry-point group {ENTRY_POINT_GROUP})")
@@ -55,8 +61,16 @@ def add_controller_options(p: argparse.ArgumentParser, multiple: bool = False) -
     else:
         g.add_argument("--controller", type=controller_arg, default=None, metavar="NAME",
                        help=f"controller (default offset): {names}")
-    g.add_argument("--k1", type=float, default=None, help=f"gain k1 [-] (default {_G.k1})")
-    g.add_argument("--k2", type=float, default=None, help=f"gain k2 [1/m] (default {_G.k2})")
+    dflt = "designed for the ego, see --gains" if designed else f"{_G.k1}"
+    g.add_argument("--k1", type=float, default=None, help=f"gain k1 [-] (default {dflt})")
+    dflt = "designed for the ego" if designed else f"{_G.k2}"
+    g.add_argument("--k2", type=float, default=None, help=f"gain k2 [1/m] (default {dflt})")
+    if designed:
+        g.add_argument("--gains", choices=GAIN_CHOICES, default=None,
+                       help="without --k1/--k2: 'designed' (default): sumo-pf analyze --design for each ego's "
+                            "vehicle, top speed, actuator/sensor delays and the step (Claim 2, Proposition 1, "
+                            "delay margin >= 2x the delays); 'scheduled': designed over a speed grid, following "
+                            f"the current speed; 'paper': Table I (k1={_G.k1}, k2={_G.k2})")
     g.add_argument("--a-lat-max", type=float, default=None, metavar="MPS2",
                    help=f"lateral acceleration limit [m/s^2] (default {_L.a_lat_max})")
 
@@ -139,6 +153,15 @@ def vehicle_from_args(args, base: Vehicle = _D) -> Vehicle:
     if "l" in kw or "front_overhang" in kw:
         kw.setdefault("length", max(base.length, kw.get("l", base.l) + kw.get("front_overhang", base.front_overhang)))
     return base.with_(**kw) if kw else base
+
+
+def gains_request_from_args(args) -> "Gains | DesignedGains":
+    """The base gains of run / evaluate: --k1/--k2 (fixed; the other from Table I), else
+    --gains (designed by default, scheduled, or Table I)."""
+    if getattr(args, "k1", None) is not None or getattr(args, "k2", None) is not None:
+        return gains_from_args(args)
+    mode = getattr(args, "gains", None) or "designed"
+    return Gains() if mode == "paper" else DesignedGains(scheduled=(mode == "scheduled"))
 
 
 def gains_from_args(args, base: Gains = _G) -> Gains:

@@ -14,7 +14,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .model import move_along_axis, wrap_angle
-from .params import Gains, Limits, ParameterError, Vehicle
+from .params import Gains, GainSchedule, Limits, ParameterError, Vehicle, gains_at
 
 if TYPE_CHECKING:
     from .path import Path
@@ -137,7 +137,7 @@ class OffsetController:
     """The paper's controller, eqs. ``lateral_controller``, ``steer_controller_ff_sum``,
     ``steer_controller_fb_sum``, ``theta0_des`` with wrapper ``satfunction``."""
 
-    gains: Gains = Gains()
+    gains: "Gains | GainSchedule" = Gains()  #: fixed, or scheduled on the speed
     limits: Limits = Limits()
     name: str = "offset"
     uses_path: bool = False
@@ -145,8 +145,8 @@ class OffsetController:
     def steer(self, obs: Observation, vehicle: Vehicle) -> Steering:
         ff = feedforward(obs.kappa, vehicle)
         th0 = theta0_desired(obs.kappa, vehicle)
-        g = self.gains
-        x = g.k1 * (wrap_angle(obs.theta - th0) + np.arctan(g.k2 * obs.e))
+        k1, k2 = gains_at(self.gains, obs.v)
+        x = k1 * (wrap_angle(obs.theta - th0) + np.arctan(k2 * obs.e))
         fb = wrapper(x, gamma_sat(obs.v, vehicle, self.limits))
         return _finish(ff, fb, th0, vehicle)
 
@@ -156,7 +156,7 @@ class RearAxleController:
     """Sensor-ignorant baseline, eqs. ``steer_controller_ff_D_0``, ``steer_controller_fb_D_0``:
     the law designed for the rear axle applied to the sensor's e and theta."""
 
-    gains: Gains = Gains()
+    gains: "Gains | GainSchedule" = Gains()  #: fixed, or scheduled on the speed
     limits: Limits = Limits()
     name: str = "rear-axle"
     uses_path: bool = False
@@ -164,9 +164,9 @@ class RearAxleController:
     def steer(self, obs: Observation, vehicle: Vehicle) -> Steering:
         kappa = np.asarray(obs.kappa, dtype=float)
         ff = np.arctan(vehicle.l * kappa)
-        g = self.gains
+        k1, k2 = gains_at(self.gains, obs.v)
         fb = wrapper(
-            g.k1 * (obs.theta + np.arctan(g.k2 * obs.e)),
+            k1 * (obs.theta + np.arctan(k2 * obs.e)),
             gamma_sat(obs.v, vehicle, self.limits),
         )
         return _finish(ff, fb, np.zeros_like(kappa), vehicle)
@@ -208,7 +208,7 @@ class RearAxleTransformedController:
     (at A) settles there, not at zero. This is the baseline the paper argues against:
     transforming by d feeds heading noise, times d, into e_R."""
 
-    gains: Gains = Gains()
+    gains: "Gains | GainSchedule" = Gains()  #: fixed, or scheduled on the speed
     limits: Limits = Limits()
     name: str = "rear-axle-transformed"
     uses_path: bool = False
@@ -217,8 +217,8 @@ class RearAxleTransformedController:
         kappa = np.asarray(obs.kappa, dtype=float)
         e_r, theta_r = rear_axle_from_sensor(obs.e, obs.theta, kappa, vehicle.d)
         ff = np.arctan(vehicle.l * kappa)
-        g = self.gains
-        fb = wrapper(g.k1 * (theta_r + np.arctan(g.k2 * e_r)),
+        k1, k2 = gains_at(self.gains, obs.v)
+        fb = wrapper(k1 * (theta_r + np.arctan(k2 * e_r)),
                      gamma_sat(obs.v, vehicle, self.limits))
         return _finish(ff, fb, np.zeros_like(kappa), vehicle)
 
@@ -228,7 +228,7 @@ class LinearController:
     """Linear feedback eq. ``steer_linear_fb`` (k1 theta + k1 k2 e, no wrapper) plus the
     sensor-aware feedforward and theta0, clipped only by gamma_max."""
 
-    gains: Gains = Gains()
+    gains: "Gains | GainSchedule" = Gains()  #: fixed, or scheduled on the speed
     limits: Limits = Limits()
     name: str = "linear"
     uses_path: bool = False
@@ -236,8 +236,8 @@ class LinearController:
     def steer(self, obs: Observation, vehicle: Vehicle) -> Steering:
         ff = feedforward(obs.kappa, vehicle)
         th0 = theta0_desired(obs.kappa, vehicle)
-        g = self.gains
-        fb = g.k1 * wrap_angle(obs.theta - th0) + g.k1 * g.k2 * obs.e
+        k1, k2 = gains_at(self.gains, obs.v)
+        fb = k1 * wrap_angle(obs.theta - th0) + k1 * k2 * obs.e
         return _finish(ff, fb, th0, vehicle)
 
 
@@ -326,7 +326,7 @@ class StanleyController:
 
 
 #: A controller law by name: factory(gains, limits) -> Controller. Adding a law is one entry.
-ControllerFactory = Callable[[Gains, Limits], Controller]
+ControllerFactory = Callable[["Gains | GainSchedule", Limits], Controller]
 
 CONTROLLERS: Mapping[str, ControllerFactory] = {
     "offset": lambda g, lim: OffsetController(g, lim),
@@ -362,7 +362,8 @@ def is_controller(obj: object) -> bool:
     return not isinstance(obj, type) and isinstance(obj, Controller)
 
 
-def make_controller(name: "str | Controller", gains: Gains = Gains(), limits: Limits = Limits()) -> Controller:
+def make_controller(name: "str | Controller", gains: "Gains | GainSchedule" = Gains(),
+                    limits: Limits = Limits()) -> Controller:
     """Controller by name (built-in, or from an installed package's entry point), or
     ``name`` itself when it already is a :class:`Controller` object."""
     if not isinstance(name, str):

@@ -8,8 +8,9 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass, replace
+from typing import Any
 
-__all__ = ["ParameterError", "Vehicle", "Gains", "Limits", "Scenario", "Actuator", "Sensor",
+__all__ = ["ParameterError", "Vehicle", "Gains", "GainSchedule", "gains_at", "Limits", "Scenario", "Actuator", "Sensor",
            "SingleTrack", "finite_number", "positive_number"]
 
 
@@ -109,6 +110,56 @@ class Gains:
         object.__setattr__(self, "k2", finite_number("k2", self.k2))
         if self.k1 == 0.0:
             raise ParameterError("k1 = 0 switches the feedback off: use k1 < 0 (e.g. k1 = -l/d)")
+
+
+@dataclass(frozen=True)
+class GainSchedule:
+    """Gains as a function of the rear-axle speed v [m/s]: (k1 [-], k2 [1/m]) given at the
+    grid ``speeds`` (strictly increasing, > 0); a speed v in (speeds[i-1], speeds[i]] gets
+    the gains of speeds[i] (the grid speed at or above it: gains designed for a higher
+    speed keep their delay and phase margins at lower ones, which linear interpolation
+    between two designs does not), v <= speeds[0] those of speeds[0], v above the grid
+    those of its top. ``label`` says where they come from (e.g. "scheduled")."""
+
+    speeds: tuple[float, ...]
+    k1: tuple[float, ...]
+    k2: tuple[float, ...]
+    label: str = "scheduled"
+
+    def __post_init__(self) -> None:
+        sp = tuple(positive_number("schedule speed", v, "m/s") for v in self.speeds)
+        k1 = tuple(finite_number("scheduled k1", k) for k in self.k1)
+        k2 = tuple(finite_number("scheduled k2", k) for k in self.k2)
+        if not sp or len(k1) != len(sp) or len(k2) != len(sp):
+            raise ParameterError(f"a gain schedule needs one (k1, k2) per speed, got {len(sp)} speeds, "
+                                 f"{len(k1)} k1, {len(k2)} k2")
+        if any(b <= a for a, b in zip(sp, sp[1:])):
+            raise ParameterError(f"gain schedule speeds must increase strictly, got {sp}")
+        if any(k == 0.0 for k in k1):
+            raise ParameterError("k1 = 0 switches the feedback off: use k1 < 0 (e.g. k1 = -l/d)")
+        object.__setattr__(self, "speeds", sp)
+        object.__setattr__(self, "k1", k1)
+        object.__setattr__(self, "k2", k2)
+
+    def at(self, v: Any) -> tuple[Any, Any]:
+        """(k1, k2) at speed(s) v [m/s] (arrays for an array v)."""
+        import numpy as np
+
+        va = np.asarray(v, dtype=float)
+        i = np.minimum(np.searchsorted(np.asarray(self.speeds), va, side="left"), len(self.speeds) - 1)
+        return np.asarray(self.k1)[i], np.asarray(self.k2)[i]
+
+    def gains(self, v: float) -> Gains:
+        """The fixed :class:`Gains` of speed v [m/s]."""
+        k1, k2 = self.at(float(v))
+        return Gains(float(k1), float(k2))
+
+
+def gains_at(gains: "Gains | GainSchedule", v: Any) -> tuple[Any, Any]:
+    """(k1, k2) of fixed gains, or of a schedule at speed(s) v [m/s] (vectorised per ego)."""
+    if isinstance(gains, GainSchedule):
+        return gains.at(v)
+    return gains.k1, gains.k2
 
 
 @dataclass(frozen=True)

@@ -16,7 +16,7 @@ from typing import Any, Callable
 import numpy as np
 import numpy.typing as npt
 
-from .params import Actuator, Gains, Sensor, Vehicle
+from .params import Actuator, Gains, GainSchedule, Sensor, Vehicle
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -40,6 +40,14 @@ __all__ = [
     "loop_margins",
     "GainDesign",
     "design_gains",
+    "design_schedule",
+    "design_speeds",
+    "schedule_speeds",
+    "DesignedGains",
+    "GainDesigner",
+    "describe_gains",
+    "rate_check",
+    "RateCheck",
 ]
 
 
@@ -465,3 +473,159 @@ def design_gains(vehicle: Vehicle, speeds: npt.ArrayLike = (20.0,), actuator: Ac
                       float(ms[:, 1].min()), speeds, False,
                       (f"no gains reach a {need:.3g} s delay margin over speeds {speeds} m/s: "
                        "shorten the delays or lower the speed range",))
+
+
+def design_speeds(v_top: float, n: int = 4) -> tuple[float, ...]:
+    """The speeds [m/s] a fixed design must serve for an ego reaching ``v_top``: n
+    geometrically spaced from v_top/4 to v_top (the delay margin binds at the top, the
+    bandwidth maximised is the lowest one)."""
+    v = float(v_top)
+    if not v > 0:
+        raise ValueError(f"design top speed must be > 0 m/s, got {v:g}")
+    return tuple(float(x) for x in np.geomspace(v / 4.0, v, n))
+
+
+def schedule_speeds(v_top: float, step: float = 2.5) -> tuple[float, ...]:
+    """The grid [m/s] of a speed schedule up to ``v_top``: step, 2 step, ... , the first
+    grid speed >= v_top (so the top speed is covered by a design at or above it)."""
+    n = max(int(math.ceil(float(v_top) / step - 1e-9)), 1)
+    return tuple(step * (i + 1) for i in range(n))
+
+
+def design_schedule(vehicle: Vehicle, speeds: npt.ArrayLike, actuator: Actuator = Actuator(),
+                    sensor: Sensor = Sensor(), dt: float | None = 0.01,
+                    **design: Any) -> tuple[GainSchedule, tuple[GainDesign, ...]]:
+    """Gains scheduled on the speed: :func:`design_gains` at each grid speed alone (same
+    constraints: Claim 2, Proposition 1, the delay-margin headroom); between grid speeds
+    the design of the grid speed at or above (:class:`~sumo_pf.core.params.GainSchedule`),
+    so the margins required hold at every speed of the grid's range, not only on it.
+    Returns the schedule and the design of every grid speed (so at a grid speed the
+    schedule's gains are that speed's design)."""
+    grid = tuple(float(v) for v in np.atleast_1d(speeds))
+    designs = tuple(design_gains(vehicle, (v,), actuator, sensor, dt, **design) for v in grid)
+    sched = GainSchedule(grid, tuple(d.gains.k1 for d in designs), tuple(d.gains.k2 for d in designs))
+    return sched, designs
+
+
+@dataclass(frozen=True)
+class DesignedGains:
+    """A request, resolved per ego when it is admitted: gains from :func:`design_gains`
+    for the ego's vehicle, its top speed (its route's speed envelope) and its configured
+    actuator/sensor delays at the run's step; ``scheduled``: a :func:`design_schedule` over
+    :func:`schedule_speeds` instead (gains following the current speed)."""
+
+    scheduled: bool = False
+
+    @property
+    def label(self) -> str:
+        return "scheduled" if self.scheduled else "designed"
+
+
+def describe_gains(gains: "Gains | GainSchedule", origin: str = "") -> str:
+    """A short human-readable account of gains (for summaries and tables)."""
+    head = f"{origin} " if origin else ""
+    if isinstance(gains, GainSchedule):
+        return (f"{head}k1 {gains.k1[0]:.3g}..{gains.k1[-1]:.3g}, k2 {gains.k2[0]:.3g}..{gains.k2[-1]:.3g} "
+                f"over {gains.speeds[0]:g}-{gains.speeds[-1]:g} m/s").strip()
+    return f"{head}k1={gains.k1:.4g} k2={gains.k2:.4g}"
+
+
+class GainDesigner:
+    """Designs gains for egos and remembers each design (a run designs once per distinct
+    (vehicle, actuator, sensor, step, top speed)). The top speed is rounded up to
+    ``speed_step`` [m/s]: a design over a slightly wider range is the conservative one.
+    Infeasible designs are reported through ``warnings`` (the best gains found are used)."""
+
+    def __init__(self, speed_step: float = 1.0, schedule_step: float = 2.5) -> None:
+        self.speed_step = float(speed_step)
+        self.schedule_step = float(schedule_step)
+        self._cache: dict[tuple[Any, ...], tuple[Gains | GainSchedule, tuple[GainDesign, ...]]] = {}
+
+    def top_speed(self, v_max: float) -> float:
+        """``v_max`` [m/s] rounded up to the designer's speed step (at least one step)."""
+        v = float(v_max) if math.isfinite(v_max) and v_max > 0 else self.speed_step
+        return max(math.ceil(v / self.speed_step - 1e-9), 1) * self.speed_step
+
+    def resolve(self, request: DesignedGains, vehicle: Vehicle, actuator: Actuator, sensor: Sensor,
+                dt: float | None, v_max: float) -> tuple["Gains | GainSchedule", tuple[GainDesign, ...]]:
+        """The gains of ``request`` for an ego reaching ``v_max`` [m/s], and the design(s)."""
+        import warnings
+
+        v_top = self.top_speed(v_max)
+        key = (request.scheduled, vehicle, actuator, sensor, dt, v_top)
+        hit = self._cache.get(key)
+        if hit is not None:
+            return hit
+        out: tuple[Gains | GainSchedule, tuple[GainDesign, ...]]
+        if request.scheduled:
+            out = design_schedule(vehicle, schedule_speeds(v_top, self.schedule_step), actuator, sensor, dt)
+        else:
+            d = design_gains(vehicle, design_speeds(v_top), actuator, sensor, dt)
+            out = (d.gains, (d,))
+        for d in out[1]:
+            if not d.feasible:
+                warnings.warn(f"gain design: {'; '.join(d.notes)}", stacklevel=2)
+        self._cache[key] = out
+        return out
+
+
+@dataclass(frozen=True)
+class RateCheck:
+    """The steering rate the linear loop commands, against the actuator's rate limit.
+
+    The rate limit is a nonlinearity and not in :func:`loop_response`; the loop is linear
+    only while the commanded rate stays below it. For a lateral step of ``e_step_m`` [m]
+    (an initial offset of A, the loop's typical disturbance) the linear closed loop (lag
+    included; a delay only shifts the response in time) commands a peak wheel-angle rate
+    ``rate_rad_s`` [rad/s]; being linear, the rate scales with the step, so the limit
+    ``limit_rad_s`` starts acting for steps above ``e_onset_m`` [m] (inf: no limit).
+    ``within``: the step stays in the linear range."""
+
+    e_step_m: float
+    speed: float
+    rate_rad_s: float
+    limit_rad_s: float
+    e_onset_m: float
+    within: bool
+
+    def as_dict(self) -> dict[str, Any]:
+        return {k: (bool(v) if isinstance(v, (bool, np.bool_)) else float(v)) for k, v in self.__dict__.items()}
+
+
+def rate_check(gains: Gains, vehicle: Vehicle, speed: float, actuator: Actuator = Actuator(),
+               e_step: float = 0.1, dt: float | None = 0.01) -> RateCheck:
+    """:class:`RateCheck` of the loop linearised on a straight path at ``speed`` [m/s].
+
+    With a lag tau the wheel angle's rate is (gamma_cmd - gamma)/tau, finite at the step;
+    without one the command jumps by k1 k2 e_step at the step, i.e. a rate of that jump
+    over the step ``dt`` (the actuator's rate limit then acts on the first step whatever
+    the gains). The peak over the response is taken on a fine grid of the exact
+    (matrix-exponential) solution."""
+    from scipy.linalg import expm
+
+    A, B, K = loop_plant(gains, 0.0, vehicle, speed)
+    tau = actuator.steer_tau
+    if tau > 0:
+        Acl = np.array([[A[0, 0], A[0, 1], B[0]], [A[1, 0], A[1, 1], B[1]],
+                        [K[0] / tau, K[1] / tau, -1.0 / tau]])
+        x0 = np.array([e_step, 0.0, 0.0])
+        c_rate = np.array([K[0] / tau, K[1] / tau, -1.0 / tau])
+        jump = 0.0
+    else:
+        Acl = A + np.outer(B, K)
+        x0 = np.array([e_step, 0.0])
+        c_rate = K @ Acl
+        jump = abs(float(K @ x0)) / dt if dt else math.inf
+    slowest = float(np.min(np.abs(np.linalg.eigvals(Acl).real)))
+    horizon = 8.0 / max(slowest, 1e-3)
+    t = np.linspace(0.0, horizon, 4001)
+    step_m = expm(Acl * (t[1] - t[0]))
+    x = x0.copy()
+    peak = 0.0
+    for _ in t:
+        peak = max(peak, abs(float(c_rate @ x)))
+        x = step_m @ x
+    rate = max(peak, jump)
+    lim = float(actuator.steer_rate_max)
+    onset = math.inf if not math.isfinite(lim) else (e_step * lim / rate if rate > 0 else math.inf)
+    return RateCheck(float(e_step), float(speed), rate, lim, onset, bool(rate <= lim))

@@ -69,9 +69,10 @@ _SUMMARY_FLOATS = ("rms_e", "max_abs_e", "max_abs_dtheta", "max_a_lat", "max_gam
                    "max_abs_a_lat_filtered", "max_abs_jerk", "wall_time", "sim_time")
 RESULT_COLUMNS: tuple[str, ...] = (
     ("run_key", "status", "error", "map", "route_id", "controller", "seed", "veh_id")
-    + GRID_KEYS + _SUMMARY_FLOATS + ("completed", "end_reason", "steps", "worker"))
+    + GRID_KEYS + _SUMMARY_FLOATS + ("completed", "end_reason", "gains", "steps", "worker"))
 """Columns of every result file: identity, status/error, all GRID_KEYS (NaN: the default /
 the config's), the run summary per ego (units as :class:`~sumo_pf.sumo.loop.EgoSummary`;
+``gains``: which gains drove the ego, designed for it unless the study sets k1/k2;
 ``max_abs_a_lat_filtered`` and ``max_abs_jerk`` as ``sumo-pf evaluate``), steps, worker."""
 
 
@@ -433,7 +434,8 @@ def _frame(rows: list[dict]):
     import pandas as pd
 
     df = pd.DataFrame(rows, columns=list(RESULT_COLUMNS))
-    for c in ("run_key", "status", "error", "map", "route_id", "controller", "veh_id", "end_reason", "worker"):
+    for c in ("run_key", "status", "error", "map", "route_id", "controller", "veh_id", "end_reason", "gains",
+              "worker"):
         df[c] = df[c].fillna("").astype(str)
     for c in GRID_KEYS + _SUMMARY_FLOATS:
         df[c] = df[c].astype("float64")
@@ -468,6 +470,7 @@ def failure_frame(spec: RunSpec, error: str):
 def simulate(spec: RunSpec, warn=None):
     """Do one run in this process (libsumo) and return its result rows (DataFrame, one
     row per ego). Raises on failure. ``warn``: where the run's warnings go (default stderr)."""
+    from ..core.stability import DesignedGains
     from ..sumo.errors import NetworkError
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
     from ..sumo.scenario import ScenarioFiles
@@ -481,7 +484,7 @@ def simulate(spec: RunSpec, warn=None):
     if any(k in overrides for k in _STAGE_GRID):
         overrides["seed"] = spec.seed  # the sensor noise: reproducible per run
     selector = EgoSelector(ids=frozenset(spec.ego_ids), use_params=not spec.ego_ids,
-                           base=EgoConfig(controller=spec.controller), overrides=overrides)
+                           base=EgoConfig(controller=spec.controller, gains=DesignedGains()), overrides=overrides)
     speed = spec.param("speed")
     options = LoopOptions(longitudinal=spec.longitudinal, speed=speed, curve_cap=spec.curve_cap, end=spec.end,
                           write_back=spec.write_back)
@@ -501,7 +504,7 @@ def simulate(spec: RunSpec, warn=None):
         seg = segment_metrics(frame[frame["veh_id"] == e.veh_id], l)[0]
         row.update(veh_id=e.veh_id, rms_e=e.rms_e, max_abs_e=e.max_abs_e, max_abs_dtheta=e.max_abs_dtheta,
                    max_a_lat=e.max_a_lat, max_gamma_rate=e.max_gamma_rate, distance=e.distance,
-                   completed=e.completed, end_reason=e.end_reason, depart_time=e.depart_time,
+                   completed=e.completed, end_reason=e.end_reason, gains=e.gains, depart_time=e.depart_time,
                    end_time=e.end_time, p95_abs_e=seg["p95_abs_e"], rms_lane_lat=seg["rms_lane_lat"],
                    max_abs_lane_lat=seg["max_abs_lane_lat"], max_abs_a_lat_filtered=seg["max_abs_a_lat"],
                    max_abs_jerk=seg["max_abs_jerk"], wall_time=result.wall_time, sim_time=result.sim_time,

@@ -25,7 +25,11 @@ heading error |theta - theta0| [rad]; the comfort measures in the spirit of UN R
 lateral acceleration of the rear axle a = v^2 tan(gamma) / l [m/s^2] low-passed at
 0.5 Hz (2nd-order Butterworth, zero phase), and lateral jerk [m/s^3] as the 0.5 s moving
 average of its derivative (both computed on the whole run, then split by segment);
-steering angle [rad] and rate [rad/s]; ``completed`` (the ego reached its route end,
+steering angle [rad] and rate [rad/s]; compliance with the comfort limits
+(:mod:`sumo_pf.core.comfort`: |a_lat| <= 3 m/s^2, |jerk| <= 5 m/s^3) per segment as
+``a_lat_ok`` / ``jerk_ok`` with the worst value and where (``worst_abs_a_lat``,
+``t_/x_/y_worst_a_lat``, the same for jerk); ``gains``: which gains drove the ego;
+``completed`` (the ego reached its route end,
 never teleported nor removed, and drove the whole route: ``route_coverage`` >= 0.99).
 
 Lane-true metrics, against the network's lane centre lines rather than the path:
@@ -436,18 +440,11 @@ def _lowpass(x: np.ndarray, dt: float, fc: float = 0.5) -> np.ndarray:
 def comfort_signals(t: np.ndarray, v: np.ndarray, gamma: np.ndarray, l: float,
                     fc: float = 0.5, jerk_window: float = 0.5) -> tuple[np.ndarray, np.ndarray]:
     """Lateral acceleration of the rear axle a = v^2 tan(gamma)/l [m/s^2], low-passed at
-    ``fc`` [Hz], and jerk [m/s^3]: its derivative averaged over ``jerk_window`` [s]."""
-    t = np.asarray(t, float)
-    if len(t) < 2:
-        return np.zeros(len(t)), np.zeros(len(t))
-    dt = float(np.median(np.diff(t)))
-    a = np.asarray(v, float) ** 2 * np.tan(np.asarray(gamma, float)) / l
-    af = _lowpass(a, dt, fc)
-    j = np.gradient(af, t)
-    w = max(int(round(jerk_window / dt)), 1)
-    if w > 1 and len(j) >= w:
-        j = np.convolve(j, np.ones(w) / w, mode="same")
-    return af, j
+    ``fc`` [Hz], and jerk [m/s^3]: its derivative averaged over ``jerk_window`` [s]
+    (:func:`sumo_pf.core.comfort.comfort_signals`)."""
+    from ..core.comfort import ComfortLimits, comfort_signals as signals
+
+    return signals(t, v, gamma, l, ComfortLimits(fc=fc, jerk_window=jerk_window))
 
 
 def _roundabout_lanes(net) -> frozenset[str]:
@@ -506,6 +503,7 @@ def segment_metrics(frame, l: float, roundabout_lanes: Iterable[str] = (), lane_
     ``all`` always (NaN metrics when the log is empty). ``l``: wheelbase [m];
     ``lane_path``: the ego's :class:`~sumo_pf.sumo.network.LanePath` (its blends make
     the ``lane_change`` class, which straight and curve then leave out)."""
+    from ..core.comfort import comfort_check
     from ..core.model import wrap_angle
 
     frame = frame.sort_values("t")
@@ -545,7 +543,8 @@ def segment_metrics(frame, l: float, roundabout_lanes: Iterable[str] = (), lane_
     for name, m in masks:
         if name != "all" and not m.any():
             continue
-        rows.append({"segment": name, **_stats(m, sig, dt)})
+        rows.append({"segment": name, **_stats(m, sig, dt),
+                     **comfort_check(t[m], a_lat[m], jerk[m], sig["x"][m], sig["y"][m])})
     return rows
 
 
@@ -645,6 +644,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
     import pandas as pd
 
     from ..core.params import Vehicle
+    from ..core.stability import DesignedGains
     from ..sumo.egos import STAGE_KEYS
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
     from ..sumo.network import load_network
@@ -692,7 +692,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
         for en, network, rb, r, rf, c, depart in plan:
             ov = {**options.overrides, "controller": c}
             selector = EgoSelector(ids=frozenset({r.vehicle_id}), use_params=False,
-                                   base=EgoConfig(controller=c), overrides=ov)
+                                   base=EgoConfig(controller=c, gains=DesignedGains()), overrides=ov)
             end = depart + options.end_margin + r.length / 2.0
             lo = LoopOptions(longitudinal=options.longitudinal, speed=options.speed,
                              curve_cap=options.curve_cap, end=end, write_back=options.write_back)
@@ -729,7 +729,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                              "completed": bool(summ.completed) if summ else False,
                              "end_reason": summ.end_reason if summ else "never driven",
                              "distance": summ.distance if summ else 0.0, "wall_time": result.wall_time,
-                             "route_coverage": cov, "lane_departures": n_dep,
+                             "route_coverage": cov, "lane_departures": n_dep, "gains": summ.gains if summ else "",
                              "lane_departures_sharp": n_dep_sharp, "sharp_lanes": len(lp.sharp) if lp else 0,
                              "warnings": " | ".join(run_warnings)})
             if bar is not None:
@@ -766,14 +766,29 @@ def _lane_path_of(network, route: EgoRoute, frame):
 
 def summarize(table):
     """Per net x controller (segment ``all``): runs, median and max rms_e [m], max |e| [m],
-    completion rate."""
+    completion rate, and the comfort pass rates and worst values."""
     a = table[table["segment"] == "all"]
     g = a.groupby(["net", "controller"], sort=False)
     return g.agg(runs=("route_id", "size"), median_rms_e=("rms_e", "median"), max_rms_e=("rms_e", "max"),
                  max_abs_e=("max_abs_e", "max"), median_rms_lane_lat=("rms_lane_lat", "median"),
                  median_p95_lane_dev=("p95_abs_lane_dev", "median"), max_path_dev=("path_dev", "max"),
                  min_route_coverage=("route_coverage", "min"), lane_departures=("lane_departures", "sum"),
-                 max_abs_jerk=("max_abs_jerk", "max"), completion_rate=("completed", "mean")).reset_index()
+                 max_abs_jerk=("max_abs_jerk", "max"), completion_rate=("completed", "mean"),
+                 **_comfort_summary(a)).reset_index()
+
+
+def _comfort_summary(a) -> dict:
+    """Comfort / compliance aggregates (UN R79 style, :mod:`sumo_pf.core.comfort`): the share
+    of runs within 3 m/s^2 and 5 m/s^3, and the worst filtered values [m/s^2, m/s^3]."""
+    if "a_lat_ok" not in a:
+        return {}
+
+    def rate(x):
+        x = x.dropna()
+        return float(x.astype(bool).mean()) if len(x) else math.nan
+
+    return {"a_lat_ok_rate": ("a_lat_ok", rate), "jerk_ok_rate": ("jerk_ok", rate),
+            "worst_abs_a_lat": ("worst_abs_a_lat", "max"), "worst_abs_jerk": ("worst_abs_jerk", "max")}
 
 
 def table_warnings(table) -> list[tuple[str, int, str]]:

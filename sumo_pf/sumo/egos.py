@@ -11,7 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass, field
+from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Hashable, Iterator, Mapping, Sequence, cast
 
 import numpy as np
@@ -19,10 +19,11 @@ import numpy.typing as npt
 
 from ..core.controllers import Controller, controller_name, make_controller
 from ..core.model import wrap_angle
-from ..core.params import Actuator, Gains, Limits, ParameterError, Sensor, Vehicle
+from ..core.params import Actuator, Gains, GainSchedule, Limits, ParameterError, Sensor, Vehicle
 from ..core.path import PathError
 from ..core.pathset import PathSet
 from ..core.pipeline import ControllerGroup
+from ..core.stability import DesignedGains, GainDesigner, describe_gains
 from ..core.stages import EgoStageState, StageConfig
 from .backend import SumoBackend, SumoConnectionLost, SumoError
 from .conventions import bumper_to_point, compass_deg_to_math_rad
@@ -32,7 +33,7 @@ from .network import LanePath, RoadNetwork
 from .stats import empty_stats
 
 __all__ = ["EgoConfig", "EgoSelector", "Ego", "EgoRegistry", "EgoArrays", "NotDriven", "PARAM_PREFIX",
-           "PARAM_KEYS", "STAGE_KEYS", "stages_from_values"]
+           "PARAM_KEYS", "STAGE_KEYS", "GAIN_MODES", "stages_from_values"]
 
 _log = logging.getLogger(__name__)
 
@@ -44,7 +45,12 @@ STAGE_KEYS = ("steer_delay", "steer_tau", "steer_rate_max", "sensor_delay", "sen
 steer_tau [s], steer_rate_max [deg/s], sensor_delay [s], sensor_rate, sensor_bandwidth [Hz],
 sensor_mode (lane|pose), noise_e [m], noise_heading [deg], noise_kappa [1/m], seed, plant
 (kinematic|dynamic)."""
-PARAM_KEYS = ("controller", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "k1", "k2") + STAGE_KEYS
+PARAM_KEYS = ("controller", "l", "d", "front_overhang", "gamma_max", "a_lat_max", "k1", "k2", "gains") + STAGE_KEYS
+GAIN_MODES = ("designed", "scheduled", "paper")
+"""Values of the ``gains`` key (``sumo_pf.gains``, ``--gains``, a study key): designed for the
+ego (:class:`~sumo_pf.core.stability.DesignedGains`), scheduled on its speed, or the
+paper's Table I. Explicit k1 / k2 always win (the other one from Table I when only one is
+given)."""
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -52,11 +58,13 @@ FloatArray = npt.NDArray[np.float64]
 @dataclass(frozen=True)
 class EgoConfig:
     """Everything one ego is driven with; ``controller``: a name (built-in or registered by
-    an entry point) or any :class:`~sumo_pf.core.controllers.Controller` object."""
+    an entry point) or any :class:`~sumo_pf.core.controllers.Controller` object; ``gains``:
+    fixed, a speed schedule, or a :class:`~sumo_pf.core.stability.DesignedGains` request
+    (designed for the ego when it is admitted)."""
 
     vehicle: Vehicle = Vehicle()
     controller: "str | Controller" = "offset"
-    gains: Gains = Gains()
+    gains: "Gains | GainSchedule | DesignedGains" = Gains()
     limits: Limits = Limits()
     stages: StageConfig = StageConfig()
 
@@ -88,6 +96,22 @@ def stages_from_values(vals: Mapping[str, object], base: StageConfig = StageConf
                   drift_time=sn.drift_time, dropout_rate=sn.dropout_rate, dropout_length=sn.dropout_length,
                   seed=num("seed", sn.seed))  # type: ignore[arg-type]
     return StageConfig(act, sens, str(vals.get("plant", base.plant)))
+
+
+def _gains_of(vals: Mapping[str, object], base: "Gains | GainSchedule | DesignedGains"
+              ) -> "Gains | GainSchedule | DesignedGains":
+    """The gains of an ego's values: explicit k1/k2 (the other from Table I, or from fixed
+    base gains), else the ``gains`` mode (designed | scheduled | paper), else ``base``."""
+    if "k1" in vals or "k2" in vals:
+        fixed = base if isinstance(base, Gains) else Gains()
+        return Gains(float(vals.get("k1", fixed.k1)), float(vals.get("k2", fixed.k2)))  # type: ignore[arg-type]
+    mode = vals.get("gains")
+    if mode is None:
+        return base
+    m = str(mode).strip().lower()
+    if m not in GAIN_MODES:
+        raise ParameterError(f"gains must be one of {', '.join(GAIN_MODES)}, got {mode!r}")
+    return Gains() if m == "paper" else DesignedGains(scheduled=(m == "scheduled"))
 
 
 @dataclass(frozen=True)
@@ -145,11 +169,13 @@ class EgoSelector:
                               length=max(length, 1e-3))
             ctrl = vals.get("controller", b.controller)
             cfg = EgoConfig(vehicle=vehicle, controller=ctrl if not isinstance(ctrl, str) else str(ctrl),  # type: ignore[arg-type]
-                            gains=Gains(num("k1", b.gains.k1), num("k2", b.gains.k2)),
+                            gains=_gains_of(vals, b.gains),
                             limits=Limits(num("a_lat_max", b.limits.a_lat_max)),
                             stages=stages_from_values({k: v for k, v in vals.items() if k in STAGE_KEYS},
                                                       b.stages))
-            make_controller(cfg.controller, cfg.gains, cfg.limits)
+            # a name check (the gains of a DesignedGains request are designed at admission)
+            make_controller(cfg.controller, cfg.gains if not isinstance(cfg.gains, DesignedGains) else Gains(),
+                            cfg.limits)
         except (ValueError, TypeError, ParameterError) as exc:
             raise EgoError(f"ego {veh_id!r} (vType {type_id!r}): bad sumo_pf parameter: {exc}") from None
         return cfg
@@ -182,6 +208,7 @@ class Ego:
     lane_change_mode: int = 1621  #: SUMO's lane-change mode before admission
     s0: float = 0.0  #: where A started on the path [m] (route coverage)
     stage_state: EgoStageState | None = None  #: its sensor/actuator/plant states between set changes
+    gains_label: str = ""  #: which gains drive it (designed / scheduled / fixed, and their values)
 
     @property
     def controller_label(self) -> str:
@@ -340,6 +367,7 @@ class EgoRegistry:
         self._ps: PathSet | None = None
         self._ps_index: dict[int, int] = {}
         self._ps_lps: list[LanePath] = []
+        self.designer = GainDesigner()  #: designs each distinct ego's gains once per run
 
     def __contains__(self, veh_id: object) -> bool:
         return veh_id in self.active
@@ -405,12 +433,29 @@ class EgoRegistry:
             worst = max(bad, key=lambda sh: sh.max_deviation)
             more = f" ({len(bad) - 1} more such lane(s) on the route)" if len(bad) > 1 else ""
             self._warn(f"ego {veh_id}: path deviation: {worst.describe()}{more}")
+        cfg, gains_label = self._resolve_gains(cfg, env, adm.max_speed, adm.v0)
+        assert not isinstance(cfg.gains, DesignedGains)  # resolved just above
         ego = Ego(veh_id, cfg, make_controller(cfg.controller, cfg.gains, cfg.limits), lp, env,
                   x, y, psi, s, float(adm.v0), sim.get_accel(veh_id), decel, sim.time, max_speed=adm.max_speed,
-                  speed_mode=modes[0], lane_change_mode=modes[1], s0=s)
+                  speed_mode=modes[0], lane_change_mode=modes[1], s0=s, gains_label=gains_label)
         self.active[veh_id] = ego
         self._arrays = None  # the set changed (the caller stored the arrays' state before)
         return ego
+
+    def _resolve_gains(self, cfg: EgoConfig, env: FloatArray, max_speed: float, v0: float) -> tuple[EgoConfig, str]:
+        """The ego's config with a :class:`DesignedGains` request resolved: designed for its
+        vehicle, its actuator and sensor, the run's step and its top speed (the highest of
+        its route's speed envelope, capped by its vType's maxSpeed); and the gains' label."""
+        req = cfg.gains
+        if not isinstance(req, DesignedGains):
+            return cfg, describe_gains(req, "fixed")
+        finite = [v for v in (float(np.max(env)) if len(env) else math.inf, max_speed) if math.isfinite(v)]
+        v_top = max(min(finite) if finite else 30.0, float(v0), 1.0)
+        gains, designs = self.designer.resolve(req, cfg.vehicle, cfg.stages.actuator, cfg.stages.sensor,
+                                               float(self.sim.step_length), v_top)
+        sp = designs[0].speeds
+        origin = req.label if req.scheduled else f"designed for {sp[0]:.4g}-{sp[-1]:.4g} m/s:"
+        return replace(cfg, gains=gains), describe_gains(gains, origin)
 
     def hand_back(self, ego: Ego) -> bool:
         """Give an ego whose run ended early (teleport, collision, end of control) back to

@@ -186,7 +186,8 @@ class StepLoop:
         if self.overlay is not None:
             self.overlay.remove(veh_id)
         self.done.append(summarise(ego.veh_id, ego.controller_label, ego.stats, ego.distance, completed, reason,
-                                   ego.depart_time, self._t_last if self.sim.closed else self.sim.time, cov))
+                                   ego.depart_time, self._t_last if self.sim.closed else self.sim.time, cov,
+                                   gains=ego.gains_label))
         _log.info("t=%.2f s: ego %s done (%s)", self.done[-1].end_time, veh_id, reason)
 
     def finish_all(self, reason: str = "simulation ended") -> None:

@@ -58,6 +58,7 @@ class EgoSummary:
     max_abs_lane_dev: float = math.nan
     route_coverage: float = math.nan
     max_decel: float = 0.0  #: largest braking of the ego's true speed [m/s^2]
+    gains: str = ""  #: the gains that drove it: "designed k1=.. k2=..", "scheduled ...", "fixed ..."
 
 
 @dataclass
@@ -118,7 +119,7 @@ class TrackStats:
 
 
 def summarise(veh_id: str, controller: str, st: dict[str, Any], distance: float, completed: bool, reason: str,
-              depart_time: float, end_time: float, route_coverage: float = math.nan) -> EgoSummary:
+              depart_time: float, end_time: float, route_coverage: float = math.nan, gains: str = "") -> EgoSummary:
     """An ego's summary from its accumulators; ``completed`` only with the whole route
     driven (``route_coverage`` >= 0.99 where it is known)."""
     n = max(st["n"], 1)
@@ -126,7 +127,7 @@ def summarise(veh_id: str, controller: str, st: dict[str, Any], distance: float,
         completed = completed and route_coverage >= 0.99
     return EgoSummary(veh_id, controller, math.sqrt(st["sum_e2"] / n), st["max_e"], st["max_dtheta"],
                       st["max_alat"], st["max_gamma_rate"], distance, completed, reason, depart_time, end_time,
-                      math.sqrt(st["sum_ld2"] / n), st["max_ld"], route_coverage, st.get("max_decel", 0.0))
+                      math.sqrt(st["sum_ld2"] / n), st["max_ld"], route_coverage, st.get("max_decel", 0.0), gains)
 
 
 def not_driven(veh_id: str, controller: str, reason: str, t: float) -> EgoSummary:
