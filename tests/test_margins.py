@@ -247,3 +247,36 @@ def test_gain_designer_resolves_requests_once_per_ego_kind_and_rounds_the_top_sp
     assert again is g  # cached: same vehicle, stages, step and rounded top speed
     s, sds = des.resolve(DesignedGains(scheduled=True), V, Actuator(), Sensor(), 0.1, 13.2)
     assert isinstance(s, GainSchedule) and len(sds) == len(s.speeds) == 6
+
+
+def test_rate_check_is_the_lag_closed_form_and_marks_where_the_rate_limit_starts_to_act():
+    # With a lag tau the wheel angle's rate after a lateral step e is largest at the step:
+    # (gamma_cmd - gamma)/tau = |k1 k2| e / tau. The linear loop scales with e, so a limit
+    # r acts for steps above e r / rate: below that the rate-limited loop is the linear one,
+    # above it is not (the margins, which leave the rate limit out, hold only below).
+    from sumo_pf.core.stability import rate_check
+
+    # 5 m/s: the wrapper's bound (gamma_sat = 0.39 rad) leaves the loop nearly linear here
+    g, v, tau, dt = Gains(-1.285, 0.2), 5.0, 0.1, 0.01
+    lim = math.radians(50.0)
+    rc = rate_check(g, V, v, Actuator(steer_tau=tau, steer_rate_max=lim), e_step=0.1, dt=dt)
+    assert rc.rate_rad_s == pytest.approx(abs(g.k1 * g.k2) * 0.1 / tau, rel=1e-9)
+    assert rc.e_onset_m == pytest.approx(0.1 * lim / rc.rate_rad_s, rel=1e-12) and rc.within
+    # no lag: the command jumps by k1 k2 e at the step, a rate of that over the step
+    rc0 = rate_check(g, V, v, Actuator(steer_rate_max=lim), e_step=0.1, dt=dt)
+    assert rc0.rate_rad_s >= abs(g.k1 * g.k2) * 0.1 / dt
+
+    def run(e0: float, limited: bool) -> np.ndarray:
+        act = Actuator(steer_tau=tau, steer_rate_max=lim if limited else math.inf)
+        res = simulate_sampled(Path.straight(v * 20.0 + 100.0), make_controller("offset", g), V, v,
+                               InitialState(0.0, e0, 0.0), 20.0, dt, actuator=act)
+        return np.asarray(res["e"][:, 0])
+
+    below, above = 0.9 * rc.e_onset_m, 1.5 * rc.e_onset_m
+    np.testing.assert_array_equal(run(below, True), run(below, False))
+    assert np.abs(run(above, True) - run(above, False)).max() > 1e-4 * above
+    # at 14 m/s gamma_sat is 0.052 rad: 2 gamma_sat / tau = 1.05 rad/s; a 60 deg/s limit
+    # (1.047 rad/s) can act, a 61 deg/s one never does however large the step
+    fast = rate_check(g, V, 14.0, Actuator(steer_tau=tau, steer_rate_max=math.radians(61.0)), dt=dt)
+    assert fast.wrapper_bound_rad_s == pytest.approx(2 * math.atan(4.0 * V.l / 14.0**2) / tau)
+    assert fast.within and fast.e_onset_m == math.inf

@@ -12,13 +12,16 @@ import numpy as np
 import dataclasses
 import sys
 
-from ..core.params import Actuator, ParameterError, Scenario, Sensor
+from ..core.params import Actuator, Limits, ParameterError, Scenario, Sensor
 from ..core.simulate import STAGE_FIELDS, LoopDiverged
 from ..core.stages import StageConfig
 from ..core.stability import (
     amplification_peak,
     check_gains,
     design_gains,
+    design_schedule,
+    rate_check,
+    schedule_speeds,
     eigenvalues,
     k1_recommended,
     lambdas,
@@ -129,10 +132,12 @@ def _execute_noise(args, vehicle, gains, limits, scen, actuator, sensor, plant) 
     from ..study.paper import NOISE_SIGMAS_DEG, noise_study, plot_noise
 
     dt = 0.01 if args.dt is None else args.dt
+    n = 1 if args.backend == "sumo" else 4  # SUMO: one run per realisation (55 s of 100 Hz samples each)
     rows = noise_study(NOISE_SIGMAS_DEG, vehicle=vehicle, gains=gains, limits=limits,
-                       scenario=scen, dt=dt, sensor=sensor, actuator=actuator, plant=plant)
-    print(f"noise (kinematic backend, dt={dt:g} s, lane sensor at A, white heading noise, "
-          f"4 realisations), l={vehicle.l:g} m, d={vehicle.d:g} m, V={scen.speed:g} m/s, "
+                       scenario=scen, dt=dt, sensor=sensor, actuator=actuator, plant=plant, realisations=n,
+                       backend=args.backend, traci=bool(getattr(args, "traci", False)))
+    print(f"noise ({args.backend} backend, dt={dt:g} s, lane sensor at A, white heading noise, "
+          f"{n} realisation(s)), l={vehicle.l:g} m, d={vehicle.d:g} m, V={scen.speed:g} m/s, "
           f"k1={gains.k1:g}, k2={gains.k2:g} 1/m")
     print(f"{'controller':<24} {'sigma[deg]':>10} {'rms e[m]':>10} {'max|e|[m]':>10} "
           f"{'rms rate[deg/s]':>16}")
@@ -140,8 +145,8 @@ def _execute_noise(args, vehicle, gains, limits, scen, actuator, sensor, plant) 
         print(f"{r['controller']:<24} {r['sigma_deg']:>10.2f} {r['rms_e_m']:>10.4g} "
               f"{r['late_max_abs_e_m']:>10.4g} {r['rms_rate_deg_s']:>16.4g}")
     if args.plot:
-        plot_noise(rows, args.plot, title=f"Heading noise on the varying road (V={scen.speed:g} m/s, "
-                                          f"d={vehicle.d:g} m, dt={dt:g} s)")
+        plot_noise(rows, args.plot, title=f"Heading noise on the varying road ({args.backend}, "
+                                          f"V={scen.speed:g} m/s, d={vehicle.d:g} m, dt={dt:g} s)")
         print(f"figure: {args.plot}")
     return 0
 
@@ -247,11 +252,27 @@ def configure_analyze(p: argparse.ArgumentParser) -> None:
                         "Proposition 1, delay margin >= 2x the delays, highest bandwidth)")
     p.add_argument("--speed-range", type=float, nargs=2, default=None, metavar=("VMIN", "VMAX"),
                    help="--design: speeds [m/s] the gains must serve (default: --speed)")
+    p.add_argument("--scheduled", action="store_true",
+                   help="--design: gains scheduled on the speed (as run --gains scheduled): one design per "
+                        "2.5 m/s grid speed up to VMAX (or --speed)")
+    p.add_argument("--e-step", type=float, default=0.1, metavar="M",
+                   help="lateral step [m] for the steering-rate check against --steer-rate-max (default 0.1)")
     add_stage_options(p, sensing=False)
 
 
+def rate_warnings(rc) -> list[str]:
+    """The rate-limit check's warning: the linear margins hold only below its onset."""
+    if rc.within:
+        return []
+    return [f"the steering rate limit {math.degrees(rc.limit_rad_s):.4g} deg/s is below the "
+            f"{math.degrees(rc.rate_rad_s):.4g} deg/s the linear loop commands for a {rc.e_step_m:g} m lateral "
+            f"step at {rc.speed:g} m/s: the limit acts for steps above {rc.e_onset_m:.3g} m, where the margins "
+            "(linear analysis, no rate limit) do not describe the loop"]
+
+
 def analysis(gains, vehicle, speed: float, kappa0: float, actuator: Actuator = Actuator(),
-             sensor: Sensor = Sensor(), dt: float | None = None) -> dict:
+             sensor: Sensor = Sensor(), dt: float | None = None, e_step: float = 0.1,
+             limits: Limits = Limits()) -> dict:
     """Everything ``analyze`` reports, as plain data."""
     if abs(kappa0) > vehicle.kappa_bar:
         raise ParameterError(
@@ -267,6 +288,8 @@ def analysis(gains, vehicle, speed: float, kappa0: float, actuator: Actuator = A
     mg = loop_margins(gains, vehicle, speed, kappa0, actuator, sensor, dt)
     warnings = list(rep.messages) + margin_warnings(gains, vehicle, speed, kappa0, actuator,
                                                     sensor, dt, "offset")
+    rc = rate_check(gains, vehicle, speed, actuator, e_step, dt or 0.01, limits)
+    warnings += rate_warnings(rc)
     return {
         "k1": gains.k1, "k2": gains.k2, "kappa0": kappa0, "l": vehicle.l, "d": vehicle.d,
         "speed": speed, "gamma_max_deg": round(math.degrees(vehicle.gamma_max), 9),
@@ -287,6 +310,7 @@ def analysis(gains, vehicle, speed: float, kappa0: float, actuator: Actuator = A
         "delay_verdict": "stable" if mg.stable_with_delay else "unstable",
         "crossover_with_delay_rad_s": mg.crossover_with_delay_rad_s,
         "phase_margin_with_delay_deg": mg.phase_margin_with_delay_deg,
+        "rate_limit": rc.as_dict(),
         "warnings": warnings, "notes": list(rep.notes),
     }
 
@@ -298,9 +322,13 @@ def _execute_design(args, vehicle, actuator, sensor) -> int:
         if lo <= 0:
             raise ParameterError("--speed-range needs speeds > 0 m/s")
         speeds = tuple(float(v) for v in np.linspace(lo, hi, 3)) if hi > lo else (lo,)
-    des = design_gains(vehicle, speeds, actuator, sensor, args.dt if args.dt else 0.01)
+    dt = args.dt if args.dt else 0.01
+    if args.scheduled:
+        return _execute_schedule(args, vehicle, actuator, sensor, max(speeds), dt)
+    des = design_gains(vehicle, speeds, actuator, sensor, dt)
+    rc = rate_check(des.gains, vehicle, max(speeds), actuator, args.e_step, dt, limits_from_args(args))
     if args.json:
-        print(json.dumps(des.as_dict(), indent=2))
+        print(json.dumps({**des.as_dict(), "rate_limit": rc.as_dict()}, indent=2))
         return 0 if des.feasible else 1
     print(f"designed gains: k1={des.gains.k1:.4g}, k2={des.gains.k2:.4g} 1/m "
           f"({'feasible' if des.feasible else 'NOT feasible'}) for l={vehicle.l:g} m, d={vehicle.d:g} m, "
@@ -312,7 +340,42 @@ def _execute_design(args, vehicle, actuator, sensor) -> int:
           f"Claim 2 k1=-l/d kept: {'yes' if des.claim2 else 'no'}")
     for n in des.notes:
         print(f"note: {n}")
+    _print_rate(rc)
     return 0 if des.feasible else 1
+
+
+def _print_rate(rc) -> None:
+    lim = "no rate limit" if not math.isfinite(rc.limit_rad_s) else f"limit {math.degrees(rc.limit_rad_s):.4g} deg/s"
+    print(f"  steering rate for a {rc.e_step_m:g} m lateral step at {rc.speed:g} m/s: "
+          f"{math.degrees(rc.rate_rad_s):.4g} deg/s ({lim}; not in the linear margins"
+          + (f", acts above {rc.e_onset_m:.3g} m)" if math.isfinite(rc.e_onset_m) else ")"))
+    for w in rate_warnings(rc):
+        print(f"warning: {w}")
+
+
+def _execute_schedule(args, vehicle, actuator, sensor, v_top: float, dt: float) -> int:
+    grid = schedule_speeds(v_top)
+    sched, designs = design_schedule(vehicle, grid, actuator, sensor, dt)
+    rcs = [rate_check(d.gains, vehicle, v, actuator, args.e_step, dt, limits_from_args(args))
+           for v, d in zip(grid, designs)]
+    ok = all(d.feasible for d in designs)
+    if args.json:
+        print(json.dumps({"speeds": list(grid), "k1": list(sched.k1), "k2": list(sched.k2), "feasible": ok,
+                          "designs": [d.as_dict() for d in designs],
+                          "rate_limit": [r.as_dict() for r in rcs]}, indent=2))
+        return 0 if ok else 1
+    print(f"scheduled gains (the design at each grid speed; a speed gets the gains of the grid speed at or "
+          f"above it) for l={vehicle.l:g} m, d={vehicle.d:g} m, steer delay {actuator.steer_delay:g} s, "
+          f"lag {actuator.steer_tau:g} s, sensor delay {sensor.delay:g} s, dt {dt:g} s")
+    print(f"{'v [m/s]':>8} {'k1':>8} {'k2 [1/m]':>9} {'w_c [rad/s]':>11} {'delay m. [s]':>12} "
+          f"{'phase m. [deg]':>14} {'claim2':>6} {'rate [deg/s]':>12}")
+    for v, d, r in zip(grid, designs, rcs):
+        print(f"{v:>8g} {d.gains.k1:>8.4g} {d.gains.k2:>9.4g} {d.crossover_min_rad_s:>11.4g} "
+              f"{d.delay_margin_min_s:>12.3g} {d.phase_margin_min_deg:>14.3g} {'yes' if d.claim2 else 'no':>6} "
+              f"{math.degrees(r.rate_rad_s):>12.4g}")
+    for w in {w for r in rcs for w in rate_warnings(r)}:
+        print(f"warning: {w}")
+    return 0 if ok else 1
 
 
 def execute_analyze(args) -> int:
@@ -327,7 +390,8 @@ def execute_analyze(args) -> int:
     actuator, sensor, _ = stages_from_args(args)
     if args.design:
         return _execute_design(args, vehicle, actuator, sensor)
-    res = analysis(gains, vehicle, args.speed, args.kappa0, actuator, sensor, args.dt)
+    res = analysis(gains, vehicle, args.speed, args.kappa0, actuator, sensor, args.dt, args.e_step,
+                   limits_from_args(args))
     if args.json:
         print(json.dumps(res, indent=2))
     else:
@@ -350,6 +414,11 @@ def execute_analyze(args) -> int:
               f"phase margin {res['phase_margin_deg']:.4g} deg, delay margin {res['delay_margin_s']:.4g} s")
         print(f"configured delay {res['configured_delay_s']:g} s (steering + sensor): "
               f"{res['delay_verdict']} (phase margin with it {res['phase_margin_with_delay_deg']:.4g} deg)")
+        r = res["rate_limit"]
+        print(f"steering rate for a {r['e_step_m']:g} m lateral step: {math.degrees(r['rate_rad_s']):.4g} deg/s "
+              "(the rate limit is a nonlinearity, not in the margins above"
+              + (f"; the {math.degrees(r['limit_rad_s']):.4g} deg/s limit acts above {r['e_onset_m']:.3g} m)"
+                 if math.isfinite(r["limit_rad_s"]) else ")"))
         for m in res["warnings"]:
             print(f"warning: {m}")
         for m in res["notes"]:

@@ -16,7 +16,7 @@ from typing import Any, Callable
 import numpy as np
 import numpy.typing as npt
 
-from .params import Actuator, Gains, GainSchedule, Sensor, Vehicle
+from .params import Actuator, Gains, GainSchedule, Limits, Sensor, Vehicle
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -579,7 +579,10 @@ class RateCheck:
     included; a delay only shifts the response in time) commands a peak wheel-angle rate
     ``rate_rad_s`` [rad/s]; being linear, the rate scales with the step, so the limit
     ``limit_rad_s`` starts acting for steps above ``e_onset_m`` [m] (inf: no limit).
-    ``within``: the step stays in the linear range."""
+    The wrapper (eq. ``satfunction``) bounds the feedback angle by gamma_sat(V), so the
+    rate is also at most ``wrapper_bound_rad_s`` = 2 gamma_sat / max(tau, dt) however
+    large the error: when that is below the limit, the limit never acts on a straight
+    path (``e_onset_m`` = inf). ``within``: the step stays in the linear range."""
 
     e_step_m: float
     speed: float
@@ -587,13 +590,14 @@ class RateCheck:
     limit_rad_s: float
     e_onset_m: float
     within: bool
+    wrapper_bound_rad_s: float = math.inf
 
     def as_dict(self) -> dict[str, Any]:
         return {k: (bool(v) if isinstance(v, (bool, np.bool_)) else float(v)) for k, v in self.__dict__.items()}
 
 
 def rate_check(gains: Gains, vehicle: Vehicle, speed: float, actuator: Actuator = Actuator(),
-               e_step: float = 0.1, dt: float | None = 0.01) -> RateCheck:
+               e_step: float = 0.1, dt: float | None = 0.01, limits: Limits = Limits()) -> RateCheck:
     """:class:`RateCheck` of the loop linearised on a straight path at ``speed`` [m/s].
 
     With a lag tau the wheel angle's rate is (gamma_cmd - gamma)/tau, finite at the step;
@@ -627,5 +631,9 @@ def rate_check(gains: Gains, vehicle: Vehicle, speed: float, actuator: Actuator 
         x = step_m @ x
     rate = max(peak, jump)
     lim = float(actuator.steer_rate_max)
-    onset = math.inf if not math.isfinite(lim) else (e_step * lim / rate if rate > 0 else math.inf)
-    return RateCheck(float(e_step), float(speed), rate, lim, onset, bool(rate <= lim))
+    g_sat = math.atan(limits.a_lat_max * vehicle.l / max(speed, 1e-6) ** 2)
+    g_sat = min(vehicle.gamma_max, g_sat)
+    t_min = max(tau, dt or 0.0)
+    bound = 2.0 * g_sat / t_min if t_min > 0 else math.inf
+    onset = math.inf if not math.isfinite(lim) or bound <= lim else (e_step * lim / rate if rate > 0 else math.inf)
+    return RateCheck(float(e_step), float(speed), rate, lim, onset, bool(rate <= lim or bound <= lim), bound)

@@ -124,14 +124,19 @@ def noise_study(
     plant: str = "kinematic",
     realisations: int = 4,
     skip: float = 5.0,
+    backend: str = "kinematic",
+    traci: bool = False,
 ) -> list[dict]:
     """The paper's motivation measured: on the varying road, starting on the path,
     rms e [m] (at A, true) and rms steering rate [deg/s] (of the applied angle) for
     each controller against the heading-noise sigma of a lane sensor at A (a sample
-    every step, white). ``realisations`` egos with independent noise run together;
-    the rms is over them and over t >= skip [s]. Rows: controller, sigma_deg, rms_e_m,
+    every step, white). ``realisations`` egos with independent noise (kinematic: run
+    together; sumo: one SUMO run each, sensor seeds seed, seed + 1, ...); the rms is
+    over them and over t >= skip [s]. Rows: controller, sigma_deg, rms_e_m,
     rms_rate_deg_s, late_max_abs_e_m.
     """
+    if backend not in ("kinematic", "sumo"):
+        raise ParameterError(f"backend must be kinematic or sumo, got {backend!r}")
     duration = scenario.duration or DURATIONS["varying"]
     path = scenario_path("varying", scenario, duration)
     inits = [InitialState(0.0, 0.0, 0.0)] * realisations
@@ -140,17 +145,41 @@ def noise_study(
         ctrl = make_controller(name, gains, limits)
         for sig in sigmas_deg:
             sens = replace(sensor, noise_heading=math.radians(float(sig)))
-            res = simulate_sampled(path, ctrl, vehicle, scenario.speed, inits, duration, dt,
-                                   veh_ids=[f"{name}-{i}" for i in range(realisations)],
-                                   actuator=actuator, sensor=sens, plant=make_plant(plant, vehicle))
-            late = res.t >= skip
-            e = res["e"][late]
-            rate = np.diff(res["gamma"], axis=0)[late[1:]] / dt
+            if backend == "sumo":
+                e, rate = _noise_runs_sumo(name, vehicle, gains, limits, scenario, dt, sens, actuator, plant,
+                                           realisations, skip, traci)
+            else:
+                res = simulate_sampled(path, ctrl, vehicle, scenario.speed, inits, duration, dt,
+                                       veh_ids=[f"{name}-{i}" for i in range(realisations)],
+                                       actuator=actuator, sensor=sens, plant=make_plant(plant, vehicle))
+                late = res.t >= skip
+                e = res["e"][late]
+                rate = np.diff(res["gamma"], axis=0)[late[1:]] / dt
             rows.append({"controller": name, "sigma_deg": float(sig),
                          "rms_e_m": float(np.sqrt(np.mean(e**2))),
                          "rms_rate_deg_s": float(np.degrees(np.sqrt(np.mean(rate**2)))),
                          "late_max_abs_e_m": float(np.abs(e).max())})
     return rows
+
+
+def _noise_runs_sumo(name: str, vehicle: Vehicle, gains: Gains, limits: Limits, scenario: Scenario, dt: float,
+                     sensor: Sensor, actuator: Actuator, plant: str, realisations: int, skip: float,
+                     traci: bool) -> tuple[np.ndarray, np.ndarray]:
+    """(e [m], steering rate [rad/s]) after ``skip`` of ``realisations`` SUMO runs of the
+    varying road, one per sensor seed (the ego's id is the same in each)."""
+    from ..core.stages import StageConfig
+    from .paper_sumo import run_paper_sumo
+
+    es, rates = [], []
+    for i in range(realisations):
+        stages = StageConfig(actuator, replace(sensor, seed=sensor.seed + i), plant)
+        _, runs = run_paper_sumo("varying", controller=name, vehicle=vehicle, gains=gains, limits=limits,
+                                 scenario=scenario, dt=dt, traci=traci, stages=stages)
+        res = runs[0].result
+        late = res.t >= skip
+        es.append(res["e"][late])
+        rates.append(np.diff(res["gamma"], axis=0)[late[1:]] / dt)
+    return np.concatenate(es), np.concatenate(rates)
 
 
 def plot_noise(rows: list[dict], file: str, title: str = "") -> None:

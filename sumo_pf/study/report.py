@@ -4,8 +4,10 @@ Tables (CSV in ``STUDY_DIR/report/``): ``summary.csv`` per map x controller x sw
 parameters (runs, failed, median / mean / max of rms_e [m], max |e| [m], median p95 |e| [m],
 max filtered lateral acceleration [m/s^2] and jerk [m/s^3], completion rate, where failed
 runs count as not completed); ``per_controller.csv`` per map x controller; ``failures.csv``.
-Figures: ``metric_vs_<param>.png`` (median over the other parameters, one line per
-controller, one row per map) and ``stability_<controller>[_d<d>].png``: the stable
+Figures: ``metric_vs_<param>.png`` for every swept parameter, the real-ego stages'
+(steer_delay, steer_tau, steer_rate_max, sensor_delay, noise_heading, ...) as the gains'
+(median rms / p95 / max |e| and max steering rate over the runs at each value, the other
+parameters pooled, one line per controller, one row per map) and ``stability_<controller>[_d<d>].png``: the stable
 (k1, k2) region of the linearised offset-controller model (Routh-Hurwitz, eq.
 ``stab_cond_nec_suff``) at kappa0 = 0 (shaded) and kappa_bar (dashed), with the swept gain
 points coloured by their median rms_e (x: a run that failed or did not complete).
@@ -22,7 +24,7 @@ import numpy as np
 
 from .batch import GRID_KEYS, StudyError, load_results
 
-__all__ = ["Report", "swept_parameters", "aggregate", "report"]
+__all__ = ["Report", "swept_parameters", "aggregate", "report", "PARAM_UNITS"]
 
 
 @dataclass
@@ -73,13 +75,27 @@ def _plt():
     return plt
 
 
+#: Units of the swept parameters on a figure's axis (the study keys' units, degrees for
+#: angles as on the command line).
+PARAM_UNITS = {"k1": "-", "k2": "1/m", "d": "m", "l": "m", "front_overhang": "m", "gamma_max": "deg",
+               "a_lat_max": "m/s^2", "speed": "m/s", "step_length": "s", "scale": "-", "traffic": "veh/h",
+               "steer_delay": "s", "steer_tau": "s", "steer_rate_max": "deg/s", "sensor_delay": "s",
+               "sensor_rate": "Hz", "noise_e": "m", "noise_heading": "deg", "noise_kappa": "1/m"}
+
+
 def _metric_vs(df, param: str, file: FsPath) -> None:
+    """Median of each metric over the runs at each value of ``param`` (all other swept
+    parameters pooled), one line per controller, one row of panels per map."""
     plt = _plt()
     maps = sorted(df["map"].unique())
-    metrics = [("rms_e", "median rms |e| [m]"), ("max_abs_e", "median max |e| [m]"),
+    df = df.assign(max_gamma_rate_deg=np.degrees(df["max_gamma_rate"])) if "max_gamma_rate" in df else df
+    metrics = [("rms_e", "median rms |e| [m]"), ("p95_abs_e", "median p95 |e| [m]"),
+               ("max_abs_e", "median max |e| [m]"), ("max_gamma_rate_deg", "median max steering rate [deg/s]"),
                ("completed", "completion rate")]
-    fig, axes = plt.subplots(len(maps), len(metrics), figsize=(4.2 * len(metrics), 3.2 * len(maps)),
+    metrics = [(c, lab) for c, lab in metrics if c in df]
+    fig, axes = plt.subplots(len(maps), len(metrics), figsize=(3.6 * len(metrics), 3.2 * len(maps)),
                              squeeze=False)
+    xlabel = f"{param} [{PARAM_UNITS[param]}]" if param in PARAM_UNITS else param
     for i, m in enumerate(maps):
         sub = df[df["map"] == m]
         for j, (col, label) in enumerate(metrics):
@@ -87,10 +103,14 @@ def _metric_vs(df, param: str, file: FsPath) -> None:
             for c, g in sub.groupby("controller"):
                 agg = g.groupby(param)[col].agg("mean" if col == "completed" else "median")
                 ax.plot(agg.index, agg.values, "o-", label=c)
-            ax.set_xlabel(param)
-            ax.set_ylabel(label)
-            ax.set_title(m, fontsize=9)
+            ax.set_xlabel(xlabel)
+            ax.set_ylabel(label, fontsize=9)
+            ax.set_title(f"{m}: {label.split(' [')[0]} vs {param}", fontsize=9)
             ax.grid(alpha=0.3)
+            if col == "completed":
+                ax.set_ylim(-0.05, 1.05)
+            elif np.isfinite(ax.get_ylim()[0]):
+                ax.set_ylim(bottom=0.0)
             if i == 0 and j == 0:
                 ax.legend(fontsize=8)
     fig.tight_layout()
