@@ -171,6 +171,7 @@ def _noise_runs_sumo(name: str, vehicle: Vehicle, gains: Gains, limits: Limits, 
     from .paper_sumo import run_paper_sumo
 
     es, rates = [], []
+    scenario = replace(scenario, e0=0.0, theta0=0.0)  # starting on the path, as the kinematic study
     for i in range(realisations):
         stages = StageConfig(actuator, replace(sensor, seed=sensor.seed + i), plant)
         _, runs = run_paper_sumo("varying", controller=name, vehicle=vehicle, gains=gains, limits=limits,
