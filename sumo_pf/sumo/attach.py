@@ -28,8 +28,9 @@ import time
 from typing import TYPE_CHECKING, Any, Callable, Iterable, Mapping
 
 from ..core.controllers import Controller
-from ..core.params import Gains, Limits, ParameterError, Vehicle
+from ..core.params import Gains, GainSchedule, Limits, ParameterError, Vehicle
 from ..core.pipeline import LateralPipeline
+from ..core.stability import DesignedGains
 from ..core.stages import StageConfig
 from ..log import LogCollector, LogTee, LogWriter, sumo_columns
 from .backend import StepListener, SumoBackend
@@ -178,7 +179,8 @@ class Steering:
 
 def attach(sim: Any, egos: Iterable[str] = (), ego_type: str | Iterable[str] = (),
            controller: "str | Controller | None" = None, d: float | None = None, *,
-           vehicle: Vehicle | None = None, gains: Gains | None = None, limits: Limits | None = None,
+           vehicle: Vehicle | None = None, gains: "Gains | GainSchedule | DesignedGains | None" = None,
+           limits: Limits | None = None,
            overrides: Mapping[str, float | str] | None = None, use_params: bool = True,
            network: "RoadNetwork | str | os.PathLike[str] | None" = None,
            out: "str | os.PathLike[str] | None" = None, metadata: Mapping[str, str] | None = None,
