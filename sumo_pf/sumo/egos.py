@@ -98,6 +98,10 @@ def stages_from_values(vals: Mapping[str, object], base: StageConfig = StageConf
     return StageConfig(act, sens, str(vals.get("plant", base.plant)))
 
 
+#: Built-in laws without the gains k1, k2 (no design for them).
+_GAINLESS = ("pure-pursuit", "stanley")
+
+
 def _gains_of(vals: Mapping[str, object], base: "Gains | GainSchedule | DesignedGains"
               ) -> "Gains | GainSchedule | DesignedGains":
     """The gains of an ego's values: explicit k1/k2 (the other from Table I, or from fixed
@@ -449,6 +453,8 @@ class EgoRegistry:
         req = cfg.gains
         if not isinstance(req, DesignedGains):
             return cfg, describe_gains(req, "fixed")
+        if cfg.controller in _GAINLESS:  # its law has no k1, k2: nothing to design
+            return replace(cfg, gains=Gains()), f"none ({cfg.controller} has no k1, k2)"
         finite = [v for v in (float(np.max(env)) if len(env) else math.inf, max_speed) if math.isfinite(v)]
         v_top = max(min(finite) if finite else 30.0, float(v0), 1.0)
         gains, designs = self.designer.resolve(req, cfg.vehicle, cfg.stages.actuator, cfg.stages.sensor,
