@@ -274,3 +274,20 @@ def test_run_by_default_steers_with_gains_designed_for_the_ego_not_table_1(tmp_p
     err_d, err_t = np.abs(designed - fb).max(), np.abs(table1 - fb).max()
     assert err_d < 1e-4 * np.abs(fb).max()  # the log's CSV precision
     assert err_t > 100.0 * err_d and err_t > 0.05 * np.abs(fb).max()
+
+
+def test_paper_noise_through_sumo_has_the_kinematic_backends_noise_physics():
+    # The same study through SUMO: starting on the path, 0.5 deg white heading noise every
+    # 0.01 s step reaches the steering as on the kinematic backend (the noise streams
+    # differ: the rms steering rate, from ~500 samples each, agrees within its spread);
+    # without noise the ego stays on the path on both.
+    from sumo_pf.core.params import Scenario
+    from sumo_pf.study.paper import noise_study
+
+    scen = Scenario(duration=10.0)
+    kw = dict(controllers=("offset",), scenario=scen, dt=0.01, realisations=1)
+    sumo = {r["sigma_deg"]: r for r in noise_study((0.0, 0.5), backend="sumo", **kw)}
+    kin = {r["sigma_deg"]: r for r in noise_study((0.0, 0.5), backend="kinematic", **kw)}
+    assert sumo[0.0]["rms_e_m"] < 0.02 and kin[0.0]["rms_e_m"] < 0.02
+    assert sumo[0.5]["rms_rate_deg_s"] == pytest.approx(kin[0.5]["rms_rate_deg_s"], rel=0.15)
+    assert sumo[0.5]["rms_rate_deg_s"] > 20.0 * max(sumo[0.0]["rms_rate_deg_s"], 0.1)
