@@ -42,10 +42,11 @@ def test_pathset_projection_equals_path_project():
             assert abs(ref.psi[0] - out[4][i]) < 1e-12 and ref.kappa[0] == pytest.approx(out[5][i], abs=1e-12)
 
 
-def test_scalar_projection_equals_vectorised():
-    """A few points (<= SCALAR_MAX) are projected on Python floats; the answer is the
-    vectorised one, also where it hands points back (hairpins, lost warm starts)."""
-    from sumo_pf.core.pathset import SCALAR_MAX
+def test_scalar_tracking_equals_vectorised_and_window_search():
+    """A few points (<= SCALAR_MAX) are tracked on Python floats, many with numpy: both give
+    the window search's foot points, also where they hand points back (hairpins, lost
+    warm starts, large offsets), and both certify the same points."""
+    from sumo_pf.core.projection import SCALAR_MAX, track, track_one
 
     rng = np.random.default_rng(5)
     paths = [Path.circle(200.0, 3000.0), Path.varying_curvature(), Path.straight(500.0), Path.circle(8.0, 200.0),
@@ -60,20 +61,25 @@ def test_scalar_projection_equals_vectorised():
     ax = x - e * np.sin(psi) + rng.normal(0.0, 0.3, n)
     ay = y + e * np.cos(psi)
     sg = np.clip(s + rng.normal(0.0, 1.0, n), 0.0, L)
+    start = np.clip(s + rng.normal(0.0, 0.3, n), 0.0, L)  # the prediction: near, not exact
     hint = ps.segment(pid, sg)
-    small = 2.0 * np.abs(e) + 3.0
-    decided = covered = 0
+    ref = ps.project(pid, ax, ay, sg)  # no fast path: the window search
     for a in range(0, n, SCALAR_MAX):
         sl = slice(a, a + int(rng.integers(1, SCALAR_MAX + 1)))
-        covered += sl.stop - sl.start
-        fast = ps.project(pid[sl], ax[sl], ay[sl], sg[sl], small=small[sl], hint=hint[sl])
-        ref = ps.project(pid[sl], ax[sl], ay[sl], sg[sl], small=small[sl])  # no hint: vectorised code
+        fast = ps.project(pid[sl], ax[sl], ay[sl], sg[sl], hint=hint[sl], start=start[sl])
         for f, r in zip(fast[:7], ref[:7]):
-            assert np.max(np.abs(f - r)) < 1e-9
-        assert np.array_equal(fast[7], ref[7])
-        decided += sum(ps._project_one(int(p), float(u), float(v), float(g), float(m), int(h)) is not None
-                       for p, u, v, g, m, h in zip(pid[sl], ax[sl], ay[sl], sg[sl], small[sl], hint[sl]))
-    assert 0.5 * covered < decided < covered  # both ways are exercised: floats mostly, some handed back
+            assert np.max(np.abs(f - r[sl])) < 1e-9
+        assert np.array_equal(fast[7], ref[7][sl])
+    lo, hi = np.maximum(sg - ps.window, 0.0), np.minimum(sg + ps.window, L)
+    vec = track(ps, pid, ax, ay, start, hint, lo, hi, ps.window)
+    ok = vec[-1]
+    one = [track_one(ps, int(p), float(u), float(v), float(s0), int(h), float(a_), float(b_), ps.window)
+           for p, u, v, s0, h, a_, b_ in zip(pid, ax, ay, start, hint, lo, hi)]
+    assert [r is not None for r in one] == ok.tolist()  # the same points certified
+    si = np.flatnonzero(ok)
+    assert np.max(np.abs(np.array([one[i][0] for i in si]) - vec[0][si])) < 1e-12
+    assert np.max(np.abs(vec[0][si] - ref[0][si])) < 1e-9
+    assert 0.5 * n < ok.sum() < n  # both ways are exercised: tracked mostly, some handed back
 
 
 def _run(sumo_args, net, selector, opts, reference, steps):

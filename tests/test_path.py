@@ -404,3 +404,136 @@ def test_segment_and_grid_shortcuts_equal_numpy() -> None:
     np.testing.assert_array_equal(p._segment(s), np.clip(np.searchsorted(p.s, s, side="right") - 1, 0, len(p) - 2))
     for L in (1e-3, 0.5, 7.25, 123.4):
         np.testing.assert_array_equal(_grid(L, max(L, 0.5)), np.linspace(0.0, L, 2))
+
+
+# ------------------------------------------------------- incremental tracking (#13)
+def _dense_min(p: Path, ax: float, ay: float, lo: float, hi: float) -> float:
+    """Distance from A to the path on [lo, hi], by brute force on a 1 mm grid."""
+    q = p.evaluate(np.linspace(lo, hi, int((hi - lo) / 1e-3) + 2))
+    return float(np.min(np.hypot(q.x - ax, q.y - ay)))
+
+
+def _u_turn(r: float, leg: float) -> Path:
+    """Straight leg, a U-turn of radius r [m], the leg back: two branches 2 r apart."""
+    a, b = leg, leg + math.pi * r
+    return Path.from_curvature(lambda s: np.where((s >= a) & (s < b), 1.0 / r, 0.0), 2 * leg + math.pi * r, ds=0.25)
+
+
+def _track(p: Path, ax: float, ay: float, start: float, window: float):
+    from sumo_pf.core.projection import track
+
+    ps = p._pathset()
+    pid = np.zeros(1, dtype=np.intp)
+    st = np.array([start])
+    lo, hi = np.array([max(start - window, 0.0)]), np.array([min(start + window, p.length)])
+    return track(ps, pid, np.array([ax]), np.array([ay]), st, ps.segment(pid, st), lo, hi, window)
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.floats(0.0, 0.2), st.floats(0.02, 0.4), st.floats(0.0, 6.3), st.floats(0.0, 1.0),
+       st.floats(-3.0, 3.0), st.floats(-1.5, 1.5))
+def test_tracked_foot_point_is_the_global_one_on_curvy_paths(amp, w, phase, u, e, err) -> None:
+    """Where tracking certifies its foot point, it is the global search's (window = whole
+    path) to 1e-9 and no point of the path is closer (brute force)."""
+    p = Path.from_curvature(lambda s: amp * np.sin(w * s + phase), 60.0, ds=0.5)
+    s0 = u * p.length
+    q = p.evaluate(np.array([s0]))
+    ax, ay = float(q.x[0] - e * math.sin(q.psi[0])), float(q.y[0] + e * math.cos(q.psi[0]))
+    s, *_, ok = _track(p, ax, ay, float(np.clip(s0 + err, 0.0, p.length)), 64.0)
+    glob = p.project(ax, ay)
+    if ok[0]:
+        assert abs(s[0] - glob.s) < 1e-9
+        d = math.hypot(ax - float(p.evaluate(s).x[0]), ay - float(p.evaluate(s).y[0]))
+        assert d <= _dense_min(p, ax, ay, 0.0, p.length) + 1e-9
+    tracked = p.project(ax, ay, s_guess=float(np.clip(s0 + err, 0.0, p.length)), window=64.0)
+    assert abs(tracked.s - glob.s) < 1e-9 and abs(tracked.e - glob.e) < 1e-9
+
+
+@settings(max_examples=60, deadline=None, suppress_health_check=[HealthCheck.too_slow])
+@given(st.floats(2.0, 12.0), st.floats(0.0, 1.0), st.floats(-0.99, 0.99), st.floats(-1.0, 1.0))
+def test_tracked_foot_point_near_hairpins_is_the_global_one(r, u, frac, err) -> None:
+    """A near a hairpin (branches 2 r apart), anywhere between the branches: a certified
+    tracked foot point is the global one; past the midline (the other branch closer) the
+    tracker must hand over, and the answer is the other branch's."""
+    p = _u_turn(r, 20.0)
+    s0 = u * 20.0  # on the first leg, beside the second
+    q = p.evaluate(np.array([s0]))
+    e = frac * 2.0 * r  # left of the first leg, towards the second (a left U-turn)
+    ax, ay = float(q.x[0] - e * math.sin(q.psi[0])), float(q.y[0] + e * math.cos(q.psi[0]))
+    start = float(np.clip(s0 + err, 0.0, p.length))
+    s, *_, ok = _track(p, ax, ay, start, 64.0)
+    glob = p.project(ax, ay)
+    if ok[0]:
+        assert abs(s[0] - glob.s) < 1e-9
+        assert s[0] < 21.0  # certified only on its own branch
+    if frac > 0.55:  # the second branch is closer: the tracker from the first cannot keep it
+        assert not ok[0] and glob.s > p.length - 21.0
+    tracked = p.project(ax, ay, s_guess=start, window=64.0)
+    assert abs(tracked.s - glob.s) < 1e-9
+
+
+def test_tracking_certifies_small_offsets_on_tight_curves() -> None:
+    """The fast path is taken: on a varying-curvature road down to R = 8 m, offsets up to
+    0.4 m from a prediction 0.3 m off are certified (and equal the window search)."""
+    from sumo_pf.core.projection import window_search
+
+    p = Path.from_curvature(lambda s: 0.125 * np.sin(0.1 * s), 400.0, ds=0.5)
+    rng = np.random.default_rng(1)
+    s0 = rng.uniform(5.0, 395.0, 500)
+    q = p.evaluate(s0)
+    e = rng.uniform(-0.4, 0.4, 500)
+    ax, ay = q.x - e * np.sin(q.psi), q.y + e * np.cos(q.psi)
+    ps = p._pathset()
+    pid = np.zeros(500, dtype=np.intp)
+    from sumo_pf.core.projection import track
+
+    st = s0 + rng.uniform(-0.3, 0.3, 500)
+    lo, hi = np.maximum(s0 - 30.0, 0.0), np.minimum(s0 + 30.0, p.length)
+    s, *_, ok = track(ps, pid, ax, ay, st, ps.segment(pid, st), lo, hi, 30.0)
+    assert ok.all()
+    sw, _ = window_search(ps, pid, ax, ay, lo, hi)
+    assert np.max(np.abs(s - sw)) < 1e-9 and np.max(np.abs(s - s0)) < 0.1
+
+
+def test_jumps_fall_back_to_the_window_and_global_search() -> None:
+    """A teleport along the road beyond the window, a moveTo from far outside and a jump
+    onto the other branch of a hairpin are not certified; the answers are the searches'."""
+    road = Path.from_curvature(lambda s: 0.02 * np.sin(0.01 * s), 600.0)
+    q = road.evaluate(np.array([400.0]))
+    ax, ay = float(q.x[0]), float(q.y[0]) + 0.2
+    *_, ok = _track(road, ax, ay, 100.0, 30.0)  # teleported 300 m ahead of the last foot point
+    assert not ok[0]
+    pr = road.project(ax, ay, s_guess=100.0)
+    assert abs(pr.s - road.project(ax, ay).s) < 1e-9 and abs(pr.s - 400.0) < 1.0  # lost: the global search
+    far = (float(q.x[0]) + 60.0, float(q.y[0]) - 80.0)  # moveTo from outside, 100 m off
+    *_, ok = _track(road, far[0], far[1], 400.0, 30.0)
+    assert not ok[0]
+    pin = _u_turn(5.0, 20.0)
+    b = pin.evaluate(np.array([pin.length - 10.0]))  # on the second branch, beside s = 10 on the first
+    *_, ok = _track(pin, float(b.x[0]), float(b.y[0]), 10.0, 30.0)
+    assert not ok[0]
+    assert abs(pin.project(float(b.x[0]), float(b.y[0]), s_guess=10.0, window=64.0).s - (pin.length - 10.0)) < 1e-6
+
+
+def test_path_project_tracked_and_batched_agree() -> None:
+    """Path.project tracks up to TRACK_MAX_POINTS query points and searches larger batches:
+    the same foot points either way (and the same as a PathSet holding the path)."""
+    from sumo_pf.core.path import TRACK_MAX_POINTS
+    from sumo_pf.core.pathset import PathSet
+
+    p = Path.varying_curvature()
+    rng = np.random.default_rng(2)
+    n = 3 * TRACK_MAX_POINTS
+    s0 = rng.uniform(0.0, p.length, n)
+    q = p.evaluate(s0)
+    e = rng.normal(0.0, 1.0, n)
+    ax, ay = q.x - e * np.sin(q.psi), q.y + e * np.cos(q.psi)
+    sg = np.clip(s0 + rng.normal(0.0, 2.0, n), 0.0, p.length)
+    batch = p.project(ax, ay, s_guess=sg)
+    ps = PathSet([p])
+    for a in range(0, n, TRACK_MAX_POINTS):
+        sl = slice(a, a + TRACK_MAX_POINTS)
+        tr = p.project(ax[sl], ay[sl], s_guess=sg[sl])
+        assert np.max(np.abs(tr.s - batch.s[sl])) < 1e-9 and np.max(np.abs(tr.e - batch.e[sl])) < 1e-9
+        out = ps.project(np.zeros(TRACK_MAX_POINTS, dtype=np.intp), ax[sl], ay[sl], sg[sl], start=sg[sl])
+        assert np.max(np.abs(out[0] - tr.s)) < 1e-9 and np.array_equal(out[7], tr.index)

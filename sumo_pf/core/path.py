@@ -17,7 +17,7 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Callable, Sequence
+from typing import Any, Callable, Sequence
 
 import numpy as np
 from scipy.integrate import solve_ivp
@@ -26,9 +26,15 @@ from scipy.ndimage import maximum_filter1d
 from scipy.spatial import cKDTree
 
 from .params import finite_number, positive_number
+from .projection import _chord, _foot_step, _hermite, certificate, warm_project
 from .reference import ReferenceError, _dtd_bands, reference_line
 
-__all__ = ["Path", "PathPoint", "Projection", "PathError"]
+__all__ = ["Path", "PathPoint", "Projection", "PathError", "TRACK_MAX_POINTS"]
+
+#: ``Path.project`` with a warm start tracks incrementally (certified per point) up to
+#: this many query points; a larger batch (a path being built) goes straight to the
+#: window search and does not build the certificate tables
+TRACK_MAX_POINTS = 64
 
 ArrayLike = float | Sequence[float] | np.ndarray
 KappaFn = Callable[[np.ndarray], np.ndarray]
@@ -90,73 +96,6 @@ def _grid(length: float, ds: float) -> np.ndarray:
     return np.linspace(0.0, length, n + 1)
 
 
-def _hermite(S, X, Y, PSI, K, DK, H, s, i, cos=np.cos, sin=np.sin):
-    """Interpolate the sample table (S, X, Y, PSI, K, DK; H = segment lengths) on
-    segment i at (already clipped) s. Shared by Path and PathSet (same arithmetic);
-    with ``cos=math.cos, sin=math.sin`` it also runs on Python floats and lists."""
-    h = H[i]
-    t = (s - S[i]) / h
-    t2 = t * t
-    t3 = t2 * t
-    t4 = t3 * t
-    t5 = t4 * t
-    p0, p1 = PSI[i], PSI[i + 1]
-    k0, k1 = K[i], K[i + 1]
-    c0, s0, c1, s1 = cos(p0), sin(p0), cos(p1), sin(p1)
-    # Quintic Hermite: value, h*tangent, h^2*kappa*normal at both ends -> C2.
-    H0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
-    H1 = t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
-    H2 = 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5)
-    H3 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5
-    H4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
-    H5 = 0.5 * (t3 - 2.0 * t4 + t5)
-    hh = h * h
-    x = (H0 * X[i] + H3 * X[i + 1] + h * (H1 * c0 + H4 * c1)
-         - hh * (H2 * k0 * s0 + H5 * k1 * s1))
-    y = (H0 * Y[i] + H3 * Y[i + 1] + h * (H1 * s0 + H4 * s1)
-         + hh * (H2 * k0 * c0 + H5 * k1 * c1))
-    psi = ((2 * t3 - 3 * t2 + 1) * p0 + (-2 * t3 + 3 * t2) * p1
-           + h * ((t3 - 2 * t2 + t) * k0 + (t3 - t2) * k1))
-    kappa = k0 + t * (k1 - k0)
-    dk = DK[i] + t * (DK[i + 1] - DK[i])
-    return x, y, psi, kappa, dk
-
-
-def _foot_step(ax, ay, s, x, y, psi, k, lo_s, hi_s):
-    """One Newton step on (A - P(s)) . t(s) = 0 from the path point (x, y, psi, k) at s,
-    clipped to [lo_s, hi_s]. Shared by Path and PathSet."""
-    c, sn = np.cos(psi), np.sin(psi)
-    rx, ry = ax - x, ay - y
-    f = rx * c + ry * sn
-    e = -rx * sn + ry * c
-    # d/ds of f is -(1 - kappa e); keep the step sane inside the centre of curvature.
-    den = np.maximum(1.0 - k * e, 0.2)
-    return np.clip(s + f / den, lo_s, hi_s)
-
-
-def _chord(S, X, Y, H, ax, ay, seg, lo_s, hi_s):
-    """Best chord point over candidate segments seg (n, m; -1 = none) of a sample
-    table; returns (s_init, dist2, segment) with the chord parameter restricted to [lo_s, hi_s]."""
-    valid = seg >= 0
-    sg = np.where(valid, seg, 0)
-    x0, y0 = X[sg], Y[sg]
-    dx, dy = X[sg + 1] - x0, Y[sg + 1] - y0
-    L2 = dx * dx + dy * dy
-    with np.errstate(invalid="ignore", divide="ignore"):
-        t = ((ax[:, None] - x0) * dx + (ay[:, None] - y0) * dy) / L2
-    t = np.where(L2 > 0.0, t, 0.0)
-    h = H[sg]
-    tlo = np.clip((lo_s[:, None] - S[sg]) / h, 0.0, 1.0)
-    thi = np.clip((hi_s[:, None] - S[sg]) / h, 0.0, 1.0)
-    t = np.clip(t, tlo, thi)
-    px, py = x0 + t * dx - ax[:, None], y0 + t * dy - ay[:, None]
-    d2 = np.where(valid, px * px + py * py, np.inf)
-    j = np.argmin(d2, axis=1)
-    r = np.arange(seg.shape[0])
-    k = sg[r, j]
-    return S[k] + t[r, j] * h[r, j], d2[r, j], k
-
-
 class Path:
     """Reference path: sample table plus C2 interpolation between samples.
 
@@ -166,7 +105,7 @@ class Path:
     internally), kappa [1/m], dkappa [1/m^2] (None: numerical d kappa / ds).
     """
 
-    __slots__ = ("_s", "_x", "_y", "_psi", "_kappa", "_dkappa", "_h", "_tree", "_tree_seg")
+    __slots__ = ("_s", "_x", "_y", "_psi", "_kappa", "_dkappa", "_h", "_tree", "_tree_seg", "_set", "_cert")
 
     def __init__(
         self,
@@ -207,6 +146,8 @@ class Path:
         self._h = _readonly(h)
         self._tree: cKDTree | None = None
         self._tree_seg: np.ndarray | None = None
+        self._set: Any = None
+        self._cert: np.ndarray | None = None
 
     @classmethod
     def _raw(cls, s, x, y, psi, kappa, dkappa) -> "Path":
@@ -217,6 +158,8 @@ class Path:
         self._h = _readonly(np.diff(self._s))
         self._tree = None
         self._tree_seg = None
+        self._set = None
+        self._cert = None
         return self
 
     # ------------------------------------------------------------------ samples
@@ -371,44 +314,36 @@ class Path:
         if not (np.all(np.isfinite(ax)) and np.all(np.isfinite(ay))):
             raise PathError("project(): query points contain NaN/inf: pass finite x, y")
         n = ax.size
-        L = self.length
         if s_guess is None:
             s, _ = self._global(ax, ay) if n else (np.zeros(0), np.zeros(0))
+            i = self._segment(s)
+            px, py, psi, k, dk = self._eval_seg(s, i)
+            e = -(ax - px) * np.sin(psi) + (ay - py) * np.cos(psi)
         else:
             win = _pos_int("window", window)
             sg = np.broadcast_to(np.asarray(s_guess, dtype=float), shape).ravel()
             if not np.all(np.isfinite(sg)):
                 raise PathError("project(): s_guess contains NaN/inf: pass finite values or None")
-            sg = np.clip(sg, 0.0, L)
-            lo_s = np.maximum(sg - win, 0.0)
-            hi_s = np.minimum(sg + win, L)
-            s = np.empty(n)
-            d2 = np.empty(n)
-            lo, hi = self._segment(lo_s), self._segment(hi_s)
-            cnt = hi - lo + 1
-            m = int(cnt.max()) if n else 1
-            chunk = max(1, 1_000_000 // max(m, 1))
-            ar = np.arange(m)
-            for a in range(0, n, chunk):
-                b = min(n, a + chunk)
-                seg = lo[a:b, None] + ar[None, :]
-                seg = np.where(ar[None, :] < cnt[a:b, None], seg, -1)
-                s0, _ = self._chord_search(ax[a:b], ay[a:b], seg, lo_s[a:b], hi_s[a:b])
-                s[a:b] = self._newton(ax[a:b], ay[a:b], s0, lo_s[a:b], hi_s[a:b])
-            d2 = self._dist2(ax, ay, s)
-            tol = 1e-9 * max(L, 1.0)
-            edge = ((s <= lo_s + tol) & (lo_s > 0.0)) | ((s >= hi_s - tol) & (hi_s < L))
-            if np.any(edge):
-                ie = np.flatnonzero(edge)
-                sg_, d2g = self._global(ax[ie], ay[ie])
-                dw, dg = np.sqrt(d2[ie]), np.sqrt(d2g)
-                lost = dw > lost_ratio * dg + lost_margin
-                s[ie[lost]] = sg_[lost]
-        i = self._segment(s)
-        px, py, psi, k, dk = self._eval_seg(s, i)
-        e = -(ax - px) * np.sin(psi) + (ay - py) * np.cos(psi)
+            s, e, px, py, psi, k, dk, i = warm_project(
+                self._pathset(), np.zeros(n, dtype=np.intp), ax, ay, sg, win, lambda _p, x, y: self._global(x, y),
+                fast=n <= TRACK_MAX_POINTS, lost_ratio=lost_ratio, lost_margin=lost_margin)
         r = lambda a: a.reshape(shape)  # noqa: E731
-        return Projection(r(s), r(e), r(px), r(py), r(psi), r(k), r(dk), r(i.astype(np.intp)))
+        return Projection(r(s), r(e), r(px), r(py), r(psi), r(k), r(dk), r(np.asarray(i, dtype=np.intp)))
+
+    def _pathset(self) -> Any:
+        """This path as a one-path :class:`~sumo_pf.core.pathset.PathSet` (what the
+        projection works on), built once."""
+        if self._set is None:
+            from .pathset import PathSet
+
+            self._set = PathSet([self])
+        return self._set
+
+    def _certificate(self) -> np.ndarray:
+        """The tracking certificate tables (:func:`sumo_pf.core.projection.certificate`), built once."""
+        if self._cert is None:
+            self._cert = certificate(self._s, self._x, self._y, self._psi, self._kappa, self._dkappa)
+        return self._cert
 
     # ------------------------------------------------------------- constructors
     @classmethod

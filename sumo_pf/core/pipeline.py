@@ -97,12 +97,16 @@ def observe(path: "Path", x: npt.ArrayLike, y: npt.ArrayLike, psi: npt.ArrayLike
 
 
 def project(ps: "PathSet", pid: npt.NDArray[np.intp], x: FloatArray, y: FloatArray, s_guess: FloatArray,
-            reach: FloatArray, hint: npt.NDArray[np.intp] | None) -> Foot:
-    """One warm-started projection of every ego's A on its own path ``pid`` of ``ps``.
+            advance: FloatArray | float, hint: npt.NDArray[np.intp] | None) -> Foot:
+    """One warm-started projection of every ego's A on its own path ``pid`` of ``ps``:
+    the closest point within ``ps.window`` of s_guess (the last foot points), tracked
+    incrementally from s_guess + advance (:mod:`sumo_pf.core.projection`).
 
-    reach [m]: half width of the fast search window (e.g. 2 |e_last| + v dt + 1);
-    hint: last step's segment indices."""
-    s, e, px, py, ppsi, kap, _dk, g = ps.project(pid, x, y, s_guess, small=reach, hint=hint)
+    advance [m]: how far the foot point is expected to have moved since s_guess (e.g. the
+    distance driven in the last step; any value gives the same foot points, a good one
+    fewer Newton steps); hint: last step's segment indices."""
+    start = np.asarray(s_guess, dtype=float) + advance
+    s, e, px, py, ppsi, kap, _dk, g = ps.project(pid, x, y, s_guess, hint=hint, start=start)
     return Foot(s, e, ppsi, kap, g, px, py)
 
 

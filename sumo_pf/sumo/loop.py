@@ -242,11 +242,11 @@ class StepLoop:
         n = len(b)
         states = sim.ego_states(b.ids)
         ps = b.ps
-        foot = project(ps, b.pid, b.x, b.y, b.s, 2.0 * b.e_abs + np.abs(b.v) * dt + 1.0, b.g)
+        foot = project(ps, b.pid, b.x, b.y, b.s, b.v * dt, b.g)  # b.v * dt: the last step's distance
 
         def locate(sel: np.ndarray, x: np.ndarray, y: np.ndarray, s_guess: np.ndarray):
             """Measured poses of egos ``sel`` projected on their own paths (pose sensors)."""
-            f = project(ps, b.pid[sel], x, y, s_guess, 2.0 * b.e_abs[sel] + np.abs(b.v[sel]) * dt + 5.0, b.g[sel])
+            f = project(ps, b.pid[sel], x, y, s_guess, 0.0, b.g[sel])
             return f.s, f.e, f.psi_path, f.kappa
         s, e = foot.s, foot.e
         if self.overlay is not None:
