@@ -63,7 +63,7 @@ def drive(net: str, routes: str, dt: float):
     return path, rows, wall
 
 
-def replay(path, rows, n: int, dt: float, repeats: int):
+def replay(path, rows, n: int, dt: float, repeats: int, steps: int | None = None):
     """us per step of the loop's projection for n egos on the logged trajectory."""
     from sumo_pf.core.pathset import PathSet
 
@@ -74,7 +74,7 @@ def replay(path, rows, n: int, dt: float, repeats: int):
     E = np.array([float(r["e"][0]) for r in rows])
     V = np.array([float(r["v"][0]) for r in rows])
     T = len(X)
-    steps = T - 1
+    K = T if steps is None else min(T, steps + 1)  # replayed steps + 1
     idx = (np.arange(n)[:, None] * 37 + np.arange(T)[None, :]) % T  # ego i, step k -> log row
     pid = np.zeros(n, dtype=np.intp)
     has_start = "start" in inspect.signature(ps.project).parameters
@@ -86,7 +86,7 @@ def replay(path, rows, n: int, dt: float, repeats: int):
         g = ps.segment(pid, s)
         e_abs = np.abs(E[k0])
         t0 = time.process_time()
-        for k in range(1, T):
+        for k in range(1, K):
             j = idx[:, k]
             jp = idx[:, k - 1]
             sg = np.where(j > jp, s, S[j])  # a wrapped replay starts over at a logged foot point
@@ -94,9 +94,31 @@ def replay(path, rows, n: int, dt: float, repeats: int):
             kw = {"start": sg + V[jp] * dt} if has_start else {}
             out = ps.project(pid, X[j], Y[j], sg, small=small, hint=g, **kw)
             s, g, e_abs = out[0], out[7], np.abs(out[1])
-        best.append((time.process_time() - t0) / steps * 1e6)
-        worst_err = max(worst_err, float(np.max(np.abs(s - S[idx[:, -1]]))))
+        best.append((time.process_time() - t0) / (K - 1) * 1e6)
+        worst_err = max(worst_err, float(np.max(np.abs(s - S[idx[:, K - 1]]))))
     return min(best), worst_err
+
+
+def certified(path, rows, dt: float) -> None:
+    """How many of the one-ego run's steps incremental tracking certified (where the
+    checkout has it)."""
+    try:
+        from sumo_pf.core.projection import track_one
+    except ImportError:
+        return
+    from sumo_pf.core.pathset import PathSet
+
+    ps = PathSet([path])
+    g = int(ps.segment(np.zeros(1, dtype=np.intp), np.array([float(rows[0]["s"][0])]))[0])
+    ok = 0
+    for r0, r1 in zip(rows[:-1], rows[1:]):
+        sg, v = float(r0["s"][0]), float(r0["v"][0])
+        res = track_one(ps, 0, float(r1["x"][0]), float(r1["y"][0]), sg + v * dt, g, max(sg - ps.window, 0.0),
+                        min(sg + ps.window, path.length), ps.window)
+        if res is not None:
+            ok += 1
+            g = res[1]
+    print(f"tracking certified {ok} of {len(rows) - 1} steps of the one-ego run")
 
 
 def main(argv=None) -> int:
@@ -106,6 +128,7 @@ def main(argv=None) -> int:
     ap.add_argument("--dt", type=float, default=0.02)
     ap.add_argument("--egos", type=int, nargs="*", default=[1, 100, 1000])
     ap.add_argument("--repeats", type=int, default=3)
+    ap.add_argument("--steps", type=int, default=None, help="replay only the first STEPS steps (default: all)")
     a = ap.parse_args(argv)
     if not FsPath(a.net).exists():
         print(f"network {a.net} not found (../shared/nets is needed, or pass --net)", file=sys.stderr)
@@ -118,8 +141,9 @@ def main(argv=None) -> int:
         path, rows, wall = drive(a.net, routes, a.dt)
     print(f"route path {path.length:.0f} m, {len(path)} samples; {len(rows)} steps of {a.dt:g} s; "
           f"StepLoop.step {wall * 1e3:.3f} ms CPU/step (one ego, libsumo)")
+    certified(path, rows, a.dt)
     for n in a.egos:
-        us, err = replay(path, rows, n, a.dt, a.repeats)
+        us, err = replay(path, rows, n, a.dt, a.repeats, a.steps)
         print(f"projection, {n:5d} ego(s): {us:9.1f} us CPU/step  {us / n:7.2f} us/ego/step  "
               f"(last foot point vs the loop's: {err:.1e} m)")
     return 0
