@@ -131,14 +131,12 @@ def test_hand_back_when_control_ends(tmp_path):
         assert sim.get_lane_position("ego0") - x0 == pytest.approx(2.0 * sim.get_speed("ego0"), rel=0.05)
 
 
-@pytest.mark.xfail(reason="known limit (README): SUMO's driver decision reaches the ego one step late; at some "
-                          "junction approaches SUMO then brakes the ego at emergencyDecel for a step (9 m/s^2 on "
-                          "the priority and right-before-left crossings at 0.1 s) where its own drivers stay "
-                          "within decel", strict=True)
 @pytest.mark.parametrize("name", ["priority", "right_before_left"])
 def test_egos_brake_within_decel(name, tmp_path):
     """Normal braking stays within the vType's decel (4.5 m/s^2 here), as SUMO's own drivers'
-    does in the same scenario (measured: at most 4.5)."""
+    does in the same scenario (measured: at most 4.5). With SUMO's copy written at the ego's
+    own next pose (one step behind where SUMO's driver plans from) SUMO braked the ego at
+    9 m/s^2 for single steps on both crossings (sumo_pf.sumo.driver)."""
     _, _, _, df = with_egos(name, tmp_path)
     for vid, d in df.groupby("veh_id"):
         v = d.v.to_numpy()

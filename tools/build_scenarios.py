@@ -52,12 +52,15 @@ SCENARIOS: dict[str, dict] = {
   <flow id="we" type="car" begin="0" end="60" period="4" from="WC" to="CE" departSpeed="max"/>
   <flow id="ew" type="car" begin="2" end="60" period="4" from="EC" to="CW" departSpeed="max"/>
 {_egos(3, 5, 4, "SC", "CN")}"""),
-    # all arms equal: the car from the right goes first
+    # all arms equal: the car from the right goes first. Egos from 9 s: with SUMO's own
+    # drivers their trips change by 0.1 s per 0.1 s of departure shift (+-0.2 s); the
+    # earlier first departure 8 s was on the edge of a gap (7.9 s: ego0 waits, 91.1 s
+    # against 44.7 s), too fine for a comparison to within 10 %.
     "right_before_left": dict(nodes=_CROSS_NODES.format(type="right_before_left"),
                               edges=_CROSS_EDGES.format(main=1, sw=""),
                               routes=f"""{_CAR}
   <flow id="ew" type="car" begin="0" end="60" period="5" from="EC" to="CW" departSpeed="max"/>
-{_egos(3, 8, 6, "SC", "CN")}"""),
+{_egos(3, 9, 6, "SC", "CN")}"""),
     # a static light (netconvert's default program); egos reach it on red, yellow and green
     "traffic_light": dict(nodes=_CROSS_NODES.format(type="traffic_light"), edges=_CROSS_EDGES.format(main=1, sw=""),
                           routes=f"""{_CAR}

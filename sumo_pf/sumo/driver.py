@@ -21,14 +21,28 @@ probes on a priority crossing, /work/notes/p11 and tests/test_traffic_rules.py):
   with speed mode 0 the driver ignores right of way: the probe's ego crossed at 17.7 m/s),
   each step ``setPreviousSpeed(v)`` + ``moveToXY``; the next step's speed is what SUMO's
   driver chose from that state.
-* The decision comes one step late: SUMO decides from the pose at t_k, the ego applies it from
-  t_(k+1), a position error of v*dt that accumulates while braking to about v0*dt (1.8 m from
-  17.7 m/s at 0.1 s). That is harmless on an open road but carried the ego over a stop line
-  into the junction (where SUMO's driver, now on the internal lane, drives on). Hence the
-  stop-line guard: near the end of its lane, when SUMO's driver is braking for the next link
-  (red, or yellow / closed for the ego), the ego's speed is also capped by the vType's own
-  stopping speed (``getStopSpeed``) for the gap to the lane end, so it stops at the line as
-  SUMO's drivers do.
+* When SUMO decides: a pose written with ``moveToXY`` at control time t_k is applied at the
+  end of the next SUMO step (``postProcessRemoteControl``), after that step's ``planMove``.
+  So the driver of step k+1 plans from the pose written at t_(k-1). Written as the ego's own
+  pose, that is where the ego was at t_k, with the speed of t_(k+1) (setPreviousSpeed): the
+  decision, applied from t_(k+1), came from a pose one step (v*dt) behind the ego. Probe on
+  the priority crossing (0.1 s): SUMO's choice then swings between braking and accelerating
+  on the approach to a closed minor link, and the stop-line guard that kept the ego behind
+  the line braked it at emergencyDecel (9 m/s^2) for single steps; SUMO's own driver brakes
+  at 4.50 m/s^2 throughout.
+* Hence SUMO's copy is written one step ahead of the ego (:meth:`SumoDriver.lead`): at t_k
+  the pose written is the ego's pose of t_(k+1) moved on by ``lead`` [m] along its heading,
+  the distance it will cover in the step after (predicted with its last acceleration). The
+  driver of step k+1 then plans from (about) the ego's pose of t_(k+1) with its speed of
+  t_(k+1): the decision read at t_(k+1) is the one SUMO's own driver would make there.
+  Measured (tests/test_traffic_rules.py): the egos brake at most at the vType's decel, their
+  trips match SUMO's own drivers' to 0.1 s, no stop-line guard is needed.
+  The lead's changes are bounded: the speed SUMO implies from two successive poses (what
+  it checks for emergency braking) never falls faster than the midpoint of decel and
+  emergencyDecel unless the ego itself does, never goes backwards and never exceeds the
+  vType's max speed. The price: other vehicles see the ego where it will be one step
+  later (v*dt ahead, 1.4 m at 14 m/s and 0.1 s; followers keep their time gap, 1 s by
+  default, to that point).
 * SUMO derives the speed of a moveToXY-driven vehicle from the distance along its lanes to
   the new pose. Where the pose moves to a parallel lane of the same edge (a lane change, or
   from one internal lane of a junction to the one beside it) that distance is wrong (shorter:
@@ -46,30 +60,40 @@ import math
 from typing import Sequence
 
 import numpy as np
+import numpy.typing as npt
 
 from .backend import SPEED_MODE_ALL_CHECKS_OFF, SPEED_MODE_DEFAULT, SumoBackend
 
-__all__ = ["SumoDriver", "STOP_MARGIN", "combine_speed"]
+FloatArray = npt.NDArray[np.float64]
 
-#: Distance [m] before the end of its lane at which the stop-line guard makes the ego stop.
-STOP_MARGIN = 0.2
+__all__ = ["SumoDriver", "copy_lead"]
 
 
-def combine_speed(w: float, v_env: float, v_now: float, decel: float, dt: float) -> float:
-    """The ego's speed [m/s] for the next step from SUMO's driver speed ``w`` and the path's
-    curve/lane envelope ``v_env``: the envelope brakes at most at the vType's ``decel``
-    [m/s^2] (its preview makes that enough), SUMO's own choice ``w`` is taken as it is (it
-    uses ``emergencyDecel`` only in a real emergency)."""
-    return min(w, max(v_env, v_now - decel * dt))
+def copy_lead(v_next: npt.ArrayLike, v_now: npt.ArrayLike, lead_prev: npt.ArrayLike, dt: float,
+              decel: npt.ArrayLike, emergency_decel: npt.ArrayLike, max_speed: npt.ArrayLike) -> FloatArray:
+    """How far ahead [m] of the ego's next pose SUMO's copy is written: the distance of the
+    step after, (2 v_next - v_now) dt (constant acceleration), bounded by what SUMO reads
+    from the copy's move over the step, v_next + (lead - lead_prev)/dt: not below
+    v_next - D dt with D the midpoint of ``decel`` and ``emergency_decel`` [m/s^2] (or the
+    ego's own braking when that is harder), not below 0 and not above ``max_speed``.
+    v_next / v_now: the ego's speed over the next / the last step [m/s]; lead_prev: the
+    lead written in the last step [m]."""
+    vn, v0, lp = (np.asarray(a, dtype=float) for a in (v_next, v_now, lead_prev))
+    a = (vn - v0) / dt
+    brake = np.minimum(a, -0.5 * (np.asarray(decel, dtype=float) + np.asarray(emergency_decel, dtype=float)))
+    lo = np.maximum(lp + brake * dt * dt, lp - vn * dt)
+    hi = lp + np.maximum(np.asarray(max_speed, dtype=float) - vn, 0.0) * dt
+    out: FloatArray = np.maximum(np.minimum(np.maximum(np.maximum(2.0 * vn - v0, 0.0) * dt, lo), hi), 0.0)
+    return out
 
 
 class SumoDriver:
     """Per-step speed of SUMO's own driver for moveToXY-driven egos (speed policy "sumo").
 
-    Use: ``prepare(id)`` once when the ego is taken over, ``speed(id, v_now, lane_id,
-    lane_pos)`` each step before the write-back, which must set the speed with
-    ``setPreviousSpeed`` (``SumoBackend.set_speed_move_xy(..., previous=True)``), and
-    ``forget(id)`` when the ego is done.
+    Use: ``prepare(id)`` once when the ego is taken over, ``speed(id, v_now)`` each step,
+    ``lead(ids, v_next)`` for the distance SUMO's copy is written ahead of each ego, then
+    :meth:`write_back` (``setPreviousSpeed`` + ``moveToXY``), and ``forget(id)`` when the
+    ego is done.
     """
 
     #: speed mode the egos keep (SUMO's default: all of its driver's checks on)
@@ -80,33 +104,31 @@ class SumoDriver:
     def __init__(self, sim: SumoBackend) -> None:
         self.sim = sim
         self.dt = sim.step_length
-        self._decel: dict[str, tuple[float, float]] = {}
-        self._lane_length: dict[str, float] = {}
+        self._limits: dict[str, tuple[float, float, float]] = {}  # decel, emergencyDecel, max speed
+        self._v_now: dict[str, float] = {}
+        self._lead: dict[str, float] = {}  # lead written in the last step [m]
+        self._lead_used: dict[str, float] = {}  # the one before: where the copy stood for SUMO's last choice
         self._last_w: dict[str, float] = {}
         self._switched: set[str] = set()  # egos written with the exact recipe in the last step
 
     def prepare(self, veh_id: str) -> None:
         """Take the ego over with SUMO's speed checks kept (speed mode 31)."""
         self.sim.prepare_ego(veh_id, speed_mode=self.speed_mode)
-        self._decel[veh_id] = (self.sim.get_decel(veh_id), self.sim.get_emergency_decel(veh_id))
+        self._limits[veh_id] = (self.sim.get_decel(veh_id), self.sim.get_emergency_decel(veh_id),
+                                self.sim.get_max_speed(veh_id))
 
     def forget(self, veh_id: str) -> None:
-        self._decel.pop(veh_id, None)
-        self._last_w.pop(veh_id, None)
+        self._limits.pop(veh_id, None)
+        for d in (self._v_now, self._lead, self._lead_used, self._last_w):
+            d.pop(veh_id, None)
         self._switched.discard(veh_id)
 
-    def _length(self, lane_id: str) -> float:
-        n = self._lane_length.get(lane_id)
-        if n is None:
-            n = self._lane_length[lane_id] = self.sim.lane_length(lane_id)
-        return n
-
-    def speed(self, veh_id: str, v_now: float, lane_id: str, lane_pos: float) -> float:
-        """Speed [m/s] for the next step: SUMO's driver's choice, stop-line guarded.
-
-        v_now: the ego's speed over the last step [m/s]; lane_id / lane_pos: SUMO's reading of
-        its front bumper (lane, distance along it [m]) at the current time."""
-        sim, dt = self.sim, self.dt
+    def speed(self, veh_id: str, v_now: float) -> float:
+        """Speed [m/s] for the next step: SUMO's driver's choice for its copy, which stood
+        where the ego is now (the copy leads by a step); v_now: the ego's speed over the
+        last step [m/s]."""
+        sim = self.sim
+        self._v_now[veh_id] = v_now
         if veh_id in self._switched:  # last step was a lane switch, written exactly: restore
             self._switched.discard(veh_id)
             sim.set_speed_mode(veh_id, self.speed_mode)
@@ -117,22 +139,38 @@ class SumoDriver:
         if not math.isfinite(w) or w < 0.0:  # not on the road (INVALID_DOUBLE_VALUE)
             return max(v_now, 0.0)
         self._last_w[veh_id] = w
-        if not lane_id:
-            return w
-        decel, edecel = self._decel.get(veh_id) or (sim.get_decel(veh_id), sim.get_emergency_decel(veh_id))
-        gap = self._length(lane_id) - lane_pos
-        reach = v_now * dt + v_now * v_now / (2.0 * decel) + 2.0 * STOP_MARGIN + 1.0
-        if gap > reach or w >= v_now - 1e-9 and v_now > 0.1:
-            return w  # far from the line, or SUMO's driver is not braking: nothing to guard
-        links = sim.get_next_links(veh_id)
-        if not links:
-            return w
-        link = links[0]
-        braking = w < v_now - 1e-9
-        if link.state in "rR" or (braking and (link.state in "yY" or not link.is_open)):
-            stop = sim.get_stop_speed(veh_id, v_now, max(gap - STOP_MARGIN, 0.0))
-            w = min(w, max(stop, v_now - edecel * dt, 0.0))
+        # The copy SUMO decided for stood ``err`` [m] ahead of the ego (the lead's prediction
+        # error: the copy went on at the predicted, not the chosen speed). A braking beyond
+        # decel that this error explains is not an emergency: keep it at decel. The ego then
+        # moves at most err further than w would take it, so it never passes the point
+        # SUMO's driver planned for its copy.
+        err = self._lead_used.get(veh_id, 0.0) - v_now * self.dt
+        if err > 0.0:
+            decel = (self._limits.get(veh_id) or (self.sim.get_decel(veh_id), 0.0, 0.0))[0]
+            v_comfort = v_now - decel * self.dt
+            if v_comfort - err / self.dt <= w < v_comfort:
+                w = max(v_comfort, 0.0)
         return w
+
+    def lead(self, veh_ids: Sequence[str], v_next: npt.ArrayLike) -> FloatArray:
+        """Distance [m] ahead of each ego's next pose at which its SUMO copy is written
+        (:func:`copy_lead`; v_next: the speeds of the next step [m/s]); remembered for the
+        next step."""
+        n = len(veh_ids)
+        v0, lp, dec, edec, vmax = (np.empty(n) for _ in range(5))
+        vn = np.asarray(v_next, dtype=float)
+        for i, vid in enumerate(veh_ids):
+            v0[i] = self._v_now.get(vid, float(vn[i]))
+            lp[i] = self._lead.get(vid, 0.0)
+            dec[i], edec[i], vmax[i] = self._limits.get(vid) or (
+                self.sim.get_decel(vid), self.sim.get_emergency_decel(vid), self.sim.get_max_speed(vid))
+        out = copy_lead(vn, v0, lp, self.dt, dec, edec, vmax)
+        for vid, lead in zip(veh_ids, out.tolist()):
+            # the lead written now places the copy at the end of the next SUMO step; the
+            # driver plans from there in the step after, whose choice speed() reads
+            self._lead_used[vid] = self._lead.get(vid, 0.0)
+            self._lead[vid] = lead
+        return out
 
     def write_back(self, veh_ids: Sequence[str], speeds, edge_ids: Sequence[str], lane_indices: Sequence[int],
                    x, y, angle_deg, keep_route, match_threshold, lane_ids_now: Sequence[str]) -> None:

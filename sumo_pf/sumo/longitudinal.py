@@ -66,8 +66,9 @@ class SpeedInputs:
 
 
 class LongitudinalPolicy(Protocol):
-    #: True: an ego arrives one step before its path's end (a policy whose speed SUMO
-    #: computes: a move past the route's end reads as an emergency braking there)
+    #: True: an ego arrives before its path's end by the distance its SUMO copy moves in the
+    #: next step and leads it (a policy whose speed SUMO computes: a move past the route's
+    #: end reads as an emergency braking there)
     arrive_early: bool
     #: True: the curve/lane envelope brakes at most at the vType's decel (the policy's
     #: own braking is SUMO's and may be harder in a real emergency)
@@ -86,6 +87,11 @@ class LongitudinalPolicy(Protocol):
              threshold: npt.ArrayLike, lanes_now: Sequence[str]) -> None:
         """Write speed and pose back (the arguments of :meth:`SumoBackend.set_speed_move_xy`;
         ``lanes_now``: SUMO's lane of each ego now)."""
+        ...
+
+    def copy_lead(self, ids: Sequence[str], v_next: FloatArray) -> FloatArray | None:
+        """Distance [m] ahead of each ego's next pose at which SUMO's copy of it is written
+        (None: at the pose itself); v_next: the egos' speeds of the next step [m/s]."""
         ...
 
     def speeds(self, sim: SumoBackend, egos: SpeedInputs, dt: float, arriving: npt.NDArray[np.bool_],
@@ -107,6 +113,9 @@ class _ExactSpeed:
     def take_over(self, sim: SumoBackend, veh_id: str) -> None:
         sim.prepare_ego(veh_id, speed_mode=SPEED_MODE_ALL_CHECKS_OFF)
 
+    def copy_lead(self, ids: Sequence[str], v_next: FloatArray) -> FloatArray | None:
+        return None
+
     def forget(self, veh_id: str) -> None:
         pass
 
@@ -119,7 +128,7 @@ class _ExactSpeed:
 class SumoDriverSpeed:
     """Mode "sumo": each ego's speed is the one SUMO's own driver model chooses for it
     (:class:`~sumo_pf.sumo.driver.SumoDriver`: speed mode 31, ``setPreviousSpeed`` +
-    ``moveToXY``, ``getSpeedWithoutTraCI`` with a stop-line guard), so right of way,
+    ``moveToXY`` of a copy one step ahead, ``getSpeedWithoutTraCI``), so right of way,
     traffic lights, stops, zipper merges and car following are SUMO's."""
 
     arrive_early = True
@@ -145,8 +154,11 @@ class SumoDriverSpeed:
                 remove(i)
                 out[i] = 0.0
             else:
-                out[i] = self.driver.speed(vid, v0[i], egos.lane_ids[i], float(egos.lane_pos[i]))
+                out[i] = self.driver.speed(vid, v0[i])
         return out
+
+    def copy_lead(self, ids: Sequence[str], v_next: FloatArray) -> FloatArray | None:
+        return self.driver.lead(ids, v_next)
 
     def send(self, sim: SumoBackend, ids: Sequence[str], v: FloatArray, edges: Sequence[str], lanes: Sequence[int],
              xb: FloatArray, yb: FloatArray, angle_deg: FloatArray, keep_route: npt.ArrayLike,

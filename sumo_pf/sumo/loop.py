@@ -255,7 +255,7 @@ class StepLoop:
         arr = (s + b.b_ahead >= L - 0.05) | (s >= L - 1e-6)
         pol = self.longitudinal
         if pol.arrive_early:  # a move past the route's end would read as a braking in SUMO
-            arr |= s + b.b_ahead + b.v * dt >= L - 0.05
+            arr |= s + b.b_ahead + (2.0 * b.v + 3.0 * b.accel * dt) * dt >= L - 0.05  # step + copy lead
         arrived: list[str] = []
 
         def remove(i: int) -> None:
@@ -286,15 +286,21 @@ class StepLoop:
                 seen = out.seen if out.seen is not None else out.obs
                 row.update(gamma_cmd=st.gamma, e_meas=seen.e, theta_meas=seen.theta, kappa_meas=seen.kappa)
             self.sink({c: (row[c] if keep is None else row[c][keep]) for c in self.columns})
-        # write-back of the pose after the step, then the new state
-        pj = b.piece_index(s + b.b_ahead)
-        kr, mt = self.writeback.match(b.piece_unique[pj], np.abs(e), L - (s + b.b_ahead), dist)
+        # write-back of the pose after the step (SUMO's copy ahead of it by ``lead``), then the new state
+        lead = pol.copy_lead(b.ids, v_next)
+        x1, y1 = out.x1, out.y1
+        if lead is not None:
+            lead = np.minimum(lead, np.maximum(L - 0.05 - (s + b.b_ahead + dist), 0.0))
+            x1, y1 = x1 + lead * np.cos(out.psi1), y1 + lead * np.sin(out.psi1)
+        ahead = s + b.b_ahead if lead is None else s + b.b_ahead + lead
+        pj = b.piece_index(ahead)
+        kr, mt = self.writeback.match(b.piece_unique[pj], np.abs(e), L - ahead, dist)
         ik = np.arange(n) if keep is None else np.flatnonzero(keep)
         ids = b.ids if keep is None else [b.ids[i] for i in ik.tolist()]
         pjk = pj[ik].tolist()
         lanes_now = [states.lane_id[i] for i in ik.tolist()]
         self.writeback.write(sim, ids, v_next[ik], [b.piece_edge[j] for j in pjk], [b.piece_lane[j] for j in pjk],
-                             out.x1[ik], out.y1[ik], out.psi1[ik], b.rtb[ik], b.d[ik], kr[ik], mt[ik],
+                             x1[ik], y1[ik], out.psi1[ik], b.rtb[ik], b.d[ik], kr[ik], mt[ik],
                              send=partial(pol.send, sim, lanes_now=lanes_now))
         if keep is None:
             b.x, b.y, b.psi, b.v, b.last_gamma = out.x1, out.y1, out.psi1, v_next, gamma
