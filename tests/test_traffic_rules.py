@@ -141,3 +141,31 @@ def test_egos_brake_within_decel(name, tmp_path):
     for vid, d in df.groupby("veh_id"):
         v = d.v.to_numpy()
         assert ((v[:-1] - v[1:]) / DT).max() <= 4.5 + 1e-6, vid
+
+
+def test_copy_lead_bounds():
+    """The copy's lead (sumo_pf.sumo.driver.copy_lead): under constant acceleration it is the
+    next step's distance exactly; the speed SUMO implies from two successive copy poses,
+    v_next + (lead - lead_prev)/dt, falls at most at (decel + emergencyDecel)/2 unless the ego
+    itself brakes harder, never runs backwards and never exceeds the max speed."""
+    import numpy as np
+
+    from sumo_pf.sumo.driver import copy_lead
+
+    dt, dec, edec, vmax = 0.1, 4.5, 9.0, 20.0
+    # constant braking at 4.5 from 10 m/s: lead = v_(k+2) dt, implied speed = v_(k+2)
+    v = 10.0 - 4.5 * dt * np.arange(6)
+    lead = copy_lead(v[2], v[1], v[2] * dt, dt, dec, edec, vmax)
+    assert float(lead) == pytest.approx(v[3] * dt, abs=1e-12)
+    # braking onset 0 -> 4.5 m/s^2: the implied speed falls at (4.5 + 9)/2 = 6.75 m/s^2, not 9
+    lead = copy_lead(13.45, 13.9, 13.9 * dt, dt, dec, edec, vmax)
+    implied = 13.45 + (float(lead) - 13.9 * dt) / dt
+    assert (13.45 - implied) / dt == pytest.approx(6.75, abs=1e-9)
+    # a real emergency (9 m/s^2 from cruise) shows as 9 m/s^2
+    lead = copy_lead(13.0, 13.9, 13.9 * dt, dt, dec, edec, vmax)
+    assert (13.0 - (13.0 + (float(lead) - 1.39) / dt)) / dt == pytest.approx(9.0, abs=1e-9)
+    # a stop: the copy holds its place (never backwards), the lead is kept
+    assert float(copy_lead(0.0, 0.3, 0.05, dt, dec, edec, vmax)) == pytest.approx(0.05)
+    # departure jump capped: implied speed at most the max speed
+    lead = copy_lead(19.0, 19.0, 0.0, dt, dec, edec, vmax)
+    assert 19.0 + float(lead) / dt <= vmax + 1e-9
