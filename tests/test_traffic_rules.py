@@ -169,3 +169,22 @@ def test_copy_lead_bounds():
     # departure jump capped: implied speed at most the max speed
     lead = copy_lead(19.0, 19.0, 0.0, dt, dec, edec, vmax)
     assert 19.0 + float(lead) / dt <= vmax + 1e-9
+
+
+def test_evaluate_with_traffic_has_safety_columns(tmp_path):
+    """``evaluate --traffic`` reports SUMO's safety accounting per run (sumo/safety.py): the
+    roundabout map with 800 veh/h of background traffic; the ego causes no collision, is not
+    teleported, and the emergency-braking column is the count of SUMO's warnings for it."""
+    from sumo_pf.study.evaluate import EvalOptions, evaluate
+
+    t = evaluate(["roundabout"], EvalOptions(routes=2, seed=1, traffic=800.0, warmup=20.0), tmp_path, progress=False)
+    a = t[t.segment == "all"]
+    for c in ("collisions", "emergency_brakings", "emergency_brakings_caused", "emergency_stops", "teleports",
+              "min_ttc", "max_drac", "min_pet"):
+        assert c in a.columns, c
+    assert a.completed.all(), a.end_reason.tolist()
+    assert (a.collisions == 0).all() and (a.teleports == 0).all() and (a.emergency_stops == 0).all()
+    for _, row in a.iterrows():
+        (log,) = tmp_path.glob(f"*/{row.route_id}.rou.offset.msg.log")
+        ego = f"ego_{row.route_id}"
+        assert row.emergency_brakings == log.read_text().count(f"Vehicle '{ego}' performs emergency braking")

@@ -650,6 +650,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
     from ..sumo.network import load_network
     from ..sumo.scenario import ScenarioFiles
     from ..sumo.run import RunRequest, run_sumo
+    from ..sumo.safety import read_safety, safety_args, safety_columns
 
     work = FsPath(work_dir)
     work.mkdir(parents=True, exist_ok=True)
@@ -696,9 +697,11 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
             end = depart + options.end_margin + r.length / 2.0
             lo = LoopOptions(longitudinal=options.longitudinal, speed=options.speed,
                              curve_cap=options.curve_cap, end=end, write_back=options.write_back)
+            ssm = rf.with_suffix(f".{c}.ssm.xml")  # SUMO's safety tools (sumo/safety.py) on the ego
             req = RunRequest(ScenarioFiles.from_files(en.net_file, [rf]), selector, lo, backend="libsumo",
                              step_length=options.step_length,
-                             extra_args=("--seed", str(options.seed), "--error-log", str(rf.with_suffix(f".{c}.log"))),
+                             extra_args=("--seed", str(options.seed), "--error-log", str(rf.with_suffix(f".{c}.log")),
+                                         *safety_args(rf.with_suffix(f".{c}.msg.log"), ssm, [r.vehicle_id])),
                              label=f"eval_{r.route_id}_{c}")
             base = {"net": en.name, "net_file": str(en.net_file), "route_id": r.route_id,
                     "route_source": r.source, "controller": c, "route_length": r.length,
@@ -716,6 +719,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                     bar.update(1)
                 continue
             run_warnings += _sumo_warnings(rf.with_suffix(f".{c}.log"))
+            safety = safety_columns(read_safety(rf.with_suffix(f".{c}.msg.log"), ssm), r.vehicle_id)
             summ = {e.veh_id: e for e in result.egos}.get(r.vehicle_id)
             l = float(ov.get("l", EgoConfig().vehicle.l))
             ego_frame = frame[frame["veh_id"] == r.vehicle_id]
@@ -731,7 +735,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                              "distance": summ.distance if summ else 0.0, "wall_time": result.wall_time,
                              "route_coverage": cov, "lane_departures": n_dep,
                              "lane_departures_sharp": n_dep_sharp, "sharp_lanes": len(lp.sharp) if lp else 0,
-                             "warnings": " | ".join(run_warnings)})
+                             **safety, "warnings": " | ".join(run_warnings)})
             if bar is not None:
                 bar.update(1)
     finally:

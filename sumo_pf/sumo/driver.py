@@ -43,6 +43,14 @@ probes on a priority crossing, /work/notes/p11 and tests/test_traffic_rules.py):
   vType's max speed. The price: other vehicles see the ego where it will be one step
   later (v*dt ahead, 1.4 m at 14 m/s and 0.1 s; followers keep their time gap, 1 s by
   default, to that point).
+* SUMO measures positions along a lane in the lane's ``length``, which netconvert may set
+  apart from its shape's length (the bundled roundabout's ring lanes: 22.0 m long, shape
+  24.7 m). SUMO's own cars then cover length/shape of the geometric distance per speed unit;
+  a moveToXY copy driven at the ego's geometric speed v moves length/shape * v in SUMO's units,
+  which SUMO read as a braking from v at 9 m/s^2 in every other step (49 warnings on one
+  roundabout route). So speeds cross the interface in SUMO's units: the ego's speed written is
+  v * length/shape of the copy's lane, SUMO's choice w read is w * shape/length of the lane it
+  chose on (:meth:`SumoDriver.lane_scale`).
 * SUMO derives the speed of a moveToXY-driven vehicle from the distance along its lanes to
   the new pose. Where the pose moves to a parallel lane of the same edge (a lane change, or
   from one internal lane of a junction to the one beside it) that distance is wrong (shorter:
@@ -110,6 +118,7 @@ class SumoDriver:
         self._lead_used: dict[str, float] = {}  # the one before: where the copy stood for SUMO's last choice
         self._last_w: dict[str, float] = {}
         self._switched: set[str] = set()  # egos written with the exact recipe in the last step
+        self._scale: dict[str, float] = {}  # lane id -> length / shape length
 
     def prepare(self, veh_id: str) -> None:
         """Take the ego over with SUMO's speed checks kept (speed mode 31)."""
@@ -123,10 +132,23 @@ class SumoDriver:
             d.pop(veh_id, None)
         self._switched.discard(veh_id)
 
-    def speed(self, veh_id: str, v_now: float) -> float:
+    def lane_scale(self, lane_id: str) -> float:
+        """SUMO's lane length over the length of its shape (1 where they agree or unknown)."""
+        f = self._scale.get(lane_id)
+        if f is None:
+            f = 1.0
+            if lane_id:
+                shape = self.sim.lane_shape(lane_id)
+                geo = float(np.hypot(*np.diff(shape, axis=0).T).sum()) if len(shape) > 1 else 0.0
+                if geo > 1e-6:
+                    f = self.sim.lane_length(lane_id) / geo
+            self._scale[lane_id] = f
+        return f
+
+    def speed(self, veh_id: str, v_now: float, lane_id: str = "") -> float:
         """Speed [m/s] for the next step: SUMO's driver's choice for its copy, which stood
         where the ego is now (the copy leads by a step); v_now: the ego's speed over the
-        last step [m/s]."""
+        last step [m/s]; lane_id: the copy's lane (SUMO's choice is in its units)."""
         sim = self.sim
         self._v_now[veh_id] = v_now
         if veh_id in self._switched:  # last step was a lane switch, written exactly: restore
@@ -136,6 +158,8 @@ class SumoDriver:
             w = self._last_w.get(veh_id, v_now)
         else:
             w = sim.get_speed_without_traci(veh_id)
+            if math.isfinite(w) and w >= 0.0:
+                w /= self.lane_scale(lane_id)
         if not math.isfinite(w) or w < 0.0:  # not on the road (INVALID_DOUBLE_VALUE)
             return max(v_now, 0.0)
         self._last_w[veh_id] = w
@@ -183,6 +207,8 @@ class SumoDriver:
         switch = [i for i in range(n)
                   if lane_ids_now[i] and lane_ids_now[i] != f"{edge_ids[i]}_{lane_indices[i]}"
                   and lane_ids_now[i].rsplit("_", 1)[0] == edge_ids[i]]
+        scale = np.array([self.lane_scale(f"{e}_{ln}") for e, ln in zip(edge_ids, lane_indices)])
+        speeds = np.asarray(speeds, dtype=float) * scale  # SUMO's units on the lane written to
         if not switch:
             sim.set_speed_move_xy(veh_ids, speeds, edge_ids, lane_indices, x, y, angle_deg, keep_route,
                                   match_threshold, previous=True)

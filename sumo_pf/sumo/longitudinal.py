@@ -154,7 +154,7 @@ class SumoDriverSpeed:
                 remove(i)
                 out[i] = 0.0
             else:
-                out[i] = self.driver.speed(vid, v0[i])
+                out[i] = self.driver.speed(vid, v0[i], egos.lane_ids[i] if egos.lane_ids else "")
         return out
 
     def copy_lead(self, ids: Sequence[str], v_next: FloatArray) -> FloatArray | None:

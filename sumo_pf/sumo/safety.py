@@ -14,7 +14,8 @@ from dataclasses import dataclass, field
 from pathlib import Path
 from typing import Iterable
 
-__all__ = ["VehicleSafety", "SafetyReport", "safety_args", "read_safety", "parse_message_log", "parse_ssm"]
+__all__ = ["VehicleSafety", "SafetyReport", "safety_args", "read_safety", "parse_message_log", "parse_ssm",
+           "safety_columns"]
 
 _BRAKE = re.compile(r"Vehicle '([^']+)' performs emergency braking .*?decel=([-0-9.]+)")
 _STOP = re.compile(r"Vehicle '([^']+)' performs emergency stop")
@@ -146,3 +147,13 @@ def read_safety(log_file: str | Path, ssm_file: str | Path | None = None) -> Saf
         except ET.ParseError:
             pass  # SUMO still writing / cut short: no SSM figures
     return rep
+
+
+def safety_columns(report: SafetyReport, ego: str) -> dict[str, float]:
+    """One ego's safety as table columns: collisions it was in, emergency brakings it
+    performed and those of its collision/SSM partners (``caused_brakings``), its emergency
+    stops and teleports, SSM min TTC [s], max DRAC [m/s^2], min PET [s] (nan: none)."""
+    s = report.of(ego)
+    return {"collisions": s.collisions, "emergency_brakings": s.emergency_brakings,
+            "emergency_brakings_caused": report.caused_brakings([ego]), "emergency_stops": s.emergency_stops,
+            "teleports": s.teleports, "min_ttc": s.min_ttc, "max_drac": s.max_drac, "min_pet": s.min_pet}
