@@ -174,7 +174,8 @@ def test_copy_lead_bounds():
 def test_evaluate_with_traffic_has_safety_columns(tmp_path):
     """``evaluate --traffic`` reports SUMO's safety accounting per run (sumo/safety.py): the
     roundabout map with 800 veh/h of background traffic; the ego causes no collision, is not
-    teleported, and the emergency-braking column is the count of SUMO's warnings for it."""
+    teleported, and SUMO's emergency-braking warnings for it are counted, split into real ones
+    and those of its pose (its true speed braked within decel there)."""
     from sumo_pf.study.evaluate import EvalOptions, evaluate
 
     t = evaluate(["roundabout"], EvalOptions(routes=2, seed=1, traffic=800.0, warmup=20.0), tmp_path, progress=False)
@@ -187,4 +188,8 @@ def test_evaluate_with_traffic_has_safety_columns(tmp_path):
     for _, row in a.iterrows():
         (log,) = tmp_path.glob(f"*/{row.route_id}.rou.offset.msg.log")
         ego = f"ego_{row.route_id}"
-        assert row.emergency_brakings == log.read_text().count(f"Vehicle '{ego}' performs emergency braking")
+        warned = log.read_text().count(f"Vehicle '{ego}' performs emergency braking")
+        assert row.emergency_brakings + row.emergency_brakings_pose == warned
+        # the ego's true braking stays within decel here: every warning is its pose's (the
+        # turn into the roundabout, where the path leaves SUMO's internal lane)
+        assert row.emergency_brakings == 0

@@ -89,7 +89,7 @@ class _RedLightWatch:
                 lane = sim.get_lane_id(vid)
                 tls = sim.get_next_tls(vid)
                 to_end = sim.lane_length(lane) - sim.get_lane_position(vid) if lane else 0.0
-            except Exception:  # noqa: BLE001 - gone this step
+            except Exception:
                 continue
             # only a light at the end of the current lane: the junction the ego enters next
             if tls and tls[0][2] <= to_end + 1.0:
@@ -102,7 +102,7 @@ class _RedLightWatch:
                 continue
             try:
                 now = sim.get_lane_id(vid)
-            except Exception:  # noqa: BLE001
+            except Exception:
                 continue
             if now.startswith(":") and not lane.startswith(":") and state in "rR":
                 self.crossings.append((sim.time, vid, sim.get_speed(vid)))
@@ -114,9 +114,12 @@ def with_egos(files, dt, end, egos, longitudinal, tmp):
     with open_backend("libsumo", _base_args(files, dt, end, log)) as sim:
         speeds: dict[str, list[float]] = {}
 
+        times: dict[str, list[float]] = {}
+
         def sink(row):  # the egos' true speeds (SUMO's warnings also read its implied speed)
-            for vid, v in zip(row["veh_id"].tolist(), row["v"].tolist()):
+            for vid, v, t in zip(row["veh_id"].tolist(), row["v"].tolist(), row["t"].tolist()):
                 speeds.setdefault(vid, []).append(v)
+                times.setdefault(vid, []).append(t)
 
         loop = StepLoop(sim, net, EgoSelector(ids=egos), LoopOptions(longitudinal=longitudinal, end=end),
                         sink=sink, warn=lambda m: None)
@@ -132,6 +135,7 @@ def with_egos(files, dt, end, egos, longitudinal, tmp):
         res = loop.run()
     trip = {e.veh_id: e.end_time - e.depart_time for e in res.egos if e.completed}
     res.true_speeds = speeds
+    res.true_times = times
     return trip, read_safety(log), watch.crossings, res
 
 
@@ -174,13 +178,17 @@ def main(argv=None) -> int:
               f"emergency stops {stops}, teleports {tele}")
     eb_ego = s.emergency_brakings(egoset)
     col_ego = sum(1 for c in s.collisions if set(c) & egoset)
-    print(f"  of which involve egos: collisions {col_ego}, emergency brakings by egos {eb_ego}, "
-          f"by their collision/SSM partners {s.caused_brakings(egoset)}")
+    ts = getattr(res, "true_speeds", {})
+    tt = getattr(res, "true_times", {})
+    pose = sum(s.pose_brakings(e, tt[e], ts[e], 4.5) for e in egoset if e in ts and e in tt)
+    print(f"  of which involve egos: collisions {col_ego}, emergency brakings by egos {eb_ego} ({pose} of them "
+          f"their pose's: true speed within decel), by their collision/SSM partners {s.caused_brakings(egoset)}")
     # SUMO's criterion (decel >= emergencyDecel, 9 m/s^2 here), on the egos' true speeds
     hard = above = 0
     for v in getattr(res, "true_speeds", {}).values():
         dec = -np.diff(np.asarray(v)) / a.step_length if len(v) > 1 else np.zeros(0)
-        hard += int(np.sum((dec[1:] >= 9.0 - 1e-6) & (dec[:-1] < 9.0 - 1e-6))) + int(len(dec) > 0 and dec[0] >= 9.0 - 1e-6)
+        hard += int(np.sum((dec[1:] >= 9.0 - 1e-6) & (dec[:-1] < 9.0 - 1e-6)))
+        hard += int(len(dec) > 0 and dec[0] >= 9.0 - 1e-6)
         above += int(np.sum(dec > 4.5 + 1e-6))
     print(f"  egos' true speeds: {hard} emergency braking onsets (>= 9 m/s^2), {above} steps braking above 4.5 m/s^2")
     reasons = {}

@@ -719,10 +719,11 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                     bar.update(1)
                 continue
             run_warnings += _sumo_warnings(rf.with_suffix(f".{c}.log"))
-            safety = safety_columns(read_safety(rf.with_suffix(f".{c}.msg.log"), ssm), r.vehicle_id)
             summ = {e.veh_id: e for e in result.egos}.get(r.vehicle_id)
             l = float(ov.get("l", EgoConfig().vehicle.l))
             ego_frame = frame[frame["veh_id"] == r.vehicle_id]
+            rep = read_safety(rf.with_suffix(f".{c}.msg.log"), ssm)  # decel 4.5: ego_car is SUMO's passenger
+            safety = safety_columns(rep, r.vehicle_id, rep.pose_brakings(r.vehicle_id, ego_frame.t, ego_frame.v, 4.5))
             lp = _lane_path_of(network, r, ego_frame)
             veh = vehicle.with_(l=l) if l != vehicle.l else vehicle
             n_dep = lane_departures(ego_frame, lp, veh)

@@ -12,12 +12,14 @@ import re
 import xml.etree.ElementTree as ET
 from dataclasses import dataclass, field
 from pathlib import Path
-from typing import Iterable
+from typing import Iterable, Sequence
+
+import numpy as np
 
 __all__ = ["VehicleSafety", "SafetyReport", "safety_args", "read_safety", "parse_message_log", "parse_ssm",
            "safety_columns"]
 
-_BRAKE = re.compile(r"Vehicle '([^']+)' performs emergency braking .*?decel=([-0-9.]+)")
+_BRAKE = re.compile(r"Vehicle '([^']+)' performs emergency braking .*?decel=([-0-9.]+).*?time=([-0-9]+(?:\.[0-9]+)?)")
 _STOP = re.compile(r"Vehicle '([^']+)' performs emergency stop")
 _TELE = re.compile(r"Teleporting vehicle '([^']+)'")
 _COLL = re.compile(
@@ -39,6 +41,7 @@ class VehicleSafety:
     min_ttc: float = math.nan
     max_drac: float = math.nan
     min_pet: float = math.nan
+    braking_times: list[float] = field(default_factory=list)  # of the emergency-braking warnings [s]
 
 
 @dataclass
@@ -57,6 +60,25 @@ class SafetyReport:
         ex = set(exclude)
         sel = self.vehicles if ids is None else {i: self.of(i) for i in ids}
         return sum(v.emergency_brakings for k, v in sel.items() if k not in ex)
+
+    def pose_brakings(self, ego: str, t: Sequence[float], v: Sequence[float], decel: float) -> int:
+        """How many of SUMO's emergency-braking warnings for ``ego`` came from its pose, not
+        its speed: at the warning's time the ego's true speed (``t`` [s], ``v`` [m/s], its
+        log) braked at most at ``decel`` [m/s^2] over the two steps around it. SUMO computes
+        a moveToXY vehicle's speed from the advance of its position along the lane; where the
+        written pose is off the lane's centre line on a curve (a path through a junction that
+        does not follow SUMO's internal lane), that advance is not the distance driven."""
+        times = self.of(ego).braking_times
+        if not times or len(t) < 2:
+            return 0
+        tt, vv = np.asarray(t, dtype=float), np.asarray(v, dtype=float)
+        dec = np.r_[0.0, -np.diff(vv) / np.diff(tt)]  # braking over the step ending at tt[i]
+        n = 0
+        for tw in times:
+            i = int(np.searchsorted(tt, tw - 1e-6))
+            near = dec[max(i - 1, 0):i + 2]
+            n += int(near.size > 0 and near.max() <= decel + 1e-6)
+        return n
 
     def caused_brakings(self, egos: Iterable[str]) -> int:
         """Emergency brakings of other vehicles in a conflict with an ego (SSM foe or collision
@@ -95,6 +117,7 @@ def parse_message_log(text: str, report: SafetyReport | None = None) -> SafetyRe
             s = v.setdefault(m.group(1), VehicleSafety())
             s.emergency_brakings += 1
             s.max_emergency_decel = max(s.max_emergency_decel, float(m.group(2)))
+            s.braking_times.append(float(m.group(3)))
             continue
         m = _STOP.search(line)
         if m:
@@ -149,11 +172,14 @@ def read_safety(log_file: str | Path, ssm_file: str | Path | None = None) -> Saf
     return rep
 
 
-def safety_columns(report: SafetyReport, ego: str) -> dict[str, float]:
+def safety_columns(report: SafetyReport, ego: str, pose_brakings: int = 0) -> dict[str, float]:
     """One ego's safety as table columns: collisions it was in, emergency brakings it
-    performed and those of its collision/SSM partners (``caused_brakings``), its emergency
-    stops and teleports, SSM min TTC [s], max DRAC [m/s^2], min PET [s] (nan: none)."""
+    performed (SUMO's warnings without the ``pose_brakings``: see
+    :meth:`SafetyReport.pose_brakings`, their own column) and those of its collision/SSM
+    partners (``caused_brakings``), its emergency stops and teleports, SSM min TTC [s], max
+    DRAC [m/s^2], min PET [s] (nan: none)."""
     s = report.of(ego)
-    return {"collisions": s.collisions, "emergency_brakings": s.emergency_brakings,
+    return {"collisions": s.collisions, "emergency_brakings": s.emergency_brakings - pose_brakings,
+            "emergency_brakings_pose": pose_brakings,
             "emergency_brakings_caused": report.caused_brakings([ego]), "emergency_stops": s.emergency_stops,
             "teleports": s.teleports, "min_ttc": s.min_ttc, "max_drac": s.max_drac, "min_pet": s.min_pet}
