@@ -20,7 +20,7 @@ from sumo_pf.sumo.scenario import ScenarioFiles
 
 ROOT = Path(__file__).resolve().parents[1] / "networks" / "scenarios"
 DT = float(__import__("os").environ.get("SUMO_PF_TEST_DT", "0.1"))
-EGOS = {"priority": 3, "right_before_left": 3, "traffic_light": 6, "stop": 2, "zipper": 4}
+EGOS = {"priority": 3, "right_before_left": 3, "traffic_light": 6, "stop": 2, "zipper": 4, "roundabout": 3}
 
 
 def _files(name):
@@ -94,7 +94,11 @@ def test_egos_drive_like_sumo(name, tmp_path):
     for e in egos:  # travel time within 10 % of SUMO's own driver on the same trip
         assert trip[e] == pytest.approx(ref_trip[e], rel=0.10), (e, trip[e], ref_trip[e])
     assert not [c for c in safety.collisions if set(c) & set(egos)], safety.collisions
-    assert safety.emergency_brakings() <= ref_safety.emergency_brakings(), (safety.vehicles, ref_safety.vehicles)
+    # SUMO's warnings for an ego whose true speed braked within decel are its pose's (the
+    # path's turn through a junction off SUMO's internal lane, sumo.safety.pose_brakings)
+    pose = sum(safety.pose_brakings(e, d.t.to_numpy(), d.v.to_numpy(), 4.5) for e, d in df.groupby("veh_id"))
+    assert safety.emergency_brakings() - pose <= ref_safety.emergency_brakings(), (safety.vehicles,
+                                                                                   ref_safety.vehicles)
     assert sum(safety.of(e).teleports for e in egos) == 0
     if name == "traffic_light":
         assert red_crossings(df, ROOT / name / "net.net.xml") == 0

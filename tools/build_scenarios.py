@@ -8,9 +8,10 @@ nodes/edges) and ``routes.rou.xml``: background traffic plus egos ``ego0``, ``eg
     python tools/build_scenarios.py priority   # one
 
 Scenarios: priority (minor road crossing a busy main road), right_before_left, traffic_light
-(egos meeting red and yellow), stop (a stop in the route), zipper (two lanes merging).
+(egos meeting red and yellow), stop (a stop in the route), zipper (two lanes merging),
+roundabout (entry against circulating traffic).
 Not yet: a pedestrian crossing (netconvert's guessed sidewalks here gave people no route
-over the junction) and a roundabout.
+over the junction).
 """
 
 from __future__ import annotations
@@ -38,6 +39,15 @@ _CROSS_EDGES = """<edges>
   <edge id="SC" from="S" to="C" priority="1" numLanes="1" speed="13.9"{sw}/>
   <edge id="CN" from="C" to="N" priority="1" numLanes="1" speed="13.9"{sw}/>
 </edges>"""
+
+
+def _arc(a0_deg: float, a1_deg: float, radius: float = 25.0, n: int = 12) -> str:
+    """Shape points of a counter-clockwise arc around the origin (netconvert edge shape)."""
+    import math
+
+    pts = [(radius * math.cos(math.radians(a)), radius * math.sin(math.radians(a)))
+           for a in (a0_deg + (a1_deg - a0_deg) * k / n for k in range(n + 1))]
+    return " ".join(f"{x:.3f},{y:.3f}" for x, y in pts)
 
 
 def _egos(n: int, first: float, every: float, frm: str, to: str, extra: str = "") -> str:
@@ -84,6 +94,24 @@ SCENARIOS: dict[str, dict] = {
 </edges>""", routes=f"""{_CAR}
   <flow id="b" type="car" begin="0" end="60" period="3" from="BM" to="ME" departSpeed="max"/>
 {_egos(4, 1, 3, "AM", "ME")}"""),
+    # a one-lane roundabout (radius 25 m, arcs as shapes), circulating traffic from the west
+    # arm past the south entry every 8 s; egos enter from the south and must yield to it
+    "roundabout": dict(nodes="""<nodes>
+  <node id="W" x="-300" y="0"/><node id="S" x="0" y="-300"/><node id="E" x="300" y="0"/><node id="N" x="0" y="300"/>
+  <node id="RW" x="-25" y="0"/><node id="RS" x="0" y="-25"/><node id="RE" x="25" y="0"/><node id="RN" x="0" y="25"/>
+</nodes>""", edges=f"""<edges>
+  <edge id="Win" from="W" to="RW" numLanes="1" speed="13.9"/><edge id="Wout" from="RW" to="W" numLanes="1" speed="13.9"/>
+  <edge id="Sin" from="S" to="RS" numLanes="1" speed="13.9"/><edge id="Sout" from="RS" to="S" numLanes="1" speed="13.9"/>
+  <edge id="Ein" from="E" to="RE" numLanes="1" speed="13.9"/><edge id="Eout" from="RE" to="E" numLanes="1" speed="13.9"/>
+  <edge id="Nin" from="N" to="RN" numLanes="1" speed="13.9"/><edge id="Nout" from="RN" to="N" numLanes="1" speed="13.9"/>
+  <edge id="rWS" from="RW" to="RS" numLanes="1" speed="8.33" shape="{_arc(180, 270)}"/>
+  <edge id="rSE" from="RS" to="RE" numLanes="1" speed="8.33" shape="{_arc(270, 360)}"/>
+  <edge id="rEN" from="RE" to="RN" numLanes="1" speed="8.33" shape="{_arc(0, 90)}"/>
+  <edge id="rNW" from="RN" to="RW" numLanes="1" speed="8.33" shape="{_arc(90, 180)}"/>
+  <roundabout nodes="RW RS RE RN" edges="rWS rSE rEN rNW"/>
+</edges>""", routes=f"""{_CAR}
+  <flow id="circ" type="car" begin="0" end="60" period="8" from="Win" to="Nout" departSpeed="max"/>
+{_egos(3, 5, 6, "Sin", "Nout")}"""),
 }
 
 
