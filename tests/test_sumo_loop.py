@@ -52,7 +52,16 @@ def test_ego_through_signalised_junctions_reaches_route_end(capfd):
     psi = np.unwrap(frame.psi.to_numpy())
     assert abs(psi.max() - psi.min()) > np.radians(80)
     err = capfd.readouterr().err
-    assert "Vehicle 'ego'" not in err, err  # SUMO raised no warning about the ego
+    # SUMO raised no warning about the ego, but for emergency brakings read from its pose where
+    # its true speed braked within decel (sumo.safety.pose_brakings: the path's turn through a
+    # junction off SUMO's internal lane)
+    from sumo_pf.sumo.safety import parse_message_log
+
+    rep = parse_message_log(err)
+    pose = rep.pose_brakings("ego", frame.t.to_numpy(), frame.v.to_numpy(), 4.5)
+    assert pose == rep.of("ego").emergency_brakings
+    rest = [ln for ln in err.splitlines() if "Vehicle 'ego'" in ln and "performs emergency braking" not in ln]
+    assert not rest, err
 
 
 def test_follower_brakes_for_slow_ego(tmp_path):

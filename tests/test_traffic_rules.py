@@ -150,7 +150,7 @@ def test_egos_brake_within_decel(name, tmp_path):
 def test_copy_lead_bounds():
     """The copy's lead (sumo_pf.sumo.driver.copy_lead): under constant acceleration it is the
     next step's distance exactly; the speed SUMO implies from two successive copy poses,
-    v_next + (lead - lead_prev)/dt, falls at most at (decel + emergencyDecel)/2 unless the ego
+    v_next + (lead - lead_prev)/dt, falls at most at decel unless the ego
     itself brakes harder, never runs backwards and never exceeds the max speed."""
     import numpy as np
 
@@ -161,10 +161,10 @@ def test_copy_lead_bounds():
     v = 10.0 - 4.5 * dt * np.arange(6)
     lead = copy_lead(v[2], v[1], v[2] * dt, dt, dec, edec, vmax)
     assert float(lead) == pytest.approx(v[3] * dt, abs=1e-12)
-    # braking onset 0 -> 4.5 m/s^2: the implied speed falls at (4.5 + 9)/2 = 6.75 m/s^2, not 9
+    # braking onset 0 -> 4.5 m/s^2: the implied speed falls at decel 4.5, not 2 x 4.5
     lead = copy_lead(13.45, 13.9, 13.9 * dt, dt, dec, edec, vmax)
     implied = 13.45 + (float(lead) - 13.9 * dt) / dt
-    assert (13.45 - implied) / dt == pytest.approx(6.75, abs=1e-9)
+    assert (13.45 - implied) / dt == pytest.approx(4.5, abs=1e-9)  # against SUMO's current speed, v_next
     # a real emergency (9 m/s^2 from cruise) shows as 9 m/s^2
     lead = copy_lead(13.0, 13.9, 13.9 * dt, dt, dec, edec, vmax)
     assert (13.0 - (13.0 + (float(lead) - 1.39) / dt)) / dt == pytest.approx(9.0, abs=1e-9)

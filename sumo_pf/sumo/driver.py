@@ -38,11 +38,13 @@ probes on a priority crossing, /work/notes/p11 and tests/test_traffic_rules.py):
   Measured (tests/test_traffic_rules.py): the egos brake at most at the vType's decel, their
   trips match SUMO's own drivers' to 0.1 s, no stop-line guard is needed.
   The lead's changes are bounded: the speed SUMO implies from two successive poses (what
-  it checks for emergency braking) never falls faster than the midpoint of decel and
-  emergencyDecel unless the ego itself does, never goes backwards and never exceeds the
-  vType's max speed. The price: other vehicles see the ego where it will be one step
-  later (v*dt ahead, 1.4 m at 14 m/s and 0.1 s; followers keep their time gap, 1 s by
-  default, to that point).
+  it checks for emergency braking) never falls faster than the vType's decel unless the ego
+  itself does (a jump of the ego's braking, e.g. the curve cap's, would otherwise read as a
+  harder one), never goes backwards and never exceeds the vType's max speed. After a braking
+  onset the copy thus stays up to a*dt^2 ahead while the braking lasts; SUMO's choice is then
+  slightly more cautious, which the speed rule (:meth:`SumoDriver.speed`) absorbs.
+  The price: other vehicles see the ego where it will be one step later (v*dt ahead,
+  1.4 m at 14 m/s and 0.1 s; followers keep their time gap, 1 s by default, to that point).
 * SUMO measures positions along a lane in the lane's ``length``, which netconvert may set
   apart from its shape's length (the bundled roundabout's ring lanes: 22.0 m long, shape
   24.7 m). SUMO's own cars then cover length/shape of the geometric distance per speed unit;
@@ -82,13 +84,13 @@ def copy_lead(v_next: npt.ArrayLike, v_now: npt.ArrayLike, lead_prev: npt.ArrayL
     """How far ahead [m] of the ego's next pose SUMO's copy is written: the distance of the
     step after, (2 v_next - v_now) dt (constant acceleration), bounded by what SUMO reads
     from the copy's move over the step, v_next + (lead - lead_prev)/dt: not below
-    v_next - D dt with D the midpoint of ``decel`` and ``emergency_decel`` [m/s^2] (or the
-    ego's own braking when that is harder), not below 0 and not above ``max_speed``.
+    v_next - decel dt [m/s^2] (or the ego's own braking when that is harder), not below 0
+    and not above ``max_speed``. ``emergency_decel`` is not used (kept for the callers).
     v_next / v_now: the ego's speed over the next / the last step [m/s]; lead_prev: the
     lead written in the last step [m]."""
     vn, v0, lp = (np.asarray(a, dtype=float) for a in (v_next, v_now, lead_prev))
     a = (vn - v0) / dt
-    brake = np.minimum(a, -0.5 * (np.asarray(decel, dtype=float) + np.asarray(emergency_decel, dtype=float)))
+    brake = np.minimum(a, -np.asarray(decel, dtype=float))
     lo = np.maximum(lp + brake * dt * dt, lp - vn * dt)
     hi = lp + np.maximum(np.asarray(max_speed, dtype=float) - vn, 0.0) * dt
     out: FloatArray = np.maximum(np.minimum(np.maximum(np.maximum(2.0 * vn - v0, 0.0) * dt, lo), hi), 0.0)

@@ -288,10 +288,12 @@ class StepLoop:
             self.sink({c: (row[c] if keep is None else row[c][keep]) for c in self.columns})
         # write-back of the pose after the step (SUMO's copy ahead of it by ``lead``), then the new state
         lead = pol.copy_lead(b.ids, v_next)
-        x1, y1 = out.x1, out.y1
-        if lead is not None:
+        x1, y1, psi1 = out.x1, out.y1, out.psi1
+        if lead is not None:  # on along the arc of the path's curvature
             lead = np.minimum(lead, np.maximum(L - 0.05 - (s + b.b_ahead + dist), 0.0))
-            x1, y1 = x1 + lead * np.cos(out.psi1), y1 + lead * np.sin(out.psi1)
+            turn = foot.kappa * lead
+            x1, y1 = x1 + lead * np.cos(psi1 + 0.5 * turn), y1 + lead * np.sin(psi1 + 0.5 * turn)
+            psi1 = psi1 + turn
         ahead = s + b.b_ahead if lead is None else s + b.b_ahead + lead
         pj = b.piece_index(ahead)
         kr, mt = self.writeback.match(b.piece_unique[pj], np.abs(e), L - ahead, dist)
@@ -300,7 +302,7 @@ class StepLoop:
         pjk = pj[ik].tolist()
         lanes_now = [states.lane_id[i] for i in ik.tolist()]
         self.writeback.write(sim, ids, v_next[ik], [b.piece_edge[j] for j in pjk], [b.piece_lane[j] for j in pjk],
-                             x1[ik], y1[ik], out.psi1[ik], b.rtb[ik], b.d[ik], kr[ik], mt[ik],
+                             x1[ik], y1[ik], psi1[ik], b.rtb[ik], b.d[ik], kr[ik], mt[ik],
                              send=partial(pol.send, sim, lanes_now=lanes_now))
         if keep is None:
             b.x, b.y, b.psi, b.v, b.last_gamma = out.x1, out.y1, out.psi1, v_next, gamma
