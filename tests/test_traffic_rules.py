@@ -20,7 +20,8 @@ from sumo_pf.sumo.scenario import ScenarioFiles
 
 ROOT = Path(__file__).resolve().parents[1] / "networks" / "scenarios"
 DT = float(__import__("os").environ.get("SUMO_PF_TEST_DT", "0.1"))
-EGOS = {"priority": 3, "right_before_left": 3, "traffic_light": 6, "stop": 2, "zipper": 4, "roundabout": 3}
+EGOS = {"priority": 3, "right_before_left": 3, "traffic_light": 6, "stop": 2, "zipper": 4, "roundabout": 3,
+        "pedestrian": 3}
 
 
 def _files(name):

@@ -9,9 +9,8 @@ nodes/edges) and ``routes.rou.xml``: background traffic plus egos ``ego0``, ``eg
 
 Scenarios: priority (minor road crossing a busy main road), right_before_left, traffic_light
 (egos meeting red and yellow), stop (a stop in the route), zipper (two lanes merging),
-roundabout (entry against circulating traffic).
-Not yet: a pedestrian crossing (netconvert's guessed sidewalks here gave people no route
-over the junction).
+roundabout (entry against circulating traffic), pedestrian (a crossing with priority,
+given explicitly: netconvert guessed none here).
 """
 
 from __future__ import annotations
@@ -94,16 +93,34 @@ SCENARIOS: dict[str, dict] = {
 </edges>""", routes=f"""{_CAR}
   <flow id="b" type="car" begin="0" end="60" period="3" from="BM" to="ME" departSpeed="max"/>
 {_egos(4, 1, 3, "AM", "ME")}"""),
+    # a pedestrian crossing (with priority) over the egos' road just after the junction;
+    # people walk over it every 7 s
+    "pedestrian": dict(nodes=_CROSS_NODES.format(type="priority"), edges="""<edges>
+  <edge id="WC" from="W" to="C" priority="1" numLanes="1" speed="13.9" sidewalkWidth="2"/>
+  <edge id="CW" from="C" to="W" priority="1" numLanes="1" speed="13.9" sidewalkWidth="2"/>
+  <edge id="SC" from="S" to="C" priority="3" numLanes="1" speed="13.9" sidewalkWidth="2"/>
+  <edge id="CN" from="C" to="N" priority="3" numLanes="1" speed="13.9" sidewalkWidth="2"/>
+</edges>""", connections="""<connections>
+  <crossing node="C" edges="CN" priority="true"/>
+</connections>""", netconvert=("--walkingareas", "true"), routes=f"""{_CAR}
+  <personFlow id="p" begin="0" end="60" period="7" departPos="3">
+    <walk from="CW" to="CN" arrivalPos="30"/>
+  </personFlow>
+{_egos(3, 5, 6, "SC", "CN")}"""),
     # a one-lane roundabout (radius 25 m, arcs as shapes), circulating traffic from the west
     # arm past the south entry every 8 s; egos enter from the south and must yield to it
     "roundabout": dict(nodes="""<nodes>
   <node id="W" x="-300" y="0"/><node id="S" x="0" y="-300"/><node id="E" x="300" y="0"/><node id="N" x="0" y="300"/>
   <node id="RW" x="-25" y="0"/><node id="RS" x="0" y="-25"/><node id="RE" x="25" y="0"/><node id="RN" x="0" y="25"/>
 </nodes>""", edges=f"""<edges>
-  <edge id="Win" from="W" to="RW" numLanes="1" speed="13.9"/><edge id="Wout" from="RW" to="W" numLanes="1" speed="13.9"/>
-  <edge id="Sin" from="S" to="RS" numLanes="1" speed="13.9"/><edge id="Sout" from="RS" to="S" numLanes="1" speed="13.9"/>
-  <edge id="Ein" from="E" to="RE" numLanes="1" speed="13.9"/><edge id="Eout" from="RE" to="E" numLanes="1" speed="13.9"/>
-  <edge id="Nin" from="N" to="RN" numLanes="1" speed="13.9"/><edge id="Nout" from="RN" to="N" numLanes="1" speed="13.9"/>
+  <edge id="Win" from="W" to="RW" numLanes="1" speed="13.9"/>
+  <edge id="Wout" from="RW" to="W" numLanes="1" speed="13.9"/>
+  <edge id="Sin" from="S" to="RS" numLanes="1" speed="13.9"/>
+  <edge id="Sout" from="RS" to="S" numLanes="1" speed="13.9"/>
+  <edge id="Ein" from="E" to="RE" numLanes="1" speed="13.9"/>
+  <edge id="Eout" from="RE" to="E" numLanes="1" speed="13.9"/>
+  <edge id="Nin" from="N" to="RN" numLanes="1" speed="13.9"/>
+  <edge id="Nout" from="RN" to="N" numLanes="1" speed="13.9"/>
   <edge id="rWS" from="RW" to="RS" numLanes="1" speed="8.33" shape="{_arc(180, 270)}"/>
   <edge id="rSE" from="RS" to="RE" numLanes="1" speed="8.33" shape="{_arc(270, 360)}"/>
   <edge id="rEN" from="RE" to="RN" numLanes="1" speed="8.33" shape="{_arc(0, 90)}"/>
@@ -126,7 +143,11 @@ def build(name: str) -> Path:
         nod, edg = Path(tmp) / "n.nod.xml", Path(tmp) / "n.edg.xml"
         nod.write_text(sc["nodes"])
         edg.write_text(sc["edges"])
-        subprocess.run([netconvert, "-n", str(nod), "-e", str(edg), "-o", str(out / "net.net.xml"),
+        con = []
+        if "connections" in sc:
+            (Path(tmp) / "n.con.xml").write_text(sc["connections"])
+            con = ["-x", str(Path(tmp) / "n.con.xml")]
+        subprocess.run([netconvert, "-n", str(nod), "-e", str(edg), *con, "-o", str(out / "net.net.xml"),
                         "--no-turnarounds", "true", "--tls.default-type", "static", "--tls.cycle.time", "60",
                         "--tls.yellow.time", "4", "--output.street-names", "false",
                         *sc.get("netconvert", ())], check=True, capture_output=True, text=True)
