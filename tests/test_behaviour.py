@@ -187,7 +187,8 @@ def test_ego_stuck_behind_a_stopped_car_is_teleported_and_its_run_ends(tmp_path,
     assert row.endswith("no (teleported)"), row
     assert "ego ego teleported at t=" in text.err
     stand = df[df.v < 0.1]
-    assert len(stand) and stand.t.min() < df.t.max() - 5.0 + 0.2  # waited its 5 s, standing
+    # waited its 5 s, standing (SUMO times its copy, which stands a step (0.1 s) before the ego)
+    assert len(stand) and stand.t.min() < df.t.max() - 5.0 + 0.2 + 0.1
     # it stood behind the blocker: front bumper at most its rear (105 - 4.5 m) minus the 2 m gap
     assert (stand.x + VEH.l + VEH.front_overhang - VEH.d).max() <= 105.0 - 4.5 + 0.1
 
