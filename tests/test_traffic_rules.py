@@ -20,7 +20,8 @@ from sumo_pf.sumo.scenario import ScenarioFiles
 
 ROOT = Path(__file__).resolve().parents[1] / "networks" / "scenarios"
 DT = float(__import__("os").environ.get("SUMO_PF_TEST_DT", "0.1"))
-EGOS = {"priority": 3, "right_before_left": 3, "traffic_light": 6, "stop": 2, "zipper": 4}
+EGOS = {"priority": 3, "right_before_left": 3, "traffic_light": 6, "stop": 2, "zipper": 4, "roundabout": 3,
+        "pedestrian": 3}
 
 
 def _files(name):
@@ -94,7 +95,11 @@ def test_egos_drive_like_sumo(name, tmp_path):
     for e in egos:  # travel time within 10 % of SUMO's own driver on the same trip
         assert trip[e] == pytest.approx(ref_trip[e], rel=0.10), (e, trip[e], ref_trip[e])
     assert not [c for c in safety.collisions if set(c) & set(egos)], safety.collisions
-    assert safety.emergency_brakings() <= ref_safety.emergency_brakings(), (safety.vehicles, ref_safety.vehicles)
+    # SUMO's warnings for an ego whose true speed braked within decel are its pose's (the
+    # path's turn through a junction off SUMO's internal lane, sumo.safety.pose_brakings)
+    pose = sum(safety.pose_brakings(e, d.t.to_numpy(), d.v.to_numpy(), 4.5) for e, d in df.groupby("veh_id"))
+    assert safety.emergency_brakings() - pose <= ref_safety.emergency_brakings(), (safety.vehicles,
+                                                                                   ref_safety.vehicles)
     assert sum(safety.of(e).teleports for e in egos) == 0
     if name == "traffic_light":
         assert red_crossings(df, ROOT / name / "net.net.xml") == 0
@@ -131,15 +136,65 @@ def test_hand_back_when_control_ends(tmp_path):
         assert sim.get_lane_position("ego0") - x0 == pytest.approx(2.0 * sim.get_speed("ego0"), rel=0.05)
 
 
-@pytest.mark.xfail(reason="known limit (README): SUMO's driver decision reaches the ego one step late; at some "
-                          "junction approaches SUMO then brakes the ego at emergencyDecel for a step (9 m/s^2 on "
-                          "the priority and right-before-left crossings at 0.1 s) where its own drivers stay "
-                          "within decel", strict=True)
 @pytest.mark.parametrize("name", ["priority", "right_before_left"])
 def test_egos_brake_within_decel(name, tmp_path):
     """Normal braking stays within the vType's decel (4.5 m/s^2 here), as SUMO's own drivers'
-    does in the same scenario (measured: at most 4.5)."""
+    does in the same scenario (measured: at most 4.5). With SUMO's copy written at the ego's
+    own next pose (one step behind where SUMO's driver plans from) SUMO braked the ego at
+    9 m/s^2 for single steps on both crossings (sumo_pf.sumo.driver)."""
     _, _, _, df = with_egos(name, tmp_path)
     for vid, d in df.groupby("veh_id"):
         v = d.v.to_numpy()
         assert ((v[:-1] - v[1:]) / DT).max() <= 4.5 + 1e-6, vid
+
+
+def test_copy_lead_bounds():
+    """The copy's lead (sumo_pf.sumo.driver.copy_lead): under constant acceleration it is the
+    next step's distance exactly; the speed SUMO implies from two successive copy poses,
+    v_next + (lead - lead_prev)/dt, falls at most at decel unless the ego
+    itself brakes harder, never runs backwards and never exceeds the max speed."""
+    import numpy as np
+
+    from sumo_pf.sumo.driver import copy_lead
+
+    dt, dec, edec, vmax = 0.1, 4.5, 9.0, 20.0
+    # constant braking at 4.5 from 10 m/s: lead = v_(k+2) dt, implied speed = v_(k+2)
+    v = 10.0 - 4.5 * dt * np.arange(6)
+    lead = copy_lead(v[2], v[1], v[2] * dt, dt, dec, edec, vmax)
+    assert float(lead) == pytest.approx(v[3] * dt, abs=1e-12)
+    # braking onset 0 -> 4.5 m/s^2: the implied speed falls at decel 4.5, not 2 x 4.5
+    lead = copy_lead(13.45, 13.9, 13.9 * dt, dt, dec, edec, vmax)
+    implied = 13.45 + (float(lead) - 13.9 * dt) / dt
+    assert (13.45 - implied) / dt == pytest.approx(4.5, abs=1e-9)  # against SUMO's current speed, v_next
+    # a real emergency (9 m/s^2 from cruise) shows as 9 m/s^2
+    lead = copy_lead(13.0, 13.9, 13.9 * dt, dt, dec, edec, vmax)
+    assert (13.0 - (13.0 + (float(lead) - 1.39) / dt)) / dt == pytest.approx(9.0, abs=1e-9)
+    # a stop: the copy holds its place (never backwards), the lead is kept
+    assert float(copy_lead(0.0, 0.3, 0.05, dt, dec, edec, vmax)) == pytest.approx(0.05)
+    # departure jump capped: implied speed at most the max speed
+    lead = copy_lead(19.0, 19.0, 0.0, dt, dec, edec, vmax)
+    assert 19.0 + float(lead) / dt <= vmax + 1e-9
+
+
+def test_evaluate_with_traffic_has_safety_columns(tmp_path):
+    """``evaluate --traffic`` reports SUMO's safety accounting per run (sumo/safety.py): the
+    roundabout map with 800 veh/h of background traffic; the ego causes no collision, is not
+    teleported, and SUMO's emergency-braking warnings for it are counted, split into real ones
+    and those of its pose (its true speed braked within decel there)."""
+    from sumo_pf.study.evaluate import EvalOptions, evaluate
+
+    t = evaluate(["roundabout"], EvalOptions(routes=2, seed=1, traffic=800.0, warmup=20.0), tmp_path, progress=False)
+    a = t[t.segment == "all"]
+    for c in ("collisions", "emergency_brakings", "emergency_brakings_caused", "emergency_stops", "teleports",
+              "min_ttc", "max_drac", "min_pet"):
+        assert c in a.columns, c
+    assert a.completed.all(), a.end_reason.tolist()
+    assert (a.collisions == 0).all() and (a.teleports == 0).all() and (a.emergency_stops == 0).all()
+    for _, row in a.iterrows():
+        (log,) = tmp_path.glob(f"*/{row.route_id}.rou.offset.msg.log")
+        ego = f"ego_{row.route_id}"
+        warned = log.read_text().count(f"Vehicle '{ego}' performs emergency braking")
+        assert row.emergency_brakings + row.emergency_brakings_pose == warned
+        # the ego's true braking stays within decel here: every warning is its pose's (the
+        # turn into the roundabout, where the path leaves SUMO's internal lane)
+        assert row.emergency_brakings == 0

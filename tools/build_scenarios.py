@@ -8,9 +8,9 @@ nodes/edges) and ``routes.rou.xml``: background traffic plus egos ``ego0``, ``eg
     python tools/build_scenarios.py priority   # one
 
 Scenarios: priority (minor road crossing a busy main road), right_before_left, traffic_light
-(egos meeting red and yellow), stop (a stop in the route), zipper (two lanes merging).
-Not yet: a pedestrian crossing (netconvert's guessed sidewalks here gave people no route
-over the junction) and a roundabout.
+(egos meeting red and yellow), stop (a stop in the route), zipper (two lanes merging),
+roundabout (entry against circulating traffic), pedestrian (a crossing with priority,
+given explicitly: netconvert guessed none here).
 """
 
 from __future__ import annotations
@@ -40,6 +40,15 @@ _CROSS_EDGES = """<edges>
 </edges>"""
 
 
+def _arc(a0_deg: float, a1_deg: float, radius: float = 25.0, n: int = 12) -> str:
+    """Shape points of a counter-clockwise arc around the origin (netconvert edge shape)."""
+    import math
+
+    pts = [(radius * math.cos(math.radians(a)), radius * math.sin(math.radians(a)))
+           for a in (a0_deg + (a1_deg - a0_deg) * k / n for k in range(n + 1))]
+    return " ".join(f"{x:.3f},{y:.3f}" for x, y in pts)
+
+
 def _egos(n: int, first: float, every: float, frm: str, to: str, extra: str = "") -> str:
     return "\n".join(f'  <trip id="ego{i}" type="car" depart="{first + i * every:g}" from="{frm}" to="{to}" '
                      f'departSpeed="max"{extra}/>' for i in range(n))
@@ -52,12 +61,15 @@ SCENARIOS: dict[str, dict] = {
   <flow id="we" type="car" begin="0" end="60" period="4" from="WC" to="CE" departSpeed="max"/>
   <flow id="ew" type="car" begin="2" end="60" period="4" from="EC" to="CW" departSpeed="max"/>
 {_egos(3, 5, 4, "SC", "CN")}"""),
-    # all arms equal: the car from the right goes first
+    # all arms equal: the car from the right goes first. Egos from 9 s: with SUMO's own
+    # drivers their trips change by 0.1 s per 0.1 s of departure shift (+-0.2 s); the
+    # earlier first departure 8 s was on the edge of a gap (7.9 s: ego0 waits, 91.1 s
+    # against 44.7 s), too fine for a comparison to within 10 %.
     "right_before_left": dict(nodes=_CROSS_NODES.format(type="right_before_left"),
                               edges=_CROSS_EDGES.format(main=1, sw=""),
                               routes=f"""{_CAR}
   <flow id="ew" type="car" begin="0" end="60" period="5" from="EC" to="CW" departSpeed="max"/>
-{_egos(3, 8, 6, "SC", "CN")}"""),
+{_egos(3, 9, 6, "SC", "CN")}"""),
     # a static light (netconvert's default program); egos reach it on red, yellow and green
     "traffic_light": dict(nodes=_CROSS_NODES.format(type="traffic_light"), edges=_CROSS_EDGES.format(main=1, sw=""),
                           routes=f"""{_CAR}
@@ -81,6 +93,42 @@ SCENARIOS: dict[str, dict] = {
 </edges>""", routes=f"""{_CAR}
   <flow id="b" type="car" begin="0" end="60" period="3" from="BM" to="ME" departSpeed="max"/>
 {_egos(4, 1, 3, "AM", "ME")}"""),
+    # a pedestrian crossing (with priority) over the egos' road just after the junction;
+    # people walk over it every 7 s
+    "pedestrian": dict(nodes=_CROSS_NODES.format(type="priority"), edges="""<edges>
+  <edge id="WC" from="W" to="C" priority="1" numLanes="1" speed="13.9" sidewalkWidth="2"/>
+  <edge id="CW" from="C" to="W" priority="1" numLanes="1" speed="13.9" sidewalkWidth="2"/>
+  <edge id="SC" from="S" to="C" priority="3" numLanes="1" speed="13.9" sidewalkWidth="2"/>
+  <edge id="CN" from="C" to="N" priority="3" numLanes="1" speed="13.9" sidewalkWidth="2"/>
+</edges>""", connections="""<connections>
+  <crossing node="C" edges="CN" priority="true"/>
+</connections>""", netconvert=("--walkingareas", "true"), routes=f"""{_CAR}
+  <personFlow id="p" begin="0" end="60" period="7" departPos="3">
+    <walk from="CW" to="CN" arrivalPos="30"/>
+  </personFlow>
+{_egos(3, 5, 6, "SC", "CN")}"""),
+    # a one-lane roundabout (radius 25 m, arcs as shapes), circulating traffic from the west
+    # arm past the south entry every 8 s; egos enter from the south and must yield to it
+    "roundabout": dict(nodes="""<nodes>
+  <node id="W" x="-300" y="0"/><node id="S" x="0" y="-300"/><node id="E" x="300" y="0"/><node id="N" x="0" y="300"/>
+  <node id="RW" x="-25" y="0"/><node id="RS" x="0" y="-25"/><node id="RE" x="25" y="0"/><node id="RN" x="0" y="25"/>
+</nodes>""", edges=f"""<edges>
+  <edge id="Win" from="W" to="RW" numLanes="1" speed="13.9"/>
+  <edge id="Wout" from="RW" to="W" numLanes="1" speed="13.9"/>
+  <edge id="Sin" from="S" to="RS" numLanes="1" speed="13.9"/>
+  <edge id="Sout" from="RS" to="S" numLanes="1" speed="13.9"/>
+  <edge id="Ein" from="E" to="RE" numLanes="1" speed="13.9"/>
+  <edge id="Eout" from="RE" to="E" numLanes="1" speed="13.9"/>
+  <edge id="Nin" from="N" to="RN" numLanes="1" speed="13.9"/>
+  <edge id="Nout" from="RN" to="N" numLanes="1" speed="13.9"/>
+  <edge id="rWS" from="RW" to="RS" numLanes="1" speed="8.33" shape="{_arc(180, 270)}"/>
+  <edge id="rSE" from="RS" to="RE" numLanes="1" speed="8.33" shape="{_arc(270, 360)}"/>
+  <edge id="rEN" from="RE" to="RN" numLanes="1" speed="8.33" shape="{_arc(0, 90)}"/>
+  <edge id="rNW" from="RN" to="RW" numLanes="1" speed="8.33" shape="{_arc(90, 180)}"/>
+  <roundabout nodes="RW RS RE RN" edges="rWS rSE rEN rNW"/>
+</edges>""", routes=f"""{_CAR}
+  <flow id="circ" type="car" begin="0" end="60" period="8" from="Win" to="Nout" departSpeed="max"/>
+{_egos(3, 5, 6, "Sin", "Nout")}"""),
 }
 
 
@@ -95,7 +143,11 @@ def build(name: str) -> Path:
         nod, edg = Path(tmp) / "n.nod.xml", Path(tmp) / "n.edg.xml"
         nod.write_text(sc["nodes"])
         edg.write_text(sc["edges"])
-        subprocess.run([netconvert, "-n", str(nod), "-e", str(edg), "-o", str(out / "net.net.xml"),
+        con = []
+        if "connections" in sc:
+            (Path(tmp) / "n.con.xml").write_text(sc["connections"])
+            con = ["-x", str(Path(tmp) / "n.con.xml")]
+        subprocess.run([netconvert, "-n", str(nod), "-e", str(edg), *con, "-o", str(out / "net.net.xml"),
                         "--no-turnarounds", "true", "--tls.default-type", "static", "--tls.cycle.time", "60",
                         "--tls.yellow.time", "4", "--output.street-names", "false",
                         *sc.get("netconvert", ())], check=True, capture_output=True, text=True)

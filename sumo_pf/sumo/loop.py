@@ -256,7 +256,7 @@ class StepLoop:
         arr = (s + b.b_ahead >= L - 0.05) | (s >= L - 1e-6)
         pol = self.longitudinal
         if pol.arrive_early:  # a move past the route's end would read as a braking in SUMO
-            arr |= s + b.b_ahead + b.v * dt >= L - 0.05
+            arr |= s + b.b_ahead + (2.0 * b.v + 3.0 * b.accel * dt) * dt >= L - 0.05  # step + copy lead
         arrived: list[str] = []
 
         def remove(i: int) -> None:
@@ -288,18 +288,26 @@ class StepLoop:
                 seen = out.seen if out.seen is not None else out.obs
                 row.update(gamma_cmd=st.gamma, e_meas=seen.e, theta_meas=seen.theta, kappa_meas=seen.kappa)
             self.sink({c: (row[c] if keep is None else row[c][keep]) for c in self.columns})
-        # write-back of the pose after the step, then the new state
-        pj = b.piece_index(s + b.b_ahead)
-        kr, mt = self.writeback.match(b.piece_unique[pj], np.abs(e), L - (s + b.b_ahead), dist)
+        # write-back of the pose after the step (SUMO's copy ahead of it by ``lead``), then the new state
+        lead = pol.copy_lead(b.ids, v_next)
+        x1, y1, psi1 = out.x1, out.y1, out.psi1
+        if lead is not None:  # on along the arc of the path's curvature
+            lead = np.minimum(lead, np.maximum(L - 0.05 - (s + b.b_ahead + dist), 0.0))
+            turn = foot.kappa * lead
+            x1, y1 = x1 + lead * np.cos(psi1 + 0.5 * turn), y1 + lead * np.sin(psi1 + 0.5 * turn)
+            psi1 = psi1 + turn
+        ahead = s + b.b_ahead if lead is None else s + b.b_ahead + lead
+        pj = b.piece_index(ahead)
+        kr, mt = self.writeback.match(b.piece_unique[pj], np.abs(e), L - ahead, dist)
         if keep is None:  # every ego (no copies)
             ids, pjk, lanes_now = b.ids, pj.tolist(), list(states.lane_id)
-            wv, wx, wy, wpsi, wrtb, wd, wkr, wmt = v_next, out.x1, out.y1, out.psi1, b.rtb, b.d, kr, mt
+            wv, wx, wy, wpsi, wrtb, wd, wkr, wmt = v_next, x1, y1, psi1, b.rtb, b.d, kr, mt
         else:
             ik = np.flatnonzero(keep)
             ids = [b.ids[i] for i in ik.tolist()]
             pjk = pj[ik].tolist()
             lanes_now = [states.lane_id[i] for i in ik.tolist()]
-            wv, wx, wy, wpsi, wrtb, wd, wkr, wmt = (v_next[ik], out.x1[ik], out.y1[ik], out.psi1[ik], b.rtb[ik],
+            wv, wx, wy, wpsi, wrtb, wd, wkr, wmt = (v_next[ik], x1[ik], y1[ik], psi1[ik], b.rtb[ik],
                                                     b.d[ik], kr[ik], mt[ik])
         self.writeback.write(sim, ids, wv, [b.piece_edge[j] for j in pjk], [b.piece_lane[j] for j in pjk],
                              wx, wy, wpsi, wrtb, wd, wkr, wmt, send=partial(pol.send, sim, lanes_now=lanes_now))
