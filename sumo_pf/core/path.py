@@ -150,7 +150,8 @@ class Path:
         self._cert: np.ndarray | None = None
 
     @classmethod
-    def _raw(cls, s, x, y, psi, kappa, dkappa) -> "Path":
+    def _raw(cls, s: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray, kappa: np.ndarray,
+             dkappa: np.ndarray) -> "Path":
         """Trusted constructor for the builders below: no validation, psi continuous."""
         self = cls.__new__(cls)
         self._s, self._x, self._y = _readonly(s), _readonly(x), _readonly(y)
@@ -235,14 +236,16 @@ class Path:
                          k.reshape(shp), dk.reshape(shp))
 
     # --------------------------------------------------------------- projection
-    def _chord_search(self, ax, ay, seg, lo_s, hi_s):
+    def _chord_search(self, ax: np.ndarray, ay: np.ndarray, seg: np.ndarray, lo_s: np.ndarray,
+                      hi_s: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
         """Best chord point over candidate segments seg (n, m; -1 = none).
 
         Returns (s_init, dist2); the chord parameter is restricted to [lo_s, hi_s].
         """
         return _chord(self._s, self._x, self._y, self._h, ax, ay, seg, lo_s, hi_s)[:2]
 
-    def _newton(self, ax, ay, s, lo_s, hi_s, iters: int = 6):
+    def _newton(self, ax: np.ndarray, ay: np.ndarray, s: np.ndarray, lo_s: np.ndarray, hi_s: np.ndarray,
+                iters: int = 6) -> np.ndarray:
         """Refine foot points: solve (A - P(s)) . t(s) = 0 on the smooth curve."""
         for _ in range(iters):
             x, y, psi, k, _ = self._eval_seg(s, self._segment(s))
@@ -282,9 +285,10 @@ class Path:
         d2 = self._dist2(ax, ay, s)
         return s, d2
 
-    def _dist2(self, ax, ay, s):
+    def _dist2(self, ax: np.ndarray, ay: np.ndarray, s: np.ndarray) -> np.ndarray:
         x, y, *_ = self._eval_seg(s, self._segment(s))
-        return (ax - x) ** 2 + (ay - y) ** 2
+        d2: np.ndarray = (ax - x) ** 2 + (ay - y) ** 2
+        return d2
 
     def project(
         self,
@@ -327,7 +331,9 @@ class Path:
             s, e, px, py, psi, k, dk, i = warm_project(
                 self._pathset(), np.zeros(n, dtype=np.intp), ax, ay, sg, win, lambda _p, x, y: self._global(x, y),
                 fast=n <= TRACK_MAX_POINTS, lost_ratio=lost_ratio, lost_margin=lost_margin)
-        r = lambda a: a.reshape(shape)  # noqa: E731
+        def r(a: np.ndarray) -> np.ndarray:
+            return a.reshape(shape)
+
         return Projection(r(s), r(e), r(px), r(py), r(psi), r(k), r(dk), r(np.asarray(i, dtype=np.intp)))
 
     def _pathset(self) -> Any:
@@ -587,7 +593,8 @@ def _clean_polyline(P: np.ndarray, min_sep: float) -> np.ndarray:
     return P
 
 
-def _lane_samples(P: np.ndarray, kl: float, noise: float, ds: float, _max_iter: int = 0):
+def _lane_samples(P: np.ndarray, kl: float, noise: float, ds: float,
+                  _max_iter: int = 0) -> tuple[np.ndarray, ...] | None:
     """Sample table (s, x, y, psi, kappa, dkappa) of the lane-true reference line of P
     (:func:`sumo_pf.core.reference.reference_line`), or None when it has none."""
     try:
@@ -615,7 +622,8 @@ def _diff2(Z: np.ndarray, h: float) -> np.ndarray:
     return d
 
 
-def _polyline_samples(P: np.ndarray, kl: float, noise: float, ds: float, max_iter: int):
+def _polyline_samples(P: np.ndarray, kl: float, noise: float, ds: float,
+                      max_iter: int) -> tuple[np.ndarray, ...] | None:
     """Sample table (s, x, y, psi, kappa, dkappa) of a smoothed polyline, or None.
 
     1. Resample the cleaned polyline at a uniform chord step h <= ds.

@@ -99,12 +99,12 @@ class LanePath:
     route: tuple[str, ...]
     max_deviation: float = 0.0  # [m] largest distance of a lane-shape vertex from the path
     deviation_s: float = 0.0  # [m] where on the path that is
-    _starts: np.ndarray = field(repr=False, compare=False, default=None)
+    _starts: np.ndarray = field(repr=False, compare=False, default_factory=lambda: np.zeros(0))
     #: per piece: does the route visit its edge (internal lanes: the edge before) only once?
-    single_visit: np.ndarray = field(repr=False, compare=False, default=None)
+    single_visit: np.ndarray = field(repr=False, compare=False, default_factory=lambda: np.zeros(0, bool))
     shapes: tuple = field(repr=False, compare=False, default=())
-    widths: np.ndarray = field(repr=False, compare=False, default=None)
-    lane_lengths: np.ndarray = field(repr=False, compare=False, default=None)
+    widths: np.ndarray | None = field(repr=False, compare=False, default=None)  # [m] per piece
+    lane_lengths: np.ndarray | None = field(repr=False, compare=False, default=None)  # [m] per piece
     blends: tuple = field(repr=False, compare=False, default=())
     sharp: tuple = field(repr=False, compare=False, default=())
     _segment_cache: dict | None = field(init=False, repr=False, compare=False, default=None)
@@ -344,7 +344,7 @@ class RoadNetwork:
     def _via_chain(self, conn) -> list:
         """Internal lanes of a connection; a via lane may itself continue via another
         internal lane (junctions with internal stopping points)."""
-        chain = []
+        chain: list = []
         via, target = conn.getViaLaneID(), conn.getToLane()
         while via and len(chain) < 16:
             try:
@@ -505,7 +505,7 @@ class RoadNetwork:
             psi = np.unwrap(np.arctan2(np.diff(p.y), np.diff(p.x)))
             ds = float(s[1] - s[0])
             k_path = float(np.max(np.abs(np.diff(psi)) / ds)) if psi.size > 1 else 0.0
-            width = float(min(lp.widths[j] for j in g))
+            width = float(min(lp.widths[j] for j in g)) if lp.widths is not None else 3.2
             ok = dev + 0.5 * self.vehicle_width <= 0.5 * width and k_path <= 1.1 * self.kappa_limit
             first = lp.pieces[g[0]]
             edge = first.edge_id if not first.internal else self._route_edge(lp, first)
