@@ -34,7 +34,6 @@ from dataclasses import dataclass
 
 import numpy as np
 import numpy.typing as npt
-from scipy.linalg import expm
 
 from .model import move_along_axis, step_exact, wrap_angle
 from .params import ParameterError, SingleTrack, Vehicle
@@ -162,6 +161,8 @@ class SingleTrackPlant:
         M[:2, :2] = A
         M[:2, 3] = B
         M[2, 1] = 1.0
+        from scipy.linalg import expm
+
         E: npt.NDArray[np.float64] = expm(M * h)
         return E
 

@@ -17,17 +17,16 @@ from __future__ import annotations
 
 import math
 from dataclasses import dataclass
-from typing import Any, Callable, Sequence
+from typing import TYPE_CHECKING, Any, Callable, Sequence
 
 import numpy as np
-from scipy.integrate import solve_ivp
-from scipy.linalg import solveh_banded
-from scipy.ndimage import maximum_filter1d
-from scipy.spatial import cKDTree
 
 from .params import finite_number, positive_number
 from .projection import _chord, _foot_step, _hermite, certificate, warm_project
 from .reference import ReferenceError, _arc_table, _dtd_bands, reference_line
+
+if TYPE_CHECKING:  # scipy submodules are imported where they are used (a fast start)
+    from scipy.spatial import cKDTree
 
 __all__ = ["Path", "PathPoint", "Projection", "PathError", "TRACK_MAX_POINTS"]
 
@@ -265,6 +264,8 @@ class Path:
         frac = (np.arange(seg.size) - np.repeat(start, sub)) / np.repeat(sub, sub)
         sq = self._s[seg] + frac * self._h[seg]
         pts = self.evaluate(np.append(sq, self.length))
+        from scipy.spatial import cKDTree
+
         self._tree = cKDTree(np.column_stack([pts.x, pts.y]))
         self._tree_seg = np.append(seg, self._h.size - 1)
 
@@ -404,6 +405,8 @@ class Path:
         def rhs(t: float, q: np.ndarray) -> np.ndarray:
             kk = float(np.asarray(kappa_fn(np.array([t])), dtype=float).ravel()[0])
             return np.array([kk, math.cos(q[0]), math.sin(q[0])])
+
+        from scipy.integrate import solve_ivp
 
         sol = solve_ivp(rhs, (0.0, length), [psi0, x0, y0], method="DOP853", t_eval=s,
                         rtol=1e-12, atol=1e-12, max_step=max(10 * ds, 1.0))
@@ -639,6 +642,9 @@ def _polyline_samples(P: np.ndarray, kl: float, noise: float, ds: float,
     4. Arc length from the chords of the smoothed points (+ chord-to-arc term); heading
        and curvature from the C2 spline through them at those arc lengths.
     """
+    from scipy.linalg import solveh_banded
+    from scipy.ndimage import maximum_filter1d
+
     u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
     U = float(u[-1])
     # short shapes get a finer grid so the Hermite interpolation stays consistent

@@ -37,7 +37,6 @@ import math
 from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
-from scipy.spatial import cKDTree
 
 
 if TYPE_CHECKING:
@@ -152,6 +151,8 @@ def certificate(s: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray, ka
     xd, yd, *_ = _hermite(s, x, y, psi, kappa, dkappa, h, sd, segd)
     kabs = np.abs(kappa)
     sag = 0.25 * float(np.max(h * h * np.maximum(kabs[:-1], kabs[1:])))  # chord vs curve (window search)
+    from scipy.spatial import cKDTree
+
     tree = cKDTree(np.column_stack([xd, yd]))
     pairs = tree.query_pairs(CLEAR_MAX, output_type="ndarray")
     i, j = pairs[:, 0], pairs[:, 1]

@@ -43,14 +43,13 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import Any
+from typing import TYPE_CHECKING, Any
 
 import numpy as np
 import numpy.typing as npt
-from scipy import sparse
-from scipy.interpolate import CubicSpline
-from scipy.linalg import solveh_banded
-from scipy.ndimage import maximum_filter1d
+
+if TYPE_CHECKING:  # scipy submodules are imported where they are used (a fast start)
+    from scipy import sparse
 
 __all__ = ["Departure", "ReferenceLine", "ReferenceError", "lane_radius", "reference_line"]
 
@@ -146,6 +145,9 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
     """Whittaker fit of X that removes the rounding noise and stays within ``tolerance``
     of the drawn line X and of every vertex P (nearest sample iv) wherever its curvature
     stays below the limit (bandwidth halved locally there)."""
+    from scipy.linalg import solveh_banded
+    from scipy.ndimage import maximum_filter1d
+
     m = X.shape[0]
     U = h * (m - 1)
     b_noise = max(1.0, 100.0 * noise)  # [m]: averages SUMO's 1 cm rounding over >= 4 points
@@ -182,6 +184,8 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
 
 # ----------------------------------------------------------------- departures (QP)
 def _diff_matrix(n: int, order: int) -> sparse.csr_matrix:
+    from scipy import sparse
+
     coef = {2: [1.0, -2.0, 1.0], 3: [-1.0, 3.0, -3.0, 1.0]}[order]
     rows = n - order
     return sparse.diags(coef, list(range(order + 1)), shape=(rows, n), format="csr")
@@ -191,6 +195,8 @@ def _guide(R: np.ndarray, Zb: np.ndarray, h: float, kl: float) -> np.ndarray | N
     """A first guess for the window: R smoothed (fixed ends = Zb's first/last three
     points) until its radius is >= 1 / (1.5 kappa_limit), so the normals the QP moves
     the points along do not cross within the departure."""
+    from scipy.linalg import solveh_banded
+
     n = R.shape[0]
     main, off1, off2 = _dtd_bands(n)
     w = np.ones(n)
@@ -264,6 +270,8 @@ class _WindowLP:
         (n, 2). c2, b2: the curvature bounds and the normal second differences of the
         points now (n - 2,); off: their signed deviation (n,); b3: their normal third
         differences (n - 3,); lo_l, hi_l: bounds on l; v_max: bound on |k3| (n - 3,)."""
+        from scipy import sparse
+
         n, m3 = self.n, self.n - 3
         a0 = np.einsum("ij,ij->i", nrm[1:-1], nrm[:-2])
         a2 = np.einsum("ij,ij->i", nrm[1:-1], nrm[2:])
@@ -294,6 +302,8 @@ def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
     from scipy.optimize import linprog
 
     def one(group: list[int]) -> np.ndarray | None:
+        from scipy import sparse
+
         c = np.concatenate([progs[i][0] for i in group])
         A = sparse.block_diag([progs[i][1] for i in group], format="csr")
         b = np.concatenate([progs[i][2] for i in group])
@@ -562,6 +572,8 @@ def _arc_table(Z: np.ndarray, kap: np.ndarray,
     lengths, so they agree with the positions between samples (the Path's Hermite
     interpolation) also where the points are unevenly spaced; differences on the
     points' own parameter would tilt the heading there by ~ kappa x the spacing change."""
+    from scipy.interpolate import CubicSpline
+
     chord = np.hypot(*np.diff(Z, axis=0).T)
     kmid = 0.5 * (kap[1:] + kap[:-1])
     ds_arc = chord * (1.0 + (chord * kmid) ** 2 / 24.0)

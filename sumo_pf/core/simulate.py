@@ -14,7 +14,6 @@ from typing import Any, Callable, Iterator, Sequence
 
 import numpy as np
 import numpy.typing as npt
-from scipy.integrate import solve_ivp
 
 from .actuation import SteeringActuator
 from .controllers import Controller, Observation, Steering
@@ -257,6 +256,8 @@ def simulate_continuous(
         return float(0.5 - z[1] * path.evaluate(np.atleast_1d(z[0])).kappa[0])
 
     t_eval = np.arange(0.0, duration + 0.5 * output_dt, output_dt)
+    from scipy.integrate import solve_ivp
+
     sol = solve_ivp(rhs, (0.0, t_eval[-1]), [initial.s0, initial.e0, initial.theta0],
                     method="DOP853", t_eval=t_eval, rtol=rtol, atol=atol,
                     max_step=0.05, events=(_TerminalEvent(off_path), _TerminalEvent(near_centre)))
