@@ -280,3 +280,70 @@ def test_rate_check_is_the_lag_closed_form_and_marks_where_the_rate_limit_starts
     fast = rate_check(g, V, 14.0, Actuator(steer_tau=tau, steer_rate_max=math.radians(61.0)), dt=dt)
     assert fast.wrapper_bound_rad_s == pytest.approx(2 * math.atan(4.0 * V.l / 14.0**2) / tau)
     assert fast.within and fast.e_onset_m == math.inf
+
+
+def _same_design(a, b):
+    """Two GainDesigns equal to the last digit (repr compares floats exactly, nan and inf too)."""
+    return a.gains.k1 == b.gains.k1 and a.gains.k2 == b.gains.k2 and repr(a) == repr(b)
+
+
+@pytest.mark.parametrize("vehicle", [Vehicle(), Vehicle(l=2.9, d=1.2), Vehicle(l=3.6, d=4.0, length=5.5)])
+def test_stored_design_is_the_reference_design_to_the_last_digit(tmp_path, vehicle):
+    # A design read back from disk (a fresh store on the same directory) is the searched one:
+    # same k1, k2 and margins, over vehicles, speeds, delays (an infeasible one included) and steps.
+    from sumo_pf.core.stability import DesignStore, design_speeds
+
+    cases = [(design_speeds(14.0), Actuator(), Sensor(), 0.05),
+             (design_speeds(30.0), Actuator(steer_delay=0.1, steer_tau=0.1), Sensor(delay=0.05), 0.01),
+             ((8.0,), Actuator(steer_tau=0.2), Sensor(rate=20.0), 0.1),
+             ((40.0,), Actuator(steer_delay=0.6), Sensor(), None)]
+    for speeds, act, sens, dt in cases:
+        ref = design_gains(vehicle, speeds, act, sens, dt)
+        first = DesignStore(tmp_path).design(vehicle, speeds, act, sens, dt)
+        read = DesignStore(tmp_path).design(vehicle, speeds, act, sens, dt)
+        assert _same_design(first, ref) and _same_design(read, ref)
+    assert len(list(tmp_path.glob("*.json"))) == len(cases)  # one file per distinct input
+
+
+def test_design_store_reads_instead_of_searching_and_ignores_bad_files(tmp_path, monkeypatch):
+    import sumo_pf.core.stability as stab
+
+    ref = design_gains(V, (10.0, 20.0), Actuator(steer_tau=0.1), Sensor(), 0.02)
+    store = stab.DesignStore(tmp_path)
+    key = store.key(V, (10.0, 20.0), Actuator(steer_tau=0.1), Sensor(), 0.02, {})
+    assert store.get(key) is None
+    store.design(V, (10.0, 20.0), Actuator(steer_tau=0.1), Sensor(), 0.02)
+
+    def no_search(*a, **k):
+        raise AssertionError("searched although stored")
+
+    monkeypatch.setattr(stab, "design_gains", no_search)
+    assert _same_design(store.design(V, (10.0, 20.0), Actuator(steer_tau=0.1), Sensor(), 0.02), ref)
+    # another input (a step of 0.02000001 s) is another key: searched, not read
+    with pytest.raises(AssertionError, match="searched"):
+        store.design(V, (10.0, 20.0), Actuator(steer_tau=0.1), Sensor(), 0.02000001)
+    monkeypatch.undo()
+    (tmp_path / f"{key}.json").write_text("{not json")  # a damaged file: designed again
+    assert _same_design(store.design(V, (10.0, 20.0), Actuator(steer_tau=0.1), Sensor(), 0.02), ref)
+
+
+def test_gain_designer_with_a_store_resolves_the_same_gains(tmp_path):
+    from sumo_pf.core.stability import DesignedGains, DesignStore, GainDesigner
+
+    for req in (DesignedGains(), DesignedGains(scheduled=True)):
+        plain = GainDesigner().resolve(req, V, Actuator(), Sensor(), 0.05, 12.3)
+        for _ in range(2):  # written, then read by a new designer (a new run)
+            stored = GainDesigner(store=DesignStore(tmp_path)).resolve(req, V, Actuator(), Sensor(), 0.05, 12.3)
+            assert stored[0] == plain[0] and all(_same_design(a, b) for a, b in zip(stored[1], plain[1]))
+
+
+def test_design_store_default_follows_the_cache_environment(tmp_path, monkeypatch):
+    from sumo_pf.core.stability import DesignStore
+
+    monkeypatch.setenv("SUMO_PF_CACHE_DIR", str(tmp_path))
+    assert DesignStore.default().directory == tmp_path / "gain-designs"
+    monkeypatch.setenv("SUMO_PF_CACHE_DIR", "off")
+    assert DesignStore.default() is None
+    monkeypatch.delenv("SUMO_PF_CACHE_DIR")
+    monkeypatch.setenv("XDG_CACHE_HOME", str(tmp_path))
+    assert DesignStore.default().directory == tmp_path / "sumo_pf" / "gain-designs"

@@ -9,7 +9,12 @@ curvature to lateral deviation and its peak (eq. ``Mag_max``), and a gain check.
 
 from __future__ import annotations
 
+import hashlib
+import json
+import logging
 import math
+import os
+import pathlib
 from dataclasses import dataclass, field
 from typing import Any, Callable
 
@@ -19,6 +24,8 @@ import numpy.typing as npt
 from .params import Actuator, Gains, GainSchedule, Limits, Sensor, Vehicle
 
 FloatArray = npt.NDArray[np.float64]
+
+_log = logging.getLogger(__name__)
 
 __all__ = [
     "lambdas",
@@ -44,6 +51,7 @@ __all__ = [
     "design_speeds",
     "schedule_speeds",
     "DesignedGains",
+    "DesignStore",
     "GainDesigner",
     "describe_gains",
     "rate_check",
@@ -530,15 +538,107 @@ def describe_gains(gains: "Gains | GainSchedule", origin: str = "") -> str:
     return f"{head}k1={gains.k1:.4g} k2={gains.k2:.4g}"
 
 
+
+class DesignStore:
+    """Designs kept on disk, one JSON file per distinct input, so a run whose ego was
+    designed before (same vehicle, speeds, actuator, sensor, step and design options)
+    reads the result instead of searching again. The key is a SHA-256 of the inputs'
+    exact reprs (floats to the last digit) and of a version: the source of this module
+    and of ``params`` and the numpy and scipy versions, so any change to the design
+    code, the parameter types or the libraries gives new keys (stale files are never
+    read). A stored design is the computed one, floats round-tripped exactly by JSON
+    (``float.__repr__``). Unreadable or foreign files are ignored (designed again);
+    a directory that cannot be written leaves the design uncached (logged)."""
+
+    def __init__(self, directory: "str | os.PathLike[str]") -> None:
+        self.directory = pathlib.Path(directory)
+
+    @classmethod
+    def default(cls) -> "DesignStore | None":
+        """The user cache directory: ``$SUMO_PF_CACHE_DIR`` (empty or ``off``: no store),
+        else ``$XDG_CACHE_HOME/sumo_pf`` or ``~/.cache/sumo_pf``; under it ``gain-designs``."""
+        env = os.environ.get("SUMO_PF_CACHE_DIR")
+        if env is not None:
+            if env.strip().lower() in ("", "off", "0", "none"):
+                return None
+            return cls(pathlib.Path(env).expanduser() / "gain-designs")
+        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
+        return cls(pathlib.Path(base) / "sumo_pf" / "gain-designs")
+
+    @staticmethod
+    def _version() -> str:
+        import scipy  # loaded already in a run (its path was built with it)
+
+        h = hashlib.sha256()
+        for mod in (__file__, os.path.join(os.path.dirname(__file__), "params.py")):
+            with open(mod, "rb") as fh:
+                h.update(fh.read())
+        h.update(f"numpy {np.__version__} scipy {scipy.__version__}".encode())
+        return h.hexdigest()
+
+    def key(self, vehicle: Vehicle, speeds: tuple[float, ...], actuator: Actuator, sensor: Sensor,
+            dt: float | None, options: dict[str, Any]) -> str:
+        """The file key of a :func:`design_gains` call (its inputs' reprs and the version)."""
+        text = repr((self._version(), vehicle, tuple(float(v) for v in speeds), actuator, sensor,
+                     None if dt is None else float(dt), sorted(options.items())))
+        return hashlib.sha256(text.encode()).hexdigest()
+
+    def get(self, key: str) -> GainDesign | None:
+        """The stored design of ``key``, or None (none stored, or unreadable)."""
+        f = self.directory / f"{key}.json"
+        try:
+            with open(f, encoding="utf-8") as fh:
+                d = json.load(fh)
+            if d.get("key") != key:
+                return None
+            return GainDesign(Gains(float(d["k1"]), float(d["k2"])), bool(d["feasible"]),
+                              float(d["crossover_min_rad_s"]), float(d["delay_margin_min_s"]),
+                              float(d["required_delay_margin_s"]), float(d["phase_margin_min_deg"]),
+                              tuple(float(v) for v in d["speeds"]), bool(d["claim2_k1"]),
+                              tuple(str(n) for n in d["notes"]))
+        except FileNotFoundError:
+            return None
+        except (OSError, ValueError, KeyError, TypeError) as exc:
+            _log.debug("gain design store: %s unreadable (%s): designing again", f, exc)
+            return None
+
+    def put(self, key: str, design: GainDesign) -> None:
+        """Store ``design`` under ``key`` (atomically; a failure is logged, not raised)."""
+        f = self.directory / f"{key}.json"
+        try:
+            self.directory.mkdir(parents=True, exist_ok=True)
+            tmp = f.with_suffix(f".{os.getpid()}.tmp")
+            with open(tmp, "w", encoding="utf-8") as fh:
+                json.dump({"key": key, **design.as_dict()}, fh)
+            os.replace(tmp, f)
+        except OSError as exc:
+            _log.debug("gain design store: cannot write %s (%s)", f, exc)
+
+    def design(self, vehicle: Vehicle, speeds: npt.ArrayLike, actuator: Actuator = Actuator(),
+               sensor: Sensor = Sensor(), dt: float | None = 0.01, **options: Any) -> GainDesign:
+        """:func:`design_gains` with the same arguments, read from the store when it holds it."""
+        sp = tuple(float(v) for v in np.atleast_1d(speeds))
+        key = self.key(vehicle, sp, actuator, sensor, dt, options)
+        hit = self.get(key)
+        if hit is not None:
+            return hit
+        d = design_gains(vehicle, sp, actuator, sensor, dt, **options)
+        self.put(key, d)
+        return d
+
+
 class GainDesigner:
     """Designs gains for egos and remembers each design (a run designs once per distinct
     (vehicle, actuator, sensor, step, top speed)). The top speed is rounded up to
     ``speed_step`` [m/s]: a design over a slightly wider range is the conservative one.
-    Infeasible designs are reported through ``warnings`` (the best gains found are used)."""
+    Infeasible designs are reported through ``warnings`` (the best gains found are used).
+    ``store``: a :class:`DesignStore` that keeps the designs across runs (None: none)."""
 
-    def __init__(self, speed_step: float = 1.0, schedule_step: float = 2.5) -> None:
+    def __init__(self, speed_step: float = 1.0, schedule_step: float = 2.5,
+                 store: DesignStore | None = None) -> None:
         self.speed_step = float(speed_step)
         self.schedule_step = float(schedule_step)
+        self.store = store
         self._cache: dict[tuple[Any, ...], tuple[Gains | GainSchedule, tuple[GainDesign, ...]]] = {}
 
     def top_speed(self, v_max: float) -> float:
@@ -557,10 +657,14 @@ class GainDesigner:
         if hit is not None:
             return hit
         out: tuple[Gains | GainSchedule, tuple[GainDesign, ...]]
+        design = design_gains if self.store is None else self.store.design
         if request.scheduled:
-            out = design_schedule(vehicle, schedule_speeds(v_top, self.schedule_step), actuator, sensor, dt)
+            grid = schedule_speeds(v_top, self.schedule_step)
+            designs = tuple(design(vehicle, (v,), actuator, sensor, dt) for v in grid)
+            out = (GainSchedule(grid, tuple(d.gains.k1 for d in designs), tuple(d.gains.k2 for d in designs)),
+                   designs)
         else:
-            d = design_gains(vehicle, design_speeds(v_top), actuator, sensor, dt)
+            d = design(vehicle, design_speeds(v_top), actuator, sensor, dt)
             out = (d.gains, (d,))
         for d in out[1]:
             if not d.feasible:

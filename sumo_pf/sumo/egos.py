@@ -23,7 +23,7 @@ from ..core.params import Actuator, Gains, GainSchedule, Limits, ParameterError,
 from ..core.path import PathError
 from ..core.pathset import PathSet
 from ..core.pipeline import ControllerGroup
-from ..core.stability import DesignedGains, GainDesigner, describe_gains
+from ..core.stability import DesignedGains, DesignStore, GainDesigner, describe_gains
 from ..core.stages import EgoStageState, StageConfig
 from .backend import SumoBackend, SumoConnectionLost, SumoError
 from .conventions import bumper_to_point, compass_deg_to_math_rad
@@ -397,7 +397,8 @@ class EgoRegistry:
         self._ps: PathSet | None = None
         self._ps_index: dict[int, int] = {}
         self._ps_lps: list[LanePath] = []
-        self.designer = GainDesigner()  #: designs each distinct ego's gains once per run
+        #: designs each distinct ego's gains once per run, kept on disk across runs (the user cache)
+        self.designer = GainDesigner(store=DesignStore.default())
 
     def __contains__(self, veh_id: object) -> bool:
         return veh_id in self.active
