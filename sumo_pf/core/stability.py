@@ -618,7 +618,11 @@ class DesignStore:
                sensor: Sensor = Sensor(), dt: float | None = 0.01, **options: Any) -> GainDesign:
         """:func:`design_gains` with the same arguments, read from the store when it holds it."""
         sp = tuple(float(v) for v in np.atleast_1d(speeds))
-        key = self.key(vehicle, sp, actuator, sensor, dt, options)
+        try:
+            key = self.key(vehicle, sp, actuator, sensor, dt, options)
+        except OSError as exc:  # the version's sources unreadable (e.g. a zipped install): no store
+            _log.debug("gain design store: no version key (%s): designing without it", exc)
+            return design_gains(vehicle, sp, actuator, sensor, dt, **options)
         hit = self.get(key)
         if hit is not None:
             return hit
