@@ -1,7 +1,7 @@
 """Small SUMO networks with hard road geometry, built with netconvert from node/edge
 files: hairpins and switchbacks (one lane, a curved edge of a given radius and turn), a
 U-turn between two lanes a given gap apart, a closed circuit of two edges, and a right-angle
-corner of multi-lane roads (each lane turns on its own internal lane).
+left-turn corner of multi-lane roads (each lane turns on its own internal lane).
 
 Used by the tests (into pytest's tmp_path) and for measurements::
 
@@ -100,13 +100,14 @@ def circuit_net(out: Path, radius: float = 60.0, step: float = 2.0, width: float
     return _write(out, "circuit", nodes, edges, width)
 
 
-def corner_net(out: Path, width: float = 3.2, lanes: int = 2, length: float = 100.0,
+def corner_net(out: Path, width: float = 3.2, lanes: int = 2, length: float = 100.0, gap: float = 6.0,
                name: str = "corner") -> Path:
-    """Edge ``in`` (east, ``lanes`` lanes of ``width`` m) turning right at a right angle onto
-    ``down`` (south): route ``in down``, netconvert connecting lane k to lane k, each lane on
-    its own internal lane (the left lane's is the tighter one in netconvert's geometry)."""
-    nodes = [("a", -length, 0.0), ("j", 0.0, 0.0), ("b", 0.0, -length)]
-    edges = [("in", "a", "j", [(-length, 0.0), (0.0, 0.0)]), ("down", "j", "b", [(0.0, 0.0), (0.0, -length)])]
+    """Edge ``in`` (east, ``lanes`` lanes of ``width`` m) turning left at a right angle onto
+    ``up`` (north): route ``in up``. Both edges stop ``gap`` m short of the junction's corner,
+    so netconvert draws each lane's own curved internal lane across it (lane k to lane k);
+    the left lane's is the inner, tighter one."""
+    nodes = [("a", -length, 0.0), ("j", 0.0, 0.0), ("b", 0.0, length)]
+    edges = [("in", "a", "j", [(-length, 0.0), (-gap, 0.0)]), ("up", "j", "b", [(0.0, gap), (0.0, length)])]
     return _write(out, name, nodes, edges, width, lanes=lanes)
 
 
