@@ -1,0 +1,144 @@
+"""Delay compensation of the offset controller's feedforward (StageSet's kappa_ff preview).
+
+With a known actuator dead time T the offset law is evaluated on the state predicted
+over T (kinematic model, the commands already given) and its feedforward on the
+curvature previewed a further v tau: on a straight -> circle entry the delayed loop then
+steers as the undelayed one. Without a delay nothing changes, to the bit.
+"""
+
+from __future__ import annotations
+
+from dataclasses import replace
+
+import numpy as np
+import pytest
+
+from sumo_pf.core.controllers import OffsetController, StanleyController
+from sumo_pf.core.params import Actuator, Gains, Sensor, Vehicle
+from sumo_pf.core.path import Path
+from sumo_pf.core.pipeline import observe
+from sumo_pf.core.stages import StageConfig, StageSet, preview_time
+
+VEH = Vehicle()
+V = 15.0  # m/s
+DT = 0.01  # s
+S0 = 60.0  # m: straight, then the circle
+R = 40.0  # m
+KAPPA = 1.0 / R
+
+
+def _entry_path() -> Path:
+    return Path.from_curvature(lambda s: np.where(np.asarray(s) < S0, 0.0, KAPPA), 160.0, ds=0.05)
+
+
+def _locate(path: Path):
+    def locate(sel, x, y, s_guess):
+        p = path.project(x, y, s_guess=s_guess)
+        return p.s, p.e, p.psi, p.kappa
+    return locate
+
+
+def _run(actuator: Actuator, sensor: Sensor = Sensor(), duration: float = 7.0):
+    """A core loop of one ego (StageSet: sense -> steer -> actuate -> move) from A on the
+    straight, 40 m before the circle; returns time, commanded Steering parts, applied gamma."""
+    path = _entry_path()
+    locate = _locate(path)
+    ctrl = OffsetController(Gains(-0.5, 0.1))
+    x, y, psi = np.array([S0 - 40.0]), np.array([0.0]), np.array([0.0])
+    cfg = StageConfig(actuator=actuator, sensor=sensor)
+    stages = StageSet([cfg], [VEH], ["ego"], [None], x, y, psi, np.array([S0 - 40.0]))
+    s = np.array([S0 - 40.0])
+    n = int(round(duration / DT))
+    rec = {k: np.empty(n) for k in ("ff_cmd", "cmd", "applied", "s", "e", "kff")}
+    for k in range(n):
+        t = k * DT
+        obs = observe(path, x, y, psi, np.array([V]), s)
+        seen = stages.sense(obs, t, DT, locate)
+        st = ctrl.steer(seen, VEH)
+        gamma = stages.actuate(st.gamma, t, DT)
+        rec["ff_cmd"][k], rec["cmd"][k], rec["applied"][k] = st.gamma_ff[0], st.gamma[0], gamma[0]
+        rec["s"][k], rec["e"][k] = obs.s[0], obs.e[0]
+        ahead = seen.ahead
+        rec["kff"][k] = np.nan if ahead is None or ahead.kappa_ff is None else ahead.kappa_ff[0]
+        x, y, psi = stages.move(x, y, psi, gamma, np.array([V]), np.array([V * DT]), t, DT,
+                                np.array([VEH.l]), np.array([VEH.d]))
+        s = obs.s
+    return rec
+
+
+def test_preview_time_is_the_lag_beyond_the_predicted_state():
+    act = Actuator(steer_delay=0.12, steer_tau=0.08)
+    assert preview_time(StageConfig(actuator=act)) == pytest.approx(0.08, abs=1e-15)
+    # a lane sensor's look-ahead starts where the ego is; a late pose adds its latency
+    assert preview_time(StageConfig(actuator=act, sensor=Sensor(delay=0.05))) == pytest.approx(0.08, abs=1e-15)
+    assert preview_time(StageConfig(actuator=act, sensor=Sensor(mode="pose", delay=0.05))) == pytest.approx(0.13)
+    assert preview_time(StageConfig()) == 0.0
+
+
+@pytest.mark.parametrize("T, tau", [(0.0, 0.3), (0.2, 0.1)])
+def test_previewed_curvature_switches_v_times_delay_before_the_circle(T, tau):
+    """kappa_ff is the path's curvature at s + v (T + tau) (T by the prediction, tau by
+    the preview): it reaches 1/R where s + v (T + tau) = S0."""
+    rec = _run(Actuator(steer_delay=T, steer_tau=tau), duration=3.0)
+    half = np.flatnonzero(rec["kff"] > 0.5 * KAPPA)[0]
+    # D's arc length where the preview crossed half the step: S0 - v (T + tau), within a step's travel
+    assert rec["s"][half] == pytest.approx(S0 - V * (T + tau), abs=V * DT + 0.05)
+    late = rec["s"] > S0 - V * (T + tau) + 1.0
+    np.testing.assert_allclose(rec["kff"][late], KAPPA, rtol=1e-6)
+
+
+def test_dead_time_compensated_steers_as_the_undelayed_loop():
+    """Pure dead time T, kinematic plant: the state predicted over T with the commands
+    already given is exact, so the applied steering at every time equals the undelayed
+    loop's (to the projection's tolerance), through the circle entry's transient; the
+    uncompensated delayed loop does not."""
+    T = 0.15
+    ideal = _run(Actuator())
+    comp = _run(Actuator(steer_delay=T))
+    plain = _run_uncompensated(T)
+    np.testing.assert_allclose(comp["applied"], ideal["applied"], rtol=0, atol=1e-9)
+    np.testing.assert_allclose(comp["e"], ideal["e"], rtol=0, atol=1e-9)
+    assert np.abs(plain["applied"] - ideal["applied"]).max() > 1e-2  # rad: the entry's ff step, T late
+    assert np.abs(plain["e"]).max() > 1.1 * np.abs(ideal["e"]).max()
+
+
+def _run_uncompensated(T: float):
+    """The delayed loop with the paper's law on the measured state (no ahead)."""
+    path = _entry_path()
+    ctrl = OffsetController(Gains(-0.5, 0.1))
+    from sumo_pf.core.actuation import SteeringActuator
+    from sumo_pf.core.model import step_exact
+
+    act = SteeringActuator(Actuator(steer_delay=T), VEH)
+    ast = act.reset(1)
+    x, y, psi, s = np.array([S0 - 40.0]), np.array([0.0]), np.array([0.0]), np.array([S0 - 40.0])
+    es, gs = [], []
+    for k in range(700):
+        obs = observe(path, x, y, psi, np.array([V]), s)
+        st = ctrl.steer(obs, VEH)
+        gamma, ast = act.step(ast, st.gamma, k * DT, DT)
+        es.append(obs.e[0])
+        gs.append(gamma[0])
+        x, y, psi = (np.asarray(a, float) for a in step_exact(x, y, psi, gamma, V * DT, VEH.l, VEH.d))
+        s = obs.s
+    return {"e": np.array(es), "applied": np.array(gs)}
+
+
+def test_no_delay_no_prediction_exactly():
+    """An ego without actuator delay (only sensor noise): nothing ahead, the paper's law
+    to the bit; an ``ahead`` equal to the observation gives the same Steering to the bit;
+    Stanley, the standard law, never reads ``ahead``."""
+    rec = _run(Actuator(), Sensor(noise_e=0.01, seed=3), duration=1.0)
+    assert np.all(np.isnan(rec["kff"]))
+    path = _entry_path()
+    obs = observe(path, np.array([50.0, 58.0, 70.0]), np.array([0.1, -0.2, 1.5]), np.array([0.01, -0.02, 0.3]),
+                  np.full(3, V))
+    same = replace(obs, ahead=replace(obs, kappa_ff=obs.kappa.copy()))
+    ctrl = OffsetController(Gains(-0.5, 0.1))
+    a, b = ctrl.steer(obs, VEH), ctrl.steer(same, VEH)
+    other = replace(obs, ahead=replace(obs, e=obs.e + 1.0, theta=obs.theta + 0.2))
+    sa, sb = StanleyController().steer(obs, VEH), StanleyController().steer(other, VEH)
+    for f in ("gamma", "gamma_ff", "gamma_fb", "theta0"):
+        np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
+        np.testing.assert_array_equal(getattr(sa, f), getattr(sb, f))
+    assert np.abs(ctrl.steer(other, VEH).gamma - a.gamma).min() > 1e-3  # the offset law does read it
