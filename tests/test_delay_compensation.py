@@ -1,9 +1,9 @@
-"""Delay compensation of the offset controller's feedforward (StageSet's kappa_ff preview).
+"""Delay compensation of the offset controller (StageSet's prediction, ``Observation.ahead``).
 
 With a known actuator dead time T the offset law is evaluated on the state predicted
-over T (kinematic model, the commands already given) and its feedforward on the
-curvature previewed a further v tau: on a straight -> circle entry the delayed loop then
-steers as the undelayed one. Without a delay nothing changes, to the bit.
+over T (kinematic model, the commands already given), so its feedforward uses the
+curvature at s + v T: on a straight -> circle entry the delayed loop then steers as the
+undelayed one. Without a dead time nothing changes, to the bit.
 """
 
 from __future__ import annotations
@@ -17,7 +17,7 @@ from sumo_pf.core.controllers import OffsetController, StanleyController
 from sumo_pf.core.params import Actuator, Gains, Sensor, Vehicle
 from sumo_pf.core.path import Path
 from sumo_pf.core.pipeline import observe
-from sumo_pf.core.stages import StageConfig, StageSet, preview_time
+from sumo_pf.core.stages import StageConfig, StageSet
 
 VEH = Vehicle()
 V = 15.0  # m/s
@@ -40,7 +40,8 @@ def _locate(path: Path):
 
 def _run(actuator: Actuator, sensor: Sensor = Sensor(), duration: float = 7.0):
     """A core loop of one ego (StageSet: sense -> steer -> actuate -> move) from A on the
-    straight, 40 m before the circle; returns time, commanded Steering parts, applied gamma."""
+    straight, 40 m before the circle; per step: command, applied gamma, true and
+    predicted (``a_``) s, e, theta."""
     path = _entry_path()
     locate = _locate(path)
     ctrl = OffsetController(Gains(-0.5, 0.1))
@@ -49,42 +50,33 @@ def _run(actuator: Actuator, sensor: Sensor = Sensor(), duration: float = 7.0):
     stages = StageSet([cfg], [VEH], ["ego"], [None], x, y, psi, np.array([S0 - 40.0]))
     s = np.array([S0 - 40.0])
     n = int(round(duration / DT))
-    rec = {k: np.empty(n) for k in ("ff_cmd", "cmd", "applied", "s", "e", "kff")}
+    rec = {k: np.empty(n) for k in ("cmd", "applied", "s", "e", "theta", "a_s", "a_e", "a_theta")}
     for k in range(n):
         t = k * DT
         obs = observe(path, x, y, psi, np.array([V]), s)
         seen = stages.sense(obs, t, DT, locate)
         st = ctrl.steer(seen, VEH)
         gamma = stages.actuate(st.gamma, t, DT)
-        rec["ff_cmd"][k], rec["cmd"][k], rec["applied"][k] = st.gamma_ff[0], st.gamma[0], gamma[0]
-        rec["s"][k], rec["e"][k] = obs.s[0], obs.e[0]
+        rec["cmd"][k], rec["applied"][k] = st.gamma[0], gamma[0]
+        rec["s"][k], rec["e"][k], rec["theta"][k] = obs.s[0], obs.e[0], obs.theta[0]
         ahead = seen.ahead
-        rec["kff"][k] = np.nan if ahead is None or ahead.kappa_ff is None else ahead.kappa_ff[0]
+        for q in ("s", "e", "theta"):
+            rec["a_" + q][k] = np.nan if ahead is None else getattr(ahead, q)[0]
         x, y, psi = stages.move(x, y, psi, gamma, np.array([V]), np.array([V * DT]), t, DT,
                                 np.array([VEH.l]), np.array([VEH.d]))
         s = obs.s
     return rec
 
 
-def test_preview_time_is_the_lag_beyond_the_predicted_state():
-    act = Actuator(steer_delay=0.12, steer_tau=0.08)
-    assert preview_time(StageConfig(actuator=act)) == pytest.approx(0.08, abs=1e-15)
-    # a lane sensor's look-ahead starts where the ego is; a late pose adds its latency
-    assert preview_time(StageConfig(actuator=act, sensor=Sensor(delay=0.05))) == pytest.approx(0.08, abs=1e-15)
-    assert preview_time(StageConfig(actuator=act, sensor=Sensor(mode="pose", delay=0.05))) == pytest.approx(0.13)
-    assert preview_time(StageConfig()) == 0.0
-
-
-@pytest.mark.parametrize("T, tau", [(0.0, 0.3), (0.2, 0.1)])
-def test_previewed_curvature_switches_v_times_delay_before_the_circle(T, tau):
-    """kappa_ff is the path's curvature at s + v (T + tau) (T by the prediction, tau by
-    the preview): it reaches 1/R where s + v (T + tau) = S0."""
-    rec = _run(Actuator(steer_delay=T, steer_tau=tau), duration=3.0)
-    half = np.flatnonzero(rec["kff"] > 0.5 * KAPPA)[0]
-    # D's arc length where the preview crossed half the step: S0 - v (T + tau), within a step's travel
-    assert rec["s"][half] == pytest.approx(S0 - V * (T + tau), abs=V * DT + 0.05)
-    late = rec["s"] > S0 - V * (T + tau) + 1.0
-    np.testing.assert_allclose(rec["kff"][late], KAPPA, rtol=1e-6)
+@pytest.mark.parametrize("T", [0.1, 0.3])
+def test_prediction_is_the_state_a_dead_time_later(T):
+    """What the offset law is shown (``ahead``) is the true state T later: its arc
+    length, e and theta equal the loop's own T / dt steps on (kinematic plant, exact)."""
+    rec = _run(Actuator(steer_delay=T, steer_tau=0.05), duration=5.0)
+    k = int(round(T / DT))
+    for q in ("s", "e", "theta"):
+        np.testing.assert_allclose(rec["a_" + q][:-k], rec[q][k:], rtol=0, atol=1e-9)
+    assert np.abs(rec["e"]).max() > 1e-2  # the circle entry's transient is in what was compared
 
 
 def test_dead_time_compensated_steers_as_the_undelayed_loop():
@@ -128,12 +120,13 @@ def test_no_delay_no_prediction_exactly():
     """An ego without actuator delay (only sensor noise): nothing ahead, the paper's law
     to the bit; an ``ahead`` equal to the observation gives the same Steering to the bit;
     Stanley, the standard law, never reads ``ahead``."""
-    rec = _run(Actuator(), Sensor(noise_e=0.01, seed=3), duration=1.0)
-    assert np.all(np.isnan(rec["kff"]))
+    for act in (Actuator(), Actuator(steer_tau=0.1)):  # no dead time: nothing predicted
+        rec = _run(act, Sensor(noise_e=0.01, seed=3), duration=1.0)
+        assert np.all(np.isnan(rec["a_e"]))
     path = _entry_path()
     obs = observe(path, np.array([50.0, 58.0, 70.0]), np.array([0.1, -0.2, 1.5]), np.array([0.01, -0.02, 0.3]),
                   np.full(3, V))
-    same = replace(obs, ahead=replace(obs, kappa_ff=obs.kappa.copy()))
+    same = replace(obs, ahead=replace(obs))
     ctrl = OffsetController(Gains(-0.5, 0.1))
     a, b = ctrl.steer(obs, VEH), ctrl.steer(same, VEH)
     other = replace(obs, ahead=replace(obs, e=obs.e + 1.0, theta=obs.theta + 0.2))

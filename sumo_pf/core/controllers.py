@@ -53,11 +53,10 @@ class Observation:
     deviation [m], yaw error [rad], curvature [1/m]); path: the reference path
     (geometric controllers look ahead on it), shared by these vehicles.
 
-    kappa_ff [1/m]: the path curvature where the vehicle will be when a command given
-    now has passed the actuator's lag (previewed, :meth:`~sumo_pf.core.stages.StageSet.sense`);
-    None: ``kappa``. ahead: the same vehicles' state when a command given now reaches
-    the road wheels (predicted over the actuator's known dead time, with kappa_ff); the
-    offset controller steers on it, the other laws ignore it. None (an ideal ego): none.
+    ahead: the same vehicles' state when a command given now reaches the road wheels
+    (predicted over the actuator's known dead time,
+    :meth:`~sumo_pf.core.stages.StageSet.sense`); the offset controller steers on it,
+    the other laws ignore it. None (no dead time): none.
     """
 
     x: np.ndarray
@@ -69,7 +68,6 @@ class Observation:
     theta: np.ndarray
     kappa: np.ndarray
     path: "Path | None" = field(default=None, repr=False)
-    kappa_ff: "np.ndarray | None" = None
     ahead: "Observation | None" = field(default=None, repr=False)
 
 
@@ -146,11 +144,11 @@ class OffsetController:
     ``steer_controller_fb_sum``, ``theta0_des`` with wrapper ``satfunction``.
 
     Delay compensation: with ``obs.ahead`` (an ego whose actuator has a known dead time
-    T or lag tau) the law is evaluated on the state predicted over T (a Smith
-    predictor with the kinematic model) and the feedforward on the curvature previewed
-    a further v tau (``kappa_ff``, as openpilot's ``get_lag_adjusted_curvature``), so
-    what reaches the wheels is what the undelayed law would apply then. Without
-    (``ahead`` None, every ideal ego) it is the paper's law exactly."""
+    T) the law is evaluated on the state predicted over T (a Smith predictor with the
+    kinematic model), so its feedforward uses the curvature at about s + v T (as
+    openpilot's ``get_lag_adjusted_curvature`` previews the plan over the actuator
+    delay) and what reaches the wheels is what the undelayed law would apply then.
+    Without (``ahead`` None) it is the paper's law exactly."""
 
     gains: "Gains | GainSchedule" = Gains()  #: fixed, or scheduled on the speed
     limits: Limits = Limits()
@@ -160,7 +158,7 @@ class OffsetController:
     def steer(self, obs: Observation, vehicle: Vehicle) -> Steering:
         if obs.ahead is not None:
             obs = obs.ahead
-        ff = feedforward(obs.kappa if obs.kappa_ff is None else obs.kappa_ff, vehicle)
+        ff = feedforward(obs.kappa, vehicle)
         th0 = theta0_desired(obs.kappa, vehicle)
         k1, k2 = gains_at(self.gains, obs.v)
         x = k1 * (wrap_angle(obs.theta - th0) + np.arctan(k2 * obs.e))

@@ -120,7 +120,6 @@ def observation(x: FloatArray, y: FloatArray, psi: FloatArray, v: FloatArray, fo
 def _take(obs: Observation, sel: slice | npt.NDArray[np.intp], path: "Path | None") -> Observation:
     return Observation(obs.x[sel], obs.y[sel], obs.psi[sel], obs.v[sel], obs.s[sel], obs.e[sel],
                        obs.theta[sel], obs.kappa[sel], path,
-                       None if obs.kappa_ff is None else obs.kappa_ff[sel],
                        None if obs.ahead is None else _take(obs.ahead, sel, path))
 
 

@@ -31,7 +31,7 @@ from .model import step_exact, wrap_angle
 from .params import Actuator, ParameterError, Sensor, Vehicle
 from .sensing import SensorModel, SensorState
 
-__all__ = ["StageConfig", "EgoStageState", "StageSet", "sensor_seed", "preview_time"]
+__all__ = ["StageConfig", "EgoStageState", "StageSet", "sensor_seed"]
 
 #: ``locate(sel, x, y, s_guess) -> (s, e, psi_path, kappa)``: the projection of points of
 #: the egos ``sel`` (indices into the step's arrays) on their own paths.
@@ -135,7 +135,6 @@ class StageSet:
         self.sensors = {i: SensorModel(configs[i].sensor) for i in np.flatnonzero(self.staged).tolist()
                         if not configs[i].sensor.ideal}
         self.dead = np.array([c.actuator.steer_delay for c in configs], dtype=float)
-        self.preview = np.array([preview_time(c) for c in configs], dtype=float)
 
     @staticmethod
     def _fresh(cfg: StageConfig, veh: Vehicle, veh_id: str, x: float, y: float, psi: float,
@@ -166,15 +165,21 @@ class StageSet:
     # -- the step ---------------------------------------------------------------------
     def sense(self, obs: Observation, t: float, dt: float, locate: Locate) -> Observation:
         """What the controller is shown: the measured Observation (true values for egos
-        with an ideal sensor); for egos with actuator dead time or lag its ``ahead``
-        holds the state predicted over the dead time (:meth:`_predict`) with
-        ``kappa_ff`` previewed over the lag (:meth:`_preview`), which the offset
-        controller steers on (other laws ignore it). None when no ego has a delay."""
+        with an ideal sensor); for egos whose actuator has a dead time its ``ahead``
+        holds the state predicted over it (:meth:`_predict`), which the offset
+        controller steers on (other laws ignore it). None when no ego has a dead time.
+
+        Not done, by measurement: previewing the feedforward's curvature a further
+        v * steer_tau for the lag (openpilot's lag-adjusted curvature uses the whole
+        actuator delay). On top of the prediction it made the delayed loop worse: p95
+        |e| 0.38 m against 0.10 m with the prediction alone on a roundabout run, and
+        max |e| 0.100 m against 0.045 m on a kinematic circle entry (0.1 s + 0.1 s):
+        the feedforward then leads the sensor-offset law's own theta0 transient.
+        """
         seen = self._measure(obs, t, dt, locate)
-        if not np.any(self.dead > 0.0) and not np.any(self.preview > 0.0):
+        if not np.any(self.dead > 0.0):
             return seen
-        shown, known = self._predict(obs, seen, self._known(obs, seen), t, dt, locate)
-        return replace(seen, ahead=self._preview(shown, known, locate))
+        return replace(seen, ahead=self._predict(obs, seen, self._known(obs, seen), t, dt, locate))
 
     def _known(self, obs: Observation, seen: Observation) -> Observation:
         """The ego's pose as the controller knows it and its true projection: the
@@ -189,7 +194,7 @@ class StageSet:
                            pick["theta"], pick["kappa"], obs.path)
 
     def _predict(self, obs: Observation, seen: Observation, known: Observation, t: float, dt: float,
-                 locate: Locate) -> tuple[Observation, Observation]:
+                 locate: Locate) -> Observation:
         """Smith-predictor-like: the state when a command given now reaches the wheels.
 
         For egos whose actuator has a dead time T, the known pose is moved over [t, t + T]
@@ -199,14 +204,12 @@ class StageSet:
         pose is projected on the path; the controller sees its e, theta, kappa (a lane
         sensor's measurement error, seen - true, is kept). With the kinematic plant and
         no sensor error the delayed loop then steers, at every time, as the undelayed
-        loop does. Returns (the Observation shown, the predicted known Observation)."""
+        loop does. Returns the predicted Observation shown to the controller."""
         groups = [g for g in self.groups if g.config.actuator.steer_delay > 0.0]
         if not groups:
-            return seen, known
+            return seen
         out = {k: np.array(getattr(seen, k), dtype=float, copy=True)
                for k in ("x", "y", "psi", "s", "e", "theta", "kappa")}
-        kn = {k: np.array(getattr(known, k), dtype=float, copy=True)
-              for k in ("x", "y", "psi", "s", "e", "theta", "kappa")}
         for g in groups:
             sel = g.sel
             veh = g.actuator.vehicle
@@ -224,36 +227,10 @@ class StageSet:
             th = wrap_angle(psi - ppsi)
             err_e = seen.e[sel] - known.e[sel]  # the sensor's error (0: pose sensor, ideal lane)
             err_th = wrap_angle(seen.theta[sel] - known.theta[sel])
-            kn["x"][sel], kn["y"][sel], kn["psi"][sel] = x, y, psi
-            kn["s"][sel], kn["e"][sel], kn["theta"][sel], kn["kappa"][sel] = ps, pe, th, pk
             out["x"][sel], out["y"][sel], out["psi"][sel], out["s"][sel] = x, y, psi, ps
             out["e"][sel], out["theta"][sel], out["kappa"][sel] = pe + err_e, wrap_angle(th + err_th), pk
-        shown = Observation(out["x"], out["y"], out["psi"], seen.v, out["s"], out["e"], out["theta"],
-                            out["kappa"], seen.path, seen.kappa_ff)
-        return shown, Observation(kn["x"], kn["y"], kn["psi"], known.v, kn["s"], kn["e"], kn["theta"],
-                                  kn["kappa"], known.path)
-
-    def _preview(self, seen: Observation, known: Observation, locate: Locate) -> Observation:
-        """``seen`` with kappa_ff: the path curvature v * preview_time ahead of the
-        (predicted) known foot point D: it follows the osculating circle at D by that
-        arc [m] and is projected on the ego's path (exact on circles and straights)."""
-        sel = np.flatnonzero(self.preview > 0.0)
-        if sel.size == 0:
-            return seen
-        arc = known.v[sel] * self.preview[sel]
-        psi_d = known.psi[sel] - known.theta[sel]
-        e = known.e[sel]
-        xd = known.x[sel] + e * np.sin(psi_d)
-        yd = known.y[sel] - e * np.cos(psi_d)
-        a = known.kappa[sel] * arc  # the turn over the arc; the chord written without cancellation
-        along = arc * np.sinc(a / np.pi)
-        across = arc * 0.5 * a * np.sinc(a / (2.0 * np.pi)) ** 2
-        px = xd + along * np.cos(psi_d) - across * np.sin(psi_d)
-        py = yd + along * np.sin(psi_d) + across * np.cos(psi_d)
-        _s, _e, _psi, kap = locate(sel, px, py, known.s[sel] + arc)
-        kappa_ff = np.array(seen.kappa, dtype=float, copy=True)
-        kappa_ff[sel] = kap
-        return replace(seen, kappa_ff=kappa_ff)
+        return Observation(out["x"], out["y"], out["psi"], seen.v, out["s"], out["e"], out["theta"],
+                           out["kappa"], seen.path)
 
     def _measure(self, obs: Observation, t: float, dt: float, locate: Locate) -> Observation:
         """The measured Observation (true values for egos with an ideal sensor)."""
@@ -309,22 +286,6 @@ class StageSet:
             g.pstate = new
             x1[sel], y1[sel], psi1[sel] = new.x, new.y, new.psi
         return x1, y1, psi1
-
-
-def preview_time(cfg: StageConfig) -> float:
-    """How far [s] the feedforward's curvature is previewed beyond the predicted state.
-
-    The state is predicted over the actuator's dead time (:meth:`StageSet.sense`); what
-    is left is the lag (a first-order lag tau delays a slow signal by tau: the
-    low-frequency phase of 1/(tau s + 1) is that of exp(-tau s)), as openpilot's
-    ``get_lag_adjusted_curvature`` previews the desired curvature over the actuator
-    delay, plus the sensor's latency when the known position comes from the (late)
-    pose sensor. With the dead time the feedforward is thus evaluated at s + v (T + tau).
-    0 for an ideal actuator (and a pose sensor without latency): the paper's law."""
-    t = cfg.actuator.steer_tau
-    if cfg.sensor.mode == "pose":
-        t += cfg.sensor.delay
-    return float(t)
 
 
 def describe(cfg: StageConfig) -> dict[str, object]:
