@@ -13,7 +13,7 @@ from dataclasses import replace
 import numpy as np
 import pytest
 
-from sumo_pf.core.controllers import OffsetController, StanleyController
+from sumo_pf.core.controllers import OffsetController, StanleyController, make_controller
 from sumo_pf.core.params import Actuator, Gains, Sensor, Vehicle
 from sumo_pf.core.path import Path
 from sumo_pf.core.pipeline import observe
@@ -44,7 +44,7 @@ def _run(actuator: Actuator, sensor: Sensor = Sensor(), duration: float = 7.0):
     predicted (``a_``) s, e, theta."""
     path = _entry_path()
     locate = _locate(path)
-    ctrl = OffsetController(Gains(-0.5, 0.1))
+    ctrl = OffsetController(Gains(-0.5, 0.1), name="offset-predicted", predicted=True)
     x, y, psi = np.array([S0 - 40.0]), np.array([0.0]), np.array([0.0])
     cfg = StageConfig(actuator=actuator, sensor=sensor)
     stages = StageSet([cfg], [VEH], ["ego"], [None], x, y, psi, np.array([S0 - 40.0]))
@@ -127,11 +127,13 @@ def test_no_delay_no_prediction_exactly():
     obs = observe(path, np.array([50.0, 58.0, 70.0]), np.array([0.1, -0.2, 1.5]), np.array([0.01, -0.02, 0.3]),
                   np.full(3, V))
     same = replace(obs, ahead=replace(obs))
-    ctrl = OffsetController(Gains(-0.5, 0.1))
+    ctrl = make_controller("offset-predicted", Gains(-0.5, 0.1))
     a, b = ctrl.steer(obs, VEH), ctrl.steer(same, VEH)
     other = replace(obs, ahead=replace(obs, e=obs.e + 1.0, theta=obs.theta + 0.2))
     sa, sb = StanleyController().steer(obs, VEH), StanleyController().steer(other, VEH)
     for f in ("gamma", "gamma_ff", "gamma_fb", "theta0"):
         np.testing.assert_array_equal(getattr(a, f), getattr(b, f))
         np.testing.assert_array_equal(getattr(sa, f), getattr(sb, f))
-    assert np.abs(ctrl.steer(other, VEH).gamma - a.gamma).min() > 1e-3  # the offset law does read it
+    assert np.abs(ctrl.steer(other, VEH).gamma - a.gamma).min() > 1e-3  # the predicted law does read it
+    paper = OffsetController(Gains(-0.5, 0.1))  # the paper's law (``offset``) does not
+    np.testing.assert_array_equal(paper.steer(other, VEH).gamma, a.gamma)

@@ -55,7 +55,7 @@ class Observation:
 
     ahead: the same vehicles' state when a command given now reaches the road wheels
     (predicted over the actuator's known dead time,
-    :meth:`~sumo_pf.core.stages.StageSet.sense`); the offset controller steers on it,
+    :meth:`~sumo_pf.core.stages.StageSet.sense`); ``offset-predicted`` steers on it,
     the other laws ignore it. None (no dead time): none.
     """
 
@@ -143,20 +143,23 @@ class OffsetController:
     """The paper's controller, eqs. ``lateral_controller``, ``steer_controller_ff_sum``,
     ``steer_controller_fb_sum``, ``theta0_des`` with wrapper ``satfunction``.
 
-    Delay compensation: with ``obs.ahead`` (an ego whose actuator has a known dead time
-    T) the law is evaluated on the state predicted over T (a Smith predictor with the
-    kinematic model), so its feedforward uses the curvature at about s + v T (as
-    openpilot's ``get_lag_adjusted_curvature`` previews the plan over the actuator
-    delay) and what reaches the wheels is what the undelayed law would apply then.
-    Without (``ahead`` None) it is the paper's law exactly."""
+    Delay compensation (``predicted=True``, the law ``offset-predicted``): with
+    ``obs.ahead`` (an ego whose actuator has a known dead time T) the law is evaluated
+    on the state predicted over T (a Smith predictor with the kinematic model), so its
+    feedforward uses the curvature at about s + v T (as openpilot's
+    ``get_lag_adjusted_curvature`` previews the plan over the actuator delay) and what
+    reaches the wheels is what the undelayed law would apply then. Without (``ahead``
+    None, or ``predicted`` False: the paper's law, whose delay margin ``analyze``
+    gives) it is the paper's law exactly."""
 
     gains: "Gains | GainSchedule" = Gains()  #: fixed, or scheduled on the speed
     limits: Limits = Limits()
     name: str = "offset"
     uses_path: bool = False
+    predicted: bool = False  #: steer on ``obs.ahead`` when given (delay compensation)
 
     def steer(self, obs: Observation, vehicle: Vehicle) -> Steering:
-        if obs.ahead is not None:
+        if self.predicted and obs.ahead is not None:
             obs = obs.ahead
         ff = feedforward(obs.kappa, vehicle)
         th0 = theta0_desired(obs.kappa, vehicle)
@@ -350,6 +353,7 @@ CONTROLLERS: Mapping[str, ControllerFactory] = {
     "pure-pursuit": lambda g, lim: PurePursuitController(limits=lim),
     "stanley": lambda g, lim: StanleyController(limits=lim),
     "rear-axle-transformed": lambda g, lim: RearAxleTransformedController(g, lim),
+    "offset-predicted": lambda g, lim: OffsetController(g, lim, name="offset-predicted", predicted=True),
 }
 
 #: The built-in names (entry points add more: :func:`controller_names`).

@@ -166,8 +166,8 @@ class StageSet:
     def sense(self, obs: Observation, t: float, dt: float, locate: Locate) -> Observation:
         """What the controller is shown: the measured Observation (true values for egos
         with an ideal sensor); for egos whose actuator has a dead time its ``ahead``
-        holds the state predicted over it (:meth:`_predict`), which the offset
-        controller steers on (other laws ignore it). None when no ego has a dead time.
+        holds the state predicted over it (:meth:`_predict`), which the
+        ``offset-predicted`` law steers on (other laws ignore it). None when no ego has a dead time.
 
         Not done, by measurement: previewing the feedforward's curvature a further
         v * steer_tau for the lag (openpilot's lag-adjusted curvature uses the whole
