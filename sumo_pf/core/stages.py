@@ -134,6 +134,7 @@ class StageSet:
                                       plant, pstate))
         self.sensors = {i: SensorModel(configs[i].sensor) for i in np.flatnonzero(self.staged).tolist()
                         if not configs[i].sensor.ideal}
+        self.dead = np.array([c.actuator.steer_delay for c in configs], dtype=float)
 
     @staticmethod
     def _fresh(cfg: StageConfig, veh: Vehicle, veh_id: str, x: float, y: float, psi: float,
@@ -163,6 +164,75 @@ class StageSet:
 
     # -- the step ---------------------------------------------------------------------
     def sense(self, obs: Observation, t: float, dt: float, locate: Locate) -> Observation:
+        """What the controller is shown: the measured Observation (true values for egos
+        with an ideal sensor); for egos whose actuator has a dead time its ``ahead``
+        holds the state predicted over it (:meth:`_predict`), which the
+        ``offset-predicted`` law steers on (other laws ignore it). None when no ego has a dead time.
+
+        Not done, by measurement: previewing the feedforward's curvature a further
+        v * steer_tau for the lag (openpilot's lag-adjusted curvature uses the whole
+        actuator delay). On top of the prediction it made the delayed loop worse: p95
+        |e| 0.38 m against 0.10 m with the prediction alone on a roundabout run, and
+        max |e| 0.100 m against 0.045 m on a kinematic circle entry (0.1 s + 0.1 s):
+        the feedforward then leads the sensor-offset law's own theta0 transient.
+        """
+        seen = self._measure(obs, t, dt, locate)
+        if not np.any(self.dead > 0.0):
+            return seen
+        return replace(seen, ahead=self._predict(obs, seen, self._known(obs, seen), t, dt, locate))
+
+    def _known(self, obs: Observation, seen: Observation) -> Observation:
+        """The ego's pose as the controller knows it and its true projection: the
+        measured pose (pose sensor) or the true one (lane sensor, whose look-ahead and
+        prediction start where the ego is)."""
+        pose = np.array([c.sensor.mode == "pose" for c in self.configs], dtype=bool)
+        if not pose.any():
+            return obs
+        pick = {k: np.where(pose, getattr(seen, k), getattr(obs, k))
+                for k in ("x", "y", "psi", "v", "s", "e", "theta", "kappa")}
+        return Observation(pick["x"], pick["y"], pick["psi"], pick["v"], pick["s"], pick["e"],
+                           pick["theta"], pick["kappa"], obs.path)
+
+    def _predict(self, obs: Observation, seen: Observation, known: Observation, t: float, dt: float,
+                 locate: Locate) -> Observation:
+        """Smith-predictor-like: the state when a command given now reaches the wheels.
+
+        For egos whose actuator has a dead time T, the known pose is moved over [t, t + T]
+        by the kinematic model (exact arcs) with the wheel angles the actuator will apply
+        then: those follow from the commands already given (a copy of the actuator
+        stepped over T; they do not depend on commands given from now on). The predicted
+        pose is projected on the path; the controller sees its e, theta, kappa (a lane
+        sensor's measurement error, seen - true, is kept). With the kinematic plant and
+        no sensor error the delayed loop then steers, at every time, as the undelayed
+        loop does. Returns the predicted Observation shown to the controller."""
+        groups = [g for g in self.groups if g.config.actuator.steer_delay > 0.0]
+        if not groups:
+            return seen
+        out = {k: np.array(getattr(seen, k), dtype=float, copy=True)
+               for k in ("x", "y", "psi", "s", "e", "theta", "kappa")}
+        for g in groups:
+            sel = g.sel
+            veh = g.actuator.vehicle
+            T = g.config.actuator.steer_delay
+            x, y, psi = known.x[sel], known.y[sel], known.psi[sel]
+            v = obs.v[sel]
+            ast, tk, left = g.astate, t, T
+            dummy = np.zeros(sel.size)  # acts after t + T: does not change the prediction
+            while left > 1e-12 * max(T, 1.0):
+                h = min(dt, left)
+                gam, ast = g.actuator.step(ast, dummy, tk, h)
+                x, y, psi = (np.asarray(a, float) for a in step_exact(x, y, psi, gam, v * h, veh.l, veh.d))
+                tk, left = tk + h, left - h
+            ps, pe, ppsi, pk = locate(sel, x, y, known.s[sel] + v * T)
+            th = wrap_angle(psi - ppsi)
+            err_e = seen.e[sel] - known.e[sel]  # the sensor's error (0: pose sensor, ideal lane)
+            err_th = wrap_angle(seen.theta[sel] - known.theta[sel])
+            out["x"][sel], out["y"][sel], out["psi"][sel], out["s"][sel] = x, y, psi, ps
+            out["e"][sel], out["theta"][sel], out["kappa"][sel] = pe + err_e, wrap_angle(th + err_th), pk
+        return Observation(out["x"], out["y"], out["psi"], seen.v, out["s"], out["e"], out["theta"],
+                           out["kappa"], seen.path)
+
+    def _measure(self, obs: Observation, t: float, dt: float, locate: Locate) -> Observation:
         """The measured Observation (true values for egos with an ideal sensor)."""
         if not self.sensors:
             return obs
