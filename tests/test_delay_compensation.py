@@ -137,3 +137,22 @@ def test_no_delay_no_prediction_exactly():
     assert np.abs(ctrl.steer(other, VEH).gamma - a.gamma).min() > 1e-3  # the predicted law does read it
     paper = OffsetController(Gains(-0.5, 0.1))  # the paper's law (``offset``) does not
     np.testing.assert_array_equal(paper.steer(other, VEH).gamma, a.gamma)
+
+
+def test_the_kinematic_loop_says_it_does_not_predict():
+    """simulate_sampled has no prediction stage: offset-predicted with a dead time is warned
+    about (it steers as offset there), and gives exactly offset's trajectory; without a dead
+    time there is nothing to predict and no warning."""
+    import warnings
+
+    from sumo_pf.core.simulate import InitialState, simulate_sampled
+
+    path, init = _entry_path(), InitialState(0.0, 0.1, 0.0)
+    act = Actuator(steer_delay=0.05)
+    with pytest.warns(UserWarning, match="only in the SUMO loop"):
+        a = simulate_sampled(path, make_controller("offset-predicted"), VEH, V, init, 2.0, DT, actuator=act)
+    b = simulate_sampled(path, make_controller("offset"), VEH, V, init, 2.0, DT, actuator=act)
+    assert np.array_equal(a["e"], b["e"]) and np.array_equal(a["gamma"], b["gamma"])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        simulate_sampled(path, make_controller("offset-predicted"), VEH, V, init, 2.0, DT)

@@ -9,6 +9,7 @@ gamma over the step ``dt`` and advance with the exact arc of
 
 from __future__ import annotations
 
+import warnings
 from dataclasses import dataclass, field
 from typing import Any, Callable, Iterator, Sequence
 
@@ -137,6 +138,10 @@ def simulate_sampled(
     """
     if dt <= 0:
         raise ValueError(f"step length dt must be > 0 s, got {dt}")
+    if controller.name == "offset-predicted" and actuator.steer_delay > 0.0:
+        # its prediction over the dead time is a stage of the SUMO loop (core/stages.py)
+        warnings.warn("offset-predicted predicts over the steering dead time only in the SUMO loop; "
+                      "this kinematic loop steers it as 'offset' (use --backend sumo)", stacklevel=2)
     inits = [initial] if isinstance(initial, InitialState) else list(initial)
     n = len(inits)
     ids = tuple(veh_ids) if veh_ids else tuple(f"veh{i}" for i in range(n))

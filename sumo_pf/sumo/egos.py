@@ -98,6 +98,9 @@ def stages_from_values(vals: Mapping[str, object], base: StageConfig = StageConf
     return StageConfig(act, sens, str(vals.get("plant", base.plant)))
 
 
+#: Built-in laws that predict the state over the actuator's dead time (a Smith predictor on the
+#: kinematic model): their gains are designed for the loop without that dead time.
+_PREDICTING = frozenset({"offset-predicted"})
 #: Built-in laws without the gains k1, k2 (no design for them).
 _GAINLESS = ("pure-pursuit", "stanley")
 
@@ -484,7 +487,10 @@ class EgoRegistry:
             return replace(cfg, gains=Gains()), f"none ({cfg.controller} has no k1, k2)"
         finite = [v for v in (float(np.max(env)) if len(env) else math.inf, max_speed) if math.isfinite(v)]
         v_top = max(min(finite) if finite else 30.0, float(v0), 1.0)
-        gains, designs = self.designer.resolve(req, cfg.vehicle, cfg.stages.actuator, cfg.stages.sensor,
+        actuator = cfg.stages.actuator
+        if cfg.controller in _PREDICTING:  # its prediction removes the dead time from the loop
+            actuator = replace(actuator, steer_delay=0.0)
+        gains, designs = self.designer.resolve(req, cfg.vehicle, actuator, cfg.stages.sensor,
                                                float(self.sim.step_length), v_top)
         sp = designs[0].speeds
         origin = req.label if req.scheduled else f"designed for {sp[0]:.4g}-{sp[-1]:.4g} m/s:"
