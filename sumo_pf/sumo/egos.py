@@ -271,7 +271,6 @@ class EgoArrays:
         self.v = f(lambda e: e.v)
         self.distance = f(lambda e: e.distance)
         self.last_gamma = f(lambda e: e.last_gamma)
-        self.e_abs = np.zeros(len(egos))  # last |e|: sizes the fast projection window
         self.g = pathset.segment(self.pid, np.clip(self.s, 0.0, pathset.length[self.pid]))
         # envelopes: one table per distinct array, indexed like the path samples
         env_arrays: dict[int, int] = {}

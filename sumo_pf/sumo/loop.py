@@ -319,7 +319,7 @@ class StepLoop:
                                np.where(keep, out.psi1, b.psi))
             b.v, b.last_gamma = np.where(keep, v_next, b.v), np.where(keep, gamma, b.last_gamma)
             b.distance = np.where(keep, b.distance + dist, b.distance)
-        b.s, b.g, b.e_abs = s, foot.g, np.abs(e)
+        b.s, b.g = s, foot.g
         for vid in arrived:
             self._finish(vid, "arrived", True)
 
