@@ -53,8 +53,7 @@ import numpy as np
 
 from ..sumo.errors import NetworkError, RouteError
 from ..sumo.routes import EgoRoute, generate_routes, roundabout_lanes, routes_from_file, write_route_file
-from ..sumo.routes import background_flows as _background
-from ..sumo.routes import lane_path_of as _lane_path_of
+from ..sumo.routes import background_flows, lane_path_of
 
 _log = logging.getLogger(__name__)
 
@@ -390,7 +389,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                          "warnings": ""})
             _log.warning("%s", exc)
             continue
-        bg = _background(network, options.traffic, options.seed)
+        bg = background_flows(network, options.traffic, options.seed)
         depart = options.warmup if bg else 0.0
         rb = roundabout_lanes(network)
         safe = "".join(c if c.isalnum() or c in "-_." else "_" for c in en.name)
@@ -438,7 +437,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
             ego_frame = frame[frame["veh_id"] == r.vehicle_id]
             rep = read_safety(rf.with_suffix(f".{c}.msg.log"), ssm)  # decel 4.5: ego_car is SUMO's passenger
             safety = safety_columns(rep, r.vehicle_id, rep.pose_brakings(r.vehicle_id, ego_frame.t, ego_frame.v, 4.5))
-            lp = _lane_path_of(network, r, ego_frame)
+            lp = lane_path_of(network, r, ego_frame)
             veh = vehicle.with_(l=l) if l != vehicle.l else vehicle
             n_dep = lane_departures(ego_frame, lp, veh)
             n_dep_sharp = lane_departures(ego_frame, lp, veh, sharp=True)
