@@ -109,3 +109,39 @@ def test_sumo_pf_run_with_an_entry_point_controller(tmp_path):
                           capture_output=True, text=True, env=env, cwd=tmp_path, timeout=120)
     assert done.returncode == 2 and "unknown controller 'nope'" in done.stderr and "tiny" in done.stderr
     assert "Traceback" not in done.stderr
+
+
+def test_gain_design_traits_come_from_the_controller_not_its_name():
+    """The automatic design reads ``gains`` / ``predicted`` off the law itself: the
+    built-ins by their attributes, and a user's object the same way (issue #14's seam)."""
+    from dataclasses import dataclass
+
+    from sumo_pf.sumo.egos import _design_traits
+
+    lim = Limits()
+    assert _design_traits("offset", lim) == (True, False)
+    assert _design_traits("rear-axle", lim) == (True, False)
+    assert _design_traits("offset-predicted", lim) == (True, True)
+    assert _design_traits("stanley", lim) == (False, False)
+    assert _design_traits("pure-pursuit", lim) == (False, False)
+
+    @dataclass(frozen=True)
+    class MyPredictor:  # a user's law that predicts like offset-predicted, under another name
+        gains: Gains = Gains()
+        name: str = "mine"
+        uses_path: bool = False
+        predicted: bool = True
+
+        def steer(self, obs, vehicle):  # pragma: no cover - never stepped here
+            raise AssertionError
+
+    @dataclass(frozen=True)
+    class MyGainless:
+        name: str = "bare"
+        uses_path: bool = False
+
+        def steer(self, obs, vehicle):  # pragma: no cover
+            raise AssertionError
+
+    assert _design_traits(MyPredictor(), lim) == (True, True)
+    assert _design_traits(MyGainless(), lim) == (False, False)

@@ -90,6 +90,10 @@ class Controller(Protocol):
     :class:`Steering` of the same length [rad]. ``name`` labels results; ``uses_path``:
     True if ``steer`` reads ``obs.path`` (then vehicles are grouped by path). Both are
     read-only here, so frozen dataclasses (and plain class attributes) satisfy it.
+    Two optional attributes steer the automatic gain design in a SUMO run: a law with a
+    ``gains`` attribute (k1, k2) gets gains designed for its ego, one without keeps its
+    own; ``predicted = True`` says the law predicts over the actuator's dead time, so its
+    gains are designed without it.
     """
 
     @property

@@ -98,11 +98,15 @@ def stages_from_values(vals: Mapping[str, object], base: StageConfig = StageConf
     return StageConfig(act, sens, str(vals.get("plant", base.plant)))
 
 
-#: Built-in laws that predict the state over the actuator's dead time (a Smith predictor on the
-#: kinematic model): their gains are designed for the loop without that dead time.
-_PREDICTING = frozenset({"offset-predicted"})
-#: Built-in laws without the gains k1, k2 (no design for them).
-_GAINLESS = ("pure-pursuit", "stanley")
+def _design_traits(controller: "str | Controller", limits: Limits) -> tuple[bool, bool]:
+    """(has gains, predicts) of a controller, read from the controller itself so that an
+    installed or user-made law is treated like a built-in one: a law has the gains k1, k2
+    when it carries a ``gains`` attribute (pure pursuit and Stanley do not: nothing to
+    design), and predicts the state over the actuator's dead time (a Smith predictor on
+    the kinematic model, so its gains are designed for the loop without that dead time)
+    when its ``predicted`` attribute is true."""
+    ctrl = make_controller(controller, Gains(), limits)
+    return hasattr(ctrl, "gains"), bool(getattr(ctrl, "predicted", False))
 
 
 def _gains_of(vals: Mapping[str, object], base: "Gains | GainSchedule | DesignedGains"
@@ -482,12 +486,13 @@ class EgoRegistry:
         req = cfg.gains
         if not isinstance(req, DesignedGains):
             return cfg, describe_gains(req, "fixed")
-        if cfg.controller in _GAINLESS:  # its law has no k1, k2: nothing to design
-            return replace(cfg, gains=Gains()), f"none ({cfg.controller} has no k1, k2)"
+        has_gains, predicts = _design_traits(cfg.controller, cfg.limits)
+        if not has_gains:  # its law has no k1, k2: nothing to design
+            return replace(cfg, gains=Gains()), f"none ({controller_name(cfg.controller)} has no k1, k2)"
         finite = [v for v in (float(np.max(env)) if len(env) else math.inf, max_speed) if math.isfinite(v)]
         v_top = max(min(finite) if finite else 30.0, float(v0), 1.0)
         actuator = cfg.stages.actuator
-        if cfg.controller in _PREDICTING:  # its prediction removes the dead time from the loop
+        if predicts:  # its prediction removes the dead time from the loop
             actuator = replace(actuator, steer_delay=0.0)
         gains, designs = self.designer.resolve(req, cfg.vehicle, actuator, cfg.stages.sensor,
                                                float(self.sim.step_length), v_top)
