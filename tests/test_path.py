@@ -474,13 +474,32 @@ def test_tracked_foot_point_near_hairpins_is_the_global_one(r, u, frac, err) -> 
     start = float(np.clip(s0 + err, 0.0, p.length))
     s, *_, ok = _track(p, ax, ay, start, 64.0)
     glob = p.project(ax, ay)
+
+    def dist(sv: float) -> float:
+        q = p.evaluate(np.array([sv]))
+        return math.hypot(ax - float(q.x[0]), ay - float(q.y[0]))
+
+    def same_foot(sa: float) -> bool:
+        # at frac = 0.5 A is as far from both branches: either foot point is the global one
+        return abs(sa - glob.s) < 1e-9 or abs(dist(sa) - dist(glob.s)) < 1e-9
+
     if ok[0]:
-        assert abs(s[0] - glob.s) < 1e-9
+        assert same_foot(float(s[0]))
         assert s[0] < 21.0  # certified only on its own branch
     if frac > 0.55:  # the second branch is closer: the tracker from the first cannot keep it
         assert not ok[0] and glob.s > p.length - 21.0
-    tracked = p.project(ax, ay, s_guess=start, window=64.0)
-    assert abs(tracked.s - glob.s) < 1e-9
+    # a window that holds the whole path (at r > 7.6 m it is longer than 64 m, and a foot
+    # point outside the window is, by project()'s contract, only replaced when far worse)
+    tracked = p.project(ax, ay, s_guess=start, window=p.length + 1.0)
+    assert same_foot(tracked.s)
+
+
+@pytest.mark.parametrize("r", [2.0, 8.0, 12.0])
+def test_tracked_foot_point_midway_between_hairpin_branches_is_a_global_one(r) -> None:
+    """The tie the property above can draw (derandomized it does not): A exactly midway,
+    r from both branches; the tracked answer must be one of the two minimisers."""
+    test_tracked_foot_point_near_hairpins_is_the_global_one.hypothesis.inner_test(r, 0.0, 0.5, 0.0)
+    test_tracked_foot_point_near_hairpins_is_the_global_one.hypothesis.inner_test(r, 0.4, 0.5, 0.3)
 
 
 def test_tracking_certifies_small_offsets_on_tight_curves() -> None:
