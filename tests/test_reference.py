@@ -154,3 +154,80 @@ def test_netconvert_switchback_0p8_departs_locally_and_is_flagged(tmp_path):
     assert off[far].max() <= 0.02
     (sh,) = lp.sharp
     assert sh.needed_radius == pytest.approx(r, rel=0.05) and sh.max_deviation == pytest.approx(off.max(), abs=0.02)
+
+
+# ------------------------------------------------------------------ U-turn tighter than the car: keyhole turn
+def _uturn_lanes(tmp_path, gap: float = 4.6) -> np.ndarray:
+    """The lane centres of route east -> west on tools/road_nets.py's U-turn (lanes ``gap``
+    m apart at y = 0 and y = gap, turning back at x = 100 m on two internal lanes)."""
+    from sumo_pf.sumo.network import load_network
+
+    net = load_network(_road_nets().uturn_net(tmp_path, gap=gap))
+    seq = net.lane_sequence(["east", "west"], 0)
+    return np.concatenate([np.asarray(lane.getShape(), float)[(1 if k else 0):] for k, (lane, *_) in enumerate(seq)])
+
+
+def _positions(p: Path, step: float = 0.05) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """s, x, y and the curvature of the positions themselves (heading differences) of a path."""
+    q = p.evaluate(np.arange(0.0, p.length, step))
+    psi = np.unwrap(np.arctan2(np.diff(q.y), np.diff(q.x)))
+    return q.s, q.x, q.y, np.diff(psi) / step
+
+
+def test_uturn_tighter_than_the_car_is_a_keyhole_turn_of_its_radius(tmp_path) -> None:
+    import warnings
+
+    from sumo_pf.core.reference import _RAMP
+    from sumo_pf.core.turnaround import keyhole_excursion
+
+    gap = 4.6
+    P = _uturn_lanes(tmp_path, gap)
+    y0, y1 = P[0, 1], P[-1, 1]
+    assert y1 - y0 == pytest.approx(gap, abs=0.01) and 2.0 / KL > gap  # tighter than the car
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")  # the turn is built: no "no path" warning
+        r = reference_line(P, KL)
+        path = Path.from_lanes(P, KL)  # as sumo_pf.sumo.network builds a route's path
+    s, x, y, k = _positions(path)
+    # the curvature of the positions stays within the limit: the cubic spline through
+    # samples h ~ 0.5 m apart rounds each corner of the curvature profile (its rate jumps
+    # by KL / _RAMP there) by less than a quarter of a step's change, (KL / _RAMP) h / 4
+    h = float(np.median(np.diff(r.s)))
+    assert np.max(np.abs(k)) <= KL + (KL / _RAMP) * h / 4.0
+    assert np.max(np.abs(path.kappa)) <= KL
+    # C2: the curvature changes at the construction's rate KL / _RAMP, never jumps (a jump
+    # between arcs of +-KL would be 2 KL in one 5 cm step)
+    assert np.max(np.abs(np.diff(k))) <= 2.0 * (KL / _RAMP) * 0.05
+    # it reaches beyond each lane by the closed form 2R(1 - cos alpha), R = 1/KL, exactly:
+    # the clothoids add nothing (the farthest point lies on the middle arc, whose centre
+    # is on the mid-line; see sumo_pf.core.turnaround), up to the path's interpolation
+    closed = keyhole_excursion(gap, 1.0 / KL)
+    assert closed == pytest.approx(1.0 / KL - gap / 2.0, rel=1e-12)
+    assert y0 - y.min() == pytest.approx(closed, abs=0.01)
+    assert y.max() - y1 == pytest.approx(closed, abs=0.01)
+    # from the drawn lanes: that, and more where the internal lanes' chords cut inside the
+    # lanes' half circle (its middle arc runs at R from their centre, the chords no
+    # farther than r_in from it)
+    dev = _chord_distance(np.column_stack([x, y]), P)
+    centre = np.array([[100.0, 0.5 * (y0 + y1)]])  # where the straight lanes end, on the mid-line
+    r_in = float(_chord_distance(centre, P)[0])
+    assert closed - 0.01 <= dev.max() <= 1.0 / KL - r_in + 0.01
+    # it is the vehicle's turn, not the lane's: a full-radius loop (x beyond the lanes' tip)
+    assert x.max() > P[:, 0].max() + 0.5
+    # back on the lane centres before and after the turn: on the straight lanes away from it
+    away = x < P[:, 0].max() - 2.0 / KL - 4.0 * _RAMP
+    assert np.all(np.minimum(np.abs(y[away] - y0), np.abs(y[away] - y1)) <= 0.02)
+    assert np.hypot(x[-1] - P[-1, 0], y[-1] - P[-1, 1]) <= 0.02
+    # reported: one departure there, of the closed form's size
+    (dep,) = r.departures
+    assert dep.max_deviation == pytest.approx(dev.max(), abs=0.02) and dep.needed_radius == pytest.approx(gap / 2, abs=0.01)
+
+
+def test_right_hand_uturn_gives_the_mirrored_keyhole_turn(tmp_path) -> None:
+    P = _uturn_lanes(tmp_path)
+    left = reference_line(P, KL)
+    right = reference_line(P * np.array([1.0, -1.0]), KL)
+    np.testing.assert_allclose(right.x, left.x, atol=1e-9)
+    np.testing.assert_allclose(right.y, -left.y, atol=1e-9)
+    np.testing.assert_allclose(right.kappa, -left.kappa, atol=1e-9)
+    assert np.min(right.kappa) < -0.99 * KL and np.max(right.kappa) > 0.99 * KL  # both ways: a keyhole

@@ -482,16 +482,18 @@ def _windows(bad: np.ndarray, margin: np.ndarray | int, m: int) -> list[list[int
 
 
 def _depart(X: np.ndarray, Z: np.ndarray, dev: np.ndarray, h: float, kl: float, bound: float,
-            tolerance: float, P: np.ndarray, iv: np.ndarray) -> np.ndarray:
+            tolerance: float, P: np.ndarray, iv: np.ndarray) -> tuple[np.ndarray, list[_Keyhole]]:
     """Replace the fit Z by the program's solution around every spot sharper than the
     limit or farther than ``tolerance`` from the lane (``dev``: the fit's distance from
-    it; P the polyline, iv the sample nearest each of its vertices)."""
+    it; P the polyline, iv the sample nearest each of its vertices). U-turns between
+    antiparallel lanes closer than twice the vehicle's radius are not solved here: they
+    are returned as keyhole turns (``_uturn``) to splice in."""
     m = X.shape[0]
     _, _, kap = _curvature(Z, h)
     bad = (np.abs(kap) > 0.97 * kl) | (dev > tolerance)
     bad[:3] = bad[-3:] = False
     if not np.any(bad):
-        return Z
+        return Z, []
     Z = Z.copy()
     # window margins [m] (widened below where the departure reaches the border): around
     # a spot sharper than the limit, its turn at the limit and its way back; around a
@@ -499,6 +501,16 @@ def _depart(X: np.ndarray, Z: np.ndarray, dev: np.ndarray, h: float, kl: float, 
     sharp = np.abs(kap) > 0.97 * kl
     margin = np.where(sharp, int(math.ceil(max(1.5 / kl, 6.0) / h)), int(math.ceil(max(0.6 / kl, 3.0) / h)))
     spans = [(a, b) for a, b in _windows(bad, margin, m) if b - a >= 8]
+    holes: list[_Keyhole] = []
+    for a0, b0 in spans:
+        k_win = np.abs(kap[a0:b0 + 1])
+        if np.any(k_win[np.isfinite(k_win)] > 0.97 * kl):
+            i = a0 + int(np.argmax(np.where(np.isfinite(k_win), k_win, np.inf)))
+            hole = _uturn(X, i, h, kl, tolerance)
+            if hole is not None and not any(hole.a <= k.b and k.a <= hole.b for k in holes):
+                holes.append(hole)
+    # windows a keyhole turn replaces are not solved
+    spans = [(a, b) for a, b in spans if not any(a <= k.b and k.a <= b for k in holes)]
     extra = int(math.ceil(4.0 / h))
     for grow in range(4):
         wins = []
@@ -526,13 +538,94 @@ def _depart(X: np.ndarray, Z: np.ndarray, dev: np.ndarray, h: float, kl: float, 
             Z[a0:b0 + 1] = sol
         if not regrow:
             break
+        regrow = [(a, b) for a, b in regrow if not any(a <= k.b and k.a <= b for k in holes)]
         spans = []
         for a0, b0 in sorted(regrow):  # grown windows that now overlap are solved as one
             if spans and a0 <= spans[-1][1]:
                 spans[-1] = (spans[-1][0], max(spans[-1][1], b0))
             else:
                 spans.append((a0, b0))
-    return Z
+    return Z, holes
+
+
+
+# ----------------------------------------------------------------- U-turns (keyhole)
+@dataclass(frozen=True)
+class _Keyhole:
+    """A keyhole turn replacing the samples a + 1 .. b - 1: its points (k, 2) [m] in the
+    world, the lanes' gap w [m] (signed: > 0 a left U-turn) and its excursion beyond the
+    lanes [m]."""
+
+    a: int
+    b: int
+    points: np.ndarray
+    gap: float
+    excursion: float
+
+
+def _uturn(X: np.ndarray, i: int, h: float, kl: float, tolerance: float) -> _Keyhole | None:
+    """The keyhole turn at the sharp spot X[i] when the lane there reverses its heading
+    between two straight antiparallel runs less than 2 / kappa_limit apart (from the
+    geometry of the samples X alone); None when it is not such a U-turn (or the runs are
+    too short to hold the turn)."""
+    from .turnaround import keyhole_turn
+
+    m = X.shape[0]
+    R = 1.0 / kl
+    look = int(math.ceil((2.0 * R + 4.0 * _RAMP + 6.0) / h))  # beyond the turn's start
+    fit = max(int(math.ceil(4.0 / h)), 2)
+    if i - look < 0 or i + look > m - 1:
+        return None
+    W = X[i - look:i + look + 1]
+    u = W[fit] - W[0]
+    v = W[-1] - W[-1 - fit]
+    nu, nv = float(np.hypot(*u)), float(np.hypot(*v))
+    if nu < 1e-9 or nv < 1e-9 or float(u @ v) / (nu * nv) > -math.cos(math.radians(3.0)):
+        return None  # not a heading reversal
+    u = u / nu
+    nrm = np.array([-u[1], u[0]])
+    off = (W - W[0]) @ nrm
+    along = (W - W[0]) @ u
+    gap = float(off[-1])
+    if not 1e-3 < abs(gap) < 2.0 * R:
+        return None
+    # the straight runs: the incoming one from the window's start, the outgoing one to its end
+    j_in = int(np.argmax(np.abs(off) > tolerance))
+    j_out = W.shape[0] - 1 - int(np.argmax(np.abs(off[::-1] - gap) > tolerance))
+    if j_in < fit or W.shape[0] - 1 - j_out < fit:
+        return None  # not a clean antiparallel pair of straight lanes
+    y0 = float(np.mean(off[:j_in]))
+    gap = float(np.mean(off[j_out + 1:])) - y0
+    turn = keyhole_turn(abs(gap), kl, _RAMP, h)
+    if turn is None:
+        return None
+    # the middle arc's centre where the straight lanes end (between their two ends)
+    xc = 0.5 * (along[j_in - 1] + along[j_out + 1])
+    x0 = xc - turn.centre_x
+    if not (along[1] < x0 <= along[j_in - 1] and along[-2] < x0 <= along[j_out + 1]):
+        return None
+    keep_in = np.flatnonzero(along[:j_in] < x0 - 0.3 * h)
+    keep_out = np.flatnonzero(along[j_out + 1:] < x0 - 0.3 * h)
+    if not keep_in.size or not keep_out.size:
+        return None
+    sgn = 1.0 if gap > 0.0 else -1.0
+    pts = W[0] + np.outer(x0 + turn.x, u) + np.outer(y0 + sgn * turn.y, nrm)
+    a = i - look + int(keep_in[-1])
+    b = i - look + j_out + 1 + int(keep_out[0])
+    return _Keyhole(a, b, pts, gap, turn.excursion)
+
+
+def _splice(Z: np.ndarray, holes: list[_Keyhole]) -> tuple[np.ndarray, np.ndarray]:
+    """Z with each keyhole's points in place of its samples; and per point the sample it
+    comes from (-1: a keyhole point)."""
+    parts, src, at = [], [], 0
+    for k in sorted(holes, key=lambda k: k.a):
+        parts += [Z[at:k.a + 1], k.points]
+        src += [np.arange(at, k.a + 1), np.full(len(k.points), -1)]
+        at = k.b
+    parts.append(Z[at:])
+    src.append(np.arange(at, Z.shape[0]))
+    return np.concatenate(parts), np.concatenate(src)
 
 
 # ----------------------------------------------------------------- the reference line
@@ -554,13 +647,18 @@ def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds
     bound = float(max_departure) if max_departure is not None else 4.0 / kl
     X, h, gap, iv = _resample(P, ds, kl)
     Z, dev = _on_lane_fit(X, h, gap, kl, noise, tolerance, P, iv)
-    Z = _depart(X, Z, dev, h, kl, bound, tolerance, P, iv)
+    Z, holes = _depart(X, Z, dev, h, kl, bound, tolerance, P, iv)
     _, _, kap = _curvature(Z, h)
+    src = np.arange(Z.shape[0])
+    if holes:
+        Z, src = _splice(Z, holes)
+        kap = kap[np.maximum(src, 0)]  # (only the two ends are used: never a keyhole point)
     table = _arc_table(Z, np.where(np.isfinite(kap), kap, 0.0), kl)
     if table is None:
         raise ReferenceError("reference_line: the polyline folds onto itself: drop its repeated vertices")
     s, psi, kap, dk = table
-    return ReferenceLine(s, Z[:, 0], Z[:, 1], psi, kap, dk, _departures(X, Z, s, h, kl, noise, tolerance))
+    return ReferenceLine(s, Z[:, 0], Z[:, 1], psi, kap, dk, _departures(X, Z, s, h, kl, noise, tolerance,
+                                                                        src, holes))
 
 
 def _arc_table(Z: np.ndarray, kap: np.ndarray,
@@ -593,14 +691,27 @@ def _arc_table(Z: np.ndarray, kap: np.ndarray,
 
 
 def _departures(X: np.ndarray, Z: np.ndarray, s: np.ndarray, h: float, kl: float, noise: float,
-                tolerance: float) -> tuple[Departure, ...]:
-    dev = _distance(X, Z, int(math.ceil(4.0 / h)))
+                tolerance: float, src: np.ndarray, holes: list[_Keyhole]) -> tuple[Departure, ...]:
+    """The departures of the points Z (src: the sample of X each comes from, -1 for a
+    keyhole turn's points) from the polyline's samples X."""
+    on = src >= 0
+    dev = np.zeros(Z.shape[0])
+    dev[on] = _distance(X, Z[on], int(math.ceil(4.0 / h)), near=src[on])
+    out = []
+    for k in holes:  # each keyhole turn: measured against the lanes around it
+        j = np.flatnonzero(src == k.a)[0] + 1
+        pts = slice(j, j + len(k.points))
+        lane = X[max(k.a - int(math.ceil(4.0 / h)), 0):k.b + int(math.ceil(4.0 / h)) + 1]
+        d = np.abs(_signed_offset(Z[pts], lane))
+        i = j + int(np.argmax(d))
+        out.append(Departure(float(s[j - 1]), float(s[j + len(k.points)]), float(s[i]), float(d.max()),
+                             0.5 * abs(k.gap)))
     off = dev > tolerance + noise
     if not np.any(off):
-        return ()
+        return tuple(out)
     # the polyline's own curvature (noise-level smoothing only) gives the needed radius
     _, _, kx = _curvature(_box(X, max(int(round(1.0 / h)), 1)), h)
-    out = []
+    kx = kx[np.maximum(src, 0)]
     idx = np.flatnonzero(off)
     cuts = np.flatnonzero(np.diff(idx) > max(int(2.0 / h), 1))
     for grp in np.split(idx, cuts + 1):
@@ -612,7 +723,7 @@ def _departures(X: np.ndarray, Z: np.ndarray, s: np.ndarray, h: float, kl: float
         kmax = float(kk.max()) if kk.size else 0.0
         out.append(Departure(float(s[a]), float(s[b]), float(s[j]), float(dev[j]),
                              1.0 / kmax if kmax > 0 else math.inf))
-    return tuple(out)
+    return tuple(sorted(out, key=lambda d: d.s_start))
 
 
 def _box(X: np.ndarray, k: int) -> np.ndarray:
