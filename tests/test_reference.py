@@ -231,3 +231,18 @@ def test_right_hand_uturn_gives_the_mirrored_keyhole_turn(tmp_path) -> None:
     np.testing.assert_allclose(right.y, -left.y, atol=1e-9)
     np.testing.assert_allclose(right.kappa, -left.kappa, atol=1e-9)
     assert np.min(right.kappa) < -0.99 * KL and np.max(right.kappa) > 0.99 * KL  # both ways: a keyhole
+
+
+@pytest.mark.parametrize("phi_deg", [9.0, 10.0, 11.0])
+def test_kink_apex_between_samples_stays_within_2cm(phi_deg: float) -> None:
+    """A corner of 9-11 deg can be followed within 2 cm at the curvature limit (R tan^2(phi/4)
+    is 1.0-1.1 cm); the apex is a lane vertex that falls anywhere between two samples of
+    the path, where the samples alone would not see how far the path cuts it."""
+    a = math.radians(phi_deg)
+    for shift in np.linspace(0.0, 0.5, 6):  # the apex at every place between two samples
+        L0 = 40.0 + shift
+        P = np.array([[0.0, 0.0], [L0, 0.0], [L0 + 40.0 * math.cos(a), -40.0 * math.sin(a)]])
+        p = Path.from_lanes(P, KL)
+        q = p.evaluate(np.arange(0.0, p.length, 0.02))
+        assert np.hypot(q.x - L0, q.y).min() <= 0.02
+        assert np.max(np.abs(_true_kappa(p))) <= KL * 1.05

@@ -264,12 +264,15 @@ class _WindowLP:
         self.shape = (n - 2 + 4 * n + 2 * m3, 3 * n + m3)
 
     def program(self, nrm: np.ndarray, c2: np.ndarray, b2: np.ndarray, off: np.ndarray, b3: np.ndarray,
-                tol: float, lo_l: np.ndarray, hi_l: np.ndarray,
-                v_max: np.ndarray) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
+                tol: float, lo_l: np.ndarray, hi_l: np.ndarray, v_max: np.ndarray,
+                verts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+                ) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
         """(cost, A_ub, b_ub, bounds) of the LP in x = (l, t, u, v) for the normals nrm
         (n, 2). c2, b2: the curvature bounds and the normal second differences of the
         points now (n - 2,); off: their signed deviation (n,); b3: their normal third
-        differences (n - 3,); lo_l, hi_l: bounds on l; v_max: bound on |k3| (n - 3,)."""
+        differences (n - 3,); lo_l, hi_l: bounds on l; v_max: bound on |k3| (n - 3,);
+        verts: the lane vertices between points a and a + 1 (``_vertex_rows``), whose
+        deviation is const + ca l_a + cb l_(a+1)."""
         from scipy import sparse
 
         n, m3 = self.n, self.n - 3
@@ -292,7 +295,21 @@ class _WindowLP:
         b_ub = np.concatenate([(c2 - b2) / c2, -lo])
         bounds = np.column_stack([np.concatenate([lo_l, np.zeros(2 * n + m3)]),
                                   np.concatenate([hi_l, np.full(2 * n, np.inf), v_max])])
-        return self.cost, A_ub, b_ub, bounds
+        if verts is None or not verts[0].size:
+            return self.cost, A_ub, b_ub, bounds
+        # the lane's vertices between two points: each pays its own deviation beyond the
+        # band too (t_v >= |d_v| - tol, d_v linear in the two points' moves)
+        a, ca, cb, const = verts
+        k = a.size
+        r = np.arange(k)
+        V = sparse.csr_matrix((np.concatenate([ca, cb, -ca, -cb, -np.ones(k), -np.ones(k)]),
+                               (np.concatenate([r, r, k + r, k + r, r, k + r]),
+                                np.concatenate([a, a + 1, a, a + 1, self.shape[1] + r, self.shape[1] + r]))),
+                              shape=(2 * k, self.shape[1] + k))
+        A_ub = sparse.vstack([sparse.hstack([A_ub, sparse.csr_matrix((A_ub.shape[0], k))]), V], format="csr")
+        b_ub = np.concatenate([b_ub, tol - const, tol + const])
+        bounds = np.vstack([bounds, np.column_stack([np.zeros(k), np.full(k, np.inf)])])
+        return np.concatenate([self.cost, np.full(k, self.cost[n])]), A_ub, b_ub, bounds
 
 
 def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
@@ -383,6 +400,34 @@ _MU = 2e-3  # [m^2] |normal third difference| / h^2: the curvature's total varia
 _RAMP = 1.5  # [m]: the curvature changes by kappa_limit over no less than this
 
 
+def _vertex_rows(G: np.ndarray, nrm: np.ndarray, b2: np.ndarray,
+                 lane: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The lane's vertices that fall between two free points a, a + 1 of G (n, 2): the
+    deviation of the path from each, along the path's normal there, as const + ca l_a +
+    cb l_(a+1) in the points' moves l. Between the points the path is the chord plus
+    its bulge kappa ell^2 tau (1 - tau) / 2 (to the outside of the bend; kappa ell^2 = the
+    normal second difference b2). A kink's apex lies between samples: measured at the
+    samples alone it could be cut by ~ h sin(phi / 2) / 2 more than the band allows."""
+    n = G.shape[0]
+    A, AB = G[:-1], np.diff(G, axis=0)
+    L2 = np.maximum(np.einsum("ij,ij->i", AB, AB), 1e-18)
+    r = lane[:, None, :] - A[None, :, :]
+    tau = np.clip(np.einsum("ijk,jk->ij", r, AB) / L2[None, :], 0.0, 1.0)
+    d2 = np.einsum("ijk,ijk->ij", r - tau[:, :, None] * AB[None], r - tau[:, :, None] * AB[None])
+    a = np.argmin(d2, axis=1)
+    ta = tau[np.arange(lane.shape[0]), a]
+    keep = (a >= 2) & (a <= n - 4) & (ta > 0.0) & (ta < 1.0)
+    a, ta, V = a[keep], ta[keep], lane[keep]
+    nv = (1.0 - ta)[:, None] * nrm[a] + ta[:, None] * nrm[a + 1]
+    nv /= np.maximum(np.hypot(*nv.T), 1e-12)[:, None]
+    q = (1.0 - ta)[:, None] * G[a] + ta[:, None] * G[a + 1]
+    bulge = -0.5 * ta * (1.0 - ta) * 0.5 * (b2[a - 1] + b2[a])  # b2[j] is at point j + 1
+    const = np.einsum("ij,ij->i", nv, q - V) + bulge
+    ca = (1.0 - ta) * np.einsum("ij,ij->i", nv, nrm[a])
+    cb = ta * np.einsum("ij,ij->i", nv, nrm[a + 1])
+    return a, ca, cb, const
+
+
 def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: float, kl: float, bound: float,
                    tolerance: float) -> list[np.ndarray | None]:
     """Position-deviation programs on windows (R, Zb, lane): the window points R (n, 2)
@@ -420,7 +465,8 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
             ends = [0, 1, 2, -3, -2, -1]
             v_max[ends] = np.maximum(v_max[ends], 1.01 * np.abs(b3[ends]))
             progs.append(lps[i].program(nrm, c2, b2, off, b3, tolerance, np.where(free, -bound - off, 0.0),
-                                        np.where(free, bound - off, 0.0), v_max))
+                                        np.where(free, bound - off, 0.0), v_max,
+                                        _vertex_rows(G, nrm, b2, wins[i][2])))
             frames.append(nrm)
         moves = _solve_programs(progs, [lps[i].n for i in active])
         still = []

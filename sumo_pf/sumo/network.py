@@ -512,7 +512,7 @@ class RoadNetwork:
             out.append(SharpLane(first.lane_id, edge, r, r_veh, dev, float(s[i]), bool(ok), float(s0), float(s1)))
         return tuple(out)
 
-    def _kinks(self, lp: LanePath, tolerance: float = 0.02, step: float = 0.25) -> tuple[SharpLane, ...]:
+    def _kinks(self, lp: LanePath, tolerance: float = 0.02, step: float = 0.1) -> tuple[SharpLane, ...]:
         """``lp.sharp`` and the corners the path cannot follow at kappa_limit: where it
         leaves the lane centre by more than ``tolerance`` [m] outside the lane-change
         blends and the sharp lanes (``kind="kink"``; ``drivable_in_lane`` when the body
