@@ -226,96 +226,108 @@ def _d3(v: np.ndarray) -> np.ndarray:
 
 class _WindowLP:
     """The position-deviation program of one window, as a linear program (HiGHS, via
-    scipy.optimize.linprog) in the moves l of the points along their normals.
+    scipy.optimize.linprog) in the points' signed deviations d from the lane.
 
-    Per SQP step, with d = off + l the points' signed deviation from the lane and
-    k3 the normal part of their third differences (the curvature's rate):
+    Per SQP step the points move along their normals by l (p = G + l n); d = off + l is
+    their signed deviation from the lane and k3 the normal part of their third
+    differences (the curvature's rate):
 
-        minimise   sum_i (W t_i + eps u_i + mu v_i)
-        subject to t_i >= |d_i| - tol, t >= 0    (deviation beyond the band: L1)
-                   u_i >= |d_i|                  (pull to the centre line inside it)
-                   v_j >= |k3_j|                 (piecewise-linear curvature: clothoids)
-                   |n_j . D2 p_j| <= c2_j        (curvature bound)
-                   v_j <= h^3 sigma              (curvature rate bound: continuous curvature)
+        minimise   sum_i (W max(|d_i| - tol, 0) + eps |d_i|) + sum_j mu v_j
+        subject to |n_j . D2 p_j| <= c2_j        (curvature bound)
+                   v_j >= |k3_j|, v_j <= h^3 sigma (curvature rate: continuous curvature)
                    |d_i| <= bound, l = 0 at the fixed points.
 
-    Every term is linear (sparse L1 objectives): a departure is not spread over the
-    window, each point pays only its own excess, and the solve is exact (simplex)."""
+    Each free point's deviation is one variable split by sign and by the band, d = p1 +
+    p2 - q1 - q2 with 0 <= p1, q1 <= tol (cost eps) and 0 <= p2, q2 <= bound - tol (cost
+    W + eps): the convex piecewise-linear penalty is then a linear cost on bounded
+    columns, with no rows of its own (the simplex fills p1 before p2). Every term is
+    linear (sparse L1 objectives): a departure is not spread over the window, each point
+    pays only its own excess, and the solve is exact (simplex)."""
 
     def __init__(self, n: int, weight: float, eps: float, mu: float) -> None:
         self.n = n
-        m3 = n - 3
-        self.cost = np.concatenate([np.zeros(n), np.full(n, weight), np.full(n, eps), np.full(m3, mu)])
-        i, j, k = np.arange(n - 2), np.arange(n), np.arange(m3)
-        # column offsets of t, u, v in x = (l, t, u, v)
-        ct, cu, cv = n, 2 * n, 3 * n
-        r0 = n - 2  # rows: curvature (n-2) | t-rows (2n) | u-rows (2n) | v-rows (2 m3)
-        self.rows = np.concatenate([
-            i, i, i,
-            r0 + j, r0 + j, r0 + n + j, r0 + n + j,
-            r0 + 2 * n + j, r0 + 2 * n + j, r0 + 3 * n + j, r0 + 3 * n + j,
-            np.repeat(r0 + 4 * n + k, 5), np.repeat(r0 + 4 * n + m3 + k, 5)])
-        self.cols = np.concatenate([
-            i, i + 1, i + 2,
-            j, ct + j, j, ct + j,
-            j, cu + j, j, cu + j,
-            np.column_stack([k, k + 1, k + 2, k + 3, cv + k]).ravel(),
-            np.column_stack([k, k + 1, k + 2, k + 3, cv + k]).ravel()])
-        self.shape = (n - 2 + 4 * n + 2 * m3, 3 * n + m3)
+        self.weight, self.eps, self.mu = weight, eps, mu
+        i, k = np.arange(n - 2), np.arange(n - 3)
+        self.c_rows, self.c_cols = np.repeat(i, 3), np.column_stack([i, i + 1, i + 2]).ravel()
+        self.k_rows, self.k_cols = np.repeat(k, 4), np.column_stack([k, k + 1, k + 2, k + 3]).ravel()
 
     def program(self, nrm: np.ndarray, c2: np.ndarray, b2: np.ndarray, off: np.ndarray, b3: np.ndarray,
-                tol: float, lo_l: np.ndarray, hi_l: np.ndarray, v_max: np.ndarray,
+                tol: float, free: np.ndarray, bound: float, v_max: np.ndarray,
                 verts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
                 ) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
-        """(cost, A_ub, b_ub, bounds) of the LP in x = (l, t, u, v) for the normals nrm
-        (n, 2). c2, b2: the curvature bounds and the normal second differences of the
-        points now (n - 2,); off: their signed deviation (n,); b3: their normal third
-        differences (n - 3,); lo_l, hi_l: bounds on l; v_max: bound on |k3| (n - 3,);
-        verts: the lane vertices between points a and a + 1 (``_vertex_rows``), whose
-        deviation is const + ca l_a + cb l_(a+1)."""
+        """(cost, A_ub, b_ub, bounds) of the LP in x = (p1, p2, q1, q2, v, t_v) for the
+        normals nrm (n, 2). c2, b2: the curvature bounds and the normal second
+        differences of the points now (n - 2,); off: their signed deviation (n,); b3:
+        their normal third differences (n - 3,); free: the points that move (n,); bound:
+        on |d|; v_max: bound on |k3| (n - 3,); verts: the lane vertices between points a
+        and a + 1 (``_vertex_rows``), whose deviation is const + ca l_a + cb l_(a+1)."""
         from scipy import sparse
 
         n, m3 = self.n, self.n - 3
         a0 = np.einsum("ij,ij->i", nrm[1:-1], nrm[:-2])
         a2 = np.einsum("ij,ij->i", nrm[1:-1], nrm[2:])
-        one = np.ones(n)
         # third differences at j (rows -1, 3, -3, 1 over points j .. j + 3), normal of j + 1
         c = nrm[1:-2]
         d3 = np.column_stack([np.einsum("ij,ij->i", c, nrm[s:s + m3]) * _D3C[s] for s in range(4)])
-        vals = np.concatenate([
-            a0 / c2, -2.0 / c2, a2 / c2,
-            one, one, -one, one,  # t + d >= -tol, t - d >= -tol
-            one, one, -one, one,  # u + d >= 0, u - d >= 0
-            np.column_stack([-d3, np.ones(m3)]).ravel(),  # v - k3 >= 0
-            np.column_stack([d3, np.ones(m3)]).ravel()])  # v + k3 >= 0
-        A = sparse.csr_matrix((vals, (self.rows, self.cols)), shape=self.shape)
-        # as A_ub x <= b_ub: the curvature rows both ways, the others as -(row) <= -(lower)
-        lo = np.concatenate([(-c2 - b2) / c2, -off - tol, off - tol, -off, off, b3, -b3])
-        A_ub = sparse.vstack([A[: n - 2], -A], format="csr")
-        b_ub = np.concatenate([(c2 - b2) / c2, -lo])
-        bounds = np.column_stack([np.concatenate([lo_l, np.zeros(2 * n + m3)]),
-                                  np.concatenate([hi_l, np.full(2 * n, np.inf), v_max])])
-        if verts is None or not verts[0].size:
-            return self.cost, A_ub, b_ub, bounds
-        # the lane's vertices between two points: each pays its own deviation beyond the
-        # band too (t_v >= |d_v| - tol, d_v linear in the two points' moves)
-        a, ca, cb, const = verts
-        k = a.size
-        r = np.arange(k)
-        V = sparse.csr_matrix((np.concatenate([ca, cb, -ca, -cb, -np.ones(k), -np.ones(k)]),
-                               (np.concatenate([r, r, k + r, k + r, r, k + r]),
-                                np.concatenate([a, a + 1, a, a + 1, self.shape[1] + r, self.shape[1] + r]))),
-                              shape=(2 * k, self.shape[1] + k))
-        A_ub = sparse.vstack([sparse.hstack([A_ub, sparse.csr_matrix((A_ub.shape[0], k))]), V], format="csr")
-        b_ub = np.concatenate([b_ub, tol - const, tol + const])
-        bounds = np.vstack([bounds, np.column_stack([np.zeros(k), np.full(k, np.inf)])])
-        return np.concatenate([self.cost, np.full(k, self.cost[n])]), A_ub, b_ub, bounds
+        cv = (np.column_stack([a0, np.full(n - 2, -2.0), a2]) / c2[:, None]).ravel()
+        kv = d3.ravel()
+        k = 0 if verts is None else int(verts[0].size)
+        # rows: curvature <= (n - 2), curvature >= (n - 2), k3 - v <= (m3), -k3 - v <= (m3),
+        # vertex deviation - t_v <= (k), -deviation - t_v <= (k); the entries in the moves l
+        nc = n - 2
+        r_l = [self.c_rows, nc + self.c_rows, 2 * nc + self.k_rows, 2 * nc + m3 + self.k_rows]
+        c_l = [self.c_cols, self.c_cols, self.k_cols, self.k_cols]
+        v_l = [cv, -cv, kv, -kv]
+        rhs = [(c2 - b2) / c2, (c2 + b2) / c2, -b3, b3]
+        if verts is not None and k:
+            a, ca, cb, const = verts
+            r = np.arange(k)
+            r0 = 2 * nc + 2 * m3
+            rr, cc, vv = np.concatenate([r, r]), np.concatenate([a, a + 1]), np.concatenate([ca, cb])
+            r_l += [r0 + rr, r0 + k + rr]
+            c_l += [cc, cc]
+            v_l += [vv, -vv]
+            rhs += [tol - const, tol + const]
+        rows, cols, vals = np.concatenate(r_l), np.concatenate(c_l), np.concatenate(v_l)
+        n_rows = 2 * nc + 2 * m3 + 2 * k
+        # l = d - off at the free points (0 at the fixed ones), d = p1 + p2 - q1 - q2
+        fi = np.cumsum(free) - 1
+        nf = int(fi[-1]) + 1
+        on = free[cols]
+        rows, cols, vals = rows[on], fi[cols[on]], vals[on]
+        b_ub = np.concatenate(rhs) + np.bincount(rows, weights=vals * off[free][cols], minlength=n_rows)
+        # the other columns: v (-1 in the k3 rows), t_v (-1 in the vertex rows)
+        jv = np.arange(m3)
+        jt = np.arange(k)
+        all_rows = np.concatenate([rows, rows, rows, rows, 2 * nc + jv, 2 * nc + m3 + jv,
+                                   2 * nc + 2 * m3 + jt, 2 * nc + 2 * m3 + k + jt])
+        all_cols = np.concatenate([cols, nf + cols, 2 * nf + cols, 3 * nf + cols, 4 * nf + jv, 4 * nf + jv,
+                                   4 * nf + m3 + jt, 4 * nf + m3 + jt])
+        all_vals = np.concatenate([vals, vals, -vals, -vals, -np.ones(2 * m3), -np.ones(2 * k)])
+        A_ub = sparse.csr_matrix((all_vals, (all_rows, all_cols)), shape=(n_rows, 4 * nf + m3 + k))
+        band = np.full(nf, tol)
+        beyond = np.full(nf, max(bound - tol, 0.0))
+        cost = np.concatenate([np.full(nf, self.eps), np.full(nf, self.weight + self.eps),
+                               np.full(nf, self.eps), np.full(nf, self.weight + self.eps),
+                               np.full(m3, self.mu), np.full(k, self.weight)])
+        bounds = np.column_stack([np.zeros(4 * nf + m3 + k),
+                                  np.concatenate([band, beyond, band, beyond, v_max, np.full(k, np.inf)])])
+        return cost, A_ub, b_ub, bounds
+
+    @staticmethod
+    def moves(x: np.ndarray, off: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """The points' moves l (n,) from the solution x of ``program``."""
+        nf = int(np.count_nonzero(free))
+        d = x[:nf] + x[nf:2 * nf] - x[2 * nf:3 * nf] - x[3 * nf:4 * nf]
+        out = np.zeros(off.shape)
+        out[free] = d - off[free]
+        return out
 
 
 def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
                     sizes: list[int]) -> list[np.ndarray | None]:
     """Solve the windows' LPs as one (block diagonal: one HiGHS call per SQP step for
-    all windows); the moves l of each, None for a window without a solution."""
+    all windows); the solution x of each, None for a window without a solution."""
     from scipy.optimize import linprog
 
     def one(group: list[int]) -> np.ndarray | None:
@@ -348,7 +360,7 @@ def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
         cuts = np.cumsum([0] + [progs[i][0].size for i in g])
         for k, i in enumerate(g):
             xs[i] = x[cuts[k]:cuts[k + 1]]
-    return [None if xi is None else xi[:n] for xi, n in zip(xs, sizes)]
+    return xs
 
 
 _GROUP = 300  # [points] per LP
@@ -464,17 +476,17 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
             v_max = np.full(n - 3, h**3 * kl / _RAMP)
             ends = [0, 1, 2, -3, -2, -1]
             v_max[ends] = np.maximum(v_max[ends], 1.01 * np.abs(b3[ends]))
-            progs.append(lps[i].program(nrm, c2, b2, off, b3, tolerance, np.where(free, -bound - off, 0.0),
-                                        np.where(free, bound - off, 0.0), v_max,
+            progs.append(lps[i].program(nrm, c2, b2, off, b3, tolerance, free, bound, v_max,
                                         _vertex_rows(G, nrm, b2, wins[i][2])))
-            frames.append(nrm)
-        moves = _solve_programs(progs, [lps[i].n for i in active])
+            frames.append((nrm, off, free))
+        sols = _solve_programs(progs, [lps[i].n for i in active])
         still = []
-        for i, nrm, l in zip(active, frames, moves):
+        for i, (nrm, off, free), x in zip(active, frames, sols):
             G = Gs[i]
-            if l is None or G is None:
+            if x is None or G is None:
                 Gs[i] = None
                 continue
+            l = _WindowLP.moves(x, off, free)
             Gs[i] = _uniform(G + l[:, None] * nrm)
             if float(np.max(np.abs(l))) >= 1.6e-2:  # the next step would move ~ 1/3 of this
                 still.append(i)
