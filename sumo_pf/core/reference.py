@@ -2,7 +2,7 @@
 curve that stays on it wherever a vehicle can drive it, and leaves it by the least
 the curvature limit needs where it cannot.
 
-Two parts, both on points resampled at a uniform step h along the polyline:
+Three parts, all on points resampled at a uniform step h along the polyline:
 
 1. **On the lanes** (everywhere): a Whittaker smoother (discrete cubic smoothing
    spline, one banded Cholesky) with a small local bandwidth that only removes the
@@ -28,12 +28,16 @@ Two parts, both on points resampled at a uniform step h along the polyline:
    the previous solution G (p_i = G_i + l n_i: one unknown per point). Each point
    pays only for its own deviation beyond the tolerance band (an exact L1 penalty):
    the departure stays where the geometry needs it instead of being spread over the
-   window as a least-squares objective does. As in Apollo's SQP the curvature
-   constraint is linearised about the previous solution, respaced uniformly by arc
+   window as a least-squares objective does; the lane's own vertices between two
+   points (a kink's apex) pay theirs too, on the chord plus its bulge. As in Apollo's
+   SQP the curvature constraint is linearised about the previous solution, respaced uniformly by arc
    length after each step; the steps converge linearly (each moves ~ 1/3 of the one
    before; stop after a step of < 1.6 cm). All windows of a
    step are one block-diagonal LP. A window whose departure reaches its own border
    is widened. Nothing outside the windows changes.
+3. **U-turns** tighter than the car (a heading reversal between straight antiparallel
+   lanes less than 2 / kappa_limit apart): no local departure exists; the keyhole turn
+   of :mod:`sumo_pf.core.turnaround` replaces that stretch of the line.
 
 Pure numpy + scipy.
 """
