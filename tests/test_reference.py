@@ -4,6 +4,7 @@ the least departure the curvature limit needs where it is not."""
 from __future__ import annotations
 
 import math
+import warnings
 
 import numpy as np
 import pytest
@@ -175,8 +176,6 @@ def _positions(p: Path, step: float = 0.05) -> tuple[np.ndarray, np.ndarray, np.
 
 
 def test_uturn_tighter_than_the_car_is_a_keyhole_turn_of_its_radius(tmp_path) -> None:
-    import warnings
-
     from sumo_pf.core.reference import _RAMP
     from sumo_pf.core.turnaround import keyhole_excursion
 
@@ -246,3 +245,20 @@ def test_kink_apex_between_samples_stays_within_2cm(phi_deg: float) -> None:
         q = p.evaluate(np.arange(0.0, p.length, 0.02))
         assert np.hypot(q.x - L0, q.y).min() <= 0.02
         assert np.max(np.abs(_true_kappa(p))) <= KL * 1.05
+
+
+def test_uturn_onto_a_lane_not_antiparallel_keeps_the_warning() -> None:
+    """The keyhole turn needs a clean antiparallel pair of straight lanes: with the way back
+    5 deg off, the former behaviour stays (one warning that the window has no solution)."""
+    turn = np.array([[0.0, 0.0], [100.0, 0.0], [101.72, 1.15], [102.3, 2.3], [101.72, 3.45], [100.0, 4.6]])
+    a = math.radians(5.0)
+    P = np.vstack([turn, turn[-1] + 100.0 * np.array([-math.cos(a), math.sin(a)])])
+    with pytest.warns(UserWarning, match="no path within"):
+        r = reference_line(P, KL)
+    assert all(d.max_deviation < 1.0 for d in r.departures)  # no loop of the vehicle's radius
+    # and the antiparallel one is the keyhole turn, without the warning
+    Q = np.vstack([turn, [[0.0, 4.6]]])
+    with warnings.catch_warnings():
+        warnings.simplefilter("error")
+        (dep,) = reference_line(Q, KL).departures
+    assert dep.max_deviation > 1.0 / KL - 2.3 - 0.01
