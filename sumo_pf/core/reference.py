@@ -2,7 +2,7 @@
 curve that stays on it wherever a vehicle can drive it, and leaves it by the least
 the curvature limit needs where it cannot.
 
-Two parts, both on points resampled at a uniform step h along the polyline:
+Three parts, all on points resampled at a uniform step h along the polyline:
 
 1. **On the lanes** (everywhere): a Whittaker smoother (discrete cubic smoothing
    spline, one banded Cholesky) with a small local bandwidth that only removes the
@@ -28,12 +28,16 @@ Two parts, both on points resampled at a uniform step h along the polyline:
    the previous solution G (p_i = G_i + l n_i: one unknown per point). Each point
    pays only for its own deviation beyond the tolerance band (an exact L1 penalty):
    the departure stays where the geometry needs it instead of being spread over the
-   window as a least-squares objective does. As in Apollo's SQP the curvature
-   constraint is linearised about the previous solution, respaced uniformly by arc
+   window as a least-squares objective does; the lane's own vertices between two
+   points (a kink's apex) pay theirs too, on the chord plus its bulge. As in Apollo's
+   SQP the curvature constraint is linearised about the previous solution, respaced uniformly by arc
    length after each step; the steps converge linearly (each moves ~ 1/3 of the one
    before; stop after a step of < 1.6 cm). All windows of a
    step are one block-diagonal LP. A window whose departure reaches its own border
    is widened. Nothing outside the windows changes.
+3. **U-turns** tighter than the car (a heading reversal between straight antiparallel
+   lanes less than 2 / kappa_limit apart): no local departure exists; the keyhole turn
+   of :mod:`sumo_pf.core.turnaround` replaces that stretch of the line.
 
 Pure numpy + scipy.
 """
@@ -226,79 +230,108 @@ def _d3(v: np.ndarray) -> np.ndarray:
 
 class _WindowLP:
     """The position-deviation program of one window, as a linear program (HiGHS, via
-    scipy.optimize.linprog) in the moves l of the points along their normals.
+    scipy.optimize.linprog) in the points' signed deviations d from the lane.
 
-    Per SQP step, with d = off + l the points' signed deviation from the lane and
-    k3 the normal part of their third differences (the curvature's rate):
+    Per SQP step the points move along their normals by l (p = G + l n); d = off + l is
+    their signed deviation from the lane and k3 the normal part of their third
+    differences (the curvature's rate):
 
-        minimise   sum_i (W t_i + eps u_i + mu v_i)
-        subject to t_i >= |d_i| - tol, t >= 0    (deviation beyond the band: L1)
-                   u_i >= |d_i|                  (pull to the centre line inside it)
-                   v_j >= |k3_j|                 (piecewise-linear curvature: clothoids)
-                   |n_j . D2 p_j| <= c2_j        (curvature bound)
-                   v_j <= h^3 sigma              (curvature rate bound: continuous curvature)
+        minimise   sum_i (W max(|d_i| - tol, 0) + eps |d_i|) + sum_j mu v_j
+        subject to |n_j . D2 p_j| <= c2_j        (curvature bound)
+                   v_j >= |k3_j|, v_j <= h^3 sigma (curvature rate: continuous curvature)
                    |d_i| <= bound, l = 0 at the fixed points.
 
-    Every term is linear (sparse L1 objectives): a departure is not spread over the
-    window, each point pays only its own excess, and the solve is exact (simplex)."""
+    Each free point's deviation is one variable split by sign and by the band, d = p1 +
+    p2 - q1 - q2 with 0 <= p1, q1 <= tol (cost eps) and 0 <= p2, q2 <= bound - tol (cost
+    W + eps): the convex piecewise-linear penalty is then a linear cost on bounded
+    columns, with no rows of its own (the simplex fills p1 before p2). Every term is
+    linear (sparse L1 objectives): a departure is not spread over the window, each point
+    pays only its own excess, and the solve is exact (simplex)."""
 
     def __init__(self, n: int, weight: float, eps: float, mu: float) -> None:
         self.n = n
-        m3 = n - 3
-        self.cost = np.concatenate([np.zeros(n), np.full(n, weight), np.full(n, eps), np.full(m3, mu)])
-        i, j, k = np.arange(n - 2), np.arange(n), np.arange(m3)
-        # column offsets of t, u, v in x = (l, t, u, v)
-        ct, cu, cv = n, 2 * n, 3 * n
-        r0 = n - 2  # rows: curvature (n-2) | t-rows (2n) | u-rows (2n) | v-rows (2 m3)
-        self.rows = np.concatenate([
-            i, i, i,
-            r0 + j, r0 + j, r0 + n + j, r0 + n + j,
-            r0 + 2 * n + j, r0 + 2 * n + j, r0 + 3 * n + j, r0 + 3 * n + j,
-            np.repeat(r0 + 4 * n + k, 5), np.repeat(r0 + 4 * n + m3 + k, 5)])
-        self.cols = np.concatenate([
-            i, i + 1, i + 2,
-            j, ct + j, j, ct + j,
-            j, cu + j, j, cu + j,
-            np.column_stack([k, k + 1, k + 2, k + 3, cv + k]).ravel(),
-            np.column_stack([k, k + 1, k + 2, k + 3, cv + k]).ravel()])
-        self.shape = (n - 2 + 4 * n + 2 * m3, 3 * n + m3)
+        self.weight, self.eps, self.mu = weight, eps, mu
+        i, k = np.arange(n - 2), np.arange(n - 3)
+        self.c_rows, self.c_cols = np.repeat(i, 3), np.column_stack([i, i + 1, i + 2]).ravel()
+        self.k_rows, self.k_cols = np.repeat(k, 4), np.column_stack([k, k + 1, k + 2, k + 3]).ravel()
 
     def program(self, nrm: np.ndarray, c2: np.ndarray, b2: np.ndarray, off: np.ndarray, b3: np.ndarray,
-                tol: float, lo_l: np.ndarray, hi_l: np.ndarray,
-                v_max: np.ndarray) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
-        """(cost, A_ub, b_ub, bounds) of the LP in x = (l, t, u, v) for the normals nrm
-        (n, 2). c2, b2: the curvature bounds and the normal second differences of the
-        points now (n - 2,); off: their signed deviation (n,); b3: their normal third
-        differences (n - 3,); lo_l, hi_l: bounds on l; v_max: bound on |k3| (n - 3,)."""
+                tol: float, free: np.ndarray, bound: float, v_max: np.ndarray,
+                verts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
+                ) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
+        """(cost, A_ub, b_ub, bounds) of the LP in x = (p1, p2, q1, q2, v, t_v) for the
+        normals nrm (n, 2). c2, b2: the curvature bounds and the normal second
+        differences of the points now (n - 2,); off: their signed deviation (n,); b3:
+        their normal third differences (n - 3,); free: the points that move (n,); bound:
+        on |d|; v_max: bound on |k3| (n - 3,); verts: the lane vertices between points a
+        and a + 1 (``_vertex_rows``), whose deviation is const + ca l_a + cb l_(a+1)."""
         from scipy import sparse
 
         n, m3 = self.n, self.n - 3
         a0 = np.einsum("ij,ij->i", nrm[1:-1], nrm[:-2])
         a2 = np.einsum("ij,ij->i", nrm[1:-1], nrm[2:])
-        one = np.ones(n)
         # third differences at j (rows -1, 3, -3, 1 over points j .. j + 3), normal of j + 1
         c = nrm[1:-2]
         d3 = np.column_stack([np.einsum("ij,ij->i", c, nrm[s:s + m3]) * _D3C[s] for s in range(4)])
-        vals = np.concatenate([
-            a0 / c2, -2.0 / c2, a2 / c2,
-            one, one, -one, one,  # t + d >= -tol, t - d >= -tol
-            one, one, -one, one,  # u + d >= 0, u - d >= 0
-            np.column_stack([-d3, np.ones(m3)]).ravel(),  # v - k3 >= 0
-            np.column_stack([d3, np.ones(m3)]).ravel()])  # v + k3 >= 0
-        A = sparse.csr_matrix((vals, (self.rows, self.cols)), shape=self.shape)
-        # as A_ub x <= b_ub: the curvature rows both ways, the others as -(row) <= -(lower)
-        lo = np.concatenate([(-c2 - b2) / c2, -off - tol, off - tol, -off, off, b3, -b3])
-        A_ub = sparse.vstack([A[: n - 2], -A], format="csr")
-        b_ub = np.concatenate([(c2 - b2) / c2, -lo])
-        bounds = np.column_stack([np.concatenate([lo_l, np.zeros(2 * n + m3)]),
-                                  np.concatenate([hi_l, np.full(2 * n, np.inf), v_max])])
-        return self.cost, A_ub, b_ub, bounds
+        cv = (np.column_stack([a0, np.full(n - 2, -2.0), a2]) / c2[:, None]).ravel()
+        kv = d3.ravel()
+        k = 0 if verts is None else int(verts[0].size)
+        # rows: curvature <= (n - 2), curvature >= (n - 2), k3 - v <= (m3), -k3 - v <= (m3),
+        # vertex deviation - t_v <= (k), -deviation - t_v <= (k); the entries in the moves l
+        nc = n - 2
+        r_l = [self.c_rows, nc + self.c_rows, 2 * nc + self.k_rows, 2 * nc + m3 + self.k_rows]
+        c_l = [self.c_cols, self.c_cols, self.k_cols, self.k_cols]
+        v_l = [cv, -cv, kv, -kv]
+        rhs = [(c2 - b2) / c2, (c2 + b2) / c2, -b3, b3]
+        if verts is not None and k:
+            a, ca, cb, const = verts
+            r = np.arange(k)
+            r0 = 2 * nc + 2 * m3
+            rr, cc, vv = np.concatenate([r, r]), np.concatenate([a, a + 1]), np.concatenate([ca, cb])
+            r_l += [r0 + rr, r0 + k + rr]
+            c_l += [cc, cc]
+            v_l += [vv, -vv]
+            rhs += [tol - const, tol + const]
+        rows, cols, vals = np.concatenate(r_l), np.concatenate(c_l), np.concatenate(v_l)
+        n_rows = 2 * nc + 2 * m3 + 2 * k
+        # l = d - off at the free points (0 at the fixed ones), d = p1 + p2 - q1 - q2
+        fi = np.cumsum(free) - 1
+        nf = int(fi[-1]) + 1
+        on = free[cols]
+        rows, cols, vals = rows[on], fi[cols[on]], vals[on]
+        b_ub = np.concatenate(rhs) + np.bincount(rows, weights=vals * off[free][cols], minlength=n_rows)
+        # the other columns: v (-1 in the k3 rows), t_v (-1 in the vertex rows)
+        jv = np.arange(m3)
+        jt = np.arange(k)
+        all_rows = np.concatenate([rows, rows, rows, rows, 2 * nc + jv, 2 * nc + m3 + jv,
+                                   2 * nc + 2 * m3 + jt, 2 * nc + 2 * m3 + k + jt])
+        all_cols = np.concatenate([cols, nf + cols, 2 * nf + cols, 3 * nf + cols, 4 * nf + jv, 4 * nf + jv,
+                                   4 * nf + m3 + jt, 4 * nf + m3 + jt])
+        all_vals = np.concatenate([vals, vals, -vals, -vals, -np.ones(2 * m3), -np.ones(2 * k)])
+        A_ub = sparse.csr_matrix((all_vals, (all_rows, all_cols)), shape=(n_rows, 4 * nf + m3 + k))
+        band = np.full(nf, tol)
+        beyond = np.full(nf, max(bound - tol, 0.0))
+        cost = np.concatenate([np.full(nf, self.eps), np.full(nf, self.weight + self.eps),
+                               np.full(nf, self.eps), np.full(nf, self.weight + self.eps),
+                               np.full(m3, self.mu), np.full(k, self.weight)])
+        bounds = np.column_stack([np.zeros(4 * nf + m3 + k),
+                                  np.concatenate([band, beyond, band, beyond, v_max, np.full(k, np.inf)])])
+        return cost, A_ub, b_ub, bounds
+
+    @staticmethod
+    def moves(x: np.ndarray, off: np.ndarray, free: np.ndarray) -> np.ndarray:
+        """The points' moves l (n,) from the solution x of ``program``."""
+        nf = int(np.count_nonzero(free))
+        d = x[:nf] + x[nf:2 * nf] - x[2 * nf:3 * nf] - x[3 * nf:4 * nf]
+        out = np.zeros(off.shape)
+        out[free] = d - off[free]
+        return out
 
 
 def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
                     sizes: list[int]) -> list[np.ndarray | None]:
     """Solve the windows' LPs as one (block diagonal: one HiGHS call per SQP step for
-    all windows); the moves l of each, None for a window without a solution."""
+    all windows); the solution x of each, None for a window without a solution."""
     from scipy.optimize import linprog
 
     def one(group: list[int]) -> np.ndarray | None:
@@ -331,7 +364,7 @@ def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
         cuts = np.cumsum([0] + [progs[i][0].size for i in g])
         for k, i in enumerate(g):
             xs[i] = x[cuts[k]:cuts[k + 1]]
-    return [None if xi is None else xi[:n] for xi, n in zip(xs, sizes)]
+    return xs
 
 
 _GROUP = 300  # [points] per LP
@@ -383,6 +416,34 @@ _MU = 2e-3  # [m^2] |normal third difference| / h^2: the curvature's total varia
 _RAMP = 1.5  # [m]: the curvature changes by kappa_limit over no less than this
 
 
+def _vertex_rows(G: np.ndarray, nrm: np.ndarray, b2: np.ndarray,
+                 lane: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray]:
+    """The lane's vertices that fall between two free points a, a + 1 of G (n, 2): the
+    deviation of the path from each, along the path's normal there, as const + ca l_a +
+    cb l_(a+1) in the points' moves l. Between the points the path is the chord plus
+    its bulge kappa ell^2 tau (1 - tau) / 2 (to the outside of the bend; kappa ell^2 = the
+    normal second difference b2). A kink's apex lies between samples: measured at the
+    samples alone it could be cut by ~ h sin(phi / 2) / 2 more than the band allows."""
+    n = G.shape[0]
+    A, AB = G[:-1], np.diff(G, axis=0)
+    L2 = np.maximum(np.einsum("ij,ij->i", AB, AB), 1e-18)
+    r = lane[:, None, :] - A[None, :, :]
+    tau = np.clip(np.einsum("ijk,jk->ij", r, AB) / L2[None, :], 0.0, 1.0)
+    d2 = np.einsum("ijk,ijk->ij", r - tau[:, :, None] * AB[None], r - tau[:, :, None] * AB[None])
+    a = np.argmin(d2, axis=1)
+    ta = tau[np.arange(lane.shape[0]), a]
+    keep = (a >= 2) & (a <= n - 4) & (ta > 0.0) & (ta < 1.0)
+    a, ta, V = a[keep], ta[keep], lane[keep]
+    nv = (1.0 - ta)[:, None] * nrm[a] + ta[:, None] * nrm[a + 1]
+    nv /= np.maximum(np.hypot(*nv.T), 1e-12)[:, None]
+    q = (1.0 - ta)[:, None] * G[a] + ta[:, None] * G[a + 1]
+    bulge = -0.5 * ta * (1.0 - ta) * 0.5 * (b2[a - 1] + b2[a])  # b2[j] is at point j + 1
+    const = np.einsum("ij,ij->i", nv, q - V) + bulge
+    ca = (1.0 - ta) * np.einsum("ij,ij->i", nv, nrm[a])
+    cb = ta * np.einsum("ij,ij->i", nv, nrm[a + 1])
+    return a, ca, cb, const
+
+
 def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: float, kl: float, bound: float,
                    tolerance: float) -> list[np.ndarray | None]:
     """Position-deviation programs on windows (R, Zb, lane): the window points R (n, 2)
@@ -419,16 +480,17 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
             v_max = np.full(n - 3, h**3 * kl / _RAMP)
             ends = [0, 1, 2, -3, -2, -1]
             v_max[ends] = np.maximum(v_max[ends], 1.01 * np.abs(b3[ends]))
-            progs.append(lps[i].program(nrm, c2, b2, off, b3, tolerance, np.where(free, -bound - off, 0.0),
-                                        np.where(free, bound - off, 0.0), v_max))
-            frames.append(nrm)
-        moves = _solve_programs(progs, [lps[i].n for i in active])
+            progs.append(lps[i].program(nrm, c2, b2, off, b3, tolerance, free, bound, v_max,
+                                        _vertex_rows(G, nrm, b2, wins[i][2])))
+            frames.append((nrm, off, free))
+        sols = _solve_programs(progs, [lps[i].n for i in active])
         still = []
-        for i, nrm, l in zip(active, frames, moves):
+        for i, (nrm, off, free), x in zip(active, frames, sols):
             G = Gs[i]
-            if l is None or G is None:
+            if x is None or G is None:
                 Gs[i] = None
                 continue
+            l = _WindowLP.moves(x, off, free)
             Gs[i] = _uniform(G + l[:, None] * nrm)
             if float(np.max(np.abs(l))) >= 1.6e-2:  # the next step would move ~ 1/3 of this
                 still.append(i)
@@ -482,16 +544,18 @@ def _windows(bad: np.ndarray, margin: np.ndarray | int, m: int) -> list[list[int
 
 
 def _depart(X: np.ndarray, Z: np.ndarray, dev: np.ndarray, h: float, kl: float, bound: float,
-            tolerance: float, P: np.ndarray, iv: np.ndarray) -> np.ndarray:
+            tolerance: float, P: np.ndarray, iv: np.ndarray) -> tuple[np.ndarray, list[_Keyhole]]:
     """Replace the fit Z by the program's solution around every spot sharper than the
     limit or farther than ``tolerance`` from the lane (``dev``: the fit's distance from
-    it; P the polyline, iv the sample nearest each of its vertices)."""
+    it; P the polyline, iv the sample nearest each of its vertices). U-turns between
+    antiparallel lanes closer than twice the vehicle's radius are not solved here: they
+    are returned as keyhole turns (``_uturn``) to splice in."""
     m = X.shape[0]
     _, _, kap = _curvature(Z, h)
     bad = (np.abs(kap) > 0.97 * kl) | (dev > tolerance)
     bad[:3] = bad[-3:] = False
     if not np.any(bad):
-        return Z
+        return Z, []
     Z = Z.copy()
     # window margins [m] (widened below where the departure reaches the border): around
     # a spot sharper than the limit, its turn at the limit and its way back; around a
@@ -499,6 +563,16 @@ def _depart(X: np.ndarray, Z: np.ndarray, dev: np.ndarray, h: float, kl: float, 
     sharp = np.abs(kap) > 0.97 * kl
     margin = np.where(sharp, int(math.ceil(max(1.5 / kl, 6.0) / h)), int(math.ceil(max(0.6 / kl, 3.0) / h)))
     spans = [(a, b) for a, b in _windows(bad, margin, m) if b - a >= 8]
+    holes: list[_Keyhole] = []
+    for a0, b0 in spans:
+        k_win = np.abs(kap[a0:b0 + 1])
+        if np.any(k_win[np.isfinite(k_win)] > 0.97 * kl):
+            i = a0 + int(np.argmax(np.where(np.isfinite(k_win), k_win, np.inf)))
+            hole = _uturn(X, i, h, kl, tolerance)
+            if hole is not None and not any(hole.a <= k.b and k.a <= hole.b for k in holes):
+                holes.append(hole)
+    # windows a keyhole turn replaces are not solved
+    spans = [(a, b) for a, b in spans if not any(a <= k.b and k.a <= b for k in holes)]
     extra = int(math.ceil(4.0 / h))
     for grow in range(4):
         wins = []
@@ -526,13 +600,94 @@ def _depart(X: np.ndarray, Z: np.ndarray, dev: np.ndarray, h: float, kl: float, 
             Z[a0:b0 + 1] = sol
         if not regrow:
             break
+        regrow = [(a, b) for a, b in regrow if not any(a <= k.b and k.a <= b for k in holes)]
         spans = []
         for a0, b0 in sorted(regrow):  # grown windows that now overlap are solved as one
             if spans and a0 <= spans[-1][1]:
                 spans[-1] = (spans[-1][0], max(spans[-1][1], b0))
             else:
                 spans.append((a0, b0))
-    return Z
+    return Z, holes
+
+
+
+# ----------------------------------------------------------------- U-turns (keyhole)
+@dataclass(frozen=True)
+class _Keyhole:
+    """A keyhole turn replacing the samples a + 1 .. b - 1: its points (k, 2) [m] in the
+    world, the lanes' gap w [m] (signed: > 0 a left U-turn) and its excursion beyond the
+    lanes [m]."""
+
+    a: int
+    b: int
+    points: np.ndarray
+    gap: float
+    excursion: float
+
+
+def _uturn(X: np.ndarray, i: int, h: float, kl: float, tolerance: float) -> _Keyhole | None:
+    """The keyhole turn at the sharp spot X[i] when the lane there reverses its heading
+    between two straight antiparallel runs less than 2 / kappa_limit apart (from the
+    geometry of the samples X alone); None when it is not such a U-turn (or the runs are
+    too short to hold the turn)."""
+    from .turnaround import keyhole_turn
+
+    m = X.shape[0]
+    R = 1.0 / kl
+    look = int(math.ceil((2.0 * R + 4.0 * _RAMP + 6.0) / h))  # beyond the turn's start
+    fit = max(int(math.ceil(4.0 / h)), 2)
+    if i - look < 0 or i + look > m - 1:
+        return None
+    W = X[i - look:i + look + 1]
+    u = W[fit] - W[0]
+    v = W[-1] - W[-1 - fit]
+    nu, nv = float(np.hypot(*u)), float(np.hypot(*v))
+    if nu < 1e-9 or nv < 1e-9 or float(u @ v) / (nu * nv) > -math.cos(math.radians(3.0)):
+        return None  # not a heading reversal
+    u = u / nu
+    nrm = np.array([-u[1], u[0]])
+    off = (W - W[0]) @ nrm
+    along = (W - W[0]) @ u
+    gap = float(off[-1])
+    if not 1e-3 < abs(gap) < 2.0 * R:
+        return None
+    # the straight runs: the incoming one from the window's start, the outgoing one to its end
+    j_in = int(np.argmax(np.abs(off) > tolerance))
+    j_out = W.shape[0] - 1 - int(np.argmax(np.abs(off[::-1] - gap) > tolerance))
+    if j_in < fit or W.shape[0] - 1 - j_out < fit:
+        return None  # not a clean antiparallel pair of straight lanes
+    y0 = float(np.mean(off[:j_in]))
+    gap = float(np.mean(off[j_out + 1:])) - y0
+    turn = keyhole_turn(abs(gap), kl, _RAMP, h)
+    if turn is None:
+        return None
+    # the middle arc's centre where the straight lanes end (between their two ends)
+    xc = 0.5 * (along[j_in - 1] + along[j_out + 1])
+    x0 = xc - turn.centre_x
+    if not (along[1] < x0 <= along[j_in - 1] and along[-2] < x0 <= along[j_out + 1]):
+        return None
+    keep_in = np.flatnonzero(along[:j_in] < x0 - 0.3 * h)
+    keep_out = np.flatnonzero(along[j_out + 1:] < x0 - 0.3 * h)
+    if not keep_in.size or not keep_out.size:
+        return None
+    sgn = 1.0 if gap > 0.0 else -1.0
+    pts = W[0] + np.outer(x0 + turn.x, u) + np.outer(y0 + sgn * turn.y, nrm)
+    a = i - look + int(keep_in[-1])
+    b = i - look + j_out + 1 + int(keep_out[0])
+    return _Keyhole(a, b, pts, gap, turn.excursion)
+
+
+def _splice(Z: np.ndarray, holes: list[_Keyhole]) -> tuple[np.ndarray, np.ndarray]:
+    """Z with each keyhole's points in place of its samples; and per point the sample it
+    comes from (-1: a keyhole point)."""
+    parts, src, at = [], [], 0
+    for k in sorted(holes, key=lambda k: k.a):
+        parts += [Z[at:k.a + 1], k.points]
+        src += [np.arange(at, k.a + 1), np.full(len(k.points), -1)]
+        at = k.b
+    parts.append(Z[at:])
+    src.append(np.arange(at, Z.shape[0]))
+    return np.concatenate(parts), np.concatenate(src)
 
 
 # ----------------------------------------------------------------- the reference line
@@ -554,13 +709,18 @@ def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds
     bound = float(max_departure) if max_departure is not None else 4.0 / kl
     X, h, gap, iv = _resample(P, ds, kl)
     Z, dev = _on_lane_fit(X, h, gap, kl, noise, tolerance, P, iv)
-    Z = _depart(X, Z, dev, h, kl, bound, tolerance, P, iv)
+    Z, holes = _depart(X, Z, dev, h, kl, bound, tolerance, P, iv)
     _, _, kap = _curvature(Z, h)
+    src = np.arange(Z.shape[0])
+    if holes:
+        Z, src = _splice(Z, holes)
+        kap = kap[np.maximum(src, 0)]  # (only the two ends are used: never a keyhole point)
     table = _arc_table(Z, np.where(np.isfinite(kap), kap, 0.0), kl)
     if table is None:
         raise ReferenceError("reference_line: the polyline folds onto itself: drop its repeated vertices")
     s, psi, kap, dk = table
-    return ReferenceLine(s, Z[:, 0], Z[:, 1], psi, kap, dk, _departures(X, Z, s, h, kl, noise, tolerance))
+    return ReferenceLine(s, Z[:, 0], Z[:, 1], psi, kap, dk, _departures(X, Z, s, h, kl, noise, tolerance,
+                                                                        src, holes))
 
 
 def _arc_table(Z: np.ndarray, kap: np.ndarray,
@@ -593,14 +753,27 @@ def _arc_table(Z: np.ndarray, kap: np.ndarray,
 
 
 def _departures(X: np.ndarray, Z: np.ndarray, s: np.ndarray, h: float, kl: float, noise: float,
-                tolerance: float) -> tuple[Departure, ...]:
-    dev = _distance(X, Z, int(math.ceil(4.0 / h)))
+                tolerance: float, src: np.ndarray, holes: list[_Keyhole]) -> tuple[Departure, ...]:
+    """The departures of the points Z (src: the sample of X each comes from, -1 for a
+    keyhole turn's points) from the polyline's samples X."""
+    on = src >= 0
+    dev = np.zeros(Z.shape[0])
+    dev[on] = _distance(X, Z[on], int(math.ceil(4.0 / h)), near=src[on])
+    out = []
+    for k in holes:  # each keyhole turn: measured against the lanes around it
+        j = np.flatnonzero(src == k.a)[0] + 1
+        pts = slice(j, j + len(k.points))
+        lane = X[max(k.a - int(math.ceil(4.0 / h)), 0):k.b + int(math.ceil(4.0 / h)) + 1]
+        d = np.abs(_signed_offset(Z[pts], lane))
+        i = j + int(np.argmax(d))
+        out.append(Departure(float(s[j - 1]), float(s[j + len(k.points)]), float(s[i]), float(d.max()),
+                             0.5 * abs(k.gap)))
     off = dev > tolerance + noise
     if not np.any(off):
-        return ()
+        return tuple(out)
     # the polyline's own curvature (noise-level smoothing only) gives the needed radius
     _, _, kx = _curvature(_box(X, max(int(round(1.0 / h)), 1)), h)
-    out = []
+    kx = kx[np.maximum(src, 0)]
     idx = np.flatnonzero(off)
     cuts = np.flatnonzero(np.diff(idx) > max(int(2.0 / h), 1))
     for grp in np.split(idx, cuts + 1):
@@ -612,7 +785,7 @@ def _departures(X: np.ndarray, Z: np.ndarray, s: np.ndarray, h: float, kl: float
         kmax = float(kk.max()) if kk.size else 0.0
         out.append(Departure(float(s[a]), float(s[b]), float(s[j]), float(dev[j]),
                              1.0 / kmax if kmax > 0 else math.inf))
-    return tuple(out)
+    return tuple(sorted(out, key=lambda d: d.s_start))
 
 
 def _box(X: np.ndarray, k: int) -> np.ndarray:
