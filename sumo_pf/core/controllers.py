@@ -7,13 +7,15 @@ Equation names are the paper's labels. Signs: ``e > 0`` when A is left of the pa
 
 from __future__ import annotations
 
+import math
+from bisect import bisect_left
 from dataclasses import dataclass, field
 from typing import TYPE_CHECKING, Any, Callable, Mapping, Protocol, runtime_checkable
 
 import numpy as np
 import numpy.typing as npt
 
-from .model import move_along_axis, wrap_angle
+from .model import move_along_axis, wrap_angle, wrap_angle_one
 from .params import Gains, GainSchedule, Limits, ParameterError, Vehicle, gains_at
 
 if TYPE_CHECKING:
@@ -167,6 +169,30 @@ class OffsetController:
         x = k1 * (wrap_angle(obs.theta - th0) + np.arctan(k2 * obs.e))
         fb = wrapper(x, gamma_sat(obs.v, vehicle, self.limits))
         return _finish(ff, fb, th0, vehicle)
+
+    def steer_one(self, e: float, theta: float, kappa: float, v: float,
+                  vehicle: Vehicle) -> tuple[float, float, float, float]:
+        """:meth:`steer` of one ego on Python floats (e [m], theta [rad], kappa [1/m], v [m/s]
+        as the Observation holds them; no ``ahead``): (gamma, gamma_ff, gamma_fb, theta0)
+        [rad], the same arithmetic (the loop's small-ego step; tested equal)."""
+        lim = vehicle.kappa_bar if vehicle.d != 0 else math.inf
+        k = min(max(kappa, -lim), lim)
+        dk = vehicle.d * k
+        ff = math.atan(vehicle.l * k / math.sqrt(1.0 - dk * dk))
+        th0 = -math.asin(dk)
+        g = self.gains
+        if isinstance(g, GainSchedule):
+            i = min(bisect_left(g.speeds, v), len(g.speeds) - 1)
+            k1, k2 = float(g.k1[i]), float(g.k2[i])
+        else:
+            k1, k2 = g.k1, g.k2
+        x = k1 * (wrap_angle_one(theta - th0) + math.atan(k2 * e))
+        va = max(abs(v), 1e-6)
+        g_sat = min(vehicle.gamma_max, math.atan(self.limits.a_lat_max * vehicle.l / (va * va)))
+        kw = 2.0 * g_sat / math.pi
+        fb = kw * math.atan(x / kw)
+        gm = vehicle.gamma_max
+        return min(max(ff + fb, -gm), gm), ff, fb, th0
 
 
 @dataclass(frozen=True)

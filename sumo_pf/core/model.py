@@ -7,14 +7,16 @@ vectorised over vehicles.
 
 from __future__ import annotations
 
+import math
 from typing import Any
 
 import numpy as np
 import numpy.typing as npt
 
 FloatArray = npt.NDArray[np.float64]
+_EPS = float(np.finfo(float).eps)
 
-__all__ = ["wrap_angle", "rates", "step_exact", "move_along_axis"]
+__all__ = ["wrap_angle", "wrap_angle_one", "rates", "step_exact", "step_exact_one", "move_along_axis"]
 
 
 def wrap_angle(a: npt.ArrayLike) -> Any:
@@ -27,6 +29,13 @@ def wrap_angle(a: npt.ArrayLike) -> Any:
     """
     w = (np.asarray(a, dtype=float) + np.pi) % (2.0 * np.pi) - np.pi
     return np.where(w >= np.pi, w - 2.0 * np.pi, w)
+
+
+def wrap_angle_one(a: float) -> float:
+    """:func:`wrap_angle` of one Python float (the same arithmetic: Python's float ``%``
+    is numpy's remainder)."""
+    w = (a + math.pi) % (2.0 * math.pi) - math.pi
+    return w - 2.0 * math.pi if w >= math.pi else w
 
 
 def rates(t: float, state: npt.ArrayLike, gamma: npt.ArrayLike, V: Any, l: float,
@@ -66,3 +75,18 @@ def step_exact(x: npt.ArrayLike, y: npt.ArrayLike, psi: npt.ArrayLike, gamma: np
     psi1 = psi + dpsi
     xa, ya = move_along_axis(xr, yr, psi1, d)
     return xa, ya, wrap_angle(psi1)
+
+
+def step_exact_one(x: float, y: float, psi: float, gamma: float, distance: float, l: float,
+                   d: float) -> tuple[float, float, float]:
+    """:func:`step_exact` of one vehicle on Python floats (the same arithmetic; for the
+    loop's small-ego step, where numpy's per-call cost dominates)."""
+    dpsi = distance * math.tan(gamma) / l
+    xr, yr = x + -d * math.cos(psi), y + -d * math.sin(psi)
+    u = math.pi * (dpsi / (2.0 * math.pi)) or _EPS  # np.sinc's own guard of 0
+    chord = distance * (math.sin(u) / u)
+    mid = psi + 0.5 * dpsi
+    xr = xr + chord * math.cos(mid)
+    yr = yr + chord * math.sin(mid)
+    psi1 = psi + dpsi
+    return xr + d * math.cos(psi1), yr + d * math.sin(psi1), wrap_angle_one(psi1)

@@ -43,7 +43,7 @@ if TYPE_CHECKING:
     from .pathset import PathSet
 
 __all__ = ["LEVELS", "DELTA", "REACH", "CLEAR_MAX", "SCALAR_MAX", "certificate", "track", "track_one",
-           "window_search", "warm_project"]
+           "window_search", "warm_project", "warm_project_one"]
 
 #: near-region radii rho [m] of the certificate (one must pass): a small one for tight
 #: turns (near convexity), a larger one for offsets on wide curves (far clearance)
@@ -347,3 +347,21 @@ def warm_project(ps: "PathSet", pid: np.ndarray, ax: np.ndarray, ay: np.ndarray,
     px, py, psi, k, dk = ps.eval_seg(s, g)
     e = -(ax - px) * np.sin(psi) + (ay - py) * np.cos(psi)
     return s, e, px, py, psi, k, dk, g
+
+
+def warm_project_one(ps: "PathSet", p: int, ax: float, ay: float, s_guess: float, window: float,
+                     global_search: GlobalSearch, start: float, hint: int) -> tuple[float, ...]:
+    """:func:`warm_project` of one point on Python floats (the loop's small-ego step):
+    (s, e, x, y, psi, kappa, g). The tracker's certified answer in floats; where it is
+    not certified, :func:`warm_project` on one-element arrays (the window search, then
+    the global one), so the answer is the same as the array call's."""
+    L = float(ps.length[p])
+    sg = min(max(s_guess, 0.0), L)
+    r = track_one(ps, p, ax, ay, start, hint, max(sg - window, 0.0), min(sg + window, L), window)
+    if r is None:
+        out = warm_project(ps, np.array([p], dtype=np.intp), np.array([ax]), np.array([ay]), np.array([s_guess]),
+                           window, global_search, start=np.array([start]), hint=np.array([hint], dtype=np.intp))
+        s_, e_, x_, y_, psi_, k_ = (float(a[0]) for a in out[:6])
+        return s_, e_, x_, y_, psi_, k_, int(out[7][0])
+    s, g, px, py, psi, k, _ = r
+    return s, -(ax - px) * math.sin(psi) + (ay - py) * math.cos(psi), px, py, psi, k, g

@@ -24,6 +24,7 @@ from __future__ import annotations
 import logging
 import math
 import time
+from bisect import bisect_right
 from dataclasses import dataclass
 from functools import partial
 from typing import Callable, Iterable, Mapping
@@ -31,7 +32,9 @@ from typing import Callable, Iterable, Mapping
 import numpy as np
 
 from ..core.params import ParameterError
-from ..core.pipeline import LateralPipeline, PipelineState, project
+from ..core.model import step_exact_one, wrap_angle_one
+from ..core.pipeline import V_OBS_MIN, LateralPipeline, PipelineState, project
+from ..core.projection import warm_project_one
 from ..core.speed import speed_envelope
 from ..core.stages import StageSet
 from ..log import sumo_columns
@@ -50,6 +53,12 @@ __all__ = ["EgoConfig", "EgoSelector", "LoopOptions", "EgoSummary", "RunResult",
 _log = logging.getLogger(__name__)
 
 Sink = Callable[[Mapping[str, object]], None]
+
+#: Up to this many egos (with ideal stages and controllers that have a float law,
+#: ``steer_one``) the step runs on Python floats (:meth:`StepLoop._steer_floats`); numpy's
+#: per-call cost dominates there. More egos: the vectorised step. Both give the same
+#: trajectories (tests/test_small_step.py).
+SMALL_MAX = 6
 
 
 @dataclass(frozen=True)
@@ -125,6 +134,10 @@ class StepLoop:
         #: the log's columns: :data:`~sumo_pf.log.SUMO_COLUMNS`, plus the stage columns
         #: when the selector turns a sensor/actuator/plant model on
         self._log_stages = selector.staged
+        #: largest ego count of the float step (0: always the vectorised one)
+        self.small_max = SMALL_MAX
+        self._plan_for: object = None  # the EgoArrays the float step's plan was made for
+        self._plan: list[tuple] | None = None
         self.columns = sumo_columns(self._log_stages)
         self._warned_columns = False
 
@@ -226,6 +239,26 @@ class StepLoop:
         self.sim.step()
         self.steps += 1
 
+    def _small_plan(self, b) -> list[tuple] | None:
+        """Per ego (controller, vehicle, path index, path length, lane path) when the float
+        step serves ``b`` (few egos, ideal stages, float laws), else None; made once per set
+        of egos (a swapped path comes as a new set: the plan is made again)."""
+        if self._plan_for is b:
+            return self._plan
+        plan: list[tuple] | None = None
+        if (0 < len(b) <= self.small_max and self._stages is None and self.pipeline.sensor is None
+                and self.pipeline.actuator is None and self.overlay is None
+                and all(callable(getattr(g.controller, "steer_one", None)) for g in b.groups)):
+            by_ego: list[tuple] = [()] * len(b)
+            for grp in b.groups:
+                idx = range(len(b))[grp.sel] if isinstance(grp.sel, slice) else grp.sel.tolist()
+                for i in idx:
+                    by_ego[i] = (grp.controller, grp.vehicle)
+            pid = b.pid.tolist()
+            plan = [(*by_ego[i], pid[i], float(b.ps.length[pid[i]]), e.lane_path) for i, e in enumerate(b.egos)]
+        self._plan_for, self._plan = b, plan
+        return plan
+
     def _steer(self) -> None:
         sim, dt, t = self.sim, self.dt, self.sim.time
         self._t_last = t
@@ -242,6 +275,10 @@ class StepLoop:
                                         [e.stage_state for e in b.egos], b.x, b.y, b.psi, b.s)
         n = len(b)
         states = sim.ego_states(b.ids)
+        plan = self._small_plan(b)
+        if plan is not None:
+            self._steer_floats(b, plan, states, t, dt)
+            return
         ps = b.ps
         foot = project(ps, b.pid, b.x, b.y, b.s, b.v * dt, b.g)  # b.v * dt: the last step's distance
 
@@ -323,6 +360,120 @@ class StepLoop:
         for vid in arrived:
             self._finish(vid, "arrived", True)
 
+    def _steer_floats(self, b, plan: list[tuple], states, t: float, dt: float) -> None:
+        """:meth:`_steer` for a few egos on Python floats, ego by ego: the same steps and
+        arithmetic (projection, arrival, speeds and the curve cap, the controller law, the
+        exact arc, statistics, the copy lead and the write-back arguments); SUMO's calls
+        and the log rows as the vectorised step makes them."""
+        sim, pol, ps = self.sim, self.longitudinal, b.ps
+        n = len(b)
+        X, Y, PSI, V, S, G = b.x.tolist(), b.y.tolist(), b.psi.tolist(), b.v.tolist(), b.s.tolist(), b.g.tolist()
+        AHEAD, ACC, DEC = b.b_ahead.tolist(), b.accel.tolist(), b.decel.tolist()
+        window, glob = ps.window, ps._global
+        foot = []
+        arr = []
+        for i in range(n):
+            _c, _v, p, L, _lp = plan[i]
+            f = warm_project_one(ps, p, X[i], Y[i], S[i], window, glob, S[i] + V[i] * dt, G[i])
+            foot.append(f)
+            si, ah = f[0], AHEAD[i]
+            a = si + ah >= L - 0.05 or si >= L - 1e-6
+            if pol.arrive_early:
+                a = a or si + ah + (2.0 * V[i] + 3.0 * ACC[i] * dt) * dt >= L - 0.05
+            arr.append(a)
+        arrived: list[str] = []
+
+        def remove(i: int) -> None:
+            sim.remove(b.ids[i], "arrived")
+            arrived.append(b.ids[i])
+
+        v_pre = pol.speeds(sim, b.speed_inputs(states.lane_id, states.lane_pos), dt, np.array(arr), remove).tolist()
+        env, shift, H, PS = b.env, b.env_shift, ps.h, ps.s
+        stats = self._stats
+        assert stats is not None
+        sink = self.sink
+        L_, LG, LDEV = b.l.tolist(), b.last_gamma.tolist(), []
+        V1, X1, Y1, PSI1, GAM, DIST, OUT = [], [], [], [], [], [], []
+        for i in range(n):
+            ctrl, veh, p, L, lp = plan[i]
+            s_i, e_i, _px, _py, ppsi, k_i, g_i = foot[i]
+            ei = g_i + int(shift[i])
+            e0 = float(env[ei])
+            v_env = (float(env[ei + 1]) - e0) / float(H[g_i]) * (s_i - float(PS[g_i])) + e0
+            vp = v_pre[i]
+            if pol.gentle_cap:  # as SpeedCaps.cap(inf, ...) then the decel floor
+                v_next = _fmin(vp, _fmax(_fmin(math.inf, v_env), V[i] - DEC[i] * dt))
+            else:
+                v_next = _fmin(vp, v_env)
+            dist = v_next * dt
+            theta = wrap_angle_one(PSI[i] - ppsi)
+            gamma, gff, gfb, th0 = ctrl.steer_one(e_i, theta, k_i, _fmax(v_next, V_OBS_MIN), veh)
+            x1, y1, psi1 = step_exact_one(X[i], Y[i], PSI[i], gamma, dist, veh.l, veh.d)
+            V1.append(v_next), X1.append(x1), Y1.append(y1), PSI1.append(psi1), GAM.append(gamma)
+            DIST.append(dist), OUT.append((theta, th0, gff, gfb))
+            # statistics at time t (state before the step)
+            ld = lp.lane_offset_one(X[i], Y[i], s_i) if sink is None else None
+            LDEV.append(ld)
+        path_dev = None
+        if sink is not None:  # the log's lane columns as the vectorised step makes them
+            lane_dev_a, path_dev = b.lane_true(np.array([f[0] for f in foot]), path=True)
+            LDEV = lane_dev_a.tolist()
+        for i in range(n):
+            if not arr[i]:
+                theta, th0 = OUT[i][0], OUT[i][1]
+                stats.update_one(i, foot[i][1], theta, th0, V[i], LG[i], GAM[i], L_[i], dt, LDEV[i], V1[i])
+        keep = None if not any(arr) else np.array([not a for a in arr])
+        if sink is not None and (keep is None or keep.any()):
+            assert path_dev is not None
+            fa = [np.array(c) for c in zip(*foot)]
+            oa = [np.array(c) for c in zip(*OUT)]
+            row = {"t": np.full(n, t), "veh_id": b.ids_arr, "x": b.x, "y": b.y, "psi": b.psi, "s": fa[0],
+                   "e": fa[1], "theta": oa[0], "theta0": oa[1], "kappa": fa[5], "gamma": np.array(GAM),
+                   "gamma_ff": oa[2], "gamma_fb": oa[3], "v": b.v,
+                   "lane_id": np.asarray(states.lane_id), "lane_lat": states.lateral_offset,
+                   "lane_dev": np.array(LDEV), "path_dev": path_dev}
+            self.sink({c: (row[c] if keep is None else row[c][keep]) for c in self.columns})
+        # write-back of the pose after the step (SUMO's copy ahead of it by ``lead``), then the new state
+        lead_a = pol.copy_lead(b.ids, np.array(V1))
+        lead = None if lead_a is None else lead_a.tolist()
+        wb = self.writeback
+        pkey, pst, plo, phi, B = b._pkey.tolist(), b.piece_starts, b.p_lo.tolist(), b.p_hi.tolist(), ps._B
+        RTB, D = b.rtb.tolist(), b.d.tolist()
+        ids, wv, edges, lanes, xb, yb, ang, kr, mt, lanes_now = [], [], [], [], [], [], [], [], [], []
+        for i in range(n):
+            if arr[i]:
+                continue
+            _c, _v, p, L, _lp = plan[i]
+            s_i, e_i, k_i = foot[i][0], foot[i][1], foot[i][5]
+            x1, y1, psi1 = X1[i], Y1[i], PSI1[i]
+            ahead = s_i + AHEAD[i]
+            if lead is not None:  # on along the arc of the path's curvature
+                ld_ = _fmin(lead[i], _fmax(L - 0.05 - (s_i + AHEAD[i] + DIST[i]), 0.0))
+                turn = k_i * ld_
+                x1, y1 = x1 + ld_ * math.cos(psi1 + 0.5 * turn), y1 + ld_ * math.sin(psi1 + 0.5 * turn)
+                psi1 = psi1 + turn
+                ahead = s_i + AHEAD[i] + ld_
+            # b.piece_index(ahead) on floats
+            j = min(max(bisect_right(pkey, ahead + p * B) - 1, plo[i]), phi[i])
+            if j > plo[i] and float(pst[j]) > ahead:
+                j -= 1
+            k_r, m_t = wb.match_one(bool(b.piece_unique[j]), abs(e_i), L - ahead, DIST[i])
+            bx, by, ba = wb.sumo_pose_one(x1, y1, psi1, RTB[i], D[i])
+            ids.append(b.ids[i]), wv.append(V1[i]), edges.append(b.piece_edge[j]), lanes.append(b.piece_lane[j])
+            xb.append(bx), yb.append(by), ang.append(ba), kr.append(k_r), mt.append(m_t)
+            lanes_now.append(states.lane_id[i])
+        pol.send(sim, ids, wv, edges, lanes, xb, yb, ang, kr, mt, lanes_now=lanes_now)
+        if keep is None:
+            b.x, b.y, b.psi, b.v, b.last_gamma = np.array(X1), np.array(Y1), np.array(PSI1), np.array(V1), np.array(GAM)
+            b.distance = b.distance + np.array(DIST)
+        else:
+            b.x, b.y, b.psi = (np.where(keep, X1, b.x), np.where(keep, Y1, b.y), np.where(keep, PSI1, b.psi))
+            b.v, b.last_gamma = np.where(keep, V1, b.v), np.where(keep, GAM, b.last_gamma)
+            b.distance = np.where(keep, b.distance + np.array(DIST), b.distance)
+        b.s, b.g = np.array([f[0] for f in foot]), np.array([f[6] for f in foot], dtype=np.intp)
+        for vid in arrived:
+            self._finish(vid, "arrived", True)
+
     # -- the run -----------------------------------------------------------------
     def finished(self, stop_when_egos_done: bool = False) -> bool:
         """True when the run is over: ``options.end`` reached, SUMO expects no vehicle and
@@ -356,3 +507,13 @@ class StepLoop:
         """The run's result so far (summaries of the egos that finished)."""
         return RunResult(list(self.done), self.steps, wall_time, self._t_last if self.sim.closed else self.sim.time,
                          warnings=list(self.warnings))
+
+
+def _fmax(a: float, b: float) -> float:
+    """np.maximum of two floats (NaN when either is)."""
+    return a if a >= b else (b if b >= a else math.nan)
+
+
+def _fmin(a: float, b: float) -> float:
+    """np.minimum of two floats (NaN when either is)."""
+    return a if a <= b else (b if b <= a else math.nan)

@@ -24,6 +24,7 @@ from __future__ import annotations
 import gzip
 import math
 import os
+from bisect import bisect_right
 from dataclasses import dataclass, field, replace
 from typing import Sequence
 
@@ -108,6 +109,7 @@ class LanePath:
     blends: tuple = field(repr=False, compare=False, default=())
     sharp: tuple = field(repr=False, compare=False, default=())
     _segment_cache: dict | None = field(init=False, repr=False, compare=False, default=None)
+    _segment_lists: dict | None = field(init=False, repr=False, compare=False, default=None)
 
     def __post_init__(self) -> None:
         object.__setattr__(self, "_starts", np.array([p.s_start for p in self.pieces]))
@@ -167,6 +169,31 @@ class LanePath:
         if seg is None:
             seg = cache[j] = _polyline_segments(self.shapes[j])
         return seg
+
+    def lane_offset_one(self, x: float, y: float, s: float) -> float:
+        """:meth:`lane_offset` of one point on Python floats (the same arithmetic, the
+        segments of :meth:`_segments` as lists; the loop's small-ego step)."""
+        if not self.shapes:
+            return math.nan
+        lists = self._segment_lists
+        if lists is None:
+            lists = {"starts": self._starts.tolist()}
+            object.__setattr__(self, "_segment_lists", lists)
+        j = min(max(bisect_right(lists["starts"], s) - 1, 0), len(self.pieces) - 1)
+        seg = lists.get(j)
+        if seg is None:
+            A, AB, L2 = self._segments(j)
+            seg = lists[j] = list(zip(A[:, 0].tolist(), A[:, 1].tolist(), AB[:, 0].tolist(), AB[:, 1].tolist(),
+                                      L2.tolist()))
+        best, cross = math.inf, 0.0
+        for ax, ay, bx, by, l2 in seg:  # the nearest segment (the first of equals), as np.argmin
+            rx, ry = x - ax, y - ay
+            t = min(max((rx * bx + ry * by) / l2, 0.0), 1.0)
+            dx, dy = rx - t * bx, ry - t * by
+            d2 = dx * dx + dy * dy
+            if d2 < best:
+                best, cross = d2, bx * ry - by * rx
+        return math.copysign(math.sqrt(best), cross) if cross != 0.0 else 0.0 * cross
 
     def path_offset(self, s=None) -> np.ndarray:
         """The path's own signed distance [m] from the lane centre line at arc lengths s

@@ -12,7 +12,7 @@ from typing import TYPE_CHECKING, Any
 import numpy as np
 import numpy.typing as npt
 
-from ..core.model import wrap_angle
+from ..core.model import wrap_angle, wrap_angle_one
 
 if TYPE_CHECKING:
     import pandas as pd
@@ -81,12 +81,37 @@ class RunResult:
         return pd.DataFrame([asdict(e) for e in self.egos], columns=list(EgoSummary.__dataclass_fields__))
 
 
+def _max(a: float, b: float) -> float:
+    """np.maximum of two floats (NaN when either is)."""
+    return a if a >= b else (b if b >= a else math.nan)
+
+
 class TrackStats:
-    """The accumulators of the active egos as arrays (one entry per ego)."""
+    """The accumulators of the active egos: arrays (one entry per ego, :meth:`update`) or,
+    for the loop's small-ego step, one list of Python floats per ego (:meth:`update_one`,
+    the same arithmetic); whichever was updated last is converted when the other is used."""
 
     def __init__(self, per_ego: list[dict[str, float]]) -> None:
-        self.arrays: dict[str, FloatArray] = {
-            k: np.array([st[k] for st in per_ego], dtype=float) for k in STAT_KEYS}
+        self._rows: list[list[float]] | None = [[float(st[k]) for k in STAT_KEYS] for st in per_ego]
+        self._arrays: dict[str, FloatArray] | None = None
+
+    @property
+    def arrays(self) -> dict[str, FloatArray]:
+        """The accumulators as arrays by key (:data:`STAT_KEYS`)."""
+        if self._arrays is None:
+            rows = self._rows or []
+            self._arrays = {k: np.array([r[j] for r in rows], dtype=float) for j, k in enumerate(STAT_KEYS)}
+            self._rows = None
+        return self._arrays
+
+    @property
+    def rows(self) -> list[list[float]]:
+        """The accumulators as one list per ego, in :data:`STAT_KEYS` order."""
+        if self._rows is None:
+            cols = [self.arrays[k].tolist() for k in STAT_KEYS]
+            self._rows = [list(r) for r in zip(*cols)]
+            self._arrays = None
+        return self._rows
 
     def update(self, e: FloatArray, theta: FloatArray, theta0: FloatArray, v: FloatArray, last_gamma: FloatArray,
                gamma: FloatArray, l: FloatArray, dt: float, keep: npt.NDArray[np.bool_] | None = None,
@@ -109,13 +134,31 @@ class TrackStats:
             "max_gamma_rate": np.where(n1 > 1, np.maximum(a["max_gamma_rate"], np.abs(gamma - last_gamma) / dt),
                                        a["max_gamma_rate"]),
         }
-        self.arrays = new if keep is None else {k: np.where(keep, new[k], a[k]) for k in STAT_KEYS}
+        self._arrays = new if keep is None else {k: np.where(keep, new[k], a[k]) for k in STAT_KEYS}
+
+    def update_one(self, i: int, e: float, theta: float, theta0: float, v: float, last_gamma: float,
+                   gamma: float, l: float, dt: float, lane_dev: float | None, v_next: float) -> None:
+        """:meth:`update` of ego i alone on Python floats (the same arithmetic)."""
+        r = self.rows[i]
+        n, sum_e2, max_e, max_dtheta, max_alat, max_gr, sum_ld2, max_ld, max_decel = r
+        n1 = n + 1
+        later = n1 > 1
+        r[0] = n1
+        r[1] = sum_e2 + e * e
+        r[2] = _max(max_e, abs(e))
+        r[3] = _max(max_dtheta, abs(wrap_angle_one(theta - theta0)))
+        r[4] = _max(max_alat, abs(v * v * math.tan(last_gamma) / l))
+        r[5] = _max(max_gr, abs(gamma - last_gamma) / dt) if later else max_gr
+        if lane_dev is not None:
+            r[6] = sum_ld2 + lane_dev * lane_dev
+            r[7] = _max(max_ld, abs(lane_dev))
+        else:
+            r[6] = sum_ld2 + 0.0
+        r[8] = _max(max_decel, (v - v_next) / dt) if later else max_decel
 
     def per_ego(self) -> list[dict[str, float]]:
         """The accumulators back as one dict per ego."""
-        n = len(self.arrays["n"])
-        return [{k: (int(self.arrays[k][i]) if k == "n" else float(self.arrays[k][i])) for k in STAT_KEYS}
-                for i in range(n)]
+        return [{k: (int(r[j]) if k == "n" else float(r[j])) for j, k in enumerate(STAT_KEYS)} for r in self.rows]
 
 
 def summarise(veh_id: str, controller: str, st: dict[str, Any], distance: float, completed: bool, reason: str,

@@ -11,6 +11,7 @@ the route's end) and "route" elsewhere (tools/writeback_study.py).
 
 from __future__ import annotations
 
+import math
 from dataclasses import dataclass
 from typing import Callable, Sequence
 
@@ -58,6 +59,21 @@ class WriteBack:
             free = (np.asarray(unique) & (np.asarray(abs_e) < FREE_MATCH_MAX_E)
                     & (np.asarray(to_end) > 2.0 * np.asarray(step) + 5.0))
         return np.where(free, _FREE_KR, _ROUTE_KR), np.where(free, _FREE_MT, _ROUTE_MT)
+
+    def match_one(self, unique: bool, abs_e: float, to_end: float, step: float) -> tuple[int, float]:
+        """:meth:`match` of one ego on Python values."""
+        if self.mode != "route" and unique and abs_e < FREE_MATCH_MAX_E and to_end > 2.0 * step + 5.0:
+            return _FREE_KR, _FREE_MT
+        return _ROUTE_KR, _ROUTE_MT
+
+    @staticmethod
+    def sumo_pose_one(x: float, y: float, psi: float, rear_to_bumper: float, d: float) -> tuple[float, float, float]:
+        """What :meth:`write` sends SUMO for one ego, on Python floats: the front bumper
+        [m] and the compass angle [deg] of A = (x, y, psi) (the arithmetic of
+        :func:`~sumo_pf.sumo.conventions.point_to_bumper` and ``math_rad_to_compass_deg``)."""
+        fwd = rear_to_bumper - d
+        a = (90.0 - math.degrees(psi)) % 360.0
+        return x + fwd * math.cos(psi), y + fwd * math.sin(psi), (a - 360.0 if a >= 360.0 else a)
 
     def write(self, sim: SumoBackend, ids: Sequence[str], v: npt.ArrayLike, edges: Sequence[str],
               lanes: Sequence[int], x: npt.ArrayLike, y: npt.ArrayLike, psi: npt.ArrayLike,
