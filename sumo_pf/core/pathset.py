@@ -46,6 +46,7 @@ class PathSet:
         self._B = 2.0 ** math.ceil(math.log2(float(self.length.max()) + 4.0))
         self._key = self.s + np.repeat(np.arange(len(self.paths)) * self._B, counts)
         self._cert: np.ndarray | None = None
+        self._local: dict[int, tuple[Any, ...]] = {}
 
     def __len__(self) -> int:
         return len(self.paths)
@@ -97,20 +98,17 @@ class PathSet:
             self._cert = np.concatenate([p._certificate() for p in self.paths], axis=1)
         return self._cert
 
-    def seg1(self, p: int, s: float, g: int) -> int:
-        """Scalar :meth:`segment` of path p at s, walked from the nearby segment g."""
-        lo = int(self.start[p])
-        hi = lo + int(self.count[p]) - 2
-        g = min(max(g, lo), hi)
-        S = self.s
-        for _ in range(8):
-            if g < hi and S[g + 1] <= s:
-                g += 1
-            elif g > lo and S[g] > s:
-                g -= 1
-            else:
-                return g
-        return int(self.segment(np.array([p]), np.array([s]))[0])
+    def local(self, p: int) -> tuple[Any, ...]:
+        """Path p's sample table and certificate rows as Python lists (local indices), its
+        first global index and length: (S, X, Y, PSI, K, DK, H, cert rows, first, length);
+        made on first use (the plain-float tracker's tables)."""
+        t = self._local.get(p)
+        if t is None:
+            a = int(self.start[p])
+            b = a + int(self.count[p])
+            t = self._local[p] = (*self.rows(a, b), [r.tolist() for r in self.cert[:, a:b]], a,
+                                  float(self.length[p]))
+        return t
 
     def rows(self, a: int, b: int) -> tuple[list[float], ...]:
         """Samples a..b-1 as Python floats, in :func:`~sumo_pf.core.path._hermite`'s order."""

@@ -34,6 +34,7 @@ do the same arithmetic (tested equal). Pure numpy + scipy.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
@@ -187,16 +188,6 @@ def _certified(cert: np.ndarray, g: Any, d: Any, window: float) -> Any:
     return ok
 
 
-def _certified_one(cert: np.ndarray, g: int, d: float, window: float) -> bool:
-    """:func:`_certified` of one point (floats)."""
-    if 2.0 * window + DELTA > REACH:
-        return False
-    for lv, rho in enumerate(LEVELS):
-        if cert[2 * lv, g] > 2.0 * d + 1e-9 and cert[2 * lv + 1, g] * (d + rho + DELTA) < NEAR_LIMIT:
-            return True
-    return False
-
-
 def track(ps: "PathSet", pid: np.ndarray, ax: np.ndarray, ay: np.ndarray, start: np.ndarray, g: np.ndarray,
           lo_s: np.ndarray, hi_s: np.ndarray, window: float) -> tuple[Any, ...]:
     """Newton from ``start`` (segment hint g) clipped to [lo_s, hi_s], then the certificate.
@@ -224,37 +215,56 @@ def track(ps: "PathSet", pid: np.ndarray, ax: np.ndarray, ay: np.ndarray, start:
 
 def track_one(ps: "PathSet", p: int, ax: float, ay: float, start: float, g: int, lo_s: float, hi_s: float,
               window: float) -> tuple[Any, ...] | None:
-    """:func:`track` of one point on Python floats; None where it is not certified."""
-    L = float(ps.length[p])
+    """:func:`track` of one point on Python floats (path p's tables as lists,
+    :meth:`PathSet.local`); None where it is not certified."""
+    S, X, Y, PSI, K, DK, H, C, first, L = ps.local(p)
+    hi_i = len(S) - 2
     s = min(max(start, lo_s), hi_s)
-    g = ps.seg1(p, s, g)
-    first, last = int(ps.start[p]), int(ps.start[p] + ps.count[p])
-    a = b = 0
-    tab: list[list[float]] = []
+    i = _seg_local(S, s, g - first, hi_i)
     cos, sin = math.cos, math.sin
     step = math.inf
-    for it in range(TRACK_ITERS + 1):
-        if not a <= g < b - 1:  # the local rows, as Python floats (again when Newton left them)
-            a, b = max(g - 8, first), min(g + 10, last)
-            tab = list(ps.rows(a, b))
-        if it == TRACK_ITERS or step < _CONVERGED:
-            break
-        x, y, psi, k, _ = _hermite(tab[0], tab[1], tab[2], tab[3], tab[4], tab[5], tab[6], s, g - a, cos, sin)
+    for _ in range(TRACK_ITERS):
+        x, y, psi, k, _ = _hermite(S, X, Y, PSI, K, DK, H, s, i, cos, sin)
         c, sn = cos(psi), sin(psi)
         rx, ry = ax - x, ay - y
         s_new = min(max(s + (rx * c + ry * sn) / max(1.0 - k * (-rx * sn + ry * c), 0.2), lo_s), hi_s)
         step = abs(s_new - s)
         s = s_new
-        g = ps.seg1(p, s, g)
+        i = _seg_local(S, s, i, hi_i)
+        if step < _CONVERGED:
+            break
     if not step < _CONVERGED:
         return None
-    px, py, psi, k, dk = _hermite(tab[0], tab[1], tab[2], tab[3], tab[4], tab[5], tab[6], s, g - a, cos, sin)
+    px, py, psi, k, dk = _hermite(S, X, Y, PSI, K, DK, H, s, i, cos, sin)
     tol = 1e-9 * max(L, 1.0)
     if (s <= lo_s + tol and lo_s > 0.0) or (s >= hi_s - tol and hi_s < L):
         return None
-    if not _certified_one(ps.cert, g, math.hypot(ax - px, ay - py), window):
+    if not _certified_local(C, i, math.hypot(ax - px, ay - py), window):
         return None
-    return s, g, px, py, psi, k, dk
+    return s, i + first, px, py, psi, k, dk
+
+
+def _seg_local(S: list[float], s: float, i: int, hi: int) -> int:
+    """Largest i in [0, hi] with S[i] <= s (``Path._segment``), walked from a nearby i."""
+    i = min(max(i, 0), hi)
+    for _ in range(8):
+        if i < hi and S[i + 1] <= s:
+            i += 1
+        elif i > 0 and S[i] > s:
+            i -= 1
+        else:
+            return i
+    return min(max(bisect_right(S, s) - 1, 0), hi)
+
+
+def _certified_local(C: list[list[float]], i: int, d: float, window: float) -> bool:
+    """:func:`_certified` of one point, on a path's certificate rows as lists."""
+    if 2.0 * window + DELTA > REACH:
+        return False
+    for lv, rho in enumerate(LEVELS):
+        if C[2 * lv][i] > 2.0 * d + 1e-9 and C[2 * lv + 1][i] * (d + rho + DELTA) < NEAR_LIMIT:
+            return True
+    return False
 
 
 def window_search(ps: "PathSet", pid: np.ndarray, ax: np.ndarray, ay: np.ndarray, lo_s: np.ndarray,

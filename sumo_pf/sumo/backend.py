@@ -118,6 +118,15 @@ class SumoConnectionLost(SumoError):
     """SUMO died or the connection is closed; the simulation cannot be used any more."""
 
 
+def _values(a: Any, n: int, kind: type) -> list[Any]:
+    """``a`` (one value or one per vehicle) as a list of n Python values of ``kind``; a
+    list of n such values (the loop's small-ego step) as it is."""
+    if type(a) is list and len(a) == n and all(type(v) is kind for v in a):
+        return a
+    out: list[Any] = np.broadcast_to(np.asarray(a, dtype=kind), (n,)).tolist()
+    return out
+
+
 @dataclass(frozen=True)
 class VehicleStates:
     """Subscribed state of several vehicles at the current time, in SUMO's conventions.
@@ -710,14 +719,12 @@ class SumoBackend:
         set_speed = self._vehicle.setPreviousSpeed if previous else self._vehicle.setSpeed
         move = self._vehicle.moveToXY
         n = len(veh_ids)
-        kr = np.broadcast_to(np.asarray(keep_route, dtype=int), (n,)).tolist()
-        mt = np.broadcast_to(np.asarray(match_threshold, dtype=float), (n,)).tolist()
+        kr, mt = _values(keep_route, n, int), _values(match_threshold, n, float)
         vid = None
         try:
-            for vid, v, e, ln, xx, yy, a, k, m in zip(veh_ids, np.asarray(speeds, dtype=float).tolist(), edge_ids,
-                                                       lane_indices, np.asarray(x, dtype=float).tolist(),
-                                                       np.asarray(y, dtype=float).tolist(),
-                                                       np.asarray(angle_deg, dtype=float).tolist(), kr, mt):
+            for vid, v, e, ln, xx, yy, a, k, m in zip(veh_ids, _values(speeds, n, float), edge_ids, lane_indices,
+                                                       _values(x, n, float), _values(y, n, float),
+                                                       _values(angle_deg, n, float), kr, mt):
                 set_speed(vid, v)
                 move(vid, e, ln, xx, yy, a, k, m)
         except self._errors as exc:

@@ -97,6 +97,26 @@ def copy_lead(v_next: npt.ArrayLike, v_now: npt.ArrayLike, lead_prev: npt.ArrayL
     return out
 
 
+_FLOAT_MAX = 6  # up to this many egos :meth:`SumoDriver.lead` runs on Python floats
+
+
+def _copy_lead_one(vn: float, v0: float, lp: float, dt: float, decel: float, max_speed: float) -> float:
+    """:func:`copy_lead` of one ego on Python floats (the same arithmetic)."""
+    a = (vn - v0) / dt
+    brake = _fmin(a, -decel)
+    lo = _fmax(lp + brake * dt * dt, lp - vn * dt)
+    hi = lp + _fmax(max_speed - vn, 0.0) * dt
+    return _fmax(_fmin(_fmax(_fmax(2.0 * vn - v0, 0.0) * dt, lo), hi), 0.0)
+
+
+def _fmax(a: float, b: float) -> float:
+    return a if a >= b else (b if b >= a else math.nan)
+
+
+def _fmin(a: float, b: float) -> float:
+    return a if a <= b else (b if b <= a else math.nan)
+
+
 class SumoDriver:
     """Per-step speed of SUMO's own driver for moveToXY-driven egos (speed policy "sumo").
 
@@ -183,6 +203,16 @@ class SumoDriver:
         (:func:`copy_lead`; v_next: the speeds of the next step [m/s]); remembered for the
         next step."""
         n = len(veh_ids)
+        if n <= _FLOAT_MAX:  # a few egos: the same arithmetic on Python floats (numpy's call cost dominates)
+            out_l = []
+            for vid, v in zip(veh_ids, np.asarray(v_next, dtype=float).tolist()):
+                d_, _e, vm = self._limits.get(vid) or (
+                    self.sim.get_decel(vid), self.sim.get_emergency_decel(vid), self.sim.get_max_speed(vid))
+                lp_ = self._lead.get(vid, 0.0)
+                out_l.append(_copy_lead_one(v, self._v_now.get(vid, v), lp_, self.dt, d_, vm))
+                self._lead_used[vid] = lp_
+                self._lead[vid] = out_l[-1]
+            return np.array(out_l)
         v0, lp, dec, edec, vmax = (np.empty(n) for _ in range(5))
         vn = np.asarray(v_next, dtype=float)
         for i, vid in enumerate(veh_ids):
@@ -209,8 +239,11 @@ class SumoDriver:
         switch = [i for i in range(n)
                   if lane_ids_now[i] and lane_ids_now[i] != f"{edge_ids[i]}_{lane_indices[i]}"
                   and lane_ids_now[i].rsplit("_", 1)[0] == edge_ids[i]]
-        scale = np.array([self.lane_scale(f"{e}_{ln}") for e, ln in zip(edge_ids, lane_indices)])
-        speeds = np.asarray(speeds, dtype=float) * scale  # SUMO's units on the lane written to
+        scale = [self.lane_scale(f"{e}_{ln}") for e, ln in zip(edge_ids, lane_indices)]
+        if type(speeds) is list:  # Python floats (the loop's small-ego step): the same products
+            speeds = [float(v) * f for v, f in zip(speeds, scale)]
+        else:
+            speeds = np.asarray(speeds, dtype=float) * np.array(scale)  # SUMO's units on the lane written to
         if not switch:
             sim.set_speed_move_xy(veh_ids, speeds, edge_ids, lane_indices, x, y, angle_deg, keep_route,
                                   match_threshold, previous=True)
