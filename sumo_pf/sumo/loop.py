@@ -27,7 +27,7 @@ import time
 from bisect import bisect_right
 from dataclasses import dataclass
 from functools import partial
-from typing import Callable, Iterable, Mapping
+from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
@@ -137,7 +137,7 @@ class StepLoop:
         #: largest ego count of the float step (0: always the vectorised one)
         self.small_max = SMALL_MAX
         self._plan_for: object = None  # the EgoArrays the float step's plan was made for
-        self._plan: list[tuple] | None = None
+        self._plan: _FloatPlan | None = None
         self.columns = sumo_columns(self._log_stages)
         self._warned_columns = False
 
@@ -239,23 +239,17 @@ class StepLoop:
         self.sim.step()
         self.steps += 1
 
-    def _small_plan(self, b) -> list[tuple] | None:
-        """Per ego (controller, vehicle, path index, path length, lane path) when the float
-        step serves ``b`` (few egos, ideal stages, float laws), else None; made once per set
-        of egos (a swapped path comes as a new set: the plan is made again)."""
+    def _small_plan(self, b: Any) -> "_FloatPlan | None":
+        """The float step's constants for ``b`` when it serves b (few egos, ideal stages,
+        float laws), else None; made once per set of egos (a swapped path comes as a new
+        set: the plan is made again)."""
         if self._plan_for is b:
             return self._plan
-        plan: list[tuple] | None = None
+        plan = None
         if (0 < len(b) <= self.small_max and self._stages is None and self.pipeline.sensor is None
                 and self.pipeline.actuator is None and self.overlay is None
                 and all(callable(getattr(g.controller, "steer_one", None)) for g in b.groups)):
-            by_ego: list[tuple] = [()] * len(b)
-            for grp in b.groups:
-                idx = range(len(b))[grp.sel] if isinstance(grp.sel, slice) else grp.sel.tolist()
-                for i in idx:
-                    by_ego[i] = (grp.controller, grp.vehicle)
-            pid = b.pid.tolist()
-            plan = [(*by_ego[i], pid[i], float(b.ps.length[pid[i]]), e.lane_path) for i, e in enumerate(b.egos)]
+            plan = _FloatPlan(b)
         self._plan_for, self._plan = b, plan
         return plan
 
@@ -360,7 +354,7 @@ class StepLoop:
         for vid in arrived:
             self._finish(vid, "arrived", True)
 
-    def _steer_floats(self, b, plan: list[tuple], states, t: float, dt: float) -> None:
+    def _steer_floats(self, b: Any, plan: "_FloatPlan", states: Any, t: float, dt: float) -> None:
         """:meth:`_steer` for a few egos on Python floats, ego by ego: the same steps and
         arithmetic (projection, arrival, speeds and the curve cap, the controller law, the
         exact arc, statistics, the copy lead and the write-back arguments); SUMO's calls
@@ -368,13 +362,13 @@ class StepLoop:
         sim, pol, ps = self.sim, self.longitudinal, b.ps
         n = len(b)
         X, Y, PSI, V, S, G = b.x.tolist(), b.y.tolist(), b.psi.tolist(), b.v.tolist(), b.s.tolist(), b.g.tolist()
-        AHEAD, ACC, DEC = b.b_ahead.tolist(), b.accel.tolist(), b.decel.tolist()
+        AHEAD, ACC, DEC, LEN = plan.ahead, plan.accel, plan.decel, plan.length
         window, glob = ps.window, ps._global
         foot = []
         arr = []
         for i in range(n):
-            _c, _v, p, L, _lp = plan[i]
-            f = warm_project_one(ps, p, X[i], Y[i], S[i], window, glob, S[i] + V[i] * dt, G[i])
+            L = LEN[i]
+            f = warm_project_one(ps, plan.pid[i], X[i], Y[i], S[i], window, glob, S[i] + V[i] * dt, G[i])
             foot.append(f)
             si, ah = f[0], AHEAD[i]
             a = si + ah >= L - 0.05 or si >= L - 1e-6
@@ -388,18 +382,18 @@ class StepLoop:
             arrived.append(b.ids[i])
 
         v_pre = pol.speeds(sim, b.speed_inputs(states.lane_id, states.lane_pos), dt, np.array(arr), remove).tolist()
-        env, shift, H, PS = b.env, b.env_shift, ps.h, ps.s
+        env, shift, H, PS = plan.env, plan.env_shift, plan.h, plan.s
         stats = self._stats
         assert stats is not None
         sink = self.sink
-        L_, LG, LDEV = b.l.tolist(), b.last_gamma.tolist(), []
+        LG, LDEV = b.last_gamma.tolist(), []
         V1, X1, Y1, PSI1, GAM, DIST, OUT = [], [], [], [], [], [], []
         for i in range(n):
-            ctrl, veh, p, L, lp = plan[i]
+            ctrl, veh, lp = plan.controller[i], plan.vehicle[i], plan.lane_path[i]
             s_i, e_i, _px, _py, ppsi, k_i, g_i = foot[i]
-            ei = g_i + int(shift[i])
-            e0 = float(env[ei])
-            v_env = (float(env[ei + 1]) - e0) / float(H[g_i]) * (s_i - float(PS[g_i])) + e0
+            ei = g_i + shift[i]
+            e0 = env[ei]
+            v_env = (env[ei + 1] - e0) / H[g_i] * (s_i - PS[g_i]) + e0
             vp = v_pre[i]
             if pol.gentle_cap:  # as SpeedCaps.cap(inf, ...) then the decel floor
                 v_next = _fmin(vp, _fmax(_fmin(math.inf, v_env), V[i] - DEC[i] * dt))
@@ -421,7 +415,8 @@ class StepLoop:
         for i in range(n):
             if not arr[i]:
                 theta, th0 = OUT[i][0], OUT[i][1]
-                stats.update_one(i, foot[i][1], theta, th0, V[i], LG[i], GAM[i], L_[i], dt, LDEV[i], V1[i])
+                stats.update_one(i, foot[i][1], theta, th0, V[i], LG[i], GAM[i], plan.vehicle[i].l, dt, LDEV[i],
+                                 V1[i])
         keep = None if not any(arr) else np.array([not a for a in arr])
         if sink is not None and (keep is None or keep.any()):
             assert path_dev is not None
@@ -437,13 +432,13 @@ class StepLoop:
         lead_a = pol.copy_lead(b.ids, np.array(V1))
         lead = None if lead_a is None else lead_a.tolist()
         wb = self.writeback
-        pkey, pst, plo, phi, B = b._pkey.tolist(), b.piece_starts, b.p_lo.tolist(), b.p_hi.tolist(), ps._B
-        RTB, D = b.rtb.tolist(), b.d.tolist()
+        pkey, pst, plo, phi, B, unique = plan.pkey, plan.piece_starts, plan.p_lo, plan.p_hi, ps._B, plan.unique
+        RTB = plan.rtb
         ids, wv, edges, lanes, xb, yb, ang, kr, mt, lanes_now = [], [], [], [], [], [], [], [], [], []
         for i in range(n):
             if arr[i]:
                 continue
-            _c, _v, p, L, _lp = plan[i]
+            p, L = plan.pid[i], LEN[i]
             s_i, e_i, k_i = foot[i][0], foot[i][1], foot[i][5]
             x1, y1, psi1 = X1[i], Y1[i], PSI1[i]
             ahead = s_i + AHEAD[i]
@@ -455,10 +450,10 @@ class StepLoop:
                 ahead = s_i + AHEAD[i] + ld_
             # b.piece_index(ahead) on floats
             j = min(max(bisect_right(pkey, ahead + p * B) - 1, plo[i]), phi[i])
-            if j > plo[i] and float(pst[j]) > ahead:
+            if j > plo[i] and pst[j] > ahead:
                 j -= 1
-            k_r, m_t = wb.match_one(bool(b.piece_unique[j]), abs(e_i), L - ahead, DIST[i])
-            bx, by, ba = wb.sumo_pose_one(x1, y1, psi1, RTB[i], D[i])
+            k_r, m_t = wb.match_one(unique[j], abs(e_i), L - ahead, DIST[i])
+            bx, by, ba = wb.sumo_pose_one(x1, y1, psi1, RTB[i], plan.vehicle[i].d)
             ids.append(b.ids[i]), wv.append(V1[i]), edges.append(b.piece_edge[j]), lanes.append(b.piece_lane[j])
             xb.append(bx), yb.append(by), ang.append(ba), kr.append(k_r), mt.append(m_t)
             lanes_now.append(states.lane_id[i])
@@ -507,6 +502,35 @@ class StepLoop:
         """The run's result so far (summaries of the egos that finished)."""
         return RunResult(list(self.done), self.steps, wall_time, self._t_last if self.sim.closed else self.sim.time,
                          warnings=list(self.warnings))
+
+
+class _FloatPlan:
+    """What the float step needs of one set of egos that does not change while the set
+    stays: each ego's (controller, vehicle), path index and length, lane path, the envelope
+    and the route pieces' tables, as Python values."""
+
+    def __init__(self, b: Any) -> None:
+        n = len(b)
+        self.controller: list[Any] = [None] * n
+        self.vehicle: list[Any] = [None] * n
+        for grp in b.groups:
+            for i in (range(n)[grp.sel] if isinstance(grp.sel, slice) else grp.sel.tolist()):
+                self.controller[i], self.vehicle[i] = grp.controller, grp.vehicle
+        ps = b.ps
+        self.pid: list[int] = b.pid.tolist()
+        self.length: list[float] = ps.length[b.pid].tolist()
+        self.lane_path = [e.lane_path for e in b.egos]
+        self.ahead, self.accel, self.decel = b.b_ahead.tolist(), b.accel.tolist(), b.decel.tolist()
+        self.rtb: list[float] = b.rtb.tolist()
+        self.env: list[float] = b.env.tolist()
+        self.env_shift: list[int] = b.env_shift.tolist()
+        self.h: list[float] = ps.h.tolist()
+        self.s: list[float] = ps.s.tolist()
+        self.pkey: list[float] = b._pkey.tolist()
+        self.piece_starts: list[float] = b.piece_starts.tolist()
+        self.p_lo: list[int] = b.p_lo.tolist()
+        self.p_hi: list[int] = b.p_hi.tolist()
+        self.unique: list[bool] = b.piece_unique.tolist()
 
 
 def _fmax(a: float, b: float) -> float:
