@@ -100,14 +100,16 @@ class PathSet:
 
     def local(self, p: int) -> tuple[Any, ...]:
         """Path p's sample table and certificate rows as Python lists (local indices), its
-        first global index and length: (S, X, Y, PSI, K, DK, H, cert rows, first, length);
+        first global index, length and the samples' cos/sin of psi: (S, X, Y, PSI, K, DK, H,
+        cert rows, first, length, COS, SIN);
         made on first use (the plain-float tracker's tables)."""
         t = self._local.get(p)
         if t is None:
             a = int(self.start[p])
             b = a + int(self.count[p])
-            t = self._local[p] = (*self.rows(a, b), [r.tolist() for r in self.cert[:, a:b]], a,
-                                  float(self.length[p]))
+            rows = self.rows(a, b)
+            t = self._local[p] = (*rows, [r.tolist() for r in self.cert[:, a:b]], a, float(self.length[p]),
+                                  [math.cos(v) for v in rows[3]], [math.sin(v) for v in rows[3]])
         return t
 
     def rows(self, a: int, b: int) -> tuple[list[float], ...]:

@@ -100,6 +100,36 @@ def _hermite(S: Any, X: Any, Y: Any, PSI: Any, K: Any, DK: Any, H: Any, s: Any, 
     return x, y, psi, kappa, dk
 
 
+def _hermite_one(S: list[float], X: list[float], Y: list[float], PSI: list[float], K: list[float],
+                 DK: list[float], H: list[float], COS: list[float], SIN: list[float], s: float,
+                 i: int) -> tuple[float, float, float, float, float]:
+    """:func:`_hermite` on Python floats with the samples' cos/sin of psi precomputed
+    (COS, SIN; the same values :func:`math.cos` gives there, so the same arithmetic)."""
+    h = H[i]
+    t = (s - S[i]) / h
+    t2 = t * t
+    t3 = t2 * t
+    t4 = t3 * t
+    t5 = t4 * t
+    p0, p1 = PSI[i], PSI[i + 1]
+    k0, k1 = K[i], K[i + 1]
+    c0, s0, c1, s1 = COS[i], SIN[i], COS[i + 1], SIN[i + 1]
+    H0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
+    H1 = t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
+    H2 = 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5)
+    H3 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5
+    H4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
+    H5 = 0.5 * (t3 - 2.0 * t4 + t5)
+    hh = h * h
+    x = (H0 * X[i] + H3 * X[i + 1] + h * (H1 * c0 + H4 * c1)
+         - hh * (H2 * k0 * s0 + H5 * k1 * s1))
+    y = (H0 * Y[i] + H3 * Y[i + 1] + h * (H1 * s0 + H4 * s1)
+         + hh * (H2 * k0 * c0 + H5 * k1 * c1))
+    psi = ((2 * t3 - 3 * t2 + 1) * p0 + (-2 * t3 + 3 * t2) * p1
+           + h * ((t3 - 2 * t2 + t) * k0 + (t3 - t2) * k1))
+    return x, y, psi, k0 + t * (k1 - k0), DK[i] + t * (DK[i + 1] - DK[i])
+
+
 def _foot_step(ax: Any, ay: Any, s: Any, x: Any, y: Any, psi: Any, k: Any, lo_s: Any, hi_s: Any) -> Any:
     """One Newton step on (A - P(s)) . t(s) = 0 from the path point (x, y, psi, k) at s,
     clipped to [lo_s, hi_s]. Shared by Path and PathSet."""
@@ -217,14 +247,14 @@ def track_one(ps: "PathSet", p: int, ax: float, ay: float, start: float, g: int,
               window: float) -> tuple[Any, ...] | None:
     """:func:`track` of one point on Python floats (path p's tables as lists,
     :meth:`PathSet.local`); None where it is not certified."""
-    S, X, Y, PSI, K, DK, H, C, first, L = ps.local(p)
+    S, X, Y, PSI, K, DK, H, C, first, L, COS, SIN = ps.local(p)
     hi_i = len(S) - 2
     s = min(max(start, lo_s), hi_s)
     i = _seg_local(S, s, g - first, hi_i)
     cos, sin = math.cos, math.sin
     step = math.inf
     for _ in range(TRACK_ITERS):
-        x, y, psi, k, _ = _hermite(S, X, Y, PSI, K, DK, H, s, i, cos, sin)
+        x, y, psi, k, _ = _hermite_one(S, X, Y, PSI, K, DK, H, COS, SIN, s, i)
         c, sn = cos(psi), sin(psi)
         rx, ry = ax - x, ay - y
         s_new = min(max(s + (rx * c + ry * sn) / max(1.0 - k * (-rx * sn + ry * c), 0.2), lo_s), hi_s)
@@ -235,7 +265,7 @@ def track_one(ps: "PathSet", p: int, ax: float, ay: float, start: float, g: int,
             break
     if not step < _CONVERGED:
         return None
-    px, py, psi, k, dk = _hermite(S, X, Y, PSI, K, DK, H, s, i, cos, sin)
+    px, py, psi, k, dk = _hermite_one(S, X, Y, PSI, K, DK, H, COS, SIN, s, i)
     tol = 1e-9 * max(L, 1.0)
     if (s <= lo_s + tol and lo_s > 0.0) or (s >= hi_s - tol and hi_s < L):
         return None
