@@ -395,6 +395,10 @@ def child(cmd: list[str]) -> dict:
     import os
 
     env = dict(os.environ, PYTHONPATH=str(ROOT))
+    # as an installed package runs: its modules' bytecode cached (pip writes it at install;
+    # this machine's PYTHONDONTWRITEBYTECODE would make every child compile sumo_pf anew)
+    env.pop("PYTHONDONTWRITEBYTECODE", None)
+    env.setdefault("PYTHONPYCACHEPREFIX", str(FsPath(tempfile.gettempdir()) / "sumo_pf_bench_pycache"))
     before = resource.getrusage(resource.RUSAGE_CHILDREN)
     t0 = time.time()
     env["BENCH_T0"] = repr(t0)
@@ -560,6 +564,7 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
           f"sent ({REPLAY.name}); medians of {repeats}. plugin / floor; loop = steps after the first pose; "
           f"CPU = user + sys (the machine is shared: CPU ratios are the steadier ones)")
     print(f"{'case':34} {'steps':>6} |")
+    child([sys.executable, "-m", "compileall", "-q", str(ROOT / "sumo_pf")])  # the bytecode, as installed
     cases = [("bundled urban (dt 0.05)", ["urban"]), ("bundled rural (dt 0.05)", ["rural"])]
     cities = ["tavf_hamburg"] if quick else ["tavf_hamburg", "port_cologne"]
     for city in cities:

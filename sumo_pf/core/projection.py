@@ -390,7 +390,7 @@ def warm_project(ps: "PathSet", pid: np.ndarray, ax: np.ndarray, ay: np.ndarray,
 
 
 def warm_project_one(ps: "PathSet", p: int, ax: float, ay: float, s_guess: float, window: float,
-                     global_search: GlobalSearch, start: float, hint: int) -> tuple[float, ...]:
+                     global_search: GlobalSearch, start: float, hint: int) -> tuple[Any, ...]:
     """:func:`warm_project` of one point on Python floats (the loop's small-ego step):
     (s, e, x, y, psi, kappa, g). The tracker's certified answer in floats; where it is
     not certified, :func:`warm_project` on one-element arrays (the window search, then

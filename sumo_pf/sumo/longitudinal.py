@@ -82,8 +82,8 @@ class LongitudinalPolicy(Protocol):
         """The ego's run ended."""
         ...
 
-    def send(self, sim: SumoBackend, ids: Sequence[str], v: FloatArray, edges: Sequence[str], lanes: Sequence[int],
-             xb: FloatArray, yb: FloatArray, angle_deg: FloatArray, keep_route: npt.ArrayLike,
+    def send(self, sim: SumoBackend, ids: Sequence[str], v: npt.ArrayLike, edges: Sequence[str], lanes: Sequence[int],
+             xb: npt.ArrayLike, yb: npt.ArrayLike, angle_deg: npt.ArrayLike, keep_route: npt.ArrayLike,
              threshold: npt.ArrayLike, lanes_now: Sequence[str]) -> None:
         """Write speed and pose back (the arguments of :meth:`SumoBackend.set_speed_move_xy`;
         ``lanes_now``: SUMO's lane of each ego now)."""
@@ -119,8 +119,8 @@ class _ExactSpeed:
     def forget(self, veh_id: str) -> None:
         pass
 
-    def send(self, sim: SumoBackend, ids: Sequence[str], v: FloatArray, edges: Sequence[str], lanes: Sequence[int],
-             xb: FloatArray, yb: FloatArray, angle_deg: FloatArray, keep_route: npt.ArrayLike,
+    def send(self, sim: SumoBackend, ids: Sequence[str], v: npt.ArrayLike, edges: Sequence[str], lanes: Sequence[int],
+             xb: npt.ArrayLike, yb: npt.ArrayLike, angle_deg: npt.ArrayLike, keep_route: npt.ArrayLike,
              threshold: npt.ArrayLike, lanes_now: Sequence[str]) -> None:
         sim.set_speed_move_xy(ids, v, edges, lanes, xb, yb, angle_deg, keep_route, threshold)
 
@@ -160,8 +160,8 @@ class SumoDriverSpeed:
     def copy_lead(self, ids: Sequence[str], v_next: FloatArray) -> FloatArray | None:
         return self.driver.lead(ids, v_next)
 
-    def send(self, sim: SumoBackend, ids: Sequence[str], v: FloatArray, edges: Sequence[str], lanes: Sequence[int],
-             xb: FloatArray, yb: FloatArray, angle_deg: FloatArray, keep_route: npt.ArrayLike,
+    def send(self, sim: SumoBackend, ids: Sequence[str], v: npt.ArrayLike, edges: Sequence[str], lanes: Sequence[int],
+             xb: npt.ArrayLike, yb: npt.ArrayLike, angle_deg: npt.ArrayLike, keep_route: npt.ArrayLike,
              threshold: npt.ArrayLike, lanes_now: Sequence[str]) -> None:
         self.driver.write_back(ids, v, edges, lanes, xb, yb, angle_deg, keep_route, threshold, lanes_now)
 

@@ -403,8 +403,13 @@ class StepLoop:
             theta = wrap_angle_one(PSI[i] - ppsi)
             gamma, gff, gfb, th0 = ctrl.steer_one(e_i, theta, k_i, _fmax(v_next, V_OBS_MIN), veh)
             x1, y1, psi1 = step_exact_one(X[i], Y[i], PSI[i], gamma, dist, veh.l, veh.d)
-            V1.append(v_next), X1.append(x1), Y1.append(y1), PSI1.append(psi1), GAM.append(gamma)
-            DIST.append(dist), OUT.append((theta, th0, gff, gfb))
+            V1.append(v_next)
+            X1.append(x1)
+            Y1.append(y1)
+            PSI1.append(psi1)
+            GAM.append(gamma)
+            DIST.append(dist)
+            OUT.append((theta, th0, gff, gfb))
             # statistics at time t (state before the step)
             ld = lp.lane_offset_one(X[i], Y[i], s_i) if sink is None else None
             LDEV.append(ld)
@@ -427,14 +432,23 @@ class StepLoop:
                    "gamma_ff": oa[2], "gamma_fb": oa[3], "v": b.v,
                    "lane_id": np.asarray(states.lane_id), "lane_lat": states.lateral_offset,
                    "lane_dev": np.array(LDEV), "path_dev": path_dev}
-            self.sink({c: (row[c] if keep is None else row[c][keep]) for c in self.columns})
+            sink({c: (row[c] if keep is None else row[c][keep]) for c in self.columns})
         # write-back of the pose after the step (SUMO's copy ahead of it by ``lead``), then the new state
         lead_a = pol.copy_lead(b.ids, np.array(V1))
         lead = None if lead_a is None else lead_a.tolist()
         wb = self.writeback
         pkey, pst, plo, phi, B, unique = plan.pkey, plan.piece_starts, plan.p_lo, plan.p_hi, ps._B, plan.unique
         RTB = plan.rtb
-        ids, wv, edges, lanes, xb, yb, ang, kr, mt, lanes_now = [], [], [], [], [], [], [], [], [], []
+        ids: list[Any] = []
+        wv: list[Any] = []
+        edges: list[Any] = []
+        lanes: list[Any] = []
+        xb: list[Any] = []
+        yb: list[Any] = []
+        ang: list[Any] = []
+        kr: list[Any] = []
+        mt: list[Any] = []
+        lanes_now: list[Any] = []
         for i in range(n):
             if arr[i]:
                 continue
@@ -454,9 +468,9 @@ class StepLoop:
                 j -= 1
             k_r, m_t = wb.match_one(unique[j], abs(e_i), L - ahead, DIST[i])
             bx, by, ba = wb.sumo_pose_one(x1, y1, psi1, RTB[i], plan.vehicle[i].d)
-            ids.append(b.ids[i]), wv.append(V1[i]), edges.append(b.piece_edge[j]), lanes.append(b.piece_lane[j])
-            xb.append(bx), yb.append(by), ang.append(ba), kr.append(k_r), mt.append(m_t)
-            lanes_now.append(states.lane_id[i])
+            for col, val in ((ids, b.ids[i]), (wv, V1[i]), (edges, b.piece_edge[j]), (lanes, b.piece_lane[j]),
+                             (xb, bx), (yb, by), (ang, ba), (kr, k_r), (mt, m_t), (lanes_now, states.lane_id[i])):
+                col.append(val)
         pol.send(sim, ids, wv, edges, lanes, xb, yb, ang, kr, mt, lanes_now=lanes_now)
         if keep is None:
             b.x, b.y, b.psi, b.v, b.last_gamma = np.array(X1), np.array(Y1), np.array(PSI1), np.array(V1), np.array(GAM)
