@@ -80,3 +80,26 @@ def test_float_step_equals_vectorised_several_egos_arrivals(tmp_path):
     assert any(a[3]) and not any(b[3])
     assert all(e.end_reason == "arrived" for e in a[1].egos)
     _same(a, b, True)
+
+
+def test_rebuild_mid_run_keeps_the_state():
+    """StepLoop.rebuild (the place a path swap re-enters the step) stores and remakes the
+    step's state: a run rebuilt every 40 steps drives as one never rebuilt."""
+    files = ScenarioFiles.from_config(bundled_config("urban"))
+    args = list(files.sumo_args) + ["--step-length", "0.05", "--no-step-log", "true", "--no-warnings", "true"]
+    sel = EgoSelector(ids=frozenset({"ego"}))
+    out = []
+    for every in (0, 40):
+        with open_backend("libsumo", args) as sim:
+            loop = StepLoop(sim, load_network(files.net_file), sel, LoopOptions(end=40.0))
+            k = 0
+            while not loop.finished():
+                loop.step()
+                k += 1
+                if every and k % every == 0:
+                    loop.rebuild()
+            out.append(loop.run())
+    (a,), (b,) = out[0].egos, out[1].egos
+    for f in SUMMARY:
+        assert getattr(a, f) == pytest.approx(getattr(b, f), abs=1e-12, nan_ok=True), f
+    assert a.distance > 100.0

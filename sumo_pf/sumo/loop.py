@@ -168,6 +168,14 @@ class StepLoop:
         self._stages = None
         self._stages_for = None
 
+    def rebuild(self) -> None:
+        """Call after changing an active ego's path (or another per-ego constant) mid-run,
+        e.g. a lane change's new LanePath with its ``s`` on it: the step's state goes back
+        into the Ego records and the arrays, statistics, stages and the float step's plan
+        are made again from them at the next step (the projection starts there from the
+        ego's ``s``: set it on the new path)."""
+        self._sync_out()
+
     def _admit(self, veh_id: str) -> None:
         self._sync_out()
         try:
