@@ -14,6 +14,11 @@ stored in its record when the set of egos changes and joined again after, and th
 gets :data:`sumo_pf.log.STAGE_COLUMNS`. The integrated state is the truth; SUMO's reading of the written pose is logged
 beside it (``lane_id``, ``lane_lat``). At the route end the ego is removed as *arrived*.
 
+Up to :data:`SMALL_MAX` egos (ideal stages, laws with a float form ``steer_one``) the step runs
+ego by ego on Python floats (:meth:`StepLoop._steer_floats`: numpy's per-call cost dominates
+there), more egos on arrays; both give the same trajectories (tests/test_small_step.py). A
+path swapped mid-run re-enters the step through :meth:`StepLoop.rebuild`.
+
 :meth:`StepLoop.control` is the control step alone (what :func:`sumo_pf.attach` runs
 after each of the user's ``simulationStep`` calls); :meth:`StepLoop.step` is control
 then one SUMO step; :meth:`StepLoop.run` steps to the end.
