@@ -65,16 +65,20 @@ def test_float_step_equals_vectorised_urban_sumo_driver(log):
     _same(a, b, log)
 
 
-def test_float_step_equals_vectorised_several_egos_arrivals(tmp_path):
+@pytest.mark.parametrize("n, longitudinal", [(3, "constant"), (8, "sumo")])
+def test_float_step_equals_vectorised_several_egos_arrivals(tmp_path, n, longitudinal):
+    """Several egos (8: more than the copy lead's and the tracker's float limit of 6, so
+    those parts take their arrays inside the float step) with arrivals."""
     net = bundled_networks_dir() / "paper" / "varying.net.xml"
     veh = [f'<vehicle id="ego{i}" depart="{0.5 * i}" departLane="{i % 4}" departSpeed="15">'
-           '<route edges="curve1 curve2"/></vehicle>' for i in range(3)]
+           '<route edges="curve1 curve2"/></vehicle>' for i in range(n)]
     routes = tmp_path / "r.rou.xml"
     routes.write_text("<routes>\n" + "\n".join(veh) + "\n</routes>\n")
     args = ["-n", str(net), "-r", str(routes), "--step-length", "0.1", "--no-step-log", "true",
             "--no-warnings", "true", "--end", "90"]
-    sel = EgoSelector(ids=frozenset({"ego0", "ego1", "ego2"}))
-    opts = LoopOptions(longitudinal="constant", speed=15.0, initial_e=-1.0, end=90.0)
+    sel = EgoSelector(ids=frozenset(f"ego{i}" for i in range(n)))
+    opts = (LoopOptions(longitudinal="constant", speed=15.0, initial_e=-1.0, end=90.0) if longitudinal == "constant"
+            else LoopOptions(initial_e=-0.5, end=90.0))
     a = _run(args, net, sel, opts, SMALL_MAX, True, 900)
     b = _run(args, net, sel, opts, 0, True, 900)
     assert any(a[3]) and not any(b[3])

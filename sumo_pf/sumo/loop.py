@@ -62,8 +62,10 @@ Sink = Callable[[Mapping[str, object]], None]
 #: Up to this many egos (with ideal stages and controllers that have a float law,
 #: ``steer_one``) the step runs on Python floats (:meth:`StepLoop._steer_floats`); numpy's
 #: per-call cost dominates there. More egos: the vectorised step. Both give the same
-#: trajectories (tests/test_small_step.py).
-SMALL_MAX = 6
+#: trajectories (tests/test_small_step.py). Measured on the straight road of tools/bench.py
+#: (us per ego and step, vectorised -> float): 10 egos 450 -> 310, 30 egos 171 -> 140,
+#: 100 egos 73 -> 88 (the vectorised step wins there).
+SMALL_MAX = 32
 
 
 @dataclass(frozen=True)
