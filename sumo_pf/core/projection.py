@@ -34,6 +34,7 @@ do the same arithmetic (tested equal). Pure numpy + scipy.
 from __future__ import annotations
 
 import math
+from bisect import bisect_right
 from typing import TYPE_CHECKING, Any, Callable
 
 import numpy as np
@@ -43,7 +44,7 @@ if TYPE_CHECKING:
     from .pathset import PathSet
 
 __all__ = ["LEVELS", "DELTA", "REACH", "CLEAR_MAX", "SCALAR_MAX", "certificate", "track", "track_one",
-           "window_search", "warm_project"]
+           "window_search", "warm_project", "warm_project_one"]
 
 #: near-region radii rho [m] of the certificate (one must pass): a small one for tight
 #: turns (near convexity), a larger one for offsets on wide curves (far clearance)
@@ -97,6 +98,36 @@ def _hermite(S: Any, X: Any, Y: Any, PSI: Any, K: Any, DK: Any, H: Any, s: Any, 
     kappa = k0 + t * (k1 - k0)
     dk = DK[i] + t * (DK[i + 1] - DK[i])
     return x, y, psi, kappa, dk
+
+
+def _hermite_one(S: list[float], X: list[float], Y: list[float], PSI: list[float], K: list[float],
+                 DK: list[float], H: list[float], COS: list[float], SIN: list[float], s: float,
+                 i: int) -> tuple[float, float, float, float, float]:
+    """:func:`_hermite` on Python floats with the samples' cos/sin of psi precomputed
+    (COS, SIN; the same values :func:`math.cos` gives there, so the same arithmetic)."""
+    h = H[i]
+    t = (s - S[i]) / h
+    t2 = t * t
+    t3 = t2 * t
+    t4 = t3 * t
+    t5 = t4 * t
+    p0, p1 = PSI[i], PSI[i + 1]
+    k0, k1 = K[i], K[i + 1]
+    c0, s0, c1, s1 = COS[i], SIN[i], COS[i + 1], SIN[i + 1]
+    H0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
+    H1 = t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
+    H2 = 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5)
+    H3 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5
+    H4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
+    H5 = 0.5 * (t3 - 2.0 * t4 + t5)
+    hh = h * h
+    x = (H0 * X[i] + H3 * X[i + 1] + h * (H1 * c0 + H4 * c1)
+         - hh * (H2 * k0 * s0 + H5 * k1 * s1))
+    y = (H0 * Y[i] + H3 * Y[i + 1] + h * (H1 * s0 + H4 * s1)
+         + hh * (H2 * k0 * c0 + H5 * k1 * c1))
+    psi = ((2 * t3 - 3 * t2 + 1) * p0 + (-2 * t3 + 3 * t2) * p1
+           + h * ((t3 - 2 * t2 + t) * k0 + (t3 - t2) * k1))
+    return x, y, psi, k0 + t * (k1 - k0), DK[i] + t * (DK[i + 1] - DK[i])
 
 
 def _foot_step(ax: Any, ay: Any, s: Any, x: Any, y: Any, psi: Any, k: Any, lo_s: Any, hi_s: Any) -> Any:
@@ -187,16 +218,6 @@ def _certified(cert: np.ndarray, g: Any, d: Any, window: float) -> Any:
     return ok
 
 
-def _certified_one(cert: np.ndarray, g: int, d: float, window: float) -> bool:
-    """:func:`_certified` of one point (floats)."""
-    if 2.0 * window + DELTA > REACH:
-        return False
-    for lv, rho in enumerate(LEVELS):
-        if cert[2 * lv, g] > 2.0 * d + 1e-9 and cert[2 * lv + 1, g] * (d + rho + DELTA) < NEAR_LIMIT:
-            return True
-    return False
-
-
 def track(ps: "PathSet", pid: np.ndarray, ax: np.ndarray, ay: np.ndarray, start: np.ndarray, g: np.ndarray,
           lo_s: np.ndarray, hi_s: np.ndarray, window: float) -> tuple[Any, ...]:
     """Newton from ``start`` (segment hint g) clipped to [lo_s, hi_s], then the certificate.
@@ -224,37 +245,56 @@ def track(ps: "PathSet", pid: np.ndarray, ax: np.ndarray, ay: np.ndarray, start:
 
 def track_one(ps: "PathSet", p: int, ax: float, ay: float, start: float, g: int, lo_s: float, hi_s: float,
               window: float) -> tuple[Any, ...] | None:
-    """:func:`track` of one point on Python floats; None where it is not certified."""
-    L = float(ps.length[p])
+    """:func:`track` of one point on Python floats (path p's tables as lists,
+    :meth:`PathSet.local`); None where it is not certified."""
+    S, X, Y, PSI, K, DK, H, C, first, L, COS, SIN = ps.local(p)
+    hi_i = len(S) - 2
     s = min(max(start, lo_s), hi_s)
-    g = ps.seg1(p, s, g)
-    first, last = int(ps.start[p]), int(ps.start[p] + ps.count[p])
-    a = b = 0
-    tab: list[list[float]] = []
+    i = _seg_local(S, s, g - first, hi_i)
     cos, sin = math.cos, math.sin
     step = math.inf
-    for it in range(TRACK_ITERS + 1):
-        if not a <= g < b - 1:  # the local rows, as Python floats (again when Newton left them)
-            a, b = max(g - 8, first), min(g + 10, last)
-            tab = list(ps.rows(a, b))
-        if it == TRACK_ITERS or step < _CONVERGED:
-            break
-        x, y, psi, k, _ = _hermite(tab[0], tab[1], tab[2], tab[3], tab[4], tab[5], tab[6], s, g - a, cos, sin)
+    for _ in range(TRACK_ITERS):
+        x, y, psi, k, _ = _hermite_one(S, X, Y, PSI, K, DK, H, COS, SIN, s, i)
         c, sn = cos(psi), sin(psi)
         rx, ry = ax - x, ay - y
         s_new = min(max(s + (rx * c + ry * sn) / max(1.0 - k * (-rx * sn + ry * c), 0.2), lo_s), hi_s)
         step = abs(s_new - s)
         s = s_new
-        g = ps.seg1(p, s, g)
+        i = _seg_local(S, s, i, hi_i)
+        if step < _CONVERGED:
+            break
     if not step < _CONVERGED:
         return None
-    px, py, psi, k, dk = _hermite(tab[0], tab[1], tab[2], tab[3], tab[4], tab[5], tab[6], s, g - a, cos, sin)
+    px, py, psi, k, dk = _hermite_one(S, X, Y, PSI, K, DK, H, COS, SIN, s, i)
     tol = 1e-9 * max(L, 1.0)
     if (s <= lo_s + tol and lo_s > 0.0) or (s >= hi_s - tol and hi_s < L):
         return None
-    if not _certified_one(ps.cert, g, math.hypot(ax - px, ay - py), window):
+    if not _certified_local(C, i, math.hypot(ax - px, ay - py), window):
         return None
-    return s, g, px, py, psi, k, dk
+    return s, i + first, px, py, psi, k, dk
+
+
+def _seg_local(S: list[float], s: float, i: int, hi: int) -> int:
+    """Largest i in [0, hi] with S[i] <= s (``Path._segment``), walked from a nearby i."""
+    i = min(max(i, 0), hi)
+    for _ in range(8):
+        if i < hi and S[i + 1] <= s:
+            i += 1
+        elif i > 0 and S[i] > s:
+            i -= 1
+        else:
+            return i
+    return min(max(bisect_right(S, s) - 1, 0), hi)
+
+
+def _certified_local(C: list[list[float]], i: int, d: float, window: float) -> bool:
+    """:func:`_certified` of one point, on a path's certificate rows as lists."""
+    if 2.0 * window + DELTA > REACH:
+        return False
+    for lv, rho in enumerate(LEVELS):
+        if C[2 * lv][i] > 2.0 * d + 1e-9 and C[2 * lv + 1][i] * (d + rho + DELTA) < NEAR_LIMIT:
+            return True
+    return False
 
 
 def window_search(ps: "PathSet", pid: np.ndarray, ax: np.ndarray, ay: np.ndarray, lo_s: np.ndarray,
@@ -347,3 +387,21 @@ def warm_project(ps: "PathSet", pid: np.ndarray, ax: np.ndarray, ay: np.ndarray,
     px, py, psi, k, dk = ps.eval_seg(s, g)
     e = -(ax - px) * np.sin(psi) + (ay - py) * np.cos(psi)
     return s, e, px, py, psi, k, dk, g
+
+
+def warm_project_one(ps: "PathSet", p: int, ax: float, ay: float, s_guess: float, window: float,
+                     global_search: GlobalSearch, start: float, hint: int) -> tuple[Any, ...]:
+    """:func:`warm_project` of one point on Python floats (the loop's small-ego step):
+    (s, e, x, y, psi, kappa, g). The tracker's certified answer in floats; where it is
+    not certified, :func:`warm_project` on one-element arrays (the window search, then
+    the global one), so the answer is the same as the array call's."""
+    L = float(ps.length[p])
+    sg = min(max(s_guess, 0.0), L)
+    r = track_one(ps, p, ax, ay, start, hint, max(sg - window, 0.0), min(sg + window, L), window)
+    if r is None:
+        out = warm_project(ps, np.array([p], dtype=np.intp), np.array([ax]), np.array([ay]), np.array([s_guess]),
+                           window, global_search, start=np.array([start]), hint=np.array([hint], dtype=np.intp))
+        s_, e_, x_, y_, psi_, k_ = (float(a[0]) for a in out[:6])
+        return s_, e_, x_, y_, psi_, k_, int(out[7][0])
+    s, g, px, py, psi, k, _ = r
+    return s, -(ax - px) * math.sin(psi) + (ay - py) * math.cos(psi), px, py, psi, k, g
