@@ -78,7 +78,7 @@ def test_lane_change_targets_only_lanes_the_car_may_use(tmp_path):
                     "-x", str(tmp_path / "n.con.xml"), "-o", str(net)], check=True, capture_output=True)
     rn = load_network(net)
     seq = rn.lane_sequence(["A", "B"], first_lane=2)  # lane A_2 has no link to B
-    lane, _, _, change = seq[0]
+    lane, _, _, change, _ = seq[0]
     assert lane.getID() == "A_2" and change is not None
     assert change.getID() == "A_0"  # not the nearer bicycle lane A_1
     assert seq[-1][0].getID() == "B_0"

@@ -10,7 +10,8 @@ nodes/edges) and ``routes.rou.xml``: background traffic plus egos ``ego0``, ``eg
 Scenarios: priority (minor road crossing a busy main road), right_before_left, traffic_light
 (egos meeting red and yellow), stop (a stop in the route), zipper (two lanes merging),
 roundabout (entry against circulating traffic), pedestrian (a crossing with priority,
-given explicitly: netconvert guessed none here).
+given explicitly: netconvert guessed none here); and for lane changes: overtake (a slow car
+ahead on a two-lane road), strategic (a turn from lane 1 only, behind two short edges).
 """
 
 from __future__ import annotations
@@ -129,6 +130,33 @@ SCENARIOS: dict[str, dict] = {
 </edges>""", routes=f"""{_CAR}
   <flow id="circ" type="car" begin="0" end="60" period="8" from="Win" to="Nout" departSpeed="max"/>
 {_egos(3, 5, 6, "Sin", "Nout")}"""),
+    # issue 11 item 4: a straight two-lane road, a slow car (4 m/s) on the right lane ahead of
+    # the ego: SUMO's lane-change model passes it on the left (speed gain) and comes back right
+    "overtake": dict(nodes="""<nodes>
+  <node id="W" x="0" y="0"/><node id="E" x="700" y="0"/>
+</nodes>""", edges="""<edges>
+  <edge id="WE" from="W" to="E" numLanes="2" speed="13.9"/>
+</edges>""", routes=f"""{_CAR}
+  <vType id="slow" accel="2.6" decel="4.5" emergencyDecel="9" sigma="0" speedDev="0" maxSpeed="4"/>
+  <trip id="slow" type="slow" depart="0" from="WE" to="WE" departLane="0" departPos="100" departSpeed="max"/>
+  <trip id="ego0" type="car" depart="0" from="WE" to="WE" departLane="0" departSpeed="max"/>"""),
+    # issue 11 item 4: the left turn at J is made from lane 1 only, two short (~20 m) edges
+    # before it; the ego starts on lane 0: it must change on the long first edge
+    "strategic": dict(nodes="""<nodes>
+  <node id="W" x="0" y="0"/><node id="A" x="400" y="0"/><node id="B" x="425" y="0"/>
+  <node id="J" x="450" y="0"/><node id="N" x="450" y="300"/><node id="E" x="750" y="0"/>
+</nodes>""", edges="""<edges>
+  <edge id="WA" from="W" to="A" numLanes="2" speed="13.9"/>
+  <edge id="AB" from="A" to="B" numLanes="2" speed="13.9"/>
+  <edge id="BJ" from="B" to="J" numLanes="2" speed="13.9"/>
+  <edge id="JN" from="J" to="N" numLanes="1" speed="13.9"/>
+  <edge id="JE" from="J" to="E" numLanes="1" speed="13.9"/>
+</edges>""", connections="""<connections>
+  <connection from="BJ" to="JE" fromLane="0" toLane="0"/>
+  <connection from="BJ" to="JN" fromLane="1" toLane="0"/>
+</connections>""", routes=f"""{_CAR}
+  <route id="left" edges="WA AB BJ JN"/>
+  <vehicle id="ego0" type="car" depart="0" route="left" departLane="0" departSpeed="max"/>"""),
 }
 
 

@@ -25,7 +25,7 @@ import gzip
 import math
 import os
 from dataclasses import dataclass, field, replace
-from typing import Sequence
+from typing import Mapping, Sequence
 
 import numpy as np
 
@@ -356,8 +356,70 @@ class RoadNetwork:
             via = nxt[0].getViaLaneID() if nxt else None
         return chain
 
-    def lane_sequence(self, route: Sequence[str], first_lane: int) -> list[tuple]:
-        """[(lane, route_index, internal, change_to_lane_or_None)] along the route."""
+    def _usable_connections(self, lane, to_edge) -> list:
+        """Connections of ``lane`` onto ``to_edge`` the ego may use (its vclass on both lanes)."""
+        conns = self._connections(lane, to_edge)
+        usable = [c for c in conns if c.getFromLane().allows(self.vclass) and c.getToLane().allows(self.vclass)]
+        return usable or conns
+
+    def reach(self, route: Sequence[str]) -> list[dict[int, float]]:
+        """Per route edge, per lane index: how far [m] the ego can drive along the route from
+        the start of that lane without a lane change (SUMO's best-lanes ``length``, for the
+        whole route): the lane's length plus the best reach its connections lead to; ``inf``
+        for a lane whose chain reaches the route's end."""
+        edges = [self.edge(e) for e in route]
+        out: list[dict[int, float]] = [{} for _ in edges]
+        for i in range(len(edges) - 1, -1, -1):
+            for ln in edges[i].getLanes():
+                own = float(ln.getLength())
+                if i + 1 == len(edges):
+                    out[i][ln.getIndex()] = math.inf
+                    continue
+                nxt = [out[i + 1].get(c.getToLane().getIndex(), 0.0)
+                       for c in self._usable_connections(ln, edges[i + 1])]
+                out[i][ln.getIndex()] = own + (max(nxt) if nxt else 0.0)
+        return out
+
+    def _best_connection(self, lane, to_edge, reach_next: dict[int, float]):
+        """The connection of ``lane`` onto ``to_edge`` whose target lane reaches furthest (ties:
+        the target index nearest the lane's own); None without one."""
+        conns = [c for c in self._usable_connections(lane, to_edge) if c.getFromLane() == lane]
+        if not conns:
+            return None
+        return max(conns, key=lambda c: (reach_next.get(c.getToLane().getIndex(), 0.0),
+                                         -abs(c.getToLane().getIndex() - lane.getIndex())))
+
+    def _change_edge(self, edges: list, i: int, cur, reach: list[dict[int, float]]) -> int:
+        """Where a lane change the lane ``cur`` of route edge i needs is made: the last edge
+        of its lane chain (i ..) long enough for a full blend (``lane_change_length`` +
+        ``lane_change_margin``), else the chain's longest edge (the earliest of equals)."""
+        chain = [(i, float(cur.getLength()))]
+        lane = cur
+        while chain[-1][0] + 1 < len(edges):
+            k = chain[-1][0]
+            conn = self._best_connection(lane, edges[k + 1], reach[k + 1])
+            if conn is None:
+                break
+            lane = conn.getToLane()
+            chain.append((k + 1, float(lane.getLength())))
+        full = self.lane_change_length + self.lane_change_margin
+        fits = [k for k, length in chain if length >= full]
+        if fits:
+            return fits[-1]
+        return max(chain, key=lambda c: (c[1], -c[0]))[0]
+
+    def lane_sequence(self, route: Sequence[str], first_lane: int,
+                      forced: Mapping[int, tuple[int, float, float]] | None = None) -> list[tuple]:
+        """[(lane, route_index, internal, change_to_lane_or_None, blend_window_or_None)] along
+        the route.
+
+        Strategic lane choice for the whole route (:meth:`reach`): the ego keeps its lane
+        while that lane takes it to the route's end; when it does not, it changes to the
+        lane of the edge that reaches furthest (nearest index among equals), on the edge
+        :meth:`_change_edge` picks: the last one of its lane chain that holds a full blend.
+        ``forced``: {route index: (target lane index, blend start, blend end [m along the
+        lane])}: a change the lane-change model asked for (:mod:`~sumo_pf.sumo.lanechange`),
+        made on that edge instead of the strategic one."""
         edges = [self.edge(e) for e in route]
         if not edges:
             raise RouteError("empty route: give at least one edge")
@@ -365,43 +427,57 @@ class RoadNetwork:
         if not 0 <= first_lane < len(lanes0):
             raise RouteError(f"lane index {first_lane} does not exist on edge {route[0]!r} "
                              f"({len(lanes0)} lanes)")
+        reach = self.reach(route)
+        forced = forced or {}
         seq: list[tuple] = []
         cur = lanes0[first_lane]
         for i, edge in enumerate(edges):
+            change, window = None, None
+            if i in forced:
+                idx, a, b = forced[i]
+                lanes = edge.getLanes()
+                if 0 <= idx < len(lanes) and idx != cur.getIndex():
+                    change, window = lanes[idx], (float(a), float(b))
+            elif reach[i].get(cur.getIndex(), 0.0) < math.inf and self._change_edge(edges, i, cur, reach) == i:
+                allowed = [ln for ln in edge.getLanes() if ln.allows(self.vclass)] or edge.getLanes()
+                best = max(reach[i][ln.getIndex()] for ln in allowed)
+                good = [ln for ln in allowed if reach[i][ln.getIndex()] >= best - 1e-6]  # inf - x: inf
+                tgt = min(good, key=lambda ln: abs(ln.getIndex() - cur.getIndex()))
+                if tgt != cur and reach[i][tgt.getIndex()] > reach[i][cur.getIndex()] + 1e-6:
+                    change = tgt
             if i + 1 == len(edges):
-                seq.append((cur, i, False, None))
+                seq.append((cur, i, False, change, window))
                 break
             nxt_edge = edges[i + 1]
-            conns = [c for ln in edge.getLanes() for c in self._connections(ln, nxt_edge)]
-            # Only lanes the ego may use (OSM nets have bike, bus and sidewalk lanes); if
-            # none qualifies, keep all rather than refuse a route SUMO itself accepted.
-            usable = [c for c in conns if c.getFromLane().allows(self.vclass) and c.getToLane().allows(self.vclass)]
-            conns = usable or conns
+            conns = [c for ln in edge.getLanes() for c in self._usable_connections(ln, nxt_edge)]
             if not conns:
                 hint = ("it needs a U-turn or a missing connection" if nxt_edge.getToNode() == edge.getFromNode()
                         else "the edges are not connected")
                 raise RouteError(f"route edge {edge.getID()!r} has no connection to the next route edge "
                                  f"{nxt_edge.getID()!r} in {self.file} ({hint}): fix the route, "
                                  "e.g. with duarouter --repair")
-            mine = [c for c in conns if c.getFromLane() == cur]
-            if mine:
-                conn, change = mine[0], None
-            else:
-                conn = min(conns, key=lambda c: abs(c.getFromLane().getIndex() - cur.getIndex()))
-                change = conn.getFromLane()
-            seq.append((cur, i, False, change))
+            leave = change if change is not None else cur
+            conn = self._best_connection(leave, nxt_edge, reach[i + 1])
+            if conn is None:  # the lane left on has no connection: the nearest lane that has one
+                conn = min(conns, key=lambda c: abs(c.getFromLane().getIndex() - leave.getIndex()))
+                change, window = conn.getFromLane(), None
+                if change == cur:
+                    change = None
+            seq.append((cur, i, False, change, window))
             for vl in self._via_chain(conn):
-                seq.append((vl, i, True, None))
+                seq.append((vl, i, True, None, None))
             cur = conn.getToLane()
         return seq
 
-    def lane_path(self, route: Sequence[str], first_lane: int = 0) -> LanePath:
-        """The route's reference path starting on lane index ``first_lane`` of its first edge."""
-        key = (tuple(route), int(first_lane))
+    def lane_path(self, route: Sequence[str], first_lane: int = 0,
+                  forced: Mapping[int, tuple[int, float, float]] | None = None) -> LanePath:
+        """The route's reference path starting on lane index ``first_lane`` of its first edge;
+        ``forced``: lane changes asked for on the way (see :meth:`lane_sequence`)."""
+        key = (tuple(route), int(first_lane), tuple(sorted((forced or {}).items())))
         hit = self._cache.get(key)
         if hit is not None:
             return hit
-        seq = self.lane_sequence(route, first_lane)
+        seq = self.lane_sequence(route, first_lane, forced)
         chunks: list[np.ndarray] = []
         meta: list[tuple] = []
         chords: list[np.ndarray] = []  # each chunk's cumulative chord length [m]
@@ -409,13 +485,13 @@ class RoadNetwork:
         shapes: list[np.ndarray] = []  # per piece: its lane's own centre line
         lengths: list[float] = []  # per piece: its length along the lane [m]
         blend_ends: list[tuple] = []  # (chunk, start xy, start offset, end xy, end offset)
-        for lane, ri, internal, change in seq:
+        for lane, ri, internal, change, window in seq:
             pts = np.asarray(lane.getShape(), dtype=float)
             mid = None
             if change is not None:
                 src = lane
                 own = pts
-                pts, mid, ends = self._blend(pts, np.asarray(change.getShape(), dtype=float))
+                pts, mid, ends = self._blend(pts, np.asarray(change.getShape(), dtype=float), window)
                 lane = change  # the edge is left on the target lane
             if len(pts) < 2:
                 continue
@@ -554,16 +630,30 @@ class RoadNetwork:
         nxt = lp.route[ri + 1] if ri + 1 < len(lp.route) else "?"
         return f"{lp.route[ri]} -> {nxt}"
 
-    def _blend(self, a: np.ndarray, b: np.ndarray) -> tuple[np.ndarray, tuple[np.ndarray, float], tuple]:
-        """Lane change from lane shape a to the parallel lane shape b on one edge; also
-        the blend's midpoint (where it crosses into b) and its distance along a [m], and
+    def blend_window(self, lane_length: float, start: float | None = None) -> tuple[float, float]:
+        """(start, end) [m along the lane] of a lane-change blend on a lane ``lane_length``
+        [m] long: ``lane_change_length`` long, ending ``lane_change_margin`` before the
+        lane's end (at most 60 % along a short lane); from ``start`` [m] on (a change the
+        lane-change model asked for): as long as fits before that end, at most
+        ``lane_change_length``."""
+        end = max(lane_length - self.lane_change_margin, 0.6 * lane_length)
+        if start is None:
+            return max(end - self.lane_change_length, 0.0), end
+        return start, min(start + self.lane_change_length, end)
+
+    def _blend(self, a: np.ndarray, b: np.ndarray, window: tuple[float, float] | None = None
+               ) -> tuple[np.ndarray, tuple[np.ndarray, float], tuple]:
+        """Lane change from lane shape a to the parallel lane shape b on one edge (over
+        ``window`` (start, end) [m along a], default :meth:`blend_window`); also the
+        blend's midpoint (where it crosses into b) and its distance along a [m], and
         (start point, its distance, end point, its distance) of the blend."""
         la = _polyline_arclength(a)[-1]
         n = max(int(la / 1.0) + 2, 8)
         u = np.linspace(0.0, 1.0, n)
+        if window is not None:  # the blend's own ends are samples (its start is C2 exactly there)
+            u = np.unique(np.concatenate([u, np.clip(np.asarray(window) / max(la, 1e-9), 0.0, 1.0)]))
         pa, pb = _resample(a, u), _resample(b, u)
-        end = max(la - self.lane_change_margin, 0.6 * la)
-        start = max(end - self.lane_change_length, 0.0)
+        start, end = window if window is not None else self.blend_window(la)
         w = _smoothstep5((u * la - start) / max(end - start, 1e-6))
         um = np.array([0.5 * (start + end) / max(la, 1e-9)])
         mid = 0.5 * (_resample(a, um)[0] + _resample(b, um)[0])
