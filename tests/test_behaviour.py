@@ -124,7 +124,7 @@ def test_lane_change_is_a_quintic_blend_ending_before_the_edge_end():
     assert (net.lane_change_length, net.lane_change_margin) == (60.0, 5.0)  # the documented defaults
     a = np.array([[0.0, 0.0], [200.0, 0.0]])
     b = np.array([[0.0, 3.2], [200.0, 3.2]])
-    pts, (mid, s_mid), (p_start, s_start, p_end, s_end) = net._blend(a, b)
+    pts, [(mid, s_mid)], [(p_start, s_start, p_end, s_end)] = net._blend([a, b], [None])
     u = np.clip((pts[:, 0] - 135.0) / 60.0, 0.0, 1.0)
     np.testing.assert_allclose(pts[:, 1], 3.2 * u**3 * (10 - 15 * u + 6 * u**2), atol=1e-9)
     assert s_mid == pytest.approx(165.0) and mid == pytest.approx([165.0, 1.6])

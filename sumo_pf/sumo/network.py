@@ -409,17 +409,18 @@ class RoadNetwork:
         return max(chain, key=lambda c: (c[1], -c[0]))[0]
 
     def lane_sequence(self, route: Sequence[str], first_lane: int,
-                      forced: Mapping[int, tuple[int, float, float]] | None = None) -> list[tuple]:
-        """[(lane, route_index, internal, change_to_lane_or_None, blend_window_or_None)] along
-        the route.
+                      forced: Mapping[int, Sequence[tuple[int, float, float]]] | None = None) -> list[tuple]:
+        """[(lane, route_index, internal, change_to_lane_or_None, changes)] along the route;
+        changes: ((lane, blend window (start, end) [m] or None), ...) of the edge's lane
+        changes in order, the last to change_to_lane.
 
         Strategic lane choice for the whole route (:meth:`reach`): the ego keeps its lane
         while that lane takes it to the route's end; when it does not, it changes to the
         lane of the edge that reaches furthest (nearest index among equals), on the edge
         :meth:`_change_edge` picks: the last one of its lane chain that holds a full blend.
-        ``forced``: {route index: (target lane index, blend start, blend end [m along the
-        lane])}: a change the lane-change model asked for (:mod:`~sumo_pf.sumo.lanechange`),
-        made on that edge instead of the strategic one."""
+        ``forced``: {route index: [(target lane index, blend start, blend end [m along the
+        edge's first lane]), ...]}: changes the lane-change model asked for
+        (:mod:`~sumo_pf.sumo.lanechange`), made on that edge instead of the strategic one."""
         edges = [self.edge(e) for e in route]
         if not edges:
             raise RouteError("empty route: give at least one edge")
@@ -432,21 +433,25 @@ class RoadNetwork:
         seq: list[tuple] = []
         cur = lanes0[first_lane]
         for i, edge in enumerate(edges):
-            change, window = None, None
-            if i in forced:
-                idx, a, b = forced[i]
-                lanes = edge.getLanes()
-                if 0 <= idx < len(lanes) and idx != cur.getIndex():
-                    change, window = lanes[idx], (float(a), float(b))
+            change, steps = None, ()
+            if forced.get(i):
+                lanes, at = edge.getLanes(), cur
+                chain = []
+                for idx, a, b in forced[i]:
+                    if 0 <= idx < len(lanes) and idx != at.getIndex():
+                        at = lanes[idx]
+                        chain.append((at, (float(a), float(b))))
+                if chain:
+                    change, steps = chain[-1][0], tuple(chain)
             elif reach[i].get(cur.getIndex(), 0.0) < math.inf and self._change_edge(edges, i, cur, reach) == i:
                 allowed = [ln for ln in edge.getLanes() if ln.allows(self.vclass)] or edge.getLanes()
                 best = max(reach[i][ln.getIndex()] for ln in allowed)
                 good = [ln for ln in allowed if reach[i][ln.getIndex()] >= best - 1e-6]  # inf - x: inf
                 tgt = min(good, key=lambda ln: abs(ln.getIndex() - cur.getIndex()))
                 if tgt != cur and reach[i][tgt.getIndex()] > reach[i][cur.getIndex()] + 1e-6:
-                    change = tgt
+                    change, steps = tgt, ((tgt, None),)
             if i + 1 == len(edges):
-                seq.append((cur, i, False, change, window))
+                seq.append((cur, i, False, change, steps))
                 break
             nxt_edge = edges[i + 1]
             conns = [c for ln in edge.getLanes() for c in self._usable_connections(ln, nxt_edge)]
@@ -460,20 +465,19 @@ class RoadNetwork:
             conn = self._best_connection(leave, nxt_edge, reach[i + 1])
             if conn is None:  # the lane left on has no connection: the nearest lane that has one
                 conn = min(conns, key=lambda c: abs(c.getFromLane().getIndex() - leave.getIndex()))
-                change, window = conn.getFromLane(), None
-                if change == cur:
-                    change = None
-            seq.append((cur, i, False, change, window))
+                change = conn.getFromLane()
+                change, steps = (None, ()) if change == cur else (change, ((change, None),))
+            seq.append((cur, i, False, change, steps))
             for vl in self._via_chain(conn):
                 seq.append((vl, i, True, None, None))
             cur = conn.getToLane()
         return seq
 
     def lane_path(self, route: Sequence[str], first_lane: int = 0,
-                  forced: Mapping[int, tuple[int, float, float]] | None = None) -> LanePath:
+                  forced: Mapping[int, Sequence[tuple[int, float, float]]] | None = None) -> LanePath:
         """The route's reference path starting on lane index ``first_lane`` of its first edge;
         ``forced``: lane changes asked for on the way (see :meth:`lane_sequence`)."""
-        key = (tuple(route), int(first_lane), tuple(sorted((forced or {}).items())))
+        key = (tuple(route), int(first_lane), tuple(sorted((k, tuple(v)) for k, v in (forced or {}).items())))
         hit = self._cache.get(key)
         if hit is not None:
             return hit
@@ -485,30 +489,34 @@ class RoadNetwork:
         shapes: list[np.ndarray] = []  # per piece: its lane's own centre line
         lengths: list[float] = []  # per piece: its length along the lane [m]
         blend_ends: list[tuple] = []  # (chunk, start xy, start offset, end xy, end offset)
-        for lane, ri, internal, change, window in seq:
+        for lane, ri, internal, change, steps in seq:
             pts = np.asarray(lane.getShape(), dtype=float)
-            mid = None
+            mids: list = []
             if change is not None:
-                src = lane
-                own = pts
-                pts, mid, ends = self._blend(pts, np.asarray(change.getShape(), dtype=float), window)
+                chain = [lane] + [c for c, _ in steps]
+                own = [np.asarray(ln.getShape(), dtype=float) for ln in chain]
+                pts, mids, ends = self._blend(own, [w for _, w in steps])
                 lane = change  # the edge is left on the target lane
             if len(pts) < 2:
                 continue
             chord = _polyline_arclength(pts)
             if chord[-1] < 1e-6:
                 continue
-            if mid is not None:
-                # the path is in the source lane until it crosses the lane boundary (blend
+            if mids:
+                # the path is in each source lane until it crosses the lane boundary (blend
                 # weight 1/2): that is the lane SUMO must be told (moveToXY lane hint)
-                meta.append((src, ri, internal, len(chunks)))
-                splits.append((len(meta), mid[0], mid[1]))
-                blend_ends.append((len(chunks),) + ends)
-                shapes.append(own)
-                lengths.append(mid[1])
-                tgt = np.asarray(lane.getShape(), dtype=float)
-                shapes.append(tgt)
-                lengths.append(max(float(_polyline_arclength(tgt)[-1]) - mid[1], 0.0))
+                done = 0.0
+                for k, (mid, end) in enumerate(zip(mids, ends)):
+                    if k:
+                        splits.append((len(meta), mids[k - 1][0], mids[k - 1][1]))
+                    meta.append((chain[k], ri, internal, len(chunks)))
+                    blend_ends.append((len(chunks),) + end)
+                    shapes.append(own[k])
+                    lengths.append(max(mid[1] - done, 0.0))
+                    done = mid[1]
+                splits.append((len(meta), mids[-1][0], mids[-1][1]))
+                shapes.append(own[-1])
+                lengths.append(max(float(_polyline_arclength(own[-1])[-1]) - done, 0.0))
             else:
                 shapes.append(pts)
                 lengths.append(float(chord[-1]))
@@ -641,26 +649,32 @@ class RoadNetwork:
             return max(end - self.lane_change_length, 0.0), end
         return start, min(start + self.lane_change_length, end)
 
-    def _blend(self, a: np.ndarray, b: np.ndarray, window: tuple[float, float] | None = None
-               ) -> tuple[np.ndarray, tuple[np.ndarray, float], tuple]:
-        """Lane change from lane shape a to the parallel lane shape b on one edge (over
-        ``window`` (start, end) [m along a], default :meth:`blend_window`); also the
-        blend's midpoint (where it crosses into b) and its distance along a [m], and
-        (start point, its distance, end point, its distance) of the blend."""
+    def _blend(self, lanes: Sequence[np.ndarray], windows: Sequence[tuple[float, float] | None]
+               ) -> tuple[np.ndarray, list[tuple[np.ndarray, float]], list[tuple]]:
+        """Lane changes on one edge from lane shape ``lanes[0]`` to the parallel ``lanes[1]``,
+        then on to ``lanes[2]`` ...: change k over ``windows[k]`` (start, end) [m along
+        lanes[0]] (None: :meth:`blend_window`), each a C2 quintic smoothstep. Also per change
+        its midpoint (where it crosses into the next lane) with its distance along lanes[0]
+        [m], and (start point, its distance, end point, its distance)."""
+        a = lanes[0]
         la = _polyline_arclength(a)[-1]
         n = max(int(la / 1.0) + 2, 8)
         u = np.linspace(0.0, 1.0, n)
-        if window is not None:  # the blend's own ends are samples (its start is C2 exactly there)
-            u = np.unique(np.concatenate([u, np.clip(np.asarray(window) / max(la, 1e-9), 0.0, 1.0)]))
-        pa, pb = _resample(a, u), _resample(b, u)
-        start, end = window if window is not None else self.blend_window(la)
-        w = _smoothstep5((u * la - start) / max(end - start, 1e-6))
-        um = np.array([0.5 * (start + end) / max(la, 1e-9)])
-        mid = 0.5 * (_resample(a, um)[0] + _resample(b, um)[0])
-        us = np.array([start / max(la, 1e-9)])
-        ue = np.array([end / max(la, 1e-9)])
-        ends = (_resample(a, us)[0], float(start), _resample(b, ue)[0], float(end))
-        return pa + w[:, None] * (pb - pa), (mid, float(um[0] * la)), ends
+        win = [w if w is not None else self.blend_window(la) for w in windows]
+        if any(w is not None for w in windows):  # the blends' own ends are samples (C2 exactly there)
+            u = np.unique(np.concatenate([u, np.clip(np.ravel(win) / max(la, 1e-9), 0.0, 1.0)]))
+        P = [_resample(ln, u) for ln in lanes]
+        pts = P[0].copy()
+        mids: list[tuple[np.ndarray, float]] = []
+        ends: list[tuple] = []
+        for k, (start, end) in enumerate(win):
+            w = _smoothstep5((u * la - start) / max(end - start, 1e-6))
+            pts = pts + w[:, None] * (P[k + 1] - P[k])
+            um = np.array([0.5 * (start + end) / max(la, 1e-9)])
+            mids.append((0.5 * (_resample(lanes[k], um)[0] + _resample(lanes[k + 1], um)[0]), float(um[0] * la)))
+            us, ue = np.array([start / max(la, 1e-9)]), np.array([end / max(la, 1e-9)])
+            ends.append((_resample(lanes[k], us)[0], float(start), _resample(lanes[k + 1], ue)[0], float(end)))
+        return pts, mids, ends
 
 
 def _piece_starts(path: Path, xy: np.ndarray, guess: np.ndarray, window: float = 60.0) -> np.ndarray:
