@@ -5,6 +5,7 @@ from __future__ import annotations
 import argparse
 import logging
 import math
+from pathlib import Path as FsPath
 
 from ..core.params import Gains, ParameterError
 from .options import (
@@ -48,6 +49,10 @@ def configure_run(p: argparse.ArgumentParser) -> None:
     g.add_argument("--speed", type=float, default=None, help="constant speed [m/s]")
     g.add_argument("--no-curve-cap", action="store_true",
                    help="do not cap speed at sqrt(a_lat_max/|kappa|) ahead of curves")
+    g.add_argument("--lane-change", choices=("sumo", "none"), default=None,
+                   help="'sumo': the path changes lane when SUMO's lane-change model (the vType's lcStrategic, "
+                        "lcSpeedGain, ...) wants the ego on another lane; 'none': the route's lanes only. Default: "
+                        "sumo for --net/--routes and .sumocfg runs, none for the bundled maps and constant --speed")
     g = p.add_argument_group("simulation")
     g.add_argument("--step-length", type=float, default=None, help="SUMO step length [s] (default: the config's)")
     g.add_argument("--begin", type=float, default=None, help="begin time [s]")
@@ -181,8 +186,12 @@ def execute_run(args) -> int:
     selector = EgoSelector(ids=frozenset(args.ego or ()), types=frozenset(args.ego_type or ()),
                            use_params=not args.no_param_egos,
                            base=EgoConfig(vehicle, controller, gains, limits, stages), overrides=overrides)
+    lane_change = args.lane_change
+    if lane_change is None:  # the user's own scenarios get SUMO's lane changes; the paper's runs stay as they were
+        own = bool(args.net) or (args.config is not None and FsPath(args.config).is_file())
+        lane_change = "sumo" if own and args.longitudinal != "constant" else "none"
     options = LoopOptions(longitudinal=args.longitudinal, speed=args.speed, curve_cap=not args.no_curve_cap,
-                          end=args.end, write_back=args.write_back, progress=True)
+                          end=args.end, write_back=args.write_back, progress=True, lane_change=lane_change)
     extra = tuple(args.sumo_args or ())
     step = _step_length(args, files, extra)
     req = RunRequest(files, selector, options, backend="gui" if args.gui else "traci" if args.traci else "libsumo",

@@ -45,6 +45,8 @@ __all__ = [
     "LANE_CHANGE_MODE_OFF",
     "LANE_CHANGE_MODE_DEFAULT",
     "NextLink",
+    "LaneChangeBits",
+    "LANE_CHANGE_BITS",
 ]
 
 BackendKind = Literal["libsumo", "traci", "gui"]
@@ -61,6 +63,25 @@ SPEED_MODE_DEFAULT = 31  #: SUMO's default speed mode (all safety checks on)
 SPEED_MODE_ALL_CHECKS_OFF = 0  #: no safe-speed / accel / decel / right-of-way checks
 LANE_CHANGE_MODE_OFF = 0  #: no autonomous lane changes at all
 LANE_CHANGE_MODE_DEFAULT = 1621  #: SUMO's default lane-change mode
+
+
+@dataclass(frozen=True)
+class LaneChangeBits:
+    """The bits of SUMO's lane-change state (``traci.constants.LCA_*``): the direction
+    wished, the reasons, and the blocked mask (any of them: the change cannot be made now)."""
+
+    left: int = tc.LCA_LEFT
+    right: int = tc.LCA_RIGHT
+    strategic: int = tc.LCA_STRATEGIC
+    cooperative: int = tc.LCA_COOPERATIVE
+    speed_gain: int = tc.LCA_SPEEDGAIN
+    keep_right: int = tc.LCA_KEEPRIGHT
+    urgent: int = tc.LCA_URGENT
+    blocked: int = tc.LCA_BLOCKED
+
+
+#: SUMO's lane-change state bits (see :meth:`SumoBackend.lane_change_state`).
+LANE_CHANGE_BITS = LaneChangeBits()
 
 
 @dataclass(frozen=True)
@@ -756,6 +777,14 @@ class SumoBackend:
     def set_lane_change_mode(self, veh_id: str, mode: int) -> None:
         """Lane-change-mode bitset (0 = SUMO never changes lanes by itself)."""
         self._veh("setLaneChangeMode", str(veh_id), int(mode))
+
+    def lane_change_state(self, veh_id: str, direction: int) -> int:
+        """What SUMO's lane-change model (the vehicle's vType: LC2013's lcStrategic,
+        lcSpeedGain, lcCooperative, lcKeepRight ...) wants for a change to ``direction``
+        (+1 left, -1 right), before TraCI's lane-change mode filters it
+        (``vehicle.getLaneChangeState(...)[0]``): a bitset of :data:`LANE_CHANGE_BITS`.
+        Holds for egos placed with moveToXY under lane-change mode 0."""
+        return int(self._veh("getLaneChangeState", str(veh_id), int(direction))[0])
 
     def prepare_ego(self, veh_id: str, speed_mode: int = SPEED_MODE_ALL_CHECKS_OFF) -> None:
         """Hand an ego to an external controller: speed mode (0: all checks off; 31 when SUMO's

@@ -216,6 +216,7 @@ class Ego:
     s0: float = 0.0  #: where A started on the path [m] (route coverage)
     stage_state: EgoStageState | None = None  #: its sensor/actuator/plant states between set changes
     gains_label: str = ""  #: which gains drive it (designed / scheduled / fixed, and their values)
+    speed_factor: float | None = None  #: its vType's speed factor (lane speed limits), None: no limits
 
     @property
     def controller_label(self) -> str:
@@ -470,7 +471,8 @@ class EgoRegistry:
         assert not isinstance(cfg.gains, DesignedGains)  # resolved just above
         ego = Ego(veh_id, cfg, make_controller(cfg.controller, cfg.gains, cfg.limits), lp, env,
                   x, y, psi, s, float(adm.v0), sim.get_accel(veh_id), decel, sim.time, max_speed=adm.max_speed,
-                  speed_mode=modes[0], lane_change_mode=modes[1], s0=s, gains_label=gains_label)
+                  speed_mode=modes[0], lane_change_mode=modes[1], s0=s, gains_label=gains_label,
+                  speed_factor=adm.speed_factor)
         self.active[veh_id] = ego
         self._arrays = None  # the set changed (the caller stored the arrays' state before)
         return ego
@@ -509,6 +511,17 @@ class EgoRegistry:
         _log.info("t=%.2f s: %s handed back to SUMO (speed mode %d, lane-change mode %d)",
                   self.sim.time, ego.veh_id, ego.speed_mode, ego.lane_change_mode)
         return True
+
+    def replan(self, veh_id: str, lane_path: LanePath, s: float) -> Ego:
+        """Give an ego a new lane path (a lane change), A at arc length s [m] on it: the
+        path's speed envelope is rebuilt; the arrays view is dropped (the caller stored
+        its state before), so the next step's projection starts from s on the new path."""
+        ego = self.active[veh_id]
+        ego.lane_path, ego.s = lane_path, float(s)
+        ego.envelope = self.caps.envelope(lane_path, ego.cfg.limits.a_lat_max if self.curve_cap else None,
+                                          ego.decel, ego.speed_factor)
+        self._arrays = None
+        return ego
 
     def remove(self, veh_id: str) -> Ego | None:
         """Take an ego out of the active set (its record, state stored, or None)."""

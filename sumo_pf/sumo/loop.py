@@ -37,6 +37,7 @@ from ..core.stages import StageSet
 from ..log import sumo_columns
 from .backend import SumoBackend
 from .egos import Ego, EgoConfig, EgoRegistry, EgoSelector, NotDriven, PARAM_PREFIX
+from .lanechange import LaneChanger, LaneChangeOptions
 from .longitudinal import LONGITUDINAL_MODES, SpeedCaps, make_longitudinal
 from .network import RoadNetwork
 from .overlay import GuiOverlay
@@ -63,7 +64,9 @@ class LoopOptions:
     end: stop at this simulation time [s] (None: when SUMO has nothing left);
     write_back: "auto" or "route" (:mod:`sumo_pf.sumo.writeback`); leader_range [m]:
     how far ahead SUMO mode looks for leaders and lights; progress: a bar on a
-    terminal, else (a log) an INFO record every ``progress_interval`` [s] of simulated time.
+    terminal, else (a log) an INFO record every ``progress_interval`` [s] of simulated time;
+    lane_change: "sumo" (the path re-planned when SUMO's lane-change model wants another
+    lane, :mod:`~sumo_pf.sumo.lanechange`) or "none" (the route's lanes only).
     """
 
     longitudinal: str = "sumo"
@@ -76,9 +79,11 @@ class LoopOptions:
     leader_range: float = 150.0
     progress: bool = False
     progress_interval: float = 10.0
+    lane_change: str = "none"
 
     def __post_init__(self) -> None:
         WriteBack(self.write_back)  # validates
+        LaneChangeOptions(self.lane_change)  # validates
         if self.longitudinal not in LONGITUDINAL_MODES:
             raise ParameterError("longitudinal must be 'sumo' or 'constant'")
         if self.longitudinal == "constant" and (self.speed is None or self.speed <= 0):
@@ -114,6 +119,8 @@ class StepLoop:
         self.writeback = WriteBack(options.write_back)
         self.registry = EgoRegistry(sim, network, selector, self.longitudinal, SpeedCaps(), options.curve_cap,
                                     options.initial_e, options.initial_theta, warn=self.warn)
+        self.lane_changer = (LaneChanger(network, LaneChangeOptions(options.lane_change))
+                             if options.lane_change == "sumo" else None)
         self.done: list[EgoSummary] = []
         self.warnings: list[str] = []
         self.steps = 0
@@ -180,6 +187,8 @@ class StepLoop:
         if ego is None:
             return
         self.longitudinal.forget(veh_id)
+        if self.lane_changer is not None:
+            self.lane_changer.forget(veh_id)
         if not completed and not self.sim.closed:  # SUMO gets the vehicle back as one of its own
             self.registry.hand_back(ego)
         cov = ego.lane_path.route_coverage(ego.s0, ego.s, ego.cfg.vehicle)
@@ -217,8 +226,26 @@ class StepLoop:
                 if reason != "arrived":
                     self.warn(f"ego {vid} {reason} at t={sim.time:.2f} s; its run ends, the others go on")
                 self._finish(vid, reason, reason == "arrived")
+        if self.registry.active and self.lane_changer is not None:
+            self._change_lanes()
         if self.registry.active:
             self._steer()
+
+    def _change_lanes(self) -> None:
+        """Re-plan the paths of the egos SUMO's lane-change model wants on another lane (a real
+        jump of the path: the arrays are rebuilt and each projection re-admitted on the new one)."""
+        assert self.lane_changer is not None
+        plans = self.lane_changer.plans(self.sim, self.registry.arrays(), self.sim.time)
+        if not plans:
+            return
+        self._sync_out()
+        for p in plans:
+            ego = self.registry.replan(p.veh_id, p.lane_path, p.s)
+            if self.overlay is not None:
+                self.overlay.remove(p.veh_id)
+                self.overlay.add(ego)
+            _log.info("t=%.2f s: ego %s changes to lane %d of %s (%s)", self.sim.time, p.veh_id, p.target_lane,
+                      p.edge_id, ", ".join(p.wish.reasons))
 
     def step(self) -> None:
         """One control step for every ego, then one SUMO step."""
