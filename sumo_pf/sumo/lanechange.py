@@ -103,6 +103,7 @@ class LaneChanger:
         self._last: dict[str, tuple[float, int]] = {}  # veh_id -> (time [s], direction) of its last change
         self._forced: dict[str, dict[int, list[tuple[int, float, float]]]] = {}
         self.queries = 0  #: lane-change states read (for the cost figure)
+        self.made: list[tuple[float, Replan]] = []  #: (time [s], re-plan) of every change made
 
     def forget(self, veh_id: str) -> None:
         self._last.pop(veh_id, None)
@@ -129,6 +130,7 @@ class LaneChanger:
             plan = self._replan(sim, ego.veh_id, lp, piece, s, float(b.x[i]), float(b.y[i]), float(b.v[i]), wish)
             if plan is not None:
                 self._last[ego.veh_id] = (t, wish.direction)
+                self.made.append((t, plan))
                 out.append(plan)
         return out
 

@@ -1,0 +1,135 @@
+"""Issue 11 item 4: lane changes from SUMO's lane-change model.
+
+Scenarios from tools/build_scenarios.py (networks/scenarios/overtake, strategic): a slow car
+ahead on a two-lane road (SUMO's model passes it: speed gain), and a left turn made from
+lane 1 only behind two short edges (the strategic change must be made on the long edge).
+"""
+
+from __future__ import annotations
+
+from pathlib import Path
+
+import numpy as np
+import pandas as pd
+import pytest
+
+from sumo_pf.core.params import ParameterError
+from sumo_pf.sumo.backend import LANE_CHANGE_BITS as B, open_backend
+from sumo_pf.sumo.lanechange import LaneChangeOptions, wish_of
+from sumo_pf.sumo.loop import EgoSelector, LoopOptions, StepLoop
+from sumo_pf.sumo.network import load_network
+from sumo_pf.sumo.scenario import ScenarioFiles
+
+ROOT = Path(__file__).resolve().parents[1] / "networks" / "scenarios"
+DT = 0.1
+
+
+def _files(name):
+    return ScenarioFiles.from_files(ROOT / name / "net.net.xml", [ROOT / name / "routes.rou.xml"])
+
+
+def _args(name, log=None):
+    args = list(_files(name).sumo_args) + ["--step-length", str(DT), "--no-step-log", "true"]
+    return args + (["--message-log", str(log)] if log else [])
+
+
+def reference_trip(name):
+    """The ego's trip [s] and the lanes it used, driven by SUMO itself."""
+    lanes, dep = set(), None
+    with open_backend("libsumo", _args(name)) as sim:
+        while sim.min_expected_number() > 0 and sim.time < 300:
+            sim.step()
+            if "ego0" in sim.departed_ids():
+                dep = sim.time
+            if "ego0" in sim.arrived_ids():
+                return sim.time - dep, lanes
+            if "ego0" in sim.vehicle_ids():
+                lanes.add(sim.get_lane_id("ego0"))
+    raise AssertionError("ego0 did not arrive")
+
+
+def drive(name, lane_change, log=None):
+    """ego0 driven by sumo_pf: (summary, log frame, the loop)."""
+    rows = []
+    net = load_network(ROOT / name / "net.net.xml")
+    with open_backend("libsumo", _args(name, log)) as sim:
+        loop = StepLoop(sim, net, EgoSelector(ids=frozenset({"ego0"})),
+                        LoopOptions(end=300.0, lane_change=lane_change), sink=rows.append, warn=lambda m: None)
+        res = loop.run(stop_when_egos_done=True)
+    frame = pd.concat([pd.DataFrame({k: np.asarray(v) for k, v in r.items()}) for r in rows], ignore_index=True)
+    (ego,) = res.egos
+    return ego, frame, loop
+
+
+def test_wish_is_a_direction_with_a_reason_not_blocked():
+    assert wish_of(B.left | B.speed_gain, 1).reasons == ("speed_gain",)
+    assert wish_of(B.right | B.keep_right, -1).direction == -1
+    assert wish_of(B.left | B.strategic | B.urgent, 1).reasons == ("strategic", "urgent")
+    assert wish_of(B.left | B.speed_gain | B.blocked, 1) is None  # blocked: no change now
+    assert wish_of(B.left, 1) is None  # a direction without a reason
+    assert wish_of(B.right | B.speed_gain, 1) is None  # the other direction
+    with pytest.raises(ParameterError, match="lane_change must be one of"):
+        LaneChangeOptions("maybe")
+
+
+def test_strategic_change_is_planned_on_the_long_edge_for_the_whole_route():
+    """The left turn needs lane 1 at the end of BJ (21 m), behind AB (25 m): the route's plan
+    changes on WA (400 m) with a full 60 m blend, not on the short edge before the turn."""
+    net = load_network(ROOT / "strategic" / "net.net.xml")
+    lp = net.lane_path(["WA", "AB", "BJ", "JN"], 0)
+    ((a, b),) = lp.blends
+    assert b < 400.0 and b - a == pytest.approx(60.0, abs=0.5)
+    assert [p.lane_id for p in lp.pieces if not p.internal] == ["WA_0", "WA_1", "AB_1", "BJ_1", "JN_0"]
+
+
+def test_replanned_blend_is_c2_with_the_quintic_curvature():
+    """A re-plan's blend (two on one edge: out and back) is the quintic smoothstep: curvature
+    continuous and at most 5.7735 w / L^2 (its closed-form peak), on the lane centre outside."""
+    net = load_network(ROOT / "overtake" / "net.net.xml")
+    lp = net.lane_path(["WE"], 0, {0: [(1, 100.0, 160.0), (0, 300.0, 360.0)]})
+    s = np.linspace(0.0, lp.length, 7001)
+    k = lp.path.evaluate(s).kappa
+    w = 3.2  # lane width = centre distance
+    assert np.max(np.abs(k)) == pytest.approx(5.7735 * w / 60.0**2, rel=0.02)
+    assert np.max(np.abs(np.diff(k))) < 1e-4  # no curvature step (0.1 m samples)
+    assert np.max(np.abs(lp.path_offset(s[~lp.in_lane_change(s)]))) < 0.01
+    assert [p.lane_id for p in lp.pieces] == ["WE_0", "WE_1", "WE_0"]
+
+
+def test_ego_passes_the_slow_car_like_sumo_and_stays_behind_without_lane_changes():
+    t_ref, lanes_ref = reference_trip("overtake")
+    assert "WE_1" in lanes_ref  # SUMO's own driver passes on the left
+    ego, frame, loop = drive("overtake", "sumo")
+    assert ego.completed
+    trip = ego.end_time - ego.depart_time
+    assert abs(trip - t_ref) <= 0.1 * t_ref, (trip, t_ref)
+    assert (frame.lane_id == "WE_1").any() and frame.lane_id.iloc[-1] == "WE_0"  # out and back (keep right)
+    # lane_dev follows the re-planned lanes: small outside the blends of the final path
+    made = loop.lane_changer.made
+    assert [p.target_lane for _, p in made] == [1, 0]
+    assert "speed_gain" in made[0][1].wish.reasons and "keep_right" in made[1][1].wish.reasons
+    final = made[-1][1].lane_path
+    assert len(final.blends) == 2
+    out = ~final.in_lane_change(frame.s.to_numpy())
+    assert np.abs(frame.lane_dev.to_numpy()[out]).max() < 0.05
+    assert np.abs(frame.e).max() < 0.05  # the path swap is no jump for the controller
+    from sumo_pf.study.evaluate import segment_metrics
+
+    seg = {r["segment"]: r for r in segment_metrics(frame, 2.5, lane_path=final)}
+    assert "lane_change" in seg and seg["straight"]["max_abs_lane_dev"] < 0.05
+    ego_none, frame_none, _ = drive("overtake", "none")
+    assert not (frame_none.lane_id == "WE_1").any()
+    assert ego_none.end_time - ego_none.depart_time > 1.5 * t_ref  # stuck behind the 4 m/s car
+
+
+def test_strategic_change_reaches_the_turn_lane_in_time_without_warnings(tmp_path):
+    log = tmp_path / "messages.log"
+    ego, frame, _ = drive("strategic", "sumo", log)
+    assert ego.completed
+    lanes = frame.lane_id.tolist()
+    k = lanes.index(":J_1_0")
+    assert lanes[k - 1] == "BJ_1"  # on the turn lane before the junction
+    assert "AB_1" in lanes and "AB_0" not in lanes and "BJ_0" not in lanes
+    text = log.read_text()
+    for bad in ("emergency stop", "no connection", "teleport"):
+        assert bad not in text.lower(), text
