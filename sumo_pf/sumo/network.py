@@ -25,7 +25,7 @@ import gzip
 import math
 import os
 from dataclasses import dataclass, field, replace
-from typing import Mapping, Sequence
+from typing import Mapping, Sequence, cast
 
 import numpy as np
 
@@ -433,7 +433,7 @@ class RoadNetwork:
         seq: list[tuple] = []
         cur = lanes0[first_lane]
         for i, edge in enumerate(edges):
-            change, steps = None, ()
+            change, steps = None, cast(tuple, ())
             if forced.get(i):
                 lanes, at = edge.getLanes(), cur
                 chain = []
