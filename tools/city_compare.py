@@ -3,6 +3,7 @@ against the same demand under SUMO alone.
 
     python tools/city_compare.py [--config ../shared/nets/tavf_hamburg/run_simulation.sumocfg]
                                  [--end 900] [--every 10] [--step-length 0.1] [--longitudinal sumo]
+                                 [--lane-change none]
 
 Reports: red-light crossings by egos (an ego entering a junction while the light of its link
 shows red, from getNextTLS just before), collisions, emergency brakings, emergency stops and
@@ -108,7 +109,7 @@ class _RedLightWatch:
                 self.crossings.append((sim.time, vid, sim.get_speed(vid)))
 
 
-def with_egos(files, dt, end, egos, longitudinal, tmp):
+def with_egos(files, dt, end, egos, longitudinal, tmp, lane_change="none"):
     log = tmp / "ego.log"
     net = load_network(files.net_file)
     with open_backend("libsumo", _base_args(files, dt, end, log)) as sim:
@@ -121,7 +122,8 @@ def with_egos(files, dt, end, egos, longitudinal, tmp):
                 speeds.setdefault(vid, []).append(v)
                 times.setdefault(vid, []).append(t)
 
-        loop = StepLoop(sim, net, EgoSelector(ids=egos), LoopOptions(longitudinal=longitudinal, end=end),
+        loop = StepLoop(sim, net, EgoSelector(ids=egos), LoopOptions(longitudinal=longitudinal, end=end,
+                                                                       lane_change=lane_change),
                         sink=sink, warn=lambda m: None)
         watch = _RedLightWatch(loop)
         step = loop.step
@@ -133,6 +135,8 @@ def with_egos(files, dt, end, egos, longitudinal, tmp):
 
         loop.step = watched_step
         res = loop.run()
+        if loop.lane_changer is not None:
+            res.lane_changes = (len(loop.lane_changer.made), loop.lane_changer.queries)
     trip = {e.veh_id: e.end_time - e.depart_time for e in res.egos if e.completed}
     res.true_speeds = speeds
     res.true_times = times
@@ -147,6 +151,8 @@ def main(argv=None) -> int:
     ap.add_argument("--prefix", default="PKW")
     ap.add_argument("--step-length", type=float, default=0.1)
     ap.add_argument("--longitudinal", default="sumo", choices=("sumo", "follow"))
+    ap.add_argument("--lane-change", default="none", choices=("sumo", "none"),
+                    help="egos change lanes as SUMO's lane-change model decides (sumo) or keep the route's plan")
     ap.add_argument("--keep", default=None, help="keep SUMO's message logs in this folder")
     a = ap.parse_args(argv)
     if not Path(a.config).exists():
@@ -160,14 +166,18 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         ref_trip, ref_s = reference(files, a.step_length, a.end, tmp)
         t1 = time.perf_counter()
-        trip, s, red, res = with_egos(files, a.step_length, a.end, egos, a.longitudinal, tmp)
+        trip, s, red, res = with_egos(files, a.step_length, a.end, egos, a.longitudinal, tmp, a.lane_change)
         t2 = time.perf_counter()
     driven = [e for e in res.egos if not e.end_reason.startswith("not driven")]
     both = sorted(set(trip) & set(ref_trip))
     ratio = np.array([trip[e] / ref_trip[e] for e in both])
     print(f"{a.config}: {a.end:g} s at {a.step_length:g} s, longitudinal {a.longitudinal}, every {a.every}th "
-          f"{a.prefix} an ego: {len(driven)} egos driven ({len(res.egos) - len(driven)} left to SUMO)")
+          f"{a.prefix} an ego, lane changes {a.lane_change}: {len(driven)} egos driven "
+          f"({len(res.egos) - len(driven)} left to SUMO)")
     print(f"wall: reference {t1 - t0:.0f} s, with egos {t2 - t1:.0f} s")
+    lc = getattr(res, "lane_changes", None)
+    if lc is not None:
+        print(f"lane changes: {lc[0]} re-plans, {lc[1]} lane-change states read")
     print(f"red-light crossings by egos: {len(red)} by {len({v for _, v, _ in red})} egos"
           + (f" (median speed {np.median([x for *_, x in red]):.1f} m/s)" if red else ""))
     egoset = {e.veh_id for e in driven}

@@ -6,7 +6,8 @@ Runs networks/scenarios/overtake with ``--egos`` copies of ego0 (departing 3 s a
 alternating lanes) driven by sumo_pf with ``lane_change="sumo"`` and prints: the time of one
 ``vehicle.getLaneChangeState`` call [us], the time of the lane-change part of the step
 (``LaneChanger.plans``: the gating, the queries, the wishes decoded, re-plans included) per
-ego and step [us], and the number of queries and re-plans.
+ego and step [us], and the number of queries and re-plans. Times are CPU time of this
+process (time.process_time: the machine may be shared), libsumo included.
 """
 
 from __future__ import annotations
@@ -48,9 +49,9 @@ def main(argv: list[str]) -> int:
             spent, ego_steps, call_t, calls = [0.0], [0], [], 0
 
             def timed(sim_, b, t):
-                t0 = time.perf_counter()
+                t0 = time.process_time()
                 out = plans(sim_, b, t)
-                spent[0] += time.perf_counter() - t0
+                spent[0] += time.process_time() - t0
                 ego_steps[0] += len(b)
                 return out
 
@@ -58,9 +59,9 @@ def main(argv: list[str]) -> int:
             replan, in_replan, n_replan = lc._replan, [0.0], [0]
 
             def timed_replan(*args_, **kw):
-                t0 = time.perf_counter()
+                t0 = time.process_time()
                 out = replan(*args_, **kw)
-                in_replan[0] += time.perf_counter() - t0
+                in_replan[0] += time.process_time() - t0
                 n_replan[0] += 1
                 return out
 
@@ -69,10 +70,10 @@ def main(argv: list[str]) -> int:
                 loop.step()
                 active = list(loop.egos)
                 if active and calls < 20000:
-                    t0 = time.perf_counter()
+                    t0 = time.process_time()
                     for _ in range(200):
                         sim.lane_change_state(active[0], 1)
-                    call_t.append((time.perf_counter() - t0) / 200)
+                    call_t.append((time.process_time() - t0) / 200)
                     calls += 200
             loop.finish_all()
     call_t.sort()

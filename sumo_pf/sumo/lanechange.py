@@ -104,35 +104,49 @@ class LaneChanger:
         self._forced: dict[str, dict[int, list[tuple[int, float, float]]]] = {}
         self.queries = 0  #: lane-change states read (for the cost figure)
         self.made: list[tuple[float, Replan]] = []  #: (time [s], re-plan) of every change made
+        self._n_lanes: dict[str, int] = {}
+        self._gate: tuple["EgoArrays", np.ndarray] | None = None
 
     def forget(self, veh_id: str) -> None:
         self._last.pop(veh_id, None)
         self._forced.pop(veh_id, None)
 
     def plans(self, sim: SumoBackend, b: "EgoArrays", t: float) -> list[Replan]:
-        """The re-plans of this step for the egos of ``b`` (state at time t [s])."""
+        """The re-plans of this step for the egos of ``b`` (state at time t [s]). Only egos on
+        a lane piece of a multi-lane edge (not a junction) are asked about (vectorised gate)."""
         out: list[Replan] = []
         dt = float(sim.step_length)
-        for i, ego in enumerate(b.egos):
-            lp = ego.lane_path
-            s = float(b.s[i]) + float(b.v[i]) * dt  # about where A is now
+        s_all = b.s + b.v * dt  # about where A is now
+        pj = b.piece_index(s_all)
+        for i in np.flatnonzero(self._changeable(b)[pj]).tolist():
+            ego = b.egos[i]
+            lp, s = ego.lane_path, float(s_all[i])
             if s >= lp.length or any(a - self.options.min_length <= s <= e for a, e in lp.blends):
                 continue  # inside a blend, or one begins just ahead
-            piece = lp.piece_at(s)
-            if piece.internal:
-                continue
-            n_lanes = len(self.network.edge(piece.edge_id).getLanes())
-            if n_lanes < 2:
-                continue
-            wish = self._wish(sim, ego.veh_id, piece.lane_index, n_lanes, t)
+            j = int(pj[i])
+            wish = self._wish(sim, ego.veh_id, b.piece_lane[j], self._lanes(b.piece_edge[j]), t)
             if wish is None:
                 continue
+            piece = lp.piece_at(s)
             plan = self._replan(sim, ego.veh_id, lp, piece, s, float(b.x[i]), float(b.y[i]), float(b.v[i]), wish)
             if plan is not None:
                 self._last[ego.veh_id] = (t, wish.direction)
                 self.made.append((t, plan))
                 out.append(plan)
         return out
+
+    def _lanes(self, edge_id: str) -> int:
+        """Number of lanes of an edge (cached)."""
+        n = self._n_lanes.get(edge_id)
+        if n is None:
+            n = self._n_lanes[edge_id] = len(self.network.edge(edge_id).getLanes())
+        return n
+
+    def _changeable(self, b: "EgoArrays") -> np.ndarray:
+        """Per lane piece of ``b`` (its global piece order): a normal lane of a multi-lane edge?"""
+        if self._gate is None or self._gate[0] is not b:
+            self._gate = (b, np.array([not e.startswith(":") and self._lanes(e) > 1 for e in b.piece_edge], bool))
+        return self._gate[1]
 
     def _wish(self, sim: SumoBackend, veh_id: str, lane_index: int, n_lanes: int, t: float) -> LaneChangeWish | None:
         last = self._last.get(veh_id)
