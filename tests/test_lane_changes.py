@@ -133,3 +133,16 @@ def test_strategic_change_reaches_the_turn_lane_in_time_without_warnings(tmp_pat
     text = log.read_text()
     for bad in ("emergency stop", "no connection", "teleport"):
         assert bad not in text.lower(), text
+
+
+@pytest.mark.parametrize("flag, changes", [((), True), (("--lane-change", "none"), False)])
+def test_cli_net_runs_change_lanes_by_default(tmp_path, capsys, flag, changes):
+    """``sumo-pf run --net/--routes`` takes SUMO's lane changes unless told ``none``."""
+    from sumo_pf.app.cli import main
+
+    out = tmp_path / "log.csv"
+    sc = ROOT / "overtake"
+    assert main(["run", "--net", str(sc / "net.net.xml"), "--routes", str(sc / "routes.rou.xml"), "--ego", "ego0",
+                 "--step-length", "0.1", "--end", "30", "--out", str(out), *flag]) == 0
+    lanes = set(pd.read_csv(out).lane_id)
+    assert ("WE_1" in lanes) == changes
