@@ -146,3 +146,18 @@ def test_cli_net_runs_change_lanes_by_default(tmp_path, capsys, flag, changes):
                  "--step-length", "0.1", "--end", "30", "--out", str(out), *flag]) == 0
     lanes = set(pd.read_csv(out).lane_id)
     assert ("WE_1" in lanes) == changes
+
+
+def test_cooperative_change_makes_room_like_sumo():
+    """The right lane ends: SUMO's own driver moves the ego from the middle lane to the left one
+    to let the merging cars in (a cooperative wish, the ego's own route needs no change); the
+    sumo_pf ego does the same, and keeps the middle lane with lane changes off."""
+    _, lanes_ref = reference_trip("cooperative")
+    assert "WM_2" in lanes_ref
+    ego, frame, loop = drive("cooperative", "sumo")
+    assert ego.completed
+    first = loop.lane_changer.made[0][1]
+    assert first.target_lane == 2 and "cooperative" in first.wish.reasons
+    assert "WM_2" in set(frame.lane_id) and frame.lane_id.iloc[-1] == "ME_1"
+    _, frame_none, _ = drive("cooperative", "none")
+    assert "WM_2" not in set(frame_none.lane_id)

@@ -11,7 +11,8 @@ Scenarios: priority (minor road crossing a busy main road), right_before_left, t
 (egos meeting red and yellow), stop (a stop in the route), zipper (two lanes merging),
 roundabout (entry against circulating traffic), pedestrian (a crossing with priority,
 given explicitly: netconvert guessed none here); and for lane changes: overtake (a slow car
-ahead on a two-lane road), strategic (a turn from lane 1 only, behind two short edges).
+ahead on a two-lane road), strategic (a turn from lane 1 only, behind two short edges),
+cooperative (a lane ending: the ego makes room for the cars that must merge).
 """
 
 from __future__ import annotations
@@ -157,6 +158,19 @@ SCENARIOS: dict[str, dict] = {
 </connections>""", routes=f"""{_CAR}
   <route id="left" edges="WA AB BJ JN"/>
   <vehicle id="ego0" type="car" depart="0" route="left" departLane="0" departSpeed="max"/>"""),
+    # issue 11 item 4: three lanes narrowing to two (the right lane ends), a car every 2 s on
+    # it; the ego on the middle lane: SUMO's model moves it left to let them in (cooperative)
+    "cooperative": dict(nodes="""<nodes>
+  <node id="W" x="0" y="0"/><node id="M" x="400" y="0"/><node id="E" x="800" y="0"/>
+</nodes>""", edges="""<edges>
+  <edge id="WM" from="W" to="M" numLanes="3" speed="13.9"/>
+  <edge id="ME" from="M" to="E" numLanes="2" speed="13.9"/>
+</edges>""", connections="""<connections>
+  <connection from="WM" to="ME" fromLane="1" toLane="0"/>
+  <connection from="WM" to="ME" fromLane="2" toLane="1"/>
+</connections>""", routes=f"""{_CAR}
+  <flow id="m" type="car" begin="0" end="60" period="2" from="WM" to="ME" departLane="0" departSpeed="max"/>
+  <trip id="ego0" type="car" depart="5" from="WM" to="ME" departLane="1" departSpeed="max"/>"""),
 }
 
 
