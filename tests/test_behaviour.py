@@ -180,7 +180,8 @@ def test_ego_stuck_behind_a_stopped_car_is_teleported_and_its_run_ends(tmp_path,
     body = """<vehicle id="blocker" type="slow" depart="0" departLane="0" departPos="100" departSpeed="0">
   <route edges="path"/><stop lane="path_0" endPos="105" duration="1000"/></vehicle>
 <vehicle id="ego" type="ego_car" depart="0" departLane="0" departPos="0" departSpeed="10"><route edges="path"/></vehicle>"""
-    code, df = _straight_run(tmp_path, body, "--ego", "ego", "--", "--time-to-teleport", "5", end="60")
+    code, df = _straight_run(tmp_path, body, "--ego", "ego", "--lane-change", "none", "--", "--time-to-teleport", "5",
+                             end="60")  # (with SUMO's lane changes it would pass the blocker on lane 1)
     text = capsys.readouterr()
     assert code == 0
     row = [ln for ln in text.out.splitlines() if ln.split()[:1] == ["ego"] and "controller" not in ln][0]
