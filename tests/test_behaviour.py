@@ -124,7 +124,7 @@ def test_lane_change_is_a_quintic_blend_ending_before_the_edge_end():
     assert (net.lane_change_length, net.lane_change_margin) == (60.0, 5.0)  # the documented defaults
     a = np.array([[0.0, 0.0], [200.0, 0.0]])
     b = np.array([[0.0, 3.2], [200.0, 3.2]])
-    pts, (mid, s_mid), (p_start, s_start, p_end, s_end) = net._blend(a, b)
+    pts, [(mid, s_mid)], [(p_start, s_start, p_end, s_end)] = net._blend([a, b], [None])
     u = np.clip((pts[:, 0] - 135.0) / 60.0, 0.0, 1.0)
     np.testing.assert_allclose(pts[:, 1], 3.2 * u**3 * (10 - 15 * u + 6 * u**2), atol=1e-9)
     assert s_mid == pytest.approx(165.0) and mid == pytest.approx([165.0, 1.6])
@@ -180,7 +180,8 @@ def test_ego_stuck_behind_a_stopped_car_is_teleported_and_its_run_ends(tmp_path,
     body = """<vehicle id="blocker" type="slow" depart="0" departLane="0" departPos="100" departSpeed="0">
   <route edges="path"/><stop lane="path_0" endPos="105" duration="1000"/></vehicle>
 <vehicle id="ego" type="ego_car" depart="0" departLane="0" departPos="0" departSpeed="10"><route edges="path"/></vehicle>"""
-    code, df = _straight_run(tmp_path, body, "--ego", "ego", "--", "--time-to-teleport", "5", end="60")
+    code, df = _straight_run(tmp_path, body, "--ego", "ego", "--lane-change", "none", "--", "--time-to-teleport", "5",
+                             end="60")  # (with SUMO's lane changes it would pass the blocker on lane 1)
     text = capsys.readouterr()
     assert code == 0
     row = [ln for ln in text.out.splitlines() if ln.split()[:1] == ["ego"] and "controller" not in ln][0]
