@@ -266,7 +266,7 @@ class StepLoop:
         plans = self.lane_changer.plans(self.sim, self.registry.arrays(), self.sim.time)
         if not plans:
             return
-        self._sync_out()
+        self.rebuild()  # state stored; arrays, stats and the float plan made again next step
         for p in plans:
             ego = self.registry.replan(p.veh_id, p.lane_path, p.s)
             if self.overlay is not None:
