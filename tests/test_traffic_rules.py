@@ -151,8 +151,10 @@ def test_egos_brake_within_decel(name, tmp_path):
 def test_copy_lead_bounds():
     """The copy's lead (sumo_pf.sumo.driver.copy_lead): under constant acceleration it is the
     next step's distance exactly; the speed SUMO implies from two successive copy poses,
-    v_next + (lead - lead_prev)/dt, falls at most at decel unless the ego
-    itself brakes harder, never runs backwards and never exceeds the max speed."""
+    v_next + (lead - lead_prev)/dt, falls at most at (decel + emergencyDecel)/2 (below SUMO's
+    emergency-braking warning) unless the ego itself brakes harder, never runs backwards and
+    never exceeds the max speed; after a braking onset the lead is back on its prediction
+    within a few steps (a lead held above it kept SUMO's copy ahead for the whole braking)."""
     import numpy as np
 
     from sumo_pf.sumo.driver import copy_lead
@@ -162,10 +164,24 @@ def test_copy_lead_bounds():
     v = 10.0 - 4.5 * dt * np.arange(6)
     lead = copy_lead(v[2], v[1], v[2] * dt, dt, dec, edec, vmax)
     assert float(lead) == pytest.approx(v[3] * dt, abs=1e-12)
-    # braking onset 0 -> 4.5 m/s^2: the implied speed falls at decel 4.5, not 2 x 4.5
+    # braking onset 0 -> 4.5 m/s^2 (the prediction drops by 2 x 4.5 dt^2): the implied speed
+    # falls at (4.5 + 9)/2, below SUMO's warning at 9, against SUMO's current speed v_next
     lead = copy_lead(13.45, 13.9, 13.9 * dt, dt, dec, edec, vmax)
     implied = 13.45 + (float(lead) - 13.9 * dt) / dt
-    assert (13.45 - implied) / dt == pytest.approx(4.5, abs=1e-9)  # against SUMO's current speed, v_next
+    assert (13.45 - implied) / dt == pytest.approx(6.75, abs=1e-9)
+    # ... and the braking goes on at 4.5: the next lead is its prediction, v_(k+2) dt
+    lead2 = copy_lead(13.0, 13.45, float(lead), dt, dec, edec, vmax)
+    assert float(lead2) == pytest.approx(12.55 * dt, abs=1e-12)
+    # onset from accelerating at 2.6 m/s^2 to braking at 4.5: the lead is held (reading at
+    # most 6.75 m/s^2) and meets its prediction again, (9 - 4.5)/2 dt^2 closer each step
+    v = 13.9 - 4.5 * dt * np.arange(-1, 8)
+    lead_prev, steps = (13.9 + 2.6 * dt) * dt, []
+    for k in range(1, 8):
+        lead = float(copy_lead(v[k], v[k - 1], lead_prev, dt, dec, edec, vmax))
+        assert (v[k] - (v[k] + (lead - lead_prev) / dt)) / dt <= 6.75 + 1e-9
+        steps.append(lead - v[k + 1] * dt)
+        lead_prev = lead
+    assert steps[0] > 0 and steps[3] == pytest.approx(0.0, abs=1e-12) and steps[-1] == pytest.approx(0.0, abs=1e-12)
     # a real emergency (9 m/s^2 from cruise) shows as 9 m/s^2
     lead = copy_lead(13.0, 13.9, 13.9 * dt, dt, dec, edec, vmax)
     assert (13.0 - (13.0 + (float(lead) - 1.39) / dt)) / dt == pytest.approx(9.0, abs=1e-9)
@@ -198,3 +214,92 @@ def test_evaluate_with_traffic_has_safety_columns(tmp_path):
         # the ego's true braking stays within decel here: every warning is its pose's (the
         # turn into the roundabout, where the path leaves SUMO's internal lane)
         assert row.emergency_brakings == 0
+
+
+def test_lane_position_is_sumos_mapping():
+    """sumo_pf.sumo.driver.lane_position is where SUMO puts a moveToXY pose on its lane: the
+    nearest point of the polyline, vertices included (off-centre on the outer side of a vertex
+    that point stays at the vertex), times length / shape length. Checked against SUMO itself
+    on the bundled urban map's sharp internal lane :c12_8_0, 0.6 m outside and inside it."""
+    import numpy as np
+
+    from sumo_pf.sumo.driver import lane_position
+    from sumo_pf.sumo.scenario import ScenarioFiles, bundled_config
+
+    files = ScenarioFiles.from_config(bundled_config("urban"))
+    args = list(files.sumo_args) + ["--step-length", "0.05", "--no-step-log", "true"]
+    lane, checked = ":c12_8_0", 0
+    with open_backend("libsumo", args) as sim:
+        while "ego" not in sim.vehicle_ids():
+            sim.step()
+        shape, length = sim.lane_shape(lane), sim.lane_length(lane)
+        sim.prepare_ego("ego", speed_mode=0)
+        seg = np.diff(shape, axis=0)
+        for k in range(1, len(shape) - 1):  # round each inner vertex, both sides
+            n = seg[k - 1] / np.hypot(*seg[k - 1])
+            for off in (-0.6, 0.6):
+                for u in (0.0, 0.3, 0.7):
+                    p = shape[k] + u * seg[k] * 0.5 + off * np.array([-n[1], n[0]])
+                    sim.set_speed_move_xy(["ego"], [0.0], [":c12_8"], [0], [p[0]], [p[1]], [float("nan")],
+                                          keep_route=2, match_threshold=5.0)
+                    sim.step()
+                    if sim.get_lane_id("ego") != lane:
+                        continue
+                    assert sim.get_lane_position("ego") == pytest.approx(
+                        lane_position(shape, length, p[0], p[1]), abs=1e-6), (k, off, u)
+                    checked += 1
+    assert checked >= 6
+
+
+@pytest.mark.parametrize("name,gains", [("urban", "designed"), ("urban", "paper"), ("roundabout", "designed")])
+def test_bundled_run_is_clean(name, gains, capfd):
+    """``sumo-pf run`` on the bundled maps (dt 0.05 s): the ego's true braking stays within its
+    vType's decel (4.5 m/s^2), SUMO reads no emergency braking from it, and SUMO's warnings
+    are counted from its log, not printed on the terminal. Before: urban 8 warnings on
+    :c12_8_0 (the copy's lane position stalling round the internal lane's vertices) and 8.14
+    m/s^2 at the end of a stop (the copy held ahead after the braking onset); roundabout
+    16.1 m/s^2 in one step leaving the ring (SUMO's choice read in the units of the wrong lane)
+    and 13 warnings. ``designed``: the gains ``run`` designs for the ego (its default),
+    ``paper``: Table I."""
+    from sumo_pf.core.params import Gains
+    from sumo_pf.core.stability import DesignedGains
+    from sumo_pf.sumo.egos import EgoConfig
+    from sumo_pf.sumo.scenario import ScenarioFiles, bundled_config
+
+    label, gains = gains, (DesignedGains() if gains == "designed" else Gains())
+    files = ScenarioFiles.from_config(bundled_config(name))
+    req = RunRequest(files, EgoSelector(base=EgoConfig(gains=gains)), LoopOptions(), step_length=0.05,
+                     measure_safety=True)
+    res, _ = run_sumo(req, warn=lambda m: None)
+    (e,) = res.egos
+    assert e.completed
+    assert res.safety.emergency_brakings() == 0, res.safety.warnings.counts
+    assert "Warning:" not in capfd.readouterr().err
+    if name == "urban" and e.max_decel > 4.5 + 1e-6:
+        # open: in the stop on the internal lane :c11_15_0 (left turn yielding to oncoming
+        # traffic) SUMO's own driver asks its copy for 4.5-4.62 m/s^2 for a few steps
+        pytest.xfail(f"{label} gains: SUMO's driver brakes the copy at {e.max_decel:.2f} m/s^2 (open)")
+    assert e.max_decel <= 4.5 + 1e-6
+
+
+def test_warning_tally_by_kind():
+    """SUMO's warnings in a message log are counted by kind, the worst of each kept."""
+    from sumo_pf.sumo.safety import parse_message_log, warning_kind
+
+    log = "\n".join([
+        "Warning: Vehicle 'a' performs emergency braking on lane 'x_0' with decel=9.00, wished=4.50, "
+        "severity=1.00, time=1.00.",
+        "Warning: Vehicle 'b' performs emergency braking on lane 'y_0' with decel=15.47, wished=4.50, "
+        "severity=2.44, time=2.00.",
+        "Warning: Teleporting vehicle 'c'; waited too long (jam), lane='z_0', time=3.00.",
+        "Warning: Vehicle 'c' ends teleporting on edge 'q', time=3.00.",
+        "Warning: Unused states in tlLogic '121', program '0' in phase 0 after tl-index 5",
+        "Loading done.",
+    ])
+    rep = parse_message_log(log)
+    t = rep.warnings
+    assert "decel=15.47" in t.worst["emergency braking"][1] and t.total == 5
+    assert t.counts.pop("Unused states in tlLogic '_', program '_' in phase # after tl-index #") == 1
+    assert t.counts == {"emergency braking": 2, "teleport": 1, "teleport end": 1}
+    assert rep.emergency_brakings() == 2 and rep.of("c").teleports == 1
+    assert warning_kind("Warning: Vehicle 'x' performs emergency stop at the end of lane 'l'") == "emergency stop"

@@ -24,7 +24,11 @@ import numpy as np
 ROOT = Path(__file__).resolve().parents[1]
 sys.path.insert(0, str(ROOT))
 
+from sumo_pf.core.params import Gains  # noqa: E402
+from sumo_pf.core.stability import DesignedGains  # noqa: E402
 from sumo_pf.sumo.backend import open_backend  # noqa: E402
+from sumo_pf.sumo.console import sumo_console  # noqa: E402
+from sumo_pf.sumo.egos import EgoConfig  # noqa: E402
 from sumo_pf.sumo.loop import EgoSelector, LoopOptions, StepLoop  # noqa: E402
 from sumo_pf.sumo.network import load_network  # noqa: E402
 from sumo_pf.sumo.safety import read_safety, safety_args  # noqa: E402
@@ -62,7 +66,7 @@ def _base_args(files, dt, end, log):
 def reference(files, dt, end, tmp):
     log = tmp / "ref.log"
     dep, trip = {}, {}
-    with open_backend("libsumo", _base_args(files, dt, end, log)) as sim:
+    with sumo_console(tmp / "ref.console.txt"), open_backend("libsumo", _base_args(files, dt, end, log)) as sim:
         while sim.time < end - 1e-9 and sim.min_expected_number() > 0:
             sim.step()
             for v in sim.departed_ids():
@@ -108,21 +112,38 @@ class _RedLightWatch:
                 self.crossings.append((sim.time, vid, sim.get_speed(vid)))
 
 
-def with_egos(files, dt, end, egos, longitudinal, tmp):
+def with_egos(files, dt, end, egos, longitudinal, tmp, gains="paper"):
     log = tmp / "ego.log"
     net = load_network(files.net_file)
-    with open_backend("libsumo", _base_args(files, dt, end, log)) as sim:
+    with sumo_console(tmp / "ego.console.txt"), open_backend("libsumo", _base_args(files, dt, end, log)) as sim:
         speeds: dict[str, list[float]] = {}
-
         times: dict[str, list[float]] = {}
+        lanes: dict[str, list[str]] = {}
+        kappas: dict[str, list[float]] = {}
+        capped: dict[str, list[float]] = {}  # per step: the speed SUMO's driver chose minus the one driven
+        pre = {"cur": {}, "prev": {}}
 
         def sink(row):  # the egos' true speeds (SUMO's warnings also read its implied speed)
-            for vid, v, t in zip(row["veh_id"].tolist(), row["v"].tolist(), row["t"].tolist()):
+            for vid, v, t, ln, k in zip(row["veh_id"].tolist(), row["v"].tolist(), row["t"].tolist(),
+                                        row["lane_id"].tolist(), row["kappa"].tolist()):
                 speeds.setdefault(vid, []).append(v)
                 times.setdefault(vid, []).append(t)
+                lanes.setdefault(vid, []).append(ln)
+                kappas.setdefault(vid, []).append(k)
+                w = pre["prev"].get(vid)
+                capped.setdefault(vid, []).append(max(w - v, 0.0) if w is not None else 0.0)
 
-        loop = StepLoop(sim, net, EgoSelector(ids=egos), LoopOptions(longitudinal=longitudinal, end=end),
+        base = EgoConfig(gains=DesignedGains() if gains == "designed" else Gains())
+        loop = StepLoop(sim, net, EgoSelector(ids=egos, base=base), LoopOptions(longitudinal=longitudinal, end=end),
                         sink=sink, warn=lambda m: None)
+        speeds_fn = loop.longitudinal.speeds
+
+        def recorded(sim_, inputs, dt_, arr, remove):  # SUMO's driver's choice, before the curve cap
+            v = speeds_fn(sim_, inputs, dt_, arr, remove)
+            pre["prev"], pre["cur"] = pre["cur"], dict(zip(inputs.ids, v.tolist()))
+            return v
+
+        loop.longitudinal.speeds = recorded
         watch = _RedLightWatch(loop)
         step = loop.step
 
@@ -136,7 +157,53 @@ def with_egos(files, dt, end, egos, longitudinal, tmp):
     trip = {e.veh_id: e.end_time - e.depart_time for e in res.egos if e.completed}
     res.true_speeds = speeds
     res.true_times = times
+    res.true_lanes = lanes
+    res.true_kappas = kappas
+    res.capped = capped
     return trip, read_safety(log), watch.crossings, res
+
+
+def _details(a, res, trip, ref_trip) -> None:
+    """Per-trip time losses and braking onsets (--trips, --onsets)."""
+    dt = a.step_length
+    ts, lanes, kap, cap = res.true_speeds, res.true_lanes, res.true_kappas, res.capped
+    onsets = []
+    for vid, v in ts.items():
+        dec = -np.diff(np.asarray(v)) / dt
+        for k in np.flatnonzero((dec >= 9.0 - 1e-6) & np.r_[True, dec[:-1] < 9.0 - 1e-6]).tolist():
+            onsets.append((res.true_times[vid][k + 1], vid, lanes[vid][k + 1], v[k], v[k + 1], kap[vid][k + 1],
+                           cap[vid][k + 1]))
+    if onsets:
+        internal = sum(1 for o in onsets if o[2].startswith(":"))
+        print(f"  braking onsets >= 9 m/s^2: {len(onsets)}, {internal} on internal lanes; with the curve cap "
+              f"binding (SUMO's choice above the speed driven) {sum(1 for o in onsets if o[6] > 1e-3)}")
+    if a.onsets:
+        with open(a.onsets, "w") as fh:
+            fh.write("t,veh_id,lane_id,v_before,v_after,kappa,capped_by\n")
+            for o in onsets:
+                fh.write(",".join(str(x) for x in o) + "\n")
+    rows = []
+    for vid in sorted(set(trip) & set(ref_trip)):
+        v = np.asarray(ts.get(vid, []))
+        c = np.asarray(cap.get(vid, []))
+        w = c + v  # the speed SUMO's driver chose for the step
+        lost_cap = float(np.sum(np.where(w > 0.1, c / np.maximum(w, 0.1), 0.0)) * dt)  # time lost to the cap [s]
+        stopped = float(np.sum(v < 0.1) * dt)
+        rows.append((vid, trip[vid], ref_trip[vid], trip[vid] / ref_trip[vid], lost_cap, stopped))
+    if rows:
+        r = np.array([x[3] for x in rows])
+        slow = sorted(rows, key=lambda x: -x[3])[:5]
+        print("  slowest egos (trip / SUMO's [s], time lost to the curve cap [s], time stopped [s]):")
+        for x in slow:
+            print(f"    {x[0]}: {x[1]:.1f} / {x[2]:.1f} = {x[3]:.2f}, cap {x[4]:.1f}, stopped {x[5]:.1f}")
+        print(f"  over all {len(rows)} trips: time lost to the cap median {np.median([x[4] for x in rows]):.1f} s, "
+              f"excess trip time median {np.median([x[1] - x[2] for x in rows]):.1f} s "
+              f"(ratio median {np.median(r):.2f})")
+    if a.trips:
+        with open(a.trips, "w") as fh:
+            fh.write("veh_id,trip,ref_trip,ratio,lost_to_cap,stopped\n")
+            for x in rows:
+                fh.write(",".join(str(y) for y in x) + "\n")
 
 
 def main(argv=None) -> int:
@@ -148,6 +215,10 @@ def main(argv=None) -> int:
     ap.add_argument("--step-length", type=float, default=0.1)
     ap.add_argument("--longitudinal", default="sumo", choices=("sumo", "follow"))
     ap.add_argument("--keep", default=None, help="keep SUMO's message logs in this folder")
+    ap.add_argument("--gains", default="paper", choices=("paper", "designed"),
+                    help="the egos' gains: Table I (the library's EgoConfig default) or designed for each ego")
+    ap.add_argument("--trips", default=None, help="CSV of each ego trip against SUMO's, with where it lost time")
+    ap.add_argument("--onsets", default=None, help="CSV of the egos' braking onsets >= 9 m/s^2 (true speed)")
     a = ap.parse_args(argv)
     if not Path(a.config).exists():
         print(f"config {a.config} not found (../shared/nets is needed)", file=sys.stderr)
@@ -160,12 +231,13 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         ref_trip, ref_s = reference(files, a.step_length, a.end, tmp)
         t1 = time.perf_counter()
-        trip, s, red, res = with_egos(files, a.step_length, a.end, egos, a.longitudinal, tmp)
+        trip, s, red, res = with_egos(files, a.step_length, a.end, egos, a.longitudinal, tmp, a.gains)
         t2 = time.perf_counter()
     driven = [e for e in res.egos if not e.end_reason.startswith("not driven")]
     both = sorted(set(trip) & set(ref_trip))
     ratio = np.array([trip[e] / ref_trip[e] for e in both])
-    print(f"{a.config}: {a.end:g} s at {a.step_length:g} s, longitudinal {a.longitudinal}, every {a.every}th "
+    print(f"{a.config}: {a.end:g} s at {a.step_length:g} s, longitudinal {a.longitudinal}, gains {a.gains}, "
+          f"every {a.every}th "
           f"{a.prefix} an ego: {len(driven)} egos driven ({len(res.egos) - len(driven)} left to SUMO)")
     print(f"wall: reference {t1 - t0:.0f} s, with egos {t2 - t1:.0f} s")
     print(f"red-light crossings by egos: {len(red)} by {len({v for _, v, _ in red})} egos"
@@ -191,6 +263,11 @@ def main(argv=None) -> int:
         hard += int(len(dec) > 0 and dec[0] >= 9.0 - 1e-6)
         above += int(np.sum(dec > 4.5 + 1e-6))
     print(f"  egos' true speeds: {hard} emergency braking onsets (>= 9 m/s^2), {above} steps braking above 4.5 m/s^2")
+    _details(a, res, trip, ref_trip)
+    for label, rep in (("SUMO alone", ref_s), ("with egos", s)):
+        print(f"SUMO's warnings by kind, {label}: {rep.warnings.total}")
+        for line in rep.warnings.lines("  "):
+            print(line)
     reasons = {}
     for e in res.egos:
         reasons[e.end_reason.split(":")[0]] = reasons.get(e.end_reason.split(":")[0], 0) + 1

@@ -121,10 +121,9 @@ def execute_evaluate(args) -> int:
         table = evaluate(args.nets, opts, work)
     print(format_table(with_units(summarize(table))))
     counts = table_warnings(table)
-    if counts:
-        print("warnings: " + ", ".join(f"{n} {kind}" for kind, n, _ in counts))
-        for kind, _, worst in counts:
-            print(f"  worst {kind}: {worst}")
+    print("warnings: " + (", ".join(f"{n} {kind}" for kind, n, _ in counts) if counts else "none"))
+    for kind, _, worst in counts:
+        print(f"  worst {kind}: {worst}")
     if out is not None:
         if out.suffix.lower() == ".csv":
             table.to_csv(out, index=False)
@@ -172,6 +171,10 @@ def execute_batch(args) -> int:
           f"finished, {len(res.failed)} failed, {res.wall_time:.1f} s wall")
     for rid, err in res.failed[:10]:
         print(f"  failed {rid}: {err}", file=sys.stderr)
+    print(f"warnings of the runs executed: {res.warnings.total}"
+          + (" by kind (the worst named):" if res.warnings.total else ""))
+    for line in res.warnings.lines("  "):
+        print(line)
     print(f"results: {out / 'results'}  (sumo-pf report {out})")
     return 1 if res.failed and len(res.failed) == len(res.executed) and res.executed else 0
 

@@ -138,6 +138,10 @@ def print_summary(result, step_length: float | None = None) -> None:
                   f"{caused:>10d} {v.teleports:>9d} "
                   f"{v.min_ttc:>9.2f} {v.max_drac:>8.2f} {v.min_pet:>9.2f}")
         print(f"all vehicles: {len(rep.collisions)} collision(s), {rep.emergency_brakings()} emergency braking(s)")
+        tally = rep.warnings
+        print(f"SUMO warnings (from its log, not shown one by one): {tally.total}")
+        for line in tally.lines("  "):
+            print(line)
     step = f" of {step_length:g} s" if step_length is not None else ""
     print(f"{result.steps} steps{step}, {result.sim_time:.2f} s simulated in {result.wall_time:.2f} s wall")
 

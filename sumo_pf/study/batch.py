@@ -41,9 +41,12 @@ import time
 import uuid
 from dataclasses import asdict, dataclass, field
 from pathlib import Path as FsPath
-from typing import Any, Mapping, Sequence
+from typing import TYPE_CHECKING, Any, Mapping, Sequence
 
 from ..core.params import ParameterError
+
+if TYPE_CHECKING:
+    from ..sumo.safety import WarningTally
 
 _log = logging.getLogger(__name__)
 
@@ -474,9 +477,13 @@ def failure_frame(spec: RunSpec, error: str):
     return _frame([row])
 
 
-def simulate(spec: RunSpec, warn=None):
+def simulate(spec: RunSpec, warn=None, tally=None):
     """Do one run in this process (libsumo) and return its result rows (DataFrame, one
-    row per ego). Raises on failure. ``warn``: where the run's warnings go (default stderr)."""
+    row per ego). Raises on failure. ``warn``: where the run's warnings go (default stderr);
+    ``tally``: a :class:`~sumo_pf.sumo.safety.WarningTally` that gets SUMO's own warnings of
+    the run, counted by kind from its message log (they stay off the terminal)."""
+    import tempfile
+
     from ..core.stability import DesignedGains
     from ..sumo.errors import NetworkError
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
@@ -495,16 +502,26 @@ def simulate(spec: RunSpec, warn=None):
     speed = spec.param("speed")
     options = LoopOptions(longitudinal=spec.longitudinal, speed=speed, curve_cap=spec.curve_cap, end=spec.end,
                           write_back=spec.write_back)
-    extra = ["--seed", str(spec.seed), "--no-warnings", "true"]
+    extra = ["--seed", str(spec.seed)]
     scale = spec.param("scale")
     if scale is not None:
         extra += ["--scale", repr(float(scale))]
     files = ScenarioFiles(FsPath(spec.net_file), spec.sumo_args)
     if not FsPath(spec.net_file).exists():
         raise NetworkError(f"network file {spec.net_file} does not exist")
-    req = RunRequest(files, selector, options, backend="libsumo", step_length=spec.step_length,
-                     extra_args=tuple(extra), label=f"batch_{spec.run_id}")
-    result, frame = run_sumo(req, keep_rows=True, params={"run_id": spec.run_id}, warn=warn)
+    from ..sumo.console import sumo_console
+    from ..sumo.safety import parse_message_log
+
+    with tempfile.TemporaryDirectory(prefix="sumo_pf_batch_") as tmp:
+        log = FsPath(tmp) / "messages.log"
+        req = RunRequest(files, selector, options, backend="libsumo", step_length=spec.step_length,
+                         extra_args=(*extra, "--log", str(log)), label=f"batch_{spec.run_id}")
+        try:
+            with sumo_console(FsPath(tmp) / "console.txt"):
+                result, frame = run_sumo(req, keep_rows=True, params={"run_id": spec.run_id}, warn=warn)
+        finally:
+            if tally is not None and log.exists():
+                tally.merge(parse_message_log(log.read_text(errors="replace")).warnings)
     l = float(overrides.get("l", EgoConfig().vehicle.l))
     rows = []
     for e in result.egos:
@@ -525,16 +542,20 @@ def execute_run(spec: RunSpec, results_dir: str) -> dict:
     """Worker task: run, write the result file atomically, return {run_id, status, error,
     warnings} (the run's warnings, shown once by the caller however many runs give them).
     An exception is recorded as a failed run, never raised."""
+    from ..sumo.safety import WarningTally
+
     target = _result_path(FsPath(results_dir), spec.run_id)
     warnings: list[str] = []
+    tally = WarningTally()
     try:
-        df = simulate(spec, warn=warnings.append)
+        df = simulate(spec, warn=warnings.append, tally=tally)
         status, error = "ok", ""
     except Exception as exc:  # recorded, the study goes on
         error = f"{exc.__class__.__name__}: {' '.join(str(exc).split())}"
         df, status = failure_frame(spec, error), "failed"
     _write_atomic(df, target)
-    return {"run_id": spec.run_id, "status": status, "error": error, "warnings": warnings}
+    return {"run_id": spec.run_id, "status": status, "error": error, "warnings": warnings,
+            "sumo_warnings": {k: (n, *tally.worst[k]) for k, n in tally.counts.items()}}
 
 
 # --------------------------------------------------------------------------- the runner
@@ -549,6 +570,14 @@ class BatchResult:
     skipped: list[str] = field(default_factory=list)
     failed: list[tuple[str, str]] = field(default_factory=list)
     wall_time: float = 0.0
+    #: every warning of the runs executed, by kind (the path's and SUMO's), the worst named
+    warnings: WarningTally = field(default_factory=lambda: _tally())
+
+
+def _tally() -> WarningTally:
+    from ..sumo.safety import WarningTally
+
+    return WarningTally()
 
 
 def _finished(results_dir: FsPath, run_id: str, retry_failed: bool) -> bool:
@@ -600,11 +629,17 @@ def run_study(study: Study, out_dir: str | os.PathLike, n_workers: int = 2, sche
         failed = outcome["status"] != "ok"
         if failed:
             res.failed.append((sp.run_id, str(outcome["error"])))
+        from .evaluate import warning_kind
+
         for w in outcome.get("warnings", ()) or ():
+            kind, size = warning_kind(w)
+            res.warnings.add(kind, f"{sp.map}: {w}", size)
             if bar is not None:
                 bar.warn(f"{sp.map}: {w}")
             else:
                 _log.warning("%s: %s", sp.map, w)
+        for kind, (n, value, text) in (outcome.get("sumo_warnings") or {}).items():
+            res.warnings.add(f"SUMO: {kind}", f"{sp.map} {sp.run_id}: {text}", value, n)
         if bar is not None:
             bar.update(1, failed=failed)
 

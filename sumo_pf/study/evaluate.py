@@ -37,7 +37,15 @@ Lane-true metrics, against the network's lane centre lines rather than the path:
 > 0 left; RMS / p95 / max per segment class), ``path_dev`` (the path's own distance from
 it: max and p95), ``lane_departures`` (times any corner of the body crossed its lane's
 edge outside a lane change) and ``route_coverage`` (route lane length driven / route lane
-length). The gap between ``e`` and ``lane_dev`` is the path's own error.
+length). The gap between ``e`` and ``lane_dev`` is the path's own error. Lanes the path
+cannot follow: ``sharp_lanes`` (radius below the vehicle's) and ``kinks`` (corners the path
+cannot follow within 2 cm at the curvature limit), counted per route, and
+``lane_departures_sharp`` on them.
+
+Warnings: the path's (deviation, admission) and SUMO's (its message log; emergency braking,
+teleports, ...) are kept per run in ``warnings`` and counted by kind, the worst of each named
+(:func:`table_warnings`); SUMO's console output of a run goes to ``<route>.<controller>.console.txt``
+in the work folder, not to the terminal.
 """
 
 from __future__ import annotations
@@ -59,7 +67,8 @@ _log = logging.getLogger(__name__)
 
 __all__ = ["EgoRoute", "EvalNetwork", "EvalOptions", "STRAIGHT_KAPPA", "CURVE_BINS", "METRIC_COLUMNS",
            "resolve_network", "generate_routes", "routes_from_file", "write_route_file",
-           "comfort_signals", "segment_metrics", "lane_departures", "warning_counts", "table_warnings",
+           "comfort_signals", "segment_metrics", "lane_departures", "warning_counts", "warning_kind",
+           "table_warnings",
            "evaluate", "summarize", "plot_evaluation"]
 
 STRAIGHT_KAPPA = 0.002
@@ -300,6 +309,13 @@ def _deviation_of(msg: str) -> float:
     return float(m.group(1)) if m else 0.0
 
 
+def warning_kind(message: str) -> tuple[str, float]:
+    """The kind of one warning (as in :func:`warning_counts`) and its size (deviation [m] or
+    deceleration [m/s^2], 0 when it has none)."""
+    low = message.lower()
+    return next((k for k, key in _WARNING_KINDS if key in low), "other"), _deviation_of(message)
+
+
 def warning_counts(messages: Iterable[str]) -> list[tuple[str, int, str]]:
     """(kind, count, worst message) per kind of warning (path deviation, SUMO's emergency
     braking, implied speed, teleports, ...; ``other`` for the rest), most frequent first;
@@ -363,6 +379,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
     from ..sumo.network import load_network
     from ..sumo.scenario import ScenarioFiles
     from ..sumo.run import RunRequest, run_sumo
+    from ..sumo.console import sumo_console
     from ..sumo.safety import read_safety, safety_args, safety_columns
 
     work = FsPath(work_dir)
@@ -422,8 +439,9 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                     "seed": options.seed, "traffic": options.traffic, "step_length": options.step_length,
                     **{k: v for k, v in options.overrides.items() if k in STAGE_KEYS and k != "seed"}}
             run_warnings: list[str] = []
-            try:
-                result, frame = run_sumo(req, keep_rows=True, network=network, warn=run_warnings.append)
+            try:  # SUMO's own warnings go to its logs, counted below, not one by one to the terminal
+                with sumo_console(rf.with_suffix(f".{c}.console.txt")):
+                    result, frame = run_sumo(req, keep_rows=True, network=network, warn=run_warnings.append)
             except Exception as exc:  # one failing run must not stop the evaluation
                 rows.append({**base, "segment": "all", **_stats(np.zeros(0, bool), {}, 0.0),
                              "completed": False, "end_reason": f"error: {exc.__class__.__name__}: {exc}",
@@ -448,7 +466,9 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                              "end_reason": summ.end_reason if summ else "never driven",
                              "distance": summ.distance if summ else 0.0, "wall_time": result.wall_time,
                              "route_coverage": cov, "lane_departures": n_dep, "gains": summ.gains if summ else "",
-                             "lane_departures_sharp": n_dep_sharp, "sharp_lanes": len(lp.sharp) if lp else 0,
+                             "lane_departures_sharp": n_dep_sharp,
+                             "sharp_lanes": sum(sl.kind != "kink" for sl in lp.sharp) if lp else 0,
+                             "kinks": sum(sl.kind == "kink" for sl in lp.sharp) if lp else 0,
                              **safety, "warnings": " | ".join(run_warnings)})
             if bar is not None:
                 bar.update(1)
@@ -501,7 +521,14 @@ def table_warnings(table) -> list[tuple[str, int, str]]:
     for reason in a.get("end_reason", []):
         if isinstance(reason, str) and reason.startswith("no routes"):
             msgs.append(reason)
-    return warning_counts(msgs)
+    out = warning_counts(msgs)
+    for col, kind in (("sharp_lanes", "sharp lanes (radius below the vehicle's)"),
+                      ("kinks", "sharp lanes (kinks the path cannot follow within 2 cm)")):
+        if col in a and a[col].fillna(0).sum() > 0:
+            n = a[col].fillna(0).astype(int)
+            i = n.idxmax()
+            out.append((kind, int(n.sum()), f"{int(n[i])} on route {a.loc[i, 'route_id']} of {a.loc[i, 'net']}"))
+    return sorted(out, key=lambda r: -r[1])
 
 
 def plot_evaluation(table, plot_dir: str | os.PathLike, worst: int = 10) -> list[FsPath]:

@@ -999,6 +999,11 @@ class SumoBackend:
         """Lane length [m]."""
         return float(self._ln("getLength", str(lane_id)))
 
+    def lane_successors(self, lane_id: str) -> list[str]:
+        """The lanes a vehicle enters at the end of ``lane_id``: each link's internal (via)
+        lane, or its target lane when it has none."""
+        return [str(lk[4]) if len(lk) > 4 and lk[4] else str(lk[0]) for lk in self._ln("getLinks", str(lane_id))]
+
     def lane_width(self, lane_id: str) -> float:
         """Lane width [m]."""
         return float(self._ln("getWidth", str(lane_id)))

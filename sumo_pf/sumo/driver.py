@@ -52,7 +52,9 @@ probes on a priority crossing, /work/notes/p11 and tests/test_traffic_rules.py):
   which SUMO read as a braking from v at 9 m/s^2 in every other step (49 warnings on one
   roundabout route). So speeds cross the interface in SUMO's units: the ego's speed written is
   v * length/shape of the copy's lane, SUMO's choice w read is w * shape/length of the lane it
-  chose on (:meth:`SumoDriver.lane_scale`).
+  chose on (:meth:`SumoDriver.lane_scale`): the lane the copy was on when SUMO's step began,
+  not the one it was moved to at the step's end (read as the latter, the roundabout's exit
+  from a 0.89 ring lane onto a 1.0 internal lane was a braking of 16 m/s^2 in one step).
 * SUMO derives the speed of a moveToXY-driven vehicle from the distance along its lanes to
   the new pose. Where the pose moves to a parallel lane of the same edge (a lane change, or
   from one internal lane of a junction to the one beside it) that distance is wrong (shorter:
@@ -62,6 +64,20 @@ probes on a priority crossing, /work/notes/p11 and tests/test_traffic_rules.py):
   with the exact recipe instead (speed mode 0 + ``setSpeed``); SUMO's driver choice of that
   step is not used (the previous one is kept for one step), the next step restores speed mode
   31 and ``setSpeed(-1)``.
+* SUMO maps a moveToXY pose onto its lane by the nearest point of the lane's polyline, its
+  vertices included (lane position = offset of that point, times length / shape length).
+  Off the centre line, on the outer side of a vertex, that point stays at the vertex while
+  the pose sweeps round it, so the lane position stalls. A path through a sharp internal
+  lane that it cannot follow (the bundled urban map's ``:c12_8_0``, radius 5.5 m, the path
+  up to 0.8 m outside it) moves the copy 0.24 m per step while SUMO's lane position moves
+  half of that, and SUMO read 8 emergency brakings at 9 m/s^2 while the ego drove at a
+  steady 4.7 m/s (the Hamburg test field: 124 of 145 such warnings were on ordinary lanes,
+  e.g. off-centre in a lane-change blend). So the write-back predicts SUMO's lane position of
+  the new pose (:func:`lane_position`, SUMO's mapping) and, where the advance from the
+  copy's position now would read as a braking harder than the lead itself may show, writes the speed
+  SUMO will read (that advance / dt) with ``setPreviousSpeed`` for that step: SUMO sees no
+  braking, its followers the copy's speed along the lane, and the driver's choice of that
+  step (planned from the stalled speed) is not used (the previous one is kept).
 """
 
 from __future__ import annotations
@@ -76,7 +92,38 @@ from .backend import SPEED_MODE_ALL_CHECKS_OFF, SPEED_MODE_DEFAULT, SumoBackend
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["SumoDriver", "copy_lead"]
+__all__ = ["SumoDriver", "copy_lead", "lane_position"]
+
+
+def _nearest(shape: npt.ArrayLike, x: float, y: float) -> tuple[float, float, float, float]:
+    """(offset of the nearest polyline point [m], its squared distance [m^2], shape length
+    [m], the offset without clipping to the first / last segment's ends [m])."""
+    p = np.asarray(shape, dtype=float)
+    a, d = p[:-1], np.diff(p, axis=0)
+    seg = np.hypot(d[:, 0], d[:, 1])
+    cum = np.r_[0.0, np.cumsum(seg)]
+    if cum[-1] <= 1e-9:
+        return 0.0, float((p[0, 0] - x) ** 2 + (p[0, 1] - y) ** 2), 0.0, 0.0
+    with np.errstate(invalid="ignore", divide="ignore"):
+        raw = ((x - a[:, 0]) * d[:, 0] + (y - a[:, 1]) * d[:, 1]) / (seg * seg)
+    u = np.where(seg > 1e-12, np.clip(raw, 0.0, 1.0), 0.0)
+    dist2 = (a[:, 0] + u * d[:, 0] - x) ** 2 + (a[:, 1] + u * d[:, 1] - y) ** 2
+    k = int(np.argmin(dist2))
+    uk = float(u[k])
+    if seg[k] > 1e-12 and ((k == len(seg) - 1 and raw[k] > 1.0) or (k == 0 and raw[k] < 0.0)):
+        uk = float(raw[k])
+    return float(cum[k] + u[k] * seg[k]), float(dist2[k]), float(cum[-1]), float(cum[k] + uk * seg[k])
+
+
+def lane_position(shape: npt.ArrayLike, length: float, x: float, y: float, extend: bool = False) -> float:
+    """SUMO's lane position [m] of the point (x, y) on a lane of centre line ``shape``
+    ((n, 2) [m]) and ``length`` [m]: the offset along the polyline of its nearest point,
+    vertices included (``PositionVector::nearest_offset_to_point2D`` with perpendicular
+    false), times length / shape length. ``extend``: beyond the lane's ends, the position
+    along its first / last segment produced (below 0, above ``length``): about where SUMO
+    puts the point on the lane before / after it."""
+    off, _, total, ext = _nearest(shape, x, y)
+    return (ext if extend else off) * length / total if total > 1e-9 else 0.0
 
 
 def copy_lead(v_next: npt.ArrayLike, v_now: npt.ArrayLike, lead_prev: npt.ArrayLike, dt: float,
@@ -84,13 +131,19 @@ def copy_lead(v_next: npt.ArrayLike, v_now: npt.ArrayLike, lead_prev: npt.ArrayL
     """How far ahead [m] of the ego's next pose SUMO's copy is written: the distance of the
     step after, (2 v_next - v_now) dt (constant acceleration), bounded by what SUMO reads
     from the copy's move over the step, v_next + (lead - lead_prev)/dt: not below
-    v_next - decel dt [m/s^2] (or the ego's own braking when that is harder), not below 0
-    and not above ``max_speed``. ``emergency_decel`` is not used (kept for the callers).
+    v_next - (decel + emergency_decel)/2 dt [m/s^2] (or the ego's own braking when that is
+    harder), not below 0 and not above ``max_speed``. The bound lies below SUMO's
+    emergency-braking warning (at emergency_decel) yet above decel, so that after a braking
+    onset (the prediction drops by (a_before + decel) dt^2 in one step) the lead meets its
+    prediction again within a step or two: a lead held above it for the whole braking
+    (a bound at decel) leaves SUMO's copy a fixed few mm ahead of the ego, and SUMO's stop
+    then asks for ever harder braking as the gap to the stop line shrinks (the bundled urban
+    run: 8.1 m/s^2 in the last step of a stop at a red light).
     v_next / v_now: the ego's speed over the next / the last step [m/s]; lead_prev: the
     lead written in the last step [m]."""
     vn, v0, lp = (np.asarray(a, dtype=float) for a in (v_next, v_now, lead_prev))
     a = (vn - v0) / dt
-    brake = np.minimum(a, -np.asarray(decel, dtype=float))
+    brake = np.minimum(a, -0.5 * (np.asarray(decel, dtype=float) + np.asarray(emergency_decel, dtype=float)))
     lo = np.maximum(lp + brake * dt * dt, lp - vn * dt)
     hi = lp + np.maximum(np.asarray(max_speed, dtype=float) - vn, 0.0) * dt
     out: FloatArray = np.maximum(np.minimum(np.maximum(np.maximum(2.0 * vn - v0, 0.0) * dt, lo), hi), 0.0)
@@ -110,6 +163,10 @@ class SumoDriver:
     speed_mode = SPEED_MODE_DEFAULT
     #: the write-back sets the speed with setPreviousSpeed (not setSpeed, which caps SUMO's driver)
     previous_speed = True
+    #: [m/s^2] a copy's move reads as a stalled lane position when SUMO would read a braking this
+    #: much above what the lead itself may show (the lane-position rounding of a pose on the lane's
+    #: centre line is far below it: 1 m/s^2 is 2.5 mm at 0.05 s)
+    STALL_MARGIN = 1.0
 
     def __init__(self, sim: SumoBackend) -> None:
         self.sim = sim
@@ -120,7 +177,11 @@ class SumoDriver:
         self._lead_used: dict[str, float] = {}  # the one before: where the copy stood for SUMO's last choice
         self._last_w: dict[str, float] = {}
         self._switched: set[str] = set()  # egos written with the exact recipe in the last step
+        self._held: set[str] = set()  # egos whose copy's speed was written as SUMO's stalled reading
         self._scale: dict[str, float] = {}  # lane id -> length / shape length
+        self._shapes: dict[str, tuple[npt.NDArray[np.float64], float]] = {}  # lane id -> shape, length
+        self._now: dict[str, tuple[str, float]] = {}  # SUMO's lane and lane position of each copy now
+        self._next: dict[str, list[str]] = {}  # lane id -> the lanes after it
 
     def prepare(self, veh_id: str) -> None:
         """Take the ego over with SUMO's speed checks kept (speed mode 31)."""
@@ -130,9 +191,10 @@ class SumoDriver:
 
     def forget(self, veh_id: str) -> None:
         self._limits.pop(veh_id, None)
-        for d in (self._v_now, self._lead, self._lead_used, self._last_w):
+        for d in (self._v_now, self._lead, self._lead_used, self._last_w, self._now):
             d.pop(veh_id, None)
         self._switched.discard(veh_id)
+        self._held.discard(veh_id)
 
     def lane_scale(self, lane_id: str) -> float:
         """SUMO's lane length over the length of its shape (1 where they agree or unknown)."""
@@ -147,21 +209,42 @@ class SumoDriver:
             self._scale[lane_id] = f
         return f
 
-    def speed(self, veh_id: str, v_now: float, lane_id: str = "") -> float:
+    def _successors(self, lane_id: str) -> list[str]:
+        got = self._next.get(lane_id)
+        if got is None:
+            got = self._next[lane_id] = self.sim.lane_successors(lane_id)
+        return got
+
+    def _lane(self, lane_id: str) -> tuple[npt.NDArray[np.float64], float]:
+        got = self._shapes.get(lane_id)
+        if got is None:
+            got = (self.sim.lane_shape(lane_id), self.sim.lane_length(lane_id))
+            self._shapes[lane_id] = got
+        return got
+
+    def speed(self, veh_id: str, v_now: float, lane_id: str = "", lane_pos: float = math.nan) -> float:
         """Speed [m/s] for the next step: SUMO's driver's choice for its copy, which stood
         where the ego is now (the copy leads by a step); v_now: the ego's speed over the
-        last step [m/s]; lane_id: the copy's lane (SUMO's choice is in its units)."""
+        last step [m/s]; lane_id / lane_pos: the copy's lane and SUMO's position on it [m]
+        (SUMO's choice is in its units)."""
         sim = self.sim
         self._v_now[veh_id] = v_now
+        # SUMO's driver chose w on the lane its copy was on when the step began (read in the
+        # last call); the copy may have moved on to a lane of another length/shape ratio since
+        planned_on = self._now.get(veh_id, (lane_id, 0.0))[0] or lane_id
+        self._now[veh_id] = (lane_id, lane_pos)
         if veh_id in self._switched:  # last step was a lane switch, written exactly: restore
             self._switched.discard(veh_id)
             sim.set_speed_mode(veh_id, self.speed_mode)
             sim.set_speed(veh_id, -1.0)
             w = self._last_w.get(veh_id, v_now)
+        elif veh_id in self._held:  # SUMO's driver planned from the stalled speed: keep its last choice
+            self._held.discard(veh_id)
+            w = self._last_w.get(veh_id, v_now)
         else:
             w = sim.get_speed_without_traci(veh_id)
             if math.isfinite(w) and w >= 0.0:
-                w /= self.lane_scale(lane_id)
+                w /= self.lane_scale(planned_on)
         if not math.isfinite(w) or w < 0.0:  # not on the road (INVALID_DOUBLE_VALUE)
             return max(v_now, 0.0)
         self._last_w[veh_id] = w
@@ -211,6 +294,9 @@ class SumoDriver:
                   and lane_ids_now[i].rsplit("_", 1)[0] == edge_ids[i]]
         scale = np.array([self.lane_scale(f"{e}_{ln}") for e, ln in zip(edge_ids, lane_indices)])
         speeds = np.asarray(speeds, dtype=float) * scale  # SUMO's units on the lane written to
+        for i, adv in self._stalls(veh_ids, speeds, edge_ids, lane_indices, x, y, lane_ids_now, set(switch)).items():
+            speeds[i] = max(adv, 0.0) / self.dt  # the speed SUMO will read from the copy's move
+            self._held.add(veh_ids[i])
         if not switch:
             sim.set_speed_move_xy(veh_ids, speeds, edge_ids, lane_indices, x, y, angle_deg, keep_route,
                                   match_threshold, previous=True)
@@ -230,3 +316,43 @@ class SumoDriver:
                 self._switched.update(ids)
             sim.set_speed_move_xy(ids, v[idx], [edge_ids[i] for i in idx], [lane_indices[i] for i in idx],
                                   xx[idx], yy[idx], aa[idx], kr[idx], mt[idx], previous=previous)
+
+    def _stalls(self, veh_ids: Sequence[str], speeds: FloatArray, edge_ids: Sequence[str],
+                lane_indices: Sequence[int], x, y, lane_ids_now: Sequence[str], skip: set[int]) -> dict[int, float]:
+        """Egos whose copy, written at (x, y), SUMO would read as braking harder than the
+        lead itself may show (:func:`copy_lead`'s bound, or the ego's own braking), by more
+        than ``STALL_MARGIN``: its lane position (:func:`lane_position`) advances too little
+        from where the copy is now (see the module notes); index -> that advance [m, SUMO's
+        units]."""
+        out: dict[int, float] = {}
+        xx, yy = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
+        for i, vid in enumerate(veh_ids):
+            lane = f"{edge_ids[i]}_{lane_indices[i]}"
+            lane0, pos0 = self._now.get(vid, ("", math.nan))
+            if i in skip or lane0 != lane_ids_now[i] or not lane0 or not math.isfinite(pos0):
+                continue
+            px, py = float(xx[i]), float(yy[i])
+            shape, length = self._lane(lane)
+            off, d2, total, ext = _nearest(shape, px, py)
+            if ext > total + 1e-9:  # beyond the lane's end: SUMO puts the copy on the nearest lane after it
+                nxt = []
+                for succ in self._successors(lane):
+                    o2, e2, t2, _ = _nearest(self._lane(succ)[0], px, py)
+                    nxt.append((e2, succ, o2 * self._lane(succ)[1] / t2 if t2 > 1e-9 else 0.0))
+                if not nxt:
+                    continue
+                _, nlane, npos = min(nxt)
+                adv = (length - pos0 if lane == lane0 else math.nan) + npos
+                if lane != lane0:  # the copy is two lanes on: leave it to SUMO
+                    continue
+            else:
+                pos = off * length / total if total > 1e-9 else 0.0
+                adv = pos - pos0 if lane == lane0 else self._lane(lane0)[1] - pos0 + pos
+            decel, edec, _ = self._limits.get(vid) or (self.sim.get_decel(vid), self.sim.get_emergency_decel(vid), 0.0)
+            # the braking SUMO will read, against what the lead alone may show (copy_lead's
+            # bound, or the ego's own harder braking: a real one must come through)
+            read = (float(speeds[i]) - adv / self.dt) / self.dt
+            own = (self._v_now.get(vid, float(speeds[i])) - float(speeds[i])) / self.dt
+            if read > max(decel, 0.5 * (decel + edec), own) + self.STALL_MARGIN:
+                out[i] = adv
+        return out

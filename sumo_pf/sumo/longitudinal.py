@@ -149,12 +149,13 @@ class SumoDriverSpeed:
                remove: Callable[[int], None]) -> FloatArray:
         out = np.empty(len(egos.ids))
         v0, arr = egos.v.tolist(), arriving.tolist()
+        pos = list(egos.lane_pos) if len(egos.lane_pos) else [math.nan] * len(egos.ids)
         for i, vid in enumerate(egos.ids):
             if arr[i]:
                 remove(i)
                 out[i] = 0.0
             else:
-                out[i] = self.driver.speed(vid, v0[i], egos.lane_ids[i] if egos.lane_ids else "")
+                out[i] = self.driver.speed(vid, v0[i], egos.lane_ids[i] if egos.lane_ids else "", float(pos[i]))
         return out
 
     def copy_lead(self, ids: Sequence[str], v_next: FloatArray) -> FloatArray | None:

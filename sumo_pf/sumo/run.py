@@ -2,9 +2,11 @@
 
 from __future__ import annotations
 
+import contextlib
 import hashlib
-import tempfile
 import logging
+import sys
+import tempfile
 from dataclasses import dataclass, replace
 from pathlib import Path as FsPath
 from typing import TYPE_CHECKING, Callable, Literal, Mapping, overload
@@ -15,6 +17,7 @@ from .backend import BackendKind, open_backend, sumo_version
 from .egos import EgoSelector
 from .errors import EgoError
 from .loop import LoopOptions
+from .console import sumo_console
 from .network import RoadNetwork, load_network
 from .scenario import ScenarioFiles
 from .stats import RunResult
@@ -112,8 +115,9 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
                 log_file = FsPath(args[args.index(opt) + 1])
                 extra = extra[:2] + extra[4:]
         args += extra
+    console = contextlib.nullcontext() if tmp is None else sumo_console(FsPath(tmp.name) / "console.txt")
     try:
-        with open_backend(req.backend, args, label=req.label) as sim:
+        with console, open_backend(req.backend, args, label=req.label) as sim:
             options = req.options
             if options.end is None:  # SUMO under TraCI does not stop at its end time by itself
                 options = replace(options, end=sim.end_time())
@@ -128,6 +132,13 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
             from .safety import read_safety
 
             result.safety = read_safety(log_file, ssm_file)
+    except BaseException:
+        if tmp is not None:  # SUMO's own words on what went wrong (its warnings are in its log)
+            con = FsPath(tmp.name) / "console.txt"
+            for line in (con.read_text(errors="replace").splitlines() if con.exists() else []):
+                if line.strip() and not line.startswith("Warning:"):
+                    print(line, file=sys.stderr)
+        raise
     finally:
         if tmp is not None:
             tmp.cleanup()

@@ -17,7 +17,7 @@ from typing import Iterable, Sequence
 import numpy as np
 
 __all__ = ["VehicleSafety", "SafetyReport", "safety_args", "read_safety", "parse_message_log", "parse_ssm",
-           "safety_columns"]
+           "safety_columns", "warning_kind", "WarningTally"]
 
 _BRAKE = re.compile(r"Vehicle '([^']+)' performs emergency braking .*?decel=([-0-9.]+).*?time=([-0-9]+(?:\.[0-9]+)?)")
 _STOP = re.compile(r"Vehicle '([^']+)' performs emergency stop")
@@ -25,6 +25,66 @@ _TELE = re.compile(r"Teleporting vehicle '([^']+)'")
 _COLL = re.compile(
     r"(?:Vehicle|Teleporting vehicle) '([^']+)'; (?:junction )?collision with (?:vehicle|person) '([^']+)'"
 )
+
+
+_DECEL = re.compile(r"decel=([-0-9.]+)")
+_KINDS = (  # (kind, pattern) of SUMO's warnings, first match wins
+    ("collision", re.compile(r"collision with")),
+    ("emergency braking", re.compile(r"performs emergency braking")),
+    ("emergency stop", re.compile(r"performs emergency stop")),
+    ("teleport", re.compile(r"Teleporting vehicle")),
+    ("teleport end", re.compile(r"ends teleporting")),
+    ("implied speed", re.compile(r"implied speed|speed .*(?:implied|moveToXY)", re.I)),
+    ("no connection", re.compile(r"no connection|has no valid route|is not connected", re.I)),
+    ("waiting too long", re.compile(r"waiting too long|jam", re.I)),
+)
+
+
+def warning_kind(line: str) -> str:
+    """The kind of one of SUMO's ``Warning:`` lines: a known kind (collision, emergency
+    braking, emergency stop, teleport, teleport end, implied speed, no connection, waiting
+    too long) or
+    the message with its quoted names and numbers taken out."""
+    text = line.split("Warning:", 1)[-1].strip()
+    for kind, pat in _KINDS:
+        if pat.search(text):
+            return kind
+    text = re.sub(r"'[^']*'", "'_'", text)
+    text = re.sub(r"[-+]?\d+(?:\.\d+)?(?:e[-+]?\d+)?", "#", text)
+    return text[:80]
+
+
+@dataclass
+class WarningTally:
+    """Warnings counted by kind, with the worst of each kind: the one with the largest
+    ``value`` (e.g. the deceleration of an emergency braking [m/s^2], a path's deviation
+    [m]; the first one when kinds carry no value)."""
+
+    counts: dict[str, int] = field(default_factory=dict)
+    worst: dict[str, tuple[float, str]] = field(default_factory=dict)
+
+    def add(self, kind: str, text: str, value: float = math.nan, n: int = 1) -> None:
+        self.counts[kind] = self.counts.get(kind, 0) + n
+        old = self.worst.get(kind)
+        if old is None or (math.isfinite(value) and not (value <= old[0])):
+            self.worst[kind] = (value, text)
+
+    def merge(self, other: "WarningTally") -> None:
+        for kind, n in other.counts.items():
+            value, text = other.worst[kind]
+            self.add(kind, text, value, n)
+
+    @property
+    def total(self) -> int:
+        return sum(self.counts.values())
+
+    def lines(self, prefix: str = "") -> list[str]:
+        """One line per kind, most frequent first: count, kind and the worst one."""
+        out = []
+        for kind, n in sorted(self.counts.items(), key=lambda kv: (-kv[1], kv[0])):
+            value, text = self.worst[kind]
+            out.append(f"{prefix}{n:>6} x {kind}; worst: {text}")
+        return out
 
 
 @dataclass
@@ -51,6 +111,8 @@ class SafetyReport:
     vehicles: dict[str, VehicleSafety] = field(default_factory=dict)
     collisions: list[tuple[str, str]] = field(default_factory=list)
     conflicts: list[tuple[str, str]] = field(default_factory=list)  # (ego, foe) of SSM conflicts
+    #: every one of SUMO's warnings in the log, by kind (:func:`warning_kind`)
+    warnings: WarningTally = field(default_factory=WarningTally)
 
     def of(self, veh_id: str) -> VehicleSafety:
         return self.vehicles.get(veh_id, VehicleSafety())
@@ -106,6 +168,10 @@ def parse_message_log(text: str, report: SafetyReport | None = None) -> SafetyRe
     rep = report or SafetyReport()
     v = rep.vehicles
     for line in text.splitlines():
+        if line.startswith("Warning:"):
+            kind = warning_kind(line)
+            md = _DECEL.search(line) if kind == "emergency braking" else None
+            rep.warnings.add(kind, line[len("Warning:"):].strip(), float(md.group(1)) if md else math.nan)
         m = _COLL.search(line)
         if m:
             a, b = m.group(1), m.group(2)
