@@ -179,3 +179,24 @@ def test_report_aggregates_are_the_group_statistics():
     assert r.mean_rms_e == pytest.approx(np.mean([0.2, 0.4, 0.9, 0.1, 0.3, 0.5]))
     assert r.completion_rate == pytest.approx(4 / 6)
     assert t["failures"].run_id.tolist() == ["r5"]
+
+
+def test_sumo_warnings_are_counted_not_printed(tmp_path, capfd):
+    """A run's SUMO warnings go to its message log and are counted by kind (issue 10 item 5;
+    the batch ran SUMO with --no-warnings, which dropped them uncounted): here SUMO is told to
+    see a collision wherever a gap is below 50 x minGap, and each of them is in the tally, none
+    on the terminal."""
+    from sumo_pf.sumo.safety import WarningTally
+
+    study = parse_study({"name": "warn", "maps": ["roundabout"], "controllers": ["offset"], "seeds": [42],
+                         "settings": {"step_length": 0.1, "end": 60}})
+    (spec,) = expand_study(study, tmp_path)
+    spec = dataclasses.replace(spec, sumo_args=(*spec.sumo_args, "--collision.action", "warn",
+                                                "--collision.mingap-factor", "50"))
+    tally = WarningTally()
+    batch.simulate(spec, warn=lambda m: None, tally=tally)
+    assert tally.counts.get("collision", 0) > 0, tally.counts
+    assert "collision with vehicle" in tally.worst["collision"][1]
+    assert "Warning:" not in capfd.readouterr().err
+    out = batch.execute_run(spec, str(tmp_path / "results"))
+    assert out["sumo_warnings"]["collision"][0] == tally.counts["collision"]

@@ -192,12 +192,12 @@ def test_copy_lead_bounds():
     assert 19.0 + float(lead) / dt <= vmax + 1e-9
 
 
-def test_evaluate_with_traffic_has_safety_columns(tmp_path):
+def test_evaluate_with_traffic_has_safety_columns(tmp_path, capfd):
     """``evaluate --traffic`` reports SUMO's safety accounting per run (sumo/safety.py): the
     roundabout map with 800 veh/h of background traffic; the ego causes no collision, is not
     teleported, and SUMO's emergency-braking warnings for it are counted, split into real ones
     and those of its pose (its true speed braked within decel there)."""
-    from sumo_pf.study.evaluate import EvalOptions, evaluate
+    from sumo_pf.study.evaluate import EvalOptions, evaluate, table_warnings
 
     t = evaluate(["roundabout"], EvalOptions(routes=2, seed=1, traffic=800.0, warmup=20.0), tmp_path, progress=False)
     a = t[t.segment == "all"]
@@ -214,6 +214,12 @@ def test_evaluate_with_traffic_has_safety_columns(tmp_path):
         # the ego's true braking stays within decel here: every warning is its pose's (the
         # turn into the roundabout, where the path leaves SUMO's internal lane)
         assert row.emergency_brakings == 0
+        assert row.sharp_lanes >= 0 and row.kinks >= 0  # radius lanes and kinks, apart
+    # SUMO's warnings are counted by kind (the worst named), not printed one by one
+    assert "Warning:" not in capfd.readouterr().err
+    counts = {k: n for k, n, _ in table_warnings(t)}
+    sumo = sum(n for k, n in counts.items() if k in ("emergency braking", "teleport", "collision", "emergency stop"))
+    assert sumo >= int(a.emergency_brakings.sum() + a.emergency_brakings_pose.sum())
 
 
 def test_lane_position_is_sumos_mapping():
