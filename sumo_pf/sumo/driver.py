@@ -77,7 +77,8 @@ probes on a priority crossing, /work/notes/p11 and tests/test_traffic_rules.py):
   copy's position now would read as a braking harder than the lead itself may show, writes the speed
   SUMO will read (that advance / dt) with ``setPreviousSpeed`` for that step: SUMO sees no
   braking, its followers the copy's speed along the lane, and the driver's choice of that
-  step (planned from the stalled speed) is not used (the previous one is kept).
+  step (planned from the stalled speed) is read moved up by the speed held back, capped at
+  its previous choice (a braking it asks for, e.g. at a light, still comes through).
 """
 
 from __future__ import annotations
@@ -177,11 +178,13 @@ class SumoDriver:
         self._lead_used: dict[str, float] = {}  # the one before: where the copy stood for SUMO's last choice
         self._last_w: dict[str, float] = {}
         self._switched: set[str] = set()  # egos written with the exact recipe in the last step
-        self._held: set[str] = set()  # egos whose copy's speed was written as SUMO's stalled reading
+        self._held: dict[str, float] = {}  # egos whose copy's speed was written as SUMO's stalled
+        # reading -> how far below the ego's speed [SUMO's units]
         self._scale: dict[str, float] = {}  # lane id -> length / shape length
         self._shapes: dict[str, tuple[npt.NDArray[np.float64], float]] = {}  # lane id -> shape, length
         self._now: dict[str, tuple[str, float]] = {}  # SUMO's lane and lane position of each copy now
         self._next: dict[str, list[str]] = {}  # lane id -> the lanes after it
+        self._gained: dict[str, float] = {}  # distance [m] the ego gained on SUMO's choices, steps in a row
 
     def prepare(self, veh_id: str) -> None:
         """Take the ego over with SUMO's speed checks kept (speed mode 31)."""
@@ -191,10 +194,10 @@ class SumoDriver:
 
     def forget(self, veh_id: str) -> None:
         self._limits.pop(veh_id, None)
-        for d in (self._v_now, self._lead, self._lead_used, self._last_w, self._now):
+        for d in (self._v_now, self._lead, self._lead_used, self._last_w, self._now, self._gained):
             d.pop(veh_id, None)
         self._switched.discard(veh_id)
-        self._held.discard(veh_id)
+        self._held.pop(veh_id, None)
 
     def lane_scale(self, lane_id: str) -> float:
         """SUMO's lane length over the length of its shape (1 where they agree or unknown)."""
@@ -238,9 +241,15 @@ class SumoDriver:
             sim.set_speed_mode(veh_id, self.speed_mode)
             sim.set_speed(veh_id, -1.0)
             w = self._last_w.get(veh_id, v_now)
-        elif veh_id in self._held:  # SUMO's driver planned from the stalled speed: keep its last choice
-            self._held.discard(veh_id)
-            w = self._last_w.get(veh_id, v_now)
+        elif veh_id in self._held:
+            # SUMO's driver planned from the stalled speed, ``deficit`` [its units] below the
+            # ego's: its choice moved up by that much (as from the true speed), never above its
+            # last choice, and never above what it chose (a stop it asks for comes through)
+            deficit = self._held.pop(veh_id)
+            w_last = self._last_w.get(veh_id, v_now)
+            w = sim.get_speed_without_traci(veh_id)
+            if math.isfinite(w) and w >= 0.0:
+                w = min((w + deficit) / self.lane_scale(planned_on), w_last)
         else:
             w = sim.get_speed_without_traci(veh_id)
             if math.isfinite(w) and w >= 0.0:
@@ -249,16 +258,21 @@ class SumoDriver:
             return max(v_now, 0.0)
         self._last_w[veh_id] = w
         # The copy SUMO decided for stood ``err`` [m] ahead of the ego (the lead's prediction
-        # error: the copy went on at the predicted, not the chosen speed). A braking beyond
-        # decel that this error explains is not an emergency: keep it at decel. The ego then
-        # moves at most err further than w would take it, so it never passes the point
-        # SUMO's driver planned for its copy.
+        # error after a braking onset: the copy went on at the predicted, not the chosen speed).
+        # A braking beyond decel that this error explains is kept at decel, but only while the
+        # distance the ego so gains on SUMO's choices, summed over the steps in a row, stays
+        # within err: repeated without that bound each step let the ego run ahead of SUMO's plan,
+        # which then asked for ever harder braking (8.1 m/s^2 at the end of a stop), and after a
+        # cut-in it held a real 7.5 m/s^2 emergency at 4.5 for 4 steps.
         err = self._lead_used.get(veh_id, 0.0) - v_now * self.dt
-        if err > 0.0:
-            decel = (self._limits.get(veh_id) or (self.sim.get_decel(veh_id), 0.0, 0.0))[0]
-            v_comfort = v_now - decel * self.dt
-            if v_comfort - err / self.dt <= w < v_comfort:
-                w = max(v_comfort, 0.0)
+        gained = self._gained.pop(veh_id, 0.0)
+        decel = (self._limits.get(veh_id) or (self.sim.get_decel(veh_id), 0.0, 0.0))[0]
+        v_comfort = max(v_now - decel * self.dt, 0.0)
+        if err > 0.0 and v_comfort - err / self.dt <= w < v_comfort:
+            extra = (v_comfort - w) * self.dt
+            if gained + extra <= err + 1e-9:
+                self._gained[veh_id] = gained + extra
+                w = v_comfort
         return w
 
     def lead(self, veh_ids: Sequence[str], v_next: npt.ArrayLike) -> FloatArray:
@@ -295,8 +309,9 @@ class SumoDriver:
         scale = np.array([self.lane_scale(f"{e}_{ln}") for e, ln in zip(edge_ids, lane_indices)])
         speeds = np.asarray(speeds, dtype=float) * scale  # SUMO's units on the lane written to
         for i, adv in self._stalls(veh_ids, speeds, edge_ids, lane_indices, x, y, lane_ids_now, set(switch)).items():
-            speeds[i] = max(adv, 0.0) / self.dt  # the speed SUMO will read from the copy's move
-            self._held.add(veh_ids[i])
+            stalled = max(adv, 0.0) / self.dt  # the speed SUMO will read from the copy's move
+            self._held[veh_ids[i]] = float(speeds[i]) - stalled
+            speeds[i] = stalled
         if not switch:
             sim.set_speed_move_xy(veh_ids, speeds, edge_ids, lane_indices, x, y, angle_deg, keep_route,
                                   match_threshold, previous=True)
