@@ -199,9 +199,10 @@ def _num(el) -> float:
     if el is None:
         return math.nan
     try:
-        return float(el.get("value", "nan"))
+        v = float(el.get("value", "nan"))
     except ValueError:  # "NA"
         return math.nan
+    return v if abs(v) < 1e300 else math.nan  # SUMO writes -DBL_MAX for "none" (e.g. a PET not measured)
 
 
 def parse_ssm(path: str | Path, report: SafetyReport | None = None) -> SafetyReport:
