@@ -47,6 +47,8 @@ def test_table_columns_and_sane_values(roundabout_table):
     assert (a.max_abs_jerk < 20).all() and (a.max_abs_a_lat < 6).all()
     s = summarize(t)
     assert set(s.controller) == {"offset", "pure-pursuit"} and (s.completion_rate == 1).all()
+    # the summary's path_dev is the lane-true bound's (drivable lanes, 2 cm); sharp lanes apart
+    assert (s.max_path_dev <= 0.02).all() and "max_path_dev_sharp" in s
 
 
 def test_random_routes_are_long_valid_and_deterministic():

@@ -486,15 +486,23 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
 
 def summarize(table):
     """Per net x controller (segment ``all``): runs, median and max rms_e [m], max |e| [m],
-    completion rate, and the comfort pass rates and worst values."""
+    completion rate, and the comfort pass rates and worst values. ``max_path_dev`` [m] is the
+    path's largest distance from the lanes where they are drivable (``straight`` and ``curve``
+    segments: the 2 cm bound), ``max_path_dev_sharp`` where they are not (``sharp_lane``); a
+    lane-change blend's distance from its source lane is neither."""
+    keys = ["net", "controller"]
     a = table[table["segment"] == "all"]
-    g = a.groupby(["net", "controller"], sort=False)
-    return g.agg(runs=("route_id", "size"), median_rms_e=("rms_e", "median"), max_rms_e=("rms_e", "max"),
-                 max_abs_e=("max_abs_e", "max"), median_rms_lane_lat=("rms_lane_lat", "median"),
-                 median_p95_lane_dev=("p95_abs_lane_dev", "median"), max_path_dev=("path_dev", "max"),
-                 min_route_coverage=("route_coverage", "min"), lane_departures=("lane_departures", "sum"),
-                 max_abs_jerk=("max_abs_jerk", "max"), completion_rate=("completed", "mean"),
-                 **_comfort_summary(a)).reset_index()
+    g = a.groupby(keys, sort=False)
+    out = g.agg(runs=("route_id", "size"), median_rms_e=("rms_e", "median"), max_rms_e=("rms_e", "max"),
+                max_abs_e=("max_abs_e", "max"), median_rms_lane_lat=("rms_lane_lat", "median"),
+                median_p95_lane_dev=("p95_abs_lane_dev", "median"),
+                min_route_coverage=("route_coverage", "min"), lane_departures=("lane_departures", "sum"),
+                max_abs_jerk=("max_abs_jerk", "max"), completion_rate=("completed", "mean"),
+                **_comfort_summary(a)).reset_index()
+    for col, segs in (("max_path_dev", ("straight", "curve")), ("max_path_dev_sharp", ("sharp_lane",))):
+        dev = table[table["segment"].isin(segs)].groupby(keys, sort=False)["path_dev"].max().rename(col)
+        out = out.merge(dev, how="left", left_on=keys, right_index=True)
+    return out
 
 
 def _comfort_summary(a) -> dict:
