@@ -21,8 +21,11 @@ def _start(tmp_path, out, *extra):
     env = {**os.environ, "PYTHONUNBUFFERED": "1"}
     cmd = [sys.executable, "-m", "sumo_pf.app.cli", "run", "rural", "--step-length", "0.01",
            "--out", str(out), "--keep-going", *extra]
+    # SIGINT back to its default in the child: a test run started in the background of a
+    # non-interactive shell inherits SIGINT ignored, and Python then installs no
+    # KeyboardInterrupt handler (the Ctrl-C below would be lost, the run go to its end)
     return subprocess.Popen(cmd, cwd=tmp_path, env=env, stdout=subprocess.PIPE, stderr=subprocess.PIPE,
-                            text=True)
+                            text=True, preexec_fn=lambda: signal.signal(signal.SIGINT, signal.SIG_DFL))
 
 
 def _wait_until_steering(p) -> list[str]:

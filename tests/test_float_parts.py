@@ -85,7 +85,8 @@ def test_copy_lead_and_pose():
     vn, v0, lp = RNG.uniform(0, 20, N), RNG.uniform(0, 20, N), RNG.uniform(0, 2, N)
     dec, edec, vmax = RNG.uniform(2, 6, N), np.full(N, 9.0), RNG.uniform(10, 40, N)
     ref = copy_lead(vn, v0, lp, dt, dec, edec, vmax)
-    one = [_copy_lead_one(*map(float, a), dt, float(d), float(m)) for a, d, m in zip(zip(vn, v0, lp), dec, vmax)]
+    one = [_copy_lead_one(*map(float, a), dt, float(d), float(ed), float(m))
+           for a, d, ed, m in zip(zip(vn, v0, lp), dec, edec, vmax)]
     assert np.max(np.abs(np.array(one) - ref)) < 1e-12
     x, y, psi = RNG.uniform(-1e3, 1e3, N), RNG.uniform(-1e3, 1e3, N), RNG.uniform(-4, 4, N)
     rtb, d = 3.6, 1.5

@@ -154,10 +154,11 @@ def copy_lead(v_next: npt.ArrayLike, v_now: npt.ArrayLike, lead_prev: npt.ArrayL
 _FLOAT_MAX = 6  # up to this many egos :meth:`SumoDriver.lead` runs on Python floats
 
 
-def _copy_lead_one(vn: float, v0: float, lp: float, dt: float, decel: float, max_speed: float) -> float:
+def _copy_lead_one(vn: float, v0: float, lp: float, dt: float, decel: float, emergency_decel: float,
+                   max_speed: float) -> float:
     """:func:`copy_lead` of one ego on Python floats (the same arithmetic)."""
     a = (vn - v0) / dt
-    brake = _fmin(a, -decel)
+    brake = _fmin(a, -0.5 * (decel + emergency_decel))
     lo = _fmax(lp + brake * dt * dt, lp - vn * dt)
     hi = lp + _fmax(max_speed - vn, 0.0) * dt
     return _fmax(_fmin(_fmax(_fmax(2.0 * vn - v0, 0.0) * dt, lo), hi), 0.0)
@@ -303,10 +304,10 @@ class SumoDriver:
         if n <= _FLOAT_MAX:  # a few egos: the same arithmetic on Python floats (numpy's call cost dominates)
             out_l = []
             for vid, v in zip(veh_ids, np.asarray(v_next, dtype=float).tolist()):
-                d_, _e, vm = self._limits.get(vid) or (
+                d_, e_, vm = self._limits.get(vid) or (
                     self.sim.get_decel(vid), self.sim.get_emergency_decel(vid), self.sim.get_max_speed(vid))
                 lp_ = self._lead.get(vid, 0.0)
-                out_l.append(_copy_lead_one(v, self._v_now.get(vid, v), lp_, self.dt, d_, vm))
+                out_l.append(_copy_lead_one(v, self._v_now.get(vid, v), lp_, self.dt, d_, e_, vm))
                 self._lead_used[vid] = lp_
                 self._lead[vid] = out_l[-1]
             return np.array(out_l)
