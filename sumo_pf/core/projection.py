@@ -67,21 +67,15 @@ SCALAR_MAX = 6
 _CONVERGED = 1e-10  # |Newton step| [m] accepted as converged (the next step is ~1e-20 m)
 
 
-def _hermite(S: Any, X: Any, Y: Any, PSI: Any, K: Any, DK: Any, H: Any, s: Any, i: Any,
-             cos: Callable[[Any], Any] = np.cos, sin: Callable[[Any], Any] = np.sin) -> tuple[Any, Any, Any, Any, Any]:
-    """Interpolate the sample table (S, X, Y, PSI, K, DK; H = segment lengths) on
-    segment i at (already clipped) s. Shared by Path and PathSet (same arithmetic);
-    with ``cos=math.cos, sin=math.sin`` it also runs on Python floats and lists."""
-    h = H[i]
-    t = (s - S[i]) / h
+def _quintic(h: Any, t: Any, x0: Any, x1: Any, y0: Any, y1: Any, p0: Any, p1: Any, k0: Any, k1: Any,
+             c0: Any, s0: Any, c1: Any, s1: Any) -> tuple[Any, Any, Any]:
+    """The quintic Hermite of one segment (length h, t in [0, 1]): value, h*tangent and
+    h^2*kappa*normal matched at both ends, so C2; psi from the cubic Hermite of the heading.
+    Elementwise arithmetic: numpy arrays and Python floats alike (c, s: cos/sin of p)."""
     t2 = t * t
     t3 = t2 * t
     t4 = t3 * t
     t5 = t4 * t
-    p0, p1 = PSI[i], PSI[i + 1]
-    k0, k1 = K[i], K[i + 1]
-    c0, s0, c1, s1 = cos(p0), sin(p0), cos(p1), sin(p1)
-    # Quintic Hermite: value, h*tangent, h^2*kappa*normal at both ends -> C2.
     H0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
     H1 = t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
     H2 = 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5)
@@ -89,12 +83,25 @@ def _hermite(S: Any, X: Any, Y: Any, PSI: Any, K: Any, DK: Any, H: Any, s: Any, 
     H4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
     H5 = 0.5 * (t3 - 2.0 * t4 + t5)
     hh = h * h
-    x = (H0 * X[i] + H3 * X[i + 1] + h * (H1 * c0 + H4 * c1)
+    x = (H0 * x0 + H3 * x1 + h * (H1 * c0 + H4 * c1)
          - hh * (H2 * k0 * s0 + H5 * k1 * s1))
-    y = (H0 * Y[i] + H3 * Y[i + 1] + h * (H1 * s0 + H4 * s1)
+    y = (H0 * y0 + H3 * y1 + h * (H1 * s0 + H4 * s1)
          + hh * (H2 * k0 * c0 + H5 * k1 * c1))
     psi = ((2 * t3 - 3 * t2 + 1) * p0 + (-2 * t3 + 3 * t2) * p1
            + h * ((t3 - 2 * t2 + t) * k0 + (t3 - t2) * k1))
+    return x, y, psi
+
+
+def _hermite(S: Any, X: Any, Y: Any, PSI: Any, K: Any, DK: Any, H: Any, s: Any, i: Any,
+             cos: Callable[[Any], Any] = np.cos, sin: Callable[[Any], Any] = np.sin) -> tuple[Any, Any, Any, Any, Any]:
+    """Interpolate the sample table (S, X, Y, PSI, K, DK; H = segment lengths) on
+    segment i at (already clipped) s. Shared by Path and PathSet (same arithmetic);
+    with ``cos=math.cos, sin=math.sin`` it also runs on Python floats and lists."""
+    h = H[i]
+    t = (s - S[i]) / h
+    p0, p1 = PSI[i], PSI[i + 1]
+    k0, k1 = K[i], K[i + 1]
+    x, y, psi = _quintic(h, t, X[i], X[i + 1], Y[i], Y[i + 1], p0, p1, k0, k1, cos(p0), sin(p0), cos(p1), sin(p1))
     kappa = k0 + t * (k1 - k0)
     dk = DK[i] + t * (DK[i + 1] - DK[i])
     return x, y, psi, kappa, dk
@@ -107,26 +114,9 @@ def _hermite_one(S: list[float], X: list[float], Y: list[float], PSI: list[float
     (COS, SIN; the same values :func:`math.cos` gives there, so the same arithmetic)."""
     h = H[i]
     t = (s - S[i]) / h
-    t2 = t * t
-    t3 = t2 * t
-    t4 = t3 * t
-    t5 = t4 * t
-    p0, p1 = PSI[i], PSI[i + 1]
     k0, k1 = K[i], K[i + 1]
-    c0, s0, c1, s1 = COS[i], SIN[i], COS[i + 1], SIN[i + 1]
-    H0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
-    H1 = t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
-    H2 = 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5)
-    H3 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5
-    H4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
-    H5 = 0.5 * (t3 - 2.0 * t4 + t5)
-    hh = h * h
-    x = (H0 * X[i] + H3 * X[i + 1] + h * (H1 * c0 + H4 * c1)
-         - hh * (H2 * k0 * s0 + H5 * k1 * s1))
-    y = (H0 * Y[i] + H3 * Y[i + 1] + h * (H1 * s0 + H4 * s1)
-         + hh * (H2 * k0 * c0 + H5 * k1 * c1))
-    psi = ((2 * t3 - 3 * t2 + 1) * p0 + (-2 * t3 + 3 * t2) * p1
-           + h * ((t3 - 2 * t2 + t) * k0 + (t3 - t2) * k1))
+    x, y, psi = _quintic(h, t, X[i], X[i + 1], Y[i], Y[i + 1], PSI[i], PSI[i + 1], k0, k1,
+                         COS[i], SIN[i], COS[i + 1], SIN[i + 1])
     return x, y, psi, k0 + t * (k1 - k0), DK[i] + t * (DK[i + 1] - DK[i])
 
 
