@@ -411,3 +411,27 @@ def test_piece_starts_on_a_route_that_comes_back_onto_itself():
         pt = lp.path.evaluate(p.s_start)
         assert math.hypot(float(pt.x) - x0, float(pt.y) - y0) < 0.05
     assert [lp.piece_at(s).lane_id for s in (10.0, 600.0, 1200.0)] == [p.lane_id for p in lp.pieces]
+
+
+def test_its_own_lane_shortcut_only_where_the_offset_is_zero():
+    """_kinks skips the 0.1 m offset scan when the path is its single straight lane: there
+    every path point lies on the lane's segment (offset 0 to rounding, far below the 2 cm
+    kink tolerance). A lane not exactly the path (1 mm off, or a bend) is scanned."""
+    from sumo_pf.core.path import Path as P
+    from sumo_pf.sumo import network as N
+
+    rng = np.random.default_rng(5)
+    for _ in range(50):
+        a = rng.uniform(-500, 500, 2)
+        b = a + rng.uniform(5.0, 300.0) * np.array([math.cos(t := rng.uniform(-4, 4)), math.sin(t)])
+        shape = np.array([a, b])
+        path = P.from_lanes(shape, 0.19)
+        lp = N.LanePath(path, (N.LanePiece("e_0", "e", 0, False, 0.0, 0),), ("e",), shapes=(shape,))
+        assert N._is_its_lane(lp)
+        s = np.arange(0.0, lp.length, 0.1)
+        assert np.max(np.abs(lp.path_offset(s))) < 1e-9
+        moved = (shape + np.array([[0.0, 0.0], [0.0, 1e-3]]),)
+        assert not N._is_its_lane(N.LanePath(path, lp.pieces, lp.route, shapes=moved))
+    bent = np.array([[0.0, 0.0], [50.0, 0.0], [100.0, 5.0]])
+    lp = N.LanePath(P.from_lanes(bent, 0.19), (N.LanePiece("e_0", "e", 0, False, 0.0, 0),), ("e",), shapes=(bent,))
+    assert not N._is_its_lane(lp)

@@ -631,7 +631,7 @@ class RoadNetwork:
         it widens that sharp lane's span instead."""
         s = np.arange(0.0, lp.length, step)
         sharp = list(lp.sharp)
-        if s.size < 2:
+        if s.size < 2 or _is_its_lane(lp):
             return tuple(sharp)
         off = np.abs(lp.path_offset(s))
         away = (off > tolerance) & ~lp.in_sharp_lane(s, 1.0) & ~lp.in_lane_change(s)
@@ -754,6 +754,23 @@ def _line_of(path: Path) -> tuple[float, float, float, float, float] | None:
     if abs(path.x[1] - x0 - L * c) > 1e-12 * max(L, 1.0) or abs(path.y[1] - y0 - L * sn) > 1e-12 * max(L, 1.0):
         return None
     return x0, y0, c, sn, L
+
+
+def _is_its_lane(lp: LanePath) -> bool:
+    """Is the path exactly its one lane: a single straight 2-vertex lane and the straight
+    path between its two vertices (most lanes of a grid; every ``lane_path([edge])`` of a
+    straight edge)? Then every path point lies on the lane's segment: its offset is 0 to
+    rounding (1e-9 m), so no kink can exceed a centimetre tolerance."""
+    if len(lp.pieces) != 1 or len(lp.shapes) != 1 or len(lp.shapes[0]) != 2:
+        return False
+    line = _line_of(lp.path)
+    if line is None:
+        return False
+    x0, y0, c, sn, L = line
+    P = lp.shapes[0]
+    tol = 1e-9 * max(L, 1.0)
+    return (abs(P[0, 0] - x0) <= tol and abs(P[0, 1] - y0) <= tol
+            and abs(P[1, 0] - (x0 + L * c)) <= tol and abs(P[1, 1] - (y0 + L * sn)) <= tol)
 
 
 def _line_deviation(line: tuple[float, float, float, float, float], pts: np.ndarray,
