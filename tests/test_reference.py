@@ -262,3 +262,24 @@ def test_uturn_onto_a_lane_not_antiparallel_keeps_the_warning() -> None:
         warnings.simplefilter("error")
         (dep,) = reference_line(Q, KL).departures
     assert dep.max_deviation > 1.0 / KL - 2.3 - 0.01
+
+
+def test_max_filter_equals_scipy_maximum_filter1d():
+    """The numpy running maximum equals scipy.ndimage.maximum_filter1d (mode "nearest") on
+    random inputs: window 1 to beyond twice the length, lengths 1 to 300, ties (the
+    reference fit's 1/16 masks), and the window's edge at the borders."""
+    from scipy.ndimage import maximum_filter1d
+
+    from sumo_pf.core.reference import _max_filter
+
+    rng = np.random.default_rng(3)
+    for k in range(2000):
+        n = int(rng.integers(1, 300))
+        x = rng.normal(size=n) if k % 2 else np.where(rng.random(n) < 0.05, 16.0, 1.0)
+        size = int(rng.integers(0, 2 * n + 3)) * 2 + 1 if k % 3 else 2 * int(rng.integers(0, 4)) + 1
+        got = _max_filter(x, size)
+        np.testing.assert_array_equal(got, maximum_filter1d(x, size=size, mode="nearest"))
+    # the borders: a peak at either end reaches exactly r points in
+    x = np.zeros(20)
+    x[0], x[-1] = 1.0, 2.0
+    np.testing.assert_array_equal(_max_filter(x, 7), [1.0] * 4 + [0.0] * 12 + [2.0] * 4)

@@ -23,7 +23,7 @@ import numpy as np
 
 from .params import finite_number, positive_number
 from .projection import _chord, _foot_step, _hermite, certificate, warm_project
-from .reference import ReferenceError, _arc_table, _dtd_bands, reference_line
+from .reference import ReferenceError, _arc_table, _dtd_bands, _max_filter, reference_line
 
 if TYPE_CHECKING:  # scipy submodules are imported where they are used (a fast start)
     from scipy.spatial import cKDTree
@@ -643,7 +643,6 @@ def _polyline_samples(P: np.ndarray, kl: float, noise: float, ds: float,
        and curvature from the C2 spline through them at those arc lengths.
     """
     from scipy.linalg import solveh_banded
-    from scipy.ndimage import maximum_filter1d
 
     u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
     U = float(u[-1])
@@ -701,7 +700,7 @@ def _polyline_samples(P: np.ndarray, kl: float, noise: float, ds: float,
         fac = np.where(bad, (1.3 * ratio) ** 4, 1.0)
         b_now = h * (lam / np.maximum(w, w_floor)) ** 0.25
         rad = int(math.ceil(2.0 * float(np.max(b_now[bad] * 1.3 * ratio[bad])) / h))
-        fac = maximum_filter1d(fac, size=min(2 * rad + 1, 2 * m + 1), mode="nearest")
+        fac = _max_filter(fac, min(2 * rad + 1, 2 * m + 1))
         w = np.maximum(w / fac, w_floor)
         if it >= 8 or np.all(w <= w_floor * 1.0001):
             lam *= 4.0

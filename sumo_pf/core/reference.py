@@ -134,6 +134,26 @@ def _curvature(Z: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndar
     return d1, d2, kap
 
 
+def _max_filter(x: np.ndarray, size: int) -> np.ndarray:
+    """Running maximum of the 1-D array x over ``size`` (odd) points centred on each,
+    the border values repeated beyond the ends: what ``scipy.ndimage.maximum_filter1d(x,
+    size, mode="nearest")`` gives, in numpy (van Herk / Gil-Werman: block prefix and suffix
+    maxima, O(n) for any window; exact: a maximum rounds nothing)."""
+    x = np.asarray(x, dtype=float)
+    r = (int(size) - 1) // 2
+    if r <= 0 or x.size == 0:
+        return x.copy()
+    w = 2 * r + 1
+    n = x.size
+    padded = np.concatenate([np.full(r, x[0]), x, np.full(r, x[-1])])
+    nb = -(-padded.size // w)
+    blocks = np.concatenate([padded, np.full(nb * w - padded.size, -np.inf)]).reshape(nb, w)
+    g = np.maximum.accumulate(blocks, axis=1).ravel()  # max from each block's start to i
+    h = np.maximum.accumulate(blocks[:, ::-1], axis=1)[:, ::-1].ravel()  # max from i to its block's end
+    i = np.arange(n)
+    return np.maximum(h[i], g[i + w - 1])
+
+
 def _dtd_bands(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Bands of D^T D for the (m-2) x m second-difference matrix D."""
     i = np.arange(m)
@@ -150,7 +170,6 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
     of the drawn line X and of every vertex P (nearest sample iv) wherever its curvature
     stays below the limit (bandwidth halved locally there)."""
     from scipy.linalg import solveh_banded
-    from scipy.ndimage import maximum_filter1d
 
     m = X.shape[0]
     U = h * (m - 1)
@@ -181,7 +200,7 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
             break
         b_now = h * (lam / w) ** 0.25
         rad = max(int(math.ceil(2.0 * float(np.max(b_now[tight])) / h)), 1)
-        grow = maximum_filter1d(np.where(tight, 16.0, 1.0), size=min(2 * rad + 1, 2 * m + 1), mode="nearest")
+        grow = _max_filter(np.where(tight, 16.0, 1.0), min(2 * rad + 1, 2 * m + 1))
         w = np.minimum(w * grow, np.maximum(w_max, w))
     return Z, dev
 
