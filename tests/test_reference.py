@@ -283,3 +283,34 @@ def test_max_filter_equals_scipy_maximum_filter1d():
     x = np.zeros(20)
     x[0], x[-1] = 1.0, 2.0
     np.testing.assert_array_equal(_max_filter(x, 7), [1.0] * 4 + [0.0] * 12 + [2.0] * 4)
+
+
+def test_window_lp_solution_is_linprogs(monkeypatch):
+    """The window programs' HiGHS call (_linprog: scipy's HiGHS binding without linprog's
+    per-column marginals loop) returns linprog's highs-ds solution bit for bit, and None
+    exactly where linprog's status is not 0 (a window without a solution)."""
+    from scipy.optimize import linprog
+
+    import sumo_pf.core.reference as R
+
+    calls = []
+    direct = R._linprog
+
+    def both(c, A, b, bnd):
+        got = direct(c, A, b, bnd)
+        res = linprog(c, A_ub=A, b_ub=b, bounds=bnd, method="highs-ds", options={"presolve": False})
+        want = np.asarray(res.x) if res.status == 0 and res.x is not None else None
+        calls.append(got is None)
+        assert (got is None) == (want is None)
+        if got is not None:
+            np.testing.assert_array_equal(got, want)
+        return got
+
+    monkeypatch.setattr(R, "_linprog", both)
+    for r in (0.5 * R_VEH, 0.8 * R_VEH):  # junction turns tighter than the car
+        reference_line(_bend(r, math.pi / 2, lead=30.0), KL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        # a turn tighter than the car with the departure bounded to 5 cm: no solution
+        reference_line(_bend(0.5 * R_VEH, math.pi / 2, lead=30.0), KL, max_departure=0.05)
+    assert any(calls) and not all(calls)

@@ -351,8 +351,6 @@ def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
                     sizes: list[int]) -> list[np.ndarray | None]:
     """Solve the windows' LPs as one (block diagonal: one HiGHS call per SQP step for
     all windows); the solution x of each, None for a window without a solution."""
-    from scipy.optimize import linprog
-
     def one(group: list[int]) -> np.ndarray | None:
         from scipy import sparse
 
@@ -360,8 +358,7 @@ def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
         A = sparse.block_diag([progs[i][1] for i in group], format="csr")
         b = np.concatenate([progs[i][2] for i in group])
         bnd = np.vstack([progs[i][3] for i in group])
-        res = linprog(c, A_ub=A, b_ub=b, bounds=bnd, method="highs-ds", options={"presolve": False})
-        return np.asarray(res.x) if res.status == 0 and res.x is not None else None
+        return _linprog(c, A, b, bnd)
 
     # windows in groups of about _GROUP points: fewer calls than one per window, and
     # smaller LPs than one for all (the simplex's work grows faster than its size)
@@ -387,6 +384,53 @@ def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
 
 
 _GROUP = 300  # [points] per LP
+
+
+def _linprog(c: np.ndarray, A: Any, b: np.ndarray, bounds: np.ndarray) -> np.ndarray | None:
+    """x minimising c x subject to A x <= b, bounds[:, 0] <= x <= bounds[:, 1] (dual simplex
+    of HiGHS, no presolve): ``scipy.optimize.linprog(method="highs-ds", options={"presolve":
+    False})``'s solution, None where linprog's status is not 0. HiGHS is called through
+    scipy's own binding (the model, options and feasibility check linprog uses) without
+    linprog's per-column Python loop over the marginals, which this program does not read
+    (a third of the LP time); linprog itself where that binding is not found."""
+    try:
+        from scipy.optimize._highspy import _core as h
+        from scipy.optimize._highspy._core import HighsModelStatus
+        from scipy.sparse import csc_array
+    except ImportError:  # pragma: no cover - another scipy layout: the public call
+        from scipy.optimize import linprog
+
+        res = linprog(c, A_ub=A, b_ub=b, bounds=bounds, method="highs-ds", options={"presolve": False})
+        return np.asarray(res.x) if res.status == 0 and res.x is not None else None
+    n, m = c.size, b.size
+    inf = h.kHighsInf  # (linprog maps +-inf to +-kHighsInf, itself inf)
+    lb, ub = (np.clip(v, -inf, inf) for v in bounds.T)
+    Ac = csc_array(A)
+    lp = h.HighsLp()
+    lp.num_col_, lp.num_row_ = n, m
+    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, m
+    lp.a_matrix_.format_ = h.MatrixFormat.kColwise
+    lp.col_cost_, lp.col_lower_, lp.col_upper_ = c, lb, ub
+    rhs = np.clip(b, -inf, inf)
+    lp.row_lower_, lp.row_upper_ = np.full(m, -inf), rhs
+    lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = Ac.indptr, Ac.indices, Ac.data
+    highs = h._Highs()
+    opts = h.HighsOptions()
+    opts.presolve, opts.solver, opts.output_flag, opts.log_to_console = "off", "simplex", False, False
+    opts.simplex_strategy = 1  # dual (linprog's kSimplexStrategyDual for highs-ds)
+    if highs.passOptions(opts) == h.HighsStatus.kError or highs.passModel(lp) == h.HighsStatus.kError:
+        return None
+    if highs.run() == h.HighsStatus.kError or highs.getModelStatus() != HighsModelStatus.kOptimal:
+        return None
+    sol = highs.getSolution()
+    x = np.array(sol.col_value)
+    slack = rhs - np.asarray(sol.row_value)
+    tol = math.sqrt(1e-9) * 10.0  # linprog's feasibility check of a solution (_check_result)
+    fun = highs.getInfo().objective_function_value
+    if (np.isnan(x).any() or np.isnan(slack).any() or math.isnan(fun)
+            or not np.all((x >= bounds[:, 0] - tol) & (x <= bounds[:, 1] + tol)) or (slack < -tol).any()):
+        return None
+    return x
 
 
 def _uniform(G: np.ndarray) -> np.ndarray:
