@@ -290,6 +290,7 @@ def test_window_lp_solution_is_linprogs(monkeypatch):
     per-column marginals loop) returns linprog's highs-ds solution bit for bit, and None
     exactly where linprog's status is not 0 (a window without a solution)."""
     from scipy.optimize import linprog
+    from scipy.sparse import csc_array
 
     import sumo_pf.core.reference as R
 
@@ -298,7 +299,14 @@ def test_window_lp_solution_is_linprogs(monkeypatch):
 
     def both(c, A, b, bnd):
         got = direct(c, A, b, bnd)
-        res = linprog(c, A_ub=A, b_ub=b, bounds=bnd, method="highs-ds", options={"presolve": False})
+        indptr, indices, data, shape = A
+        A_ub = csc_array((data, indices, indptr), shape=shape)
+        # the compressed columns are scipy's own (sorted, no duplicates)
+        canon = A_ub.copy()
+        canon.sum_duplicates()
+        canon.sort_indices()
+        np.testing.assert_array_equal(canon.indices, indices)
+        res = linprog(c, A_ub=A_ub, b_ub=b, bounds=bnd, method="highs-ds", options={"presolve": False})
         want = np.asarray(res.x) if res.status == 0 and res.x is not None else None
         calls.append(got is None)
         assert (got is None) == (want is None)

@@ -47,13 +47,8 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
-
 import numpy as np
 import numpy.typing as npt
-
-if TYPE_CHECKING:  # scipy submodules are imported where they are used (a fast start)
-    from scipy import sparse
 
 __all__ = ["Departure", "ReferenceLine", "ReferenceError", "lane_radius", "reference_line"]
 
@@ -206,14 +201,6 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
 
 
 # ----------------------------------------------------------------- departures (QP)
-def _diff_matrix(n: int, order: int) -> sparse.csr_matrix:
-    from scipy import sparse
-
-    coef = {2: [1.0, -2.0, 1.0], 3: [-1.0, 3.0, -3.0, 1.0]}[order]
-    rows = n - order
-    return sparse.diags(coef, list(range(order + 1)), shape=(rows, n), format="csr")
-
-
 def _guide(R: np.ndarray, Zb: np.ndarray, h: float, kl: float) -> np.ndarray | None:
     """A first guess for the window: R smoothed (fixed ends = Zb's first/last three
     points) until its radius is >= 1 / (1.5 kappa_limit), so the normals the QP moves
@@ -277,15 +264,14 @@ class _WindowLP:
     def program(self, nrm: np.ndarray, c2: np.ndarray, b2: np.ndarray, off: np.ndarray, b3: np.ndarray,
                 tol: float, free: np.ndarray, bound: float, v_max: np.ndarray,
                 verts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
-                ) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
+                ) -> tuple[np.ndarray, _Coo, np.ndarray, np.ndarray]:
         """(cost, A_ub, b_ub, bounds) of the LP in x = (p1, p2, q1, q2, v, t_v) for the
         normals nrm (n, 2). c2, b2: the curvature bounds and the normal second
         differences of the points now (n - 2,); off: their signed deviation (n,); b3:
         their normal third differences (n - 3,); free: the points that move (n,); bound:
         on |d|; v_max: bound on |k3| (n - 3,); verts: the lane vertices between points a
-        and a + 1 (``_vertex_rows``), whose deviation is const + ca l_a + cb l_(a+1)."""
-        from scipy import sparse
-
+        and a + 1 (``_vertex_rows``), whose deviation is const + ca l_a + cb l_(a+1).
+        A_ub as its (row, column, value) entries (``_Coo``)."""
         n, m3 = self.n, self.n - 3
         a0 = np.einsum("ij,ij->i", nrm[1:-1], nrm[:-2])
         a2 = np.einsum("ij,ij->i", nrm[1:-1], nrm[2:])
@@ -327,7 +313,7 @@ class _WindowLP:
         all_cols = np.concatenate([cols, nf + cols, 2 * nf + cols, 3 * nf + cols, 4 * nf + jv, 4 * nf + jv,
                                    4 * nf + m3 + jt, 4 * nf + m3 + jt])
         all_vals = np.concatenate([vals, vals, -vals, -vals, -np.ones(2 * m3), -np.ones(2 * k)])
-        A_ub = sparse.csr_matrix((all_vals, (all_rows, all_cols)), shape=(n_rows, 4 * nf + m3 + k))
+        A_ub = _Coo(all_rows, all_cols, all_vals, n_rows, 4 * nf + m3 + k)
         band = np.full(nf, tol)
         beyond = np.full(nf, max(bound - tol, 0.0))
         cost = np.concatenate([np.full(nf, self.eps), np.full(nf, self.weight + self.eps),
@@ -347,18 +333,44 @@ class _WindowLP:
         return out
 
 
-def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
+@dataclass(frozen=True)
+class _Coo:
+    """A sparse matrix as its entries (row, column, value), no two at one place."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    vals: np.ndarray
+    n_rows: int
+    n_cols: int
+
+    @staticmethod
+    def block_diag(blocks: list[_Coo]) -> _Coo:
+        r0 = np.cumsum([0] + [b.n_rows for b in blocks])
+        c0 = np.cumsum([0] + [b.n_cols for b in blocks])
+        return _Coo(np.concatenate([b.rows + r0[i] for i, b in enumerate(blocks)]),
+                    np.concatenate([b.cols + c0[i] for i, b in enumerate(blocks)]),
+                    np.concatenate([b.vals for b in blocks]), int(r0[-1]), int(c0[-1]))
+
+    def csc(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]]:
+        """(indptr, indices, data, shape): compressed columns, rows ascending in each (what
+        scipy.sparse's conversion gives; explicit zeros kept, as it keeps them)."""
+        order = np.lexsort((self.rows, self.cols))
+        indptr = np.zeros(self.n_cols + 1, dtype=np.int32)
+        np.cumsum(np.bincount(self.cols, minlength=self.n_cols), out=indptr[1:])
+        return (indptr, self.rows[order].astype(np.int32), self.vals[order].astype(float),
+                (self.n_rows, self.n_cols))
+
+
+def _solve_programs(progs: list[tuple[np.ndarray, _Coo, np.ndarray, np.ndarray]],
                     sizes: list[int]) -> list[np.ndarray | None]:
     """Solve the windows' LPs as one (block diagonal: one HiGHS call per SQP step for
     all windows); the solution x of each, None for a window without a solution."""
     def one(group: list[int]) -> np.ndarray | None:
-        from scipy import sparse
-
         c = np.concatenate([progs[i][0] for i in group])
-        A = sparse.block_diag([progs[i][1] for i in group], format="csr")
+        A = _Coo.block_diag([progs[i][1] for i in group])
         b = np.concatenate([progs[i][2] for i in group])
         bnd = np.vstack([progs[i][3] for i in group])
-        return _linprog(c, A, b, bnd)
+        return _linprog(c, A.csc(), b, bnd)
 
     # windows in groups of about _GROUP points: fewer calls than one per window, and
     # smaller LPs than one for all (the simplex's work grows faster than its size)
@@ -386,26 +398,29 @@ def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
 _GROUP = 300  # [points] per LP
 
 
-def _linprog(c: np.ndarray, A: Any, b: np.ndarray, bounds: np.ndarray) -> np.ndarray | None:
+def _linprog(c: np.ndarray, A: tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]], b: np.ndarray,
+             bounds: np.ndarray) -> np.ndarray | None:
     """x minimising c x subject to A x <= b, bounds[:, 0] <= x <= bounds[:, 1] (dual simplex
-    of HiGHS, no presolve): ``scipy.optimize.linprog(method="highs-ds", options={"presolve":
-    False})``'s solution, None where linprog's status is not 0. HiGHS is called through
-    scipy's own binding (the model, options and feasibility check linprog uses) without
-    linprog's per-column Python loop over the marginals, which this program does not read
-    (a third of the LP time); linprog itself where that binding is not found."""
+    of HiGHS, no presolve), A as compressed columns (indptr, indices, data, shape):
+    ``scipy.optimize.linprog(method="highs-ds", options={"presolve": False})``'s solution,
+    None where linprog's status is not 0. HiGHS is called through scipy's own binding (the
+    model, options and feasibility check linprog uses) without linprog's per-column Python
+    loop over the marginals, which this program does not read (a third of the LP time);
+    linprog itself where that binding is not found."""
+    indptr, indices, data, shape = A
     try:
         from scipy.optimize._highspy import _core as h
         from scipy.optimize._highspy._core import HighsModelStatus
-        from scipy.sparse import csc_array
     except ImportError:  # pragma: no cover - another scipy layout: the public call
         from scipy.optimize import linprog
+        from scipy.sparse import csc_array
 
-        res = linprog(c, A_ub=A, b_ub=b, bounds=bounds, method="highs-ds", options={"presolve": False})
+        res = linprog(c, A_ub=csc_array((data, indices, indptr), shape=shape), b_ub=b, bounds=bounds,
+                      method="highs-ds", options={"presolve": False})
         return np.asarray(res.x) if res.status == 0 and res.x is not None else None
     n, m = c.size, b.size
     inf = h.kHighsInf  # (linprog maps +-inf to +-kHighsInf, itself inf)
     lb, ub = (np.clip(v, -inf, inf) for v in bounds.T)
-    Ac = csc_array(A)
     lp = h.HighsLp()
     lp.num_col_, lp.num_row_ = n, m
     lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, m
@@ -413,7 +428,7 @@ def _linprog(c: np.ndarray, A: Any, b: np.ndarray, bounds: np.ndarray) -> np.nda
     lp.col_cost_, lp.col_lower_, lp.col_upper_ = c, lb, ub
     rhs = np.clip(b, -inf, inf)
     lp.row_lower_, lp.row_upper_ = np.full(m, -inf), rhs
-    lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = Ac.indptr, Ac.indices, Ac.data
+    lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = indptr, indices, data
     highs = h._Highs()
     opts = h.HighsOptions()
     opts.presolve, opts.solver, opts.output_flag, opts.log_to_console = "off", "simplex", False, False
