@@ -322,3 +322,23 @@ def test_window_lp_solution_is_linprogs(monkeypatch):
         # a turn tighter than the car with the departure bounded to 5 cm: no solution
         reference_line(_bend(0.5 * R_VEH, math.pi / 2, lead=30.0), KL, max_departure=0.05)
     assert any(calls) and not all(calls)
+
+
+def test_distance_beyond_is_exact_above_its_threshold():
+    """_distance_beyond equals _distance bit for bit wherever that exceeds the threshold,
+    and elsewhere lies between the exact distance and the threshold (so comparisons with
+    the threshold and the values above it are _distance's)."""
+    from sumo_pf.core.reference import _distance, _distance_beyond
+
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        m = int(rng.integers(3, 200))
+        X = np.cumsum(rng.normal(size=(m, 2)) * [1.0, 0.3] + [0.5, 0.0], axis=0)
+        near = np.clip(np.arange(m) + rng.integers(-1, 2, m), 0, m - 2) if rng.random() < 0.5 else None
+        Z = X + rng.normal(scale=rng.choice([0.005, 0.05, 0.5]), size=X.shape)
+        k, thr = int(rng.integers(0, 6)), float(rng.choice([0.0, 0.015, 0.1]))
+        exact = _distance(X, Z, k, near)
+        got = _distance_beyond(X, Z, k, thr, near)
+        above = exact > thr
+        np.testing.assert_array_equal(got[above], exact[above])
+        assert np.all(got[~above] >= exact[~above]) and np.all(got[~above] <= thr)

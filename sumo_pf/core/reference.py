@@ -188,8 +188,8 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
         _, _, kap = _curvature(Z, h)
         # distance from the lane: at the vertices, and at every point from the drawn
         # line between them (the chords, or the curve through sparse vertices)
-        dev = _distance(X, Z, 2)
-        dev[iv] = np.maximum(dev[iv], _distance(Z, P, 3, np.clip(iv, 0, m - 2)))
+        dev = _distance_beyond(X, Z, 2, tolerance)
+        dev[iv] = np.maximum(dev[iv], _distance_beyond(Z, P, 3, tolerance, np.clip(iv, 0, m - 2)))
         tight = (dev > tolerance) & (np.abs(kap) < 0.8 * target) & (w < w_max)
         if not np.any(tight):
             break
@@ -604,6 +604,22 @@ def _distance(X: np.ndarray, Z: np.ndarray, k: int, near: np.ndarray | None = No
     return best
 
 
+def _distance_beyond(X: np.ndarray, Z: np.ndarray, k: int, threshold: float,
+                     near: np.ndarray | None = None) -> np.ndarray:
+    """``_distance(X, Z, k, near)`` where it exceeds ``threshold`` [m] (exactly: the same
+    arithmetic), and elsewhere a value between it and ``threshold``: the distance from
+    the one segment near[i] (one of the 2k + 1 whose minimum ``_distance`` takes), refined
+    over all of them only where that exceeds the threshold. For callers that compare with
+    the threshold and read the values above it: the fit keeps within centimetres of its
+    own segment nearly everywhere, so most points need one segment instead of 2k + 1."""
+    near = np.arange(Z.shape[0]) if near is None else near
+    out = _distance(X, Z, 0, near)
+    far = np.flatnonzero(out > threshold)
+    if far.size:
+        out[far] = _distance(X, Z[far], k, near[far])
+    return out
+
+
 def _windows(bad: np.ndarray, margin: np.ndarray | int, m: int) -> list[list[int]]:
     """Index windows [a, b] covering runs of ``bad`` with ``margin`` points (per point or
     one for all) each side, merged."""
@@ -836,7 +852,7 @@ def _departures(X: np.ndarray, Z: np.ndarray, s: np.ndarray, h: float, kl: float
     keyhole turn's points) from the polyline's samples X."""
     on = src >= 0
     dev = np.zeros(Z.shape[0])
-    dev[on] = _distance(X, Z[on], int(math.ceil(4.0 / h)), near=src[on])
+    dev[on] = _distance_beyond(X, Z[on], int(math.ceil(4.0 / h)), tolerance + noise, near=src[on])
     out = []
     for k in holes:  # each keyhole turn: measured against the lanes around it
         j = np.flatnonzero(src == k.a)[0] + 1
