@@ -18,8 +18,8 @@ and demand, medians of ``--repeats`` fresh SUMO runs, after the egos were admitt
   moveToXY with precomputed poses (the lane centre at 20 m/s; keepRoute 2, 5 m: the
   call write-back "auto" makes there), simulationStep;
 * plugin: ``StepLoop.step()`` with the offset controller, a log sink that drops
-  the rows (so the log columns are built), longitudinal "constant" (and "sumo": SUMO's own driver, and "follow": the earlier
-  leader + light subset);
+  the rows (so the log columns are built), longitudinal "constant" (and "sumo": SUMO's own driver,
+  and "follow": the earlier leader + light subset);
 * before: the per-ego reference loop (``StepLoop(vectorised=False)``, the code
   before issue #5), up to ``--before-max`` egos.
 
@@ -349,19 +349,26 @@ def lane_path_times(tmp: FsPath, quick: bool):
     t_load = time.perf_counter() - t0
     edges = [e for e in rn.net.getEdges(withInternal=False)]
     lanes = [(e.getID(), ln.getIndex()) for e in edges for ln in e.getLanes()]
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     for eid, li in lanes:
         rn.lane_path([eid], li)
-    t_all = time.perf_counter() - t0
+    t_all, c_all = time.perf_counter() - t0, time.process_time() - c0
     # one long route corner to corner
     a, b = edges[0], edges[-1]
     route, _ = rn.net.getShortestPath(a, b)
     rn2 = load_network(net)
-    t0 = time.perf_counter()
+    t0, c0 = time.perf_counter(), time.process_time()
     lp = rn2.lane_path([e.getID() for e in route], 0)
-    t_route = time.perf_counter() - t0
-    return dict(lanes=len(lanes), load=t_load, all=t_all, route=t_route, route_edges=len(route),
-                route_len=lp.length)
+    t_route, c_route = time.perf_counter() - t0, time.process_time() - c0
+    return dict(lanes=len(lanes), load=t_load, all=t_all, all_cpu=c_all, route=t_route, route_cpu=c_route,
+                route_edges=len(route), route_len=lp.length)
+
+
+def print_lane_paths(lp: dict) -> None:
+    print(f"lane paths: {lp['lanes']} lanes (grid from netgenerate), every lane's path built in {lp['all']:.2f} s "
+          f"wall, {lp['all_cpu']:.2f} s CPU ({lp['all_cpu'] / lp['lanes'] * 1e6:.0f} us/lane CPU; reading the "
+          f"network with sumolib {lp['load']:.2f} s); one route of {lp['route_edges']} edges "
+          f"({lp['route_len']:.0f} m): {lp['route'] * 1e3:.0f} ms wall, {lp['route_cpu'] * 1e3:.0f} ms CPU")
 
 
 # ----------------------------------------------------------------- memory
@@ -504,7 +511,8 @@ def many_egos(tmp: FsPath, end: float, dt: float, every: int = 10) -> dict:
                    "--duration-log.disable", "true", *sumo_opts])
     rec = tmp / "rec_many.json"
     run = child([sys.executable, str(REPLAY), "record", str(rec), "--", "run",
-                 "--net", str(city / "network.net.xml.gz"), *[a for r in routes for a in ("--routes", str(r))], "--step-length", repr(dt), "--end", repr(end),
+                 "--net", str(city / "network.net.xml.gz"), *[a for r in routes for a in ("--routes", str(r))],
+                 "--step-length", repr(dt), "--end", repr(end),
                  "--", *sumo_opts])
     egos = sum(1 for s in __import__("json").load(open(rec))["steps"] for ev in s if ev[0] == "p")
     return dict(alone=alone, run=run, egos=egos, steps=run["steps"], cars=count[0])
@@ -613,6 +621,55 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
     targets.add("sumo-pf --version / import libsumo", st["--version"] / st["import libsumo"], 1.3)
 
 
+def selected_rows(rows: list[str], quick: bool, repeats: int) -> int:
+    """The tables ``--rows`` names, alone (the build and start figures of issue 13)."""
+    tmp = FsPath(tempfile.mkdtemp(prefix="sumo_pf_bench_"))
+    targets = Targets()
+    if "lanes" in rows:
+        lp = lane_path_times(tmp, quick)
+        print_lane_paths(lp)
+        targets.add(f"lane paths of {lp['lanes']} lanes: build time over 5 s (issue 5)", lp["all"] / 5.0, 1.0)
+    if ("one-ego" in rows or "many" in rows) and not NETS.is_dir():
+        print(f"# one-ego / many-ego rows skipped: no {NETS} (set SUMO_PF_NETS)")
+        rows = [r for r in rows if r not in ("one-ego", "many")]
+    if "one-ego" in rows:
+        child([sys.executable, "-m", "compileall", "-q", str(ROOT / "sumo_pf")])  # the bytecode, as installed
+        net, routes = city_routes(tmp, "tavf_hamburg")
+        rf = write_ego_routes(tmp / "tavf_hamburg_ego.rou.xml", routes, ids=["ego"])
+        name = f"tavf_hamburg {routes[0][2] / 1000:.2f} km (dt 0.02)"
+        t0, c0 = time.perf_counter(), time.process_time()
+        rn = load_network(net)
+        t1, c1 = time.perf_counter(), time.process_time()
+        lpath = rn.lane_path(routes[0][1], 0)
+        t2, c2 = time.perf_counter(), time.process_time()
+        print(f"tavf_hamburg: reading the network {t1 - t0:.2f} s ({c1 - c0:.2f} s CPU); the route's lane path "
+              f"({len(routes[0][1])} edges, {lpath.length:.0f} m) {t2 - t1:.2f} s ({c2 - c1:.2f} s CPU)")
+        m = one_ego(tmp, name, ["--net", str(net), "--routes", str(rf), "--ego", "ego", "--step-length", "0.02"],
+                    repeats)
+        print_one_ego(name, m)
+        p, f = m["plugin"], m["floor"]
+        print(f"start to first step: {p['first_step_cpu']:.2f} s CPU (floor {f['first_step_cpu']:.2f} s)")
+        targets.add(f"one ego, {name}: `sumo-pf run` process CPU / replay-floor process", p["cpu"] / f["cpu"], 2.0)
+        targets.add(f"one ego, {name}: loop CPU / floor loop", p["loop_cpu"] / f["loop_cpu"], 5.0)
+    if "many" in rows:
+        end = 60.0 if quick else 300.0
+        me = many_egos(tmp, end, 0.1)
+        a, r = me["alone"], me["run"]
+        print(f"many egos: tavf_hamburg demand, every 10th car an ego ({me['egos']} egos), dt 0.1 s, to t = {end:g} s: "
+              f"sumo alone {a['cpu']:.2f} s CPU, sumo-pf run {r['cpu']:.2f} s CPU ({r['cpu'] / a['cpu']:.2f}x; "
+              f"{r['first_step_cpu']:.2f} s to the first step, {r['loop_cpu']:.2f} s from the first ego pose on)")
+        targets.add(f"many egos (tavf_hamburg, every 10th car, {end:g} s): sumo-pf run CPU / sumo alone",
+                    r["cpu"] / a["cpu"], 1.5)
+    if "start" in rows:
+        st = start_times(3 if quick else 10)
+        print(f"start: sumo-pf --help {st['--help']:.2f} s, --version {st['--version']:.2f} s, "
+              f"python -c 'import libsumo' {st['import libsumo']:.2f} s (mean wall)")
+        targets.add("sumo-pf --help / import libsumo", st["--help"] / st["import libsumo"], 1.3)
+        targets.add("sumo-pf --version / import libsumo", st["--version"] / st["import libsumo"], 1.3)
+    targets.print()
+    return 0
+
+
 def main(argv=None) -> int:
     ap = argparse.ArgumentParser(description=__doc__, formatter_class=argparse.RawDescriptionHelpFormatter)
     ap.add_argument("--quick", action="store_true", help="short version: 1 repeat, fewer steps")
@@ -629,7 +686,13 @@ def main(argv=None) -> int:
     ap.add_argument("--no-ring", action="store_true", help="skip the curvy-ring write-back table")
     ap.add_argument("--background", type=int, default=1000,
                     help="SUMO-driven cars of the in-traffic table (default 1000; 0 skips it)")
+    ap.add_argument("--rows", nargs="+", choices=["lanes", "start", "one-ego", "many"], default=None,
+                    help="only these tables: lane-path build times, --help/--version start, one ego on "
+                         "tavf_hamburg (process and start to first step against its floor), many egos "
+                         "(tavf_hamburg demand, every 10th car); with --quick the short versions")
     a = ap.parse_args(argv)
+    if a.rows:
+        return selected_rows(a.rows, a.quick, a.repeats or (1 if a.quick else 3))
     if a.quick:  # a couple of minutes: the use tables, and the straight road at 1 and 1000 egos
         a.egos = a.egos or [1, 1000]
         a.dt = a.dt or [0.1]
@@ -703,9 +766,7 @@ def main(argv=None) -> int:
           f"(one Path.project on a 1-element array: {one:.0f} us)")
     if not a.no_lanes:
         lp = lane_path_times(tmp, a.quick)
-        print(f"lane paths: {lp['lanes']} lanes (grid from netgenerate), every lane's path built in {lp['all']:.2f} s "
-              f"({lp['all'] / lp['lanes'] * 1e6:.0f} us/lane; reading the network with sumolib {lp['load']:.2f} s); "
-              f"one route of {lp['route_edges']} edges ({lp['route_len']:.0f} m): {lp['route'] * 1e3:.1f} ms")
+        print_lane_paths(lp)
         targets.add(f"lane paths of {lp['lanes']} lanes: build time over 5 s (issue 5)", lp["all"] / 5.0, 1.0)
     mem = memory_check(net, tmp, 100, 500 if a.quick else 3000)
     print(f"memory ({mem['egos']} egos, {mem['steps']} steps, libsumo, rows streamed to a null sink): "
