@@ -633,8 +633,18 @@ class RoadNetwork:
         sharp = list(lp.sharp)
         if s.size < 2 or _is_its_lane(lp):
             return tuple(sharp)
-        off = np.abs(lp.path_offset(s))
-        away = (off > tolerance) & ~lp.in_sharp_lane(s, 1.0) & ~lp.in_lane_change(s)
+        # the offset only where a kink can be (away from the sharp lanes and the blends),
+        # piece by piece over the sorted grid: each point's value is path_offset's
+        off = np.zeros(s.shape)
+        look = np.flatnonzero(~lp.in_sharp_lane(s, 1.0) & ~lp.in_lane_change(s))
+        if look.size:
+            sl = s[look]
+            p = lp.path.evaluate(sl)
+            pj = lp.piece_index(sl)
+            cuts = np.flatnonzero(np.diff(pj)) + 1
+            for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [sl.size]])):
+                off[look[a:b]] = np.abs(_segment_distance(lp._segments(int(pj[a])), p.x[a:b], p.y[a:b]))
+        away = off > tolerance
         idx = np.flatnonzero(away)
         if not idx.size:
             return tuple(sharp)
