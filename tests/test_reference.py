@@ -262,3 +262,83 @@ def test_uturn_onto_a_lane_not_antiparallel_keeps_the_warning() -> None:
         warnings.simplefilter("error")
         (dep,) = reference_line(Q, KL).departures
     assert dep.max_deviation > 1.0 / KL - 2.3 - 0.01
+
+
+def test_max_filter_equals_scipy_maximum_filter1d():
+    """The numpy running maximum equals scipy.ndimage.maximum_filter1d (mode "nearest") on
+    random inputs: window 1 to beyond twice the length, lengths 1 to 300, ties (the
+    reference fit's 1/16 masks), and the window's edge at the borders."""
+    from scipy.ndimage import maximum_filter1d
+
+    from sumo_pf.core.reference import _max_filter
+
+    rng = np.random.default_rng(3)
+    for k in range(2000):
+        n = int(rng.integers(1, 300))
+        x = rng.normal(size=n) if k % 2 else np.where(rng.random(n) < 0.05, 16.0, 1.0)
+        size = int(rng.integers(0, 2 * n + 3)) * 2 + 1 if k % 3 else 2 * int(rng.integers(0, 4)) + 1
+        got = _max_filter(x, size)
+        np.testing.assert_array_equal(got, maximum_filter1d(x, size=size, mode="nearest"))
+    # the borders: a peak at either end reaches exactly r points in
+    x = np.zeros(20)
+    x[0], x[-1] = 1.0, 2.0
+    np.testing.assert_array_equal(_max_filter(x, 7), [1.0] * 4 + [0.0] * 12 + [2.0] * 4)
+
+
+def test_window_lp_solution_is_linprogs(monkeypatch):
+    """The window programs' HiGHS call (_linprog: scipy's HiGHS binding without linprog's
+    per-column marginals loop) returns linprog's highs-ds solution bit for bit, and None
+    exactly where linprog's status is not 0 (a window without a solution)."""
+    from scipy.optimize import linprog
+    from scipy.sparse import csc_array
+
+    import sumo_pf.core.reference as R
+
+    calls = []
+    direct = R._linprog
+
+    def both(c, A, b, bnd):
+        got = direct(c, A, b, bnd)
+        indptr, indices, data, shape = A
+        A_ub = csc_array((data, indices, indptr), shape=shape)
+        # the compressed columns are scipy's own (sorted, no duplicates)
+        canon = A_ub.copy()
+        canon.sum_duplicates()
+        canon.sort_indices()
+        np.testing.assert_array_equal(canon.indices, indices)
+        res = linprog(c, A_ub=A_ub, b_ub=b, bounds=bnd, method="highs-ds", options={"presolve": False})
+        want = np.asarray(res.x) if res.status == 0 and res.x is not None else None
+        calls.append(got is None)
+        assert (got is None) == (want is None)
+        if got is not None:
+            np.testing.assert_array_equal(got, want)
+        return got
+
+    monkeypatch.setattr(R, "_linprog", both)
+    for r in (0.5 * R_VEH, 0.8 * R_VEH):  # junction turns tighter than the car
+        reference_line(_bend(r, math.pi / 2, lead=30.0), KL)
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")
+        # a turn tighter than the car with the departure bounded to 5 cm: no solution
+        reference_line(_bend(0.5 * R_VEH, math.pi / 2, lead=30.0), KL, max_departure=0.05)
+    assert any(calls) and not all(calls)
+
+
+def test_distance_beyond_is_exact_above_its_threshold():
+    """_distance_beyond equals _distance bit for bit wherever that exceeds the threshold,
+    and elsewhere lies between the exact distance and the threshold (so comparisons with
+    the threshold and the values above it are _distance's)."""
+    from sumo_pf.core.reference import _distance, _distance_beyond
+
+    rng = np.random.default_rng(8)
+    for _ in range(200):
+        m = int(rng.integers(3, 200))
+        X = np.cumsum(rng.normal(size=(m, 2)) * [1.0, 0.3] + [0.5, 0.0], axis=0)
+        near = np.clip(np.arange(m) + rng.integers(-1, 2, m), 0, m - 2) if rng.random() < 0.5 else None
+        Z = X + rng.normal(scale=rng.choice([0.005, 0.05, 0.5]), size=X.shape)
+        k, thr = int(rng.integers(0, 6)), float(rng.choice([0.0, 0.015, 0.1]))
+        exact = _distance(X, Z, k, near)
+        got = _distance_beyond(X, Z, k, thr, near)
+        above = exact > thr
+        np.testing.assert_array_equal(got[above], exact[above])
+        assert np.all(got[~above] >= exact[~above]) and np.all(got[~above] <= thr)

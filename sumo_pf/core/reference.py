@@ -47,13 +47,8 @@ from __future__ import annotations
 import math
 import warnings
 from dataclasses import dataclass
-from typing import TYPE_CHECKING, Any
-
 import numpy as np
 import numpy.typing as npt
-
-if TYPE_CHECKING:  # scipy submodules are imported where they are used (a fast start)
-    from scipy import sparse
 
 __all__ = ["Departure", "ReferenceLine", "ReferenceError", "lane_radius", "reference_line"]
 
@@ -134,6 +129,26 @@ def _curvature(Z: np.ndarray, h: float) -> tuple[np.ndarray, np.ndarray, np.ndar
     return d1, d2, kap
 
 
+def _max_filter(x: np.ndarray, size: int) -> np.ndarray:
+    """Running maximum of the 1-D array x over ``size`` (odd) points centred on each,
+    the border values repeated beyond the ends: what ``scipy.ndimage.maximum_filter1d(x,
+    size, mode="nearest")`` gives, in numpy (van Herk / Gil-Werman: block prefix and suffix
+    maxima, O(n) for any window; exact: a maximum rounds nothing)."""
+    x = np.asarray(x, dtype=float)
+    r = (int(size) - 1) // 2
+    if r <= 0 or x.size == 0:
+        return x.copy()
+    w = 2 * r + 1
+    n = x.size
+    padded = np.concatenate([np.full(r, x[0]), x, np.full(r, x[-1])])
+    nb = -(-padded.size // w)
+    blocks = np.concatenate([padded, np.full(nb * w - padded.size, -np.inf)]).reshape(nb, w)
+    g = np.maximum.accumulate(blocks, axis=1).ravel()  # max from each block's start to i
+    h = np.maximum.accumulate(blocks[:, ::-1], axis=1)[:, ::-1].ravel()  # max from i to its block's end
+    i = np.arange(n)
+    return np.maximum(h[i], g[i + w - 1])
+
+
 def _dtd_bands(m: int) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
     """Bands of D^T D for the (m-2) x m second-difference matrix D."""
     i = np.arange(m)
@@ -150,7 +165,6 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
     of the drawn line X and of every vertex P (nearest sample iv) wherever its curvature
     stays below the limit (bandwidth halved locally there)."""
     from scipy.linalg import solveh_banded
-    from scipy.ndimage import maximum_filter1d
 
     m = X.shape[0]
     U = h * (m - 1)
@@ -174,27 +188,19 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
         _, _, kap = _curvature(Z, h)
         # distance from the lane: at the vertices, and at every point from the drawn
         # line between them (the chords, or the curve through sparse vertices)
-        dev = _distance(X, Z, 2)
-        dev[iv] = np.maximum(dev[iv], _distance(Z, P, 3, np.clip(iv, 0, m - 2)))
+        dev = _distance_beyond(X, Z, 2, tolerance)
+        dev[iv] = np.maximum(dev[iv], _distance_beyond(Z, P, 3, tolerance, np.clip(iv, 0, m - 2)))
         tight = (dev > tolerance) & (np.abs(kap) < 0.8 * target) & (w < w_max)
         if not np.any(tight):
             break
         b_now = h * (lam / w) ** 0.25
         rad = max(int(math.ceil(2.0 * float(np.max(b_now[tight])) / h)), 1)
-        grow = maximum_filter1d(np.where(tight, 16.0, 1.0), size=min(2 * rad + 1, 2 * m + 1), mode="nearest")
+        grow = _max_filter(np.where(tight, 16.0, 1.0), min(2 * rad + 1, 2 * m + 1))
         w = np.minimum(w * grow, np.maximum(w_max, w))
     return Z, dev
 
 
 # ----------------------------------------------------------------- departures (QP)
-def _diff_matrix(n: int, order: int) -> sparse.csr_matrix:
-    from scipy import sparse
-
-    coef = {2: [1.0, -2.0, 1.0], 3: [-1.0, 3.0, -3.0, 1.0]}[order]
-    rows = n - order
-    return sparse.diags(coef, list(range(order + 1)), shape=(rows, n), format="csr")
-
-
 def _guide(R: np.ndarray, Zb: np.ndarray, h: float, kl: float) -> np.ndarray | None:
     """A first guess for the window: R smoothed (fixed ends = Zb's first/last three
     points) until its radius is >= 1 / (1.5 kappa_limit), so the normals the QP moves
@@ -258,15 +264,14 @@ class _WindowLP:
     def program(self, nrm: np.ndarray, c2: np.ndarray, b2: np.ndarray, off: np.ndarray, b3: np.ndarray,
                 tol: float, free: np.ndarray, bound: float, v_max: np.ndarray,
                 verts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
-                ) -> tuple[np.ndarray, Any, np.ndarray, np.ndarray]:
+                ) -> tuple[np.ndarray, _Coo, np.ndarray, np.ndarray]:
         """(cost, A_ub, b_ub, bounds) of the LP in x = (p1, p2, q1, q2, v, t_v) for the
         normals nrm (n, 2). c2, b2: the curvature bounds and the normal second
         differences of the points now (n - 2,); off: their signed deviation (n,); b3:
         their normal third differences (n - 3,); free: the points that move (n,); bound:
         on |d|; v_max: bound on |k3| (n - 3,); verts: the lane vertices between points a
-        and a + 1 (``_vertex_rows``), whose deviation is const + ca l_a + cb l_(a+1)."""
-        from scipy import sparse
-
+        and a + 1 (``_vertex_rows``), whose deviation is const + ca l_a + cb l_(a+1).
+        A_ub as its (row, column, value) entries (``_Coo``)."""
         n, m3 = self.n, self.n - 3
         a0 = np.einsum("ij,ij->i", nrm[1:-1], nrm[:-2])
         a2 = np.einsum("ij,ij->i", nrm[1:-1], nrm[2:])
@@ -308,7 +313,7 @@ class _WindowLP:
         all_cols = np.concatenate([cols, nf + cols, 2 * nf + cols, 3 * nf + cols, 4 * nf + jv, 4 * nf + jv,
                                    4 * nf + m3 + jt, 4 * nf + m3 + jt])
         all_vals = np.concatenate([vals, vals, -vals, -vals, -np.ones(2 * m3), -np.ones(2 * k)])
-        A_ub = sparse.csr_matrix((all_vals, (all_rows, all_cols)), shape=(n_rows, 4 * nf + m3 + k))
+        A_ub = _Coo(all_rows, all_cols, all_vals, n_rows, 4 * nf + m3 + k)
         band = np.full(nf, tol)
         beyond = np.full(nf, max(bound - tol, 0.0))
         cost = np.concatenate([np.full(nf, self.eps), np.full(nf, self.weight + self.eps),
@@ -328,21 +333,44 @@ class _WindowLP:
         return out
 
 
-def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
+@dataclass(frozen=True)
+class _Coo:
+    """A sparse matrix as its entries (row, column, value), no two at one place."""
+
+    rows: np.ndarray
+    cols: np.ndarray
+    vals: np.ndarray
+    n_rows: int
+    n_cols: int
+
+    @staticmethod
+    def block_diag(blocks: list[_Coo]) -> _Coo:
+        r0 = np.cumsum([0] + [b.n_rows for b in blocks])
+        c0 = np.cumsum([0] + [b.n_cols for b in blocks])
+        return _Coo(np.concatenate([b.rows + r0[i] for i, b in enumerate(blocks)]),
+                    np.concatenate([b.cols + c0[i] for i, b in enumerate(blocks)]),
+                    np.concatenate([b.vals for b in blocks]), int(r0[-1]), int(c0[-1]))
+
+    def csc(self) -> tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]]:
+        """(indptr, indices, data, shape): compressed columns, rows ascending in each (what
+        scipy.sparse's conversion gives; explicit zeros kept, as it keeps them)."""
+        order = np.lexsort((self.rows, self.cols))
+        indptr = np.zeros(self.n_cols + 1, dtype=np.int32)
+        np.cumsum(np.bincount(self.cols, minlength=self.n_cols), out=indptr[1:])
+        return (indptr, self.rows[order].astype(np.int32), self.vals[order].astype(float),
+                (self.n_rows, self.n_cols))
+
+
+def _solve_programs(progs: list[tuple[np.ndarray, _Coo, np.ndarray, np.ndarray]],
                     sizes: list[int]) -> list[np.ndarray | None]:
     """Solve the windows' LPs as one (block diagonal: one HiGHS call per SQP step for
     all windows); the solution x of each, None for a window without a solution."""
-    from scipy.optimize import linprog
-
     def one(group: list[int]) -> np.ndarray | None:
-        from scipy import sparse
-
         c = np.concatenate([progs[i][0] for i in group])
-        A = sparse.block_diag([progs[i][1] for i in group], format="csr")
+        A = _Coo.block_diag([progs[i][1] for i in group])
         b = np.concatenate([progs[i][2] for i in group])
         bnd = np.vstack([progs[i][3] for i in group])
-        res = linprog(c, A_ub=A, b_ub=b, bounds=bnd, method="highs-ds", options={"presolve": False})
-        return np.asarray(res.x) if res.status == 0 and res.x is not None else None
+        return _linprog(c, A.csc(), b, bnd)
 
     # windows in groups of about _GROUP points: fewer calls than one per window, and
     # smaller LPs than one for all (the simplex's work grows faster than its size)
@@ -368,6 +396,56 @@ def _solve_programs(progs: list[tuple[np.ndarray, Any, np.ndarray, np.ndarray]],
 
 
 _GROUP = 300  # [points] per LP
+
+
+def _linprog(c: np.ndarray, A: tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]], b: np.ndarray,
+             bounds: np.ndarray) -> np.ndarray | None:
+    """x minimising c x subject to A x <= b, bounds[:, 0] <= x <= bounds[:, 1] (dual simplex
+    of HiGHS, no presolve), A as compressed columns (indptr, indices, data, shape):
+    ``scipy.optimize.linprog(method="highs-ds", options={"presolve": False})``'s solution,
+    None where linprog's status is not 0. HiGHS is called through scipy's own binding (the
+    model, options and feasibility check linprog uses) without linprog's per-column Python
+    loop over the marginals, which this program does not read (a third of the LP time);
+    linprog itself where that binding is not found."""
+    indptr, indices, data, shape = A
+    try:
+        from scipy.optimize._highspy import _core as h
+        from scipy.optimize._highspy._core import HighsModelStatus
+    except ImportError:  # pragma: no cover - another scipy layout: the public call
+        from scipy.optimize import linprog
+        from scipy.sparse import csc_array
+
+        res = linprog(c, A_ub=csc_array((data, indices, indptr), shape=shape), b_ub=b, bounds=bounds,
+                      method="highs-ds", options={"presolve": False})
+        return np.asarray(res.x) if res.status == 0 and res.x is not None else None
+    n, m = c.size, b.size
+    inf = h.kHighsInf  # (linprog maps +-inf to +-kHighsInf, itself inf)
+    lb, ub = (np.clip(v, -inf, inf) for v in bounds.T)
+    lp = h.HighsLp()
+    lp.num_col_, lp.num_row_ = n, m
+    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, m
+    lp.a_matrix_.format_ = h.MatrixFormat.kColwise
+    lp.col_cost_, lp.col_lower_, lp.col_upper_ = c, lb, ub
+    rhs = np.clip(b, -inf, inf)
+    lp.row_lower_, lp.row_upper_ = np.full(m, -inf), rhs
+    lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = indptr, indices, data
+    highs = h._Highs()
+    opts = h.HighsOptions()
+    opts.presolve, opts.solver, opts.output_flag, opts.log_to_console = "off", "simplex", False, False
+    opts.simplex_strategy = 1  # dual (linprog's kSimplexStrategyDual for highs-ds)
+    if highs.passOptions(opts) == h.HighsStatus.kError or highs.passModel(lp) == h.HighsStatus.kError:
+        return None
+    if highs.run() == h.HighsStatus.kError or highs.getModelStatus() != HighsModelStatus.kOptimal:
+        return None
+    sol = highs.getSolution()
+    x = np.array(sol.col_value)
+    slack = rhs - np.asarray(sol.row_value)
+    tol = math.sqrt(1e-9) * 10.0  # linprog's feasibility check of a solution (_check_result)
+    fun = highs.getInfo().objective_function_value
+    if (np.isnan(x).any() or np.isnan(slack).any() or math.isnan(fun)
+            or not np.all((x >= bounds[:, 0] - tol) & (x <= bounds[:, 1] + tol)) or (slack < -tol).any()):
+        return None
+    return x
 
 
 def _uniform(G: np.ndarray) -> np.ndarray:
@@ -524,6 +602,22 @@ def _distance(X: np.ndarray, Z: np.ndarray, k: int, near: np.ndarray | None = No
         t = np.clip(np.einsum("ij,ij->i", r, AB[g]) / L2[g], 0.0, 1.0)
         best = np.minimum(best, np.hypot(*(r - t[:, None] * AB[g]).T))
     return best
+
+
+def _distance_beyond(X: np.ndarray, Z: np.ndarray, k: int, threshold: float,
+                     near: np.ndarray | None = None) -> np.ndarray:
+    """``_distance(X, Z, k, near)`` where it exceeds ``threshold`` [m] (exactly: the same
+    arithmetic), and elsewhere a value between it and ``threshold``: the distance from
+    the one segment near[i] (one of the 2k + 1 whose minimum ``_distance`` takes), refined
+    over all of them only where that exceeds the threshold. For callers that compare with
+    the threshold and read the values above it: the fit keeps within centimetres of its
+    own segment nearly everywhere, so most points need one segment instead of 2k + 1."""
+    near = np.arange(Z.shape[0]) if near is None else near
+    out = _distance(X, Z, 0, near)
+    far = np.flatnonzero(out > threshold)
+    if far.size:
+        out[far] = _distance(X, Z[far], k, near[far])
+    return out
 
 
 def _windows(bad: np.ndarray, margin: np.ndarray | int, m: int) -> list[list[int]]:
@@ -758,7 +852,7 @@ def _departures(X: np.ndarray, Z: np.ndarray, s: np.ndarray, h: float, kl: float
     keyhole turn's points) from the polyline's samples X."""
     on = src >= 0
     dev = np.zeros(Z.shape[0])
-    dev[on] = _distance(X, Z[on], int(math.ceil(4.0 / h)), near=src[on])
+    dev[on] = _distance_beyond(X, Z[on], int(math.ceil(4.0 / h)), tolerance + noise, near=src[on])
     out = []
     for k in holes:  # each keyhole turn: measured against the lanes around it
         j = np.flatnonzero(src == k.a)[0] + 1

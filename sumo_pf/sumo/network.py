@@ -631,10 +631,20 @@ class RoadNetwork:
         it widens that sharp lane's span instead."""
         s = np.arange(0.0, lp.length, step)
         sharp = list(lp.sharp)
-        if s.size < 2:
+        if s.size < 2 or _is_its_lane(lp):
             return tuple(sharp)
-        off = np.abs(lp.path_offset(s))
-        away = (off > tolerance) & ~lp.in_sharp_lane(s, 1.0) & ~lp.in_lane_change(s)
+        # the offset only where a kink can be (away from the sharp lanes and the blends),
+        # piece by piece over the sorted grid: each point's value is path_offset's
+        off = np.zeros(s.shape)
+        look = np.flatnonzero(~lp.in_sharp_lane(s, 1.0) & ~lp.in_lane_change(s))
+        if look.size:
+            sl = s[look]
+            p = lp.path.evaluate(sl)
+            pj = lp.piece_index(sl)
+            cuts = np.flatnonzero(np.diff(pj)) + 1
+            for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [sl.size]])):
+                off[look[a:b]] = np.abs(_segment_distance(lp._segments(int(pj[a])), p.x[a:b], p.y[a:b]))
+        away = off > tolerance
         idx = np.flatnonzero(away)
         if not idx.size:
             return tuple(sharp)
@@ -754,6 +764,23 @@ def _line_of(path: Path) -> tuple[float, float, float, float, float] | None:
     if abs(path.x[1] - x0 - L * c) > 1e-12 * max(L, 1.0) or abs(path.y[1] - y0 - L * sn) > 1e-12 * max(L, 1.0):
         return None
     return x0, y0, c, sn, L
+
+
+def _is_its_lane(lp: LanePath) -> bool:
+    """Is the path exactly its one lane: a single straight 2-vertex lane and the straight
+    path between its two vertices (most lanes of a grid; every ``lane_path([edge])`` of a
+    straight edge)? Then every path point lies on the lane's segment: its offset is 0 to
+    rounding (1e-9 m), so no kink can exceed a centimetre tolerance."""
+    if len(lp.pieces) != 1 or len(lp.shapes) != 1 or len(lp.shapes[0]) != 2:
+        return False
+    line = _line_of(lp.path)
+    if line is None:
+        return False
+    x0, y0, c, sn, L = line
+    P = lp.shapes[0]
+    tol = 1e-9 * max(L, 1.0)
+    return (abs(P[0, 0] - x0) <= tol and abs(P[0, 1] - y0) <= tol
+            and abs(P[1, 0] - (x0 + L * c)) <= tol and abs(P[1, 1] - (y0 + L * sn)) <= tol)
 
 
 def _line_deviation(line: tuple[float, float, float, float, float], pts: np.ndarray,
