@@ -187,3 +187,17 @@ def test_route_file_stage_params_are_per_ego_and_the_command_line_wins(tmp_path)
     assert tuple(from_route.columns) == SUMO_COLUMNS
     assert any("route-file params" in w for w in warns)
     assert tuple(from_selector.columns) == SUMO_COLUMNS + STAGE_COLUMNS
+
+
+@pytest.mark.sumo
+def test_paper_through_sumo_counts_sumos_warnings_instead_of_printing_them(capfd):
+    """The e(0) = -10 m start places the ego 10 m off the paper road's one lane: SUMO warns of
+    the implied speed of that first move. The warning stays in SUMO's log (off file
+    descriptor 2, where libsumo writes it) and the summary counts it by kind."""
+    from sumo_pf.app.cli import main
+
+    rc = main(["paper", "straight", "--backend", "sumo", "--duration", "1"])
+    out, err = capfd.readouterr()
+    assert rc == 0
+    assert "Warning:" not in err and "Warning:" not in out
+    assert "SUMO warnings (in its log, not shown one by one): 1 x implied speed" in out

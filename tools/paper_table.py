@@ -10,8 +10,9 @@ without and with SUMO (same step), so their difference isolates what SUMO adds.
 from __future__ import annotations
 
 import argparse
+import sys
 
-from sumo_pf.study.paper import run_paper
+from sumo_pf.study.paper import run_paper, sumo_warning_line
 from sumo_pf.study.paper_sumo import run_paper_sumo
 from sumo_pf.core.simulate import summarize
 
@@ -36,6 +37,9 @@ def main() -> None:
             print(f"| {sc} | {a.label} | {rc['late_max_abs_e']:.4g} | {ra['late_max_abs_e']:.4g} | "
                   f"{rb['late_max_abs_e']:.4g} | {diff:.3g} | {rc['settling_time']:.2f} / "
                   f"{ra['settling_time']:.2f} / {rb['settling_time']:.2f} |")
+        line = sumo_warning_line(sumo)
+        if line is not None:
+            print(f"{sc}: {line}", file=sys.stderr)  # stdout is the README's table
 
 
 if __name__ == "__main__":

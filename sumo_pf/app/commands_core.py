@@ -152,7 +152,7 @@ def _execute_noise(args, vehicle, gains, limits, scen, actuator, sensor, plant) 
 
 
 def execute_paper(args) -> int:
-    from ..study.paper import run_paper
+    from ..study.paper import run_paper, sumo_warning_line
     from ..core.simulate import summarize
 
     vehicle = vehicle_from_args(args)
@@ -213,6 +213,9 @@ def execute_paper(args) -> int:
         for row in summarize(run.result, late_start=args.late_start):
             print(f"{run.label:<44} {row['settling_time']:>9.2f} {_metres(row['late_max_abs_e']):>15} "
                   f"{_metres(row['final_abs_e']):>12} {math.degrees(row['max_abs_gamma']):>16.3f}")
+    line = sumo_warning_line(runs)
+    if line is not None:
+        print(line)
     if out is not None:
         meta = provenance({"command": "paper", "scenario": args.scenario, "backend": args.backend,
                            "vehicle": vehicle, "gains": gains, "limits": limits, "scenario_params": scen,

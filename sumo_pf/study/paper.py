@@ -2,10 +2,9 @@
 
 from __future__ import annotations
 
-from dataclasses import dataclass
-
 import math
-from dataclasses import replace
+from dataclasses import dataclass, field, replace
+from typing import Mapping
 
 import numpy as np
 
@@ -17,7 +16,7 @@ from ..core.simulate import InitialState, SimulationResult, simulate_continuous,
 from ..core.stability import k1_recommended
 
 __all__ = ["SCENARIOS", "DURATIONS", "PaperRun", "scenario_path", "paper_cases", "run_paper",
-           "NOISE_SIGMAS_DEG", "noise_study", "plot_noise"]
+           "NOISE_SIGMAS_DEG", "noise_study", "plot_noise", "sumo_warning_line"]
 
 SCENARIOS: tuple[str, ...] = ("straight", "circle", "varying", "gains")
 DURATIONS: dict[str, float] = {"straight": 30.0, "circle": 60.0, "varying": 75.0, "gains": 75.0}
@@ -26,12 +25,31 @@ DURATIONS: dict[str, float] = {"straight": 30.0, "circle": 60.0, "varying": 75.0
 
 @dataclass(frozen=True)
 class PaperRun:
-    """One simulated case: label (column title), controller name, gains, result."""
+    """One simulated case: label (column title), controller name, gains, result;
+    sumo_warnings: SUMO's warnings of the run counted by kind (SUMO backend only; they are
+    kept in SUMO's log, off the terminal)."""
 
     label: str
     controller: str
     gains: Gains
     result: SimulationResult
+    sumo_warnings: Mapping[str, int] = field(default_factory=dict)
+
+
+def sumo_warning_line(runs: "list[PaperRun]") -> str | None:
+    """One line counting SUMO's warnings over ``runs`` by kind (None: there were none).
+
+    On the paper roads they come from the e(0) = -10 m start: SUMO maps the ego's pose onto
+    the one lane, so 10 m off it the lane position jumps between polyline segments and SUMO
+    reads an implied speed; at constant speed SUMO's reading of the speed is not used."""
+    counts: dict[str, int] = {}
+    for run in runs:
+        for kind, n in run.sumo_warnings.items():
+            counts[kind] = counts.get(kind, 0) + n
+    if not counts:
+        return None
+    kinds = ", ".join(f"{n} x {k}" for k, n in sorted(counts.items(), key=lambda kv: (-kv[1], kv[0])))
+    return f"SUMO warnings (in its log, not shown one by one): {kinds}"
 
 
 def scenario_path(name: str, scen: Scenario, duration: float) -> Path:

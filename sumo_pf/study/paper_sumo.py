@@ -75,13 +75,16 @@ def run_paper_sumo(
                               initial_e=scenario.e0, initial_theta=scenario.theta0,
                               end=duration + 2 * dt + 1e-9)
         req = RunRequest(files, selector, options, backend="traci" if traci else "libsumo", step_length=dt,
-                         label=f"paper{i}", stop_when_egos_done=True)
-        _, frame = run_sumo(req, keep_rows=True, params={"command": "paper", "scenario": name,
+                         label=f"paper{i}", stop_when_egos_done=True, measure_safety=True)
+        run, frame = run_sumo(req, keep_rows=True, params={"command": "paper", "scenario": name,
                                                           "stages": describe(stages)})
         res = frame_to_result(frame, ctrl_name)
         keep = res.t <= duration + 1e-9
         res = SimulationResult(res.t[keep], res.veh_ids, {k: v[keep] for k, v in res.data.items()}, res.meta)
-        runs.append(PaperRun(label, ctrl_name, g, res))
+        # measure_safety keeps SUMO's console in its log and counts its warnings by kind
+        tally = getattr(run, "safety", None)
+        counts = dict(tally.warnings.counts) if tally is not None else {}
+        runs.append(PaperRun(label, ctrl_name, g, res, counts))
         if path is None:
             net = load_network(files.net_file, vehicle)
             path = net.lane_path(files.vehicle_route("ego"), 3).path
