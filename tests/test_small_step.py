@@ -67,8 +67,8 @@ def test_float_step_equals_vectorised_urban_sumo_driver(log):
 
 @pytest.mark.parametrize("n, longitudinal", [(3, "constant"), (8, "sumo")])
 def test_float_step_equals_vectorised_several_egos_arrivals(tmp_path, n, longitudinal):
-    """Several egos (8: more than the copy lead's and the tracker's float limit of 6, so
-    those parts take their arrays inside the float step) with arrivals."""
+    """Several egos with arrivals: the float step (every part on floats, the loop's one
+    threshold) against the vectorised step (every part on arrays)."""
     net = bundled_networks_dir() / "paper" / "varying.net.xml"
     veh = [f'<vehicle id="ego{i}" depart="{0.5 * i}" departLane="{i % 4}" departSpeed="15">'
            '<route edges="curve1 curve2"/></vehicle>' for i in range(n)]

@@ -318,15 +318,12 @@ def core_cost(n=1000, reps=200):
     v = np.full(n, SPEED)
     dt = 0.1
     g = ps.segment(pid, s)
-    e_abs = np.zeros(n)
     t0 = time.process_time()
-    for _ in range(reps):
-        small = 2.0 * e_abs + v * dt + 1.0
-        s, e, _, _, ppsi, kap, _, g = ps.project(pid, x, y, s, small=small, hint=g)
+    for _ in range(reps):  # the loop's projection: tracked from the last foot point + the distance driven
+        s, e, _, _, ppsi, kap, _, g = ps.project(pid, x, y, s, hint=g, start=s + v * dt)
         theta = wrap_angle(psi - ppsi)
         st = ctrl.steer(Observation(x, y, psi, v, s, e, theta, kap, None), veh)
         x, y, psi = step_exact(x, y, psi, st.gamma, v * dt, veh.l, veh.d)
-        e_abs = np.abs(e)
     vec = (time.process_time() - t0) / reps / n * 1e6
     # the old way: one Path.project per ego on a 1-element array
     t0 = time.process_time()

@@ -90,9 +90,11 @@ def replay(path, rows, n: int, dt: float, repeats: int, steps: int | None = None
             j = idx[:, k]
             jp = idx[:, k - 1]
             sg = np.where(j > jp, s, S[j])  # a wrapped replay starts over at a logged foot point
-            small = 2.0 * e_abs + np.abs(V[jp]) * dt + 1.0
-            kw = {"start": sg + V[jp] * dt} if has_start else {}
-            out = ps.project(pid, X[j], Y[j], sg, small=small, hint=g, **kw)
+            # the loop's call: tracked from the last foot point + the distance driven (a checkout
+            # older than the tracker: its small-window fast path)
+            kw = ({"start": sg + V[jp] * dt} if has_start
+                  else {"small": 2.0 * e_abs + np.abs(V[jp]) * dt + 1.0})
+            out = ps.project(pid, X[j], Y[j], sg, hint=g, **kw)
             s, g, e_abs = out[0], out[7], np.abs(out[1])
         best.append((time.process_time() - t0) / (K - 1) * 1e6)
         worst_err = max(worst_err, float(np.max(np.abs(s - S[idx[:, K - 1]]))))

@@ -104,6 +104,10 @@ class PathSet:
         cert rows, first, length, COS, SIN);
         made on first use (the plain-float tracker's tables)."""
         t = self._local.get(p)
+        if t is None and len(self.paths) > 1:  # the path's own tables (its one-path set's, made once
+            # per path: a set made again when egos come and go does not convert them again)
+            own = self.paths[p]._pathset().local(0)
+            t = self._local[p] = (*own[:8], int(self.start[p]), *own[9:])
         if t is None:
             a = int(self.start[p])
             b = a + int(self.count[p])
@@ -123,7 +127,7 @@ class PathSet:
     def project(self, pid: np.ndarray, ax: np.ndarray, ay: np.ndarray, s_guess: np.ndarray,
                 small: float | np.ndarray | None = None, *, hint: np.ndarray | None = None,
                 start: np.ndarray | None = None, lost_ratio: float = 2.0,
-                lost_margin: float = 1.0) -> tuple[Any, ...]:
+                lost_margin: float = 1.0, floats: bool | None = None) -> tuple[Any, ...]:
         """Warm-started projection of points (ax, ay) on paths pid, like
         ``Path.project(x, y, s_guess, window=self.window)`` per point
         (:func:`~sumo_pf.core.projection.warm_project`).
@@ -133,6 +137,7 @@ class PathSet:
         the distance driven since; None: s_guess), hint the global segment indices near it
         (e.g. the last step's g). small: kept for callers of the earlier small-window fast
         path; any value turns the fast path on (None and no start: the window search only).
+        floats: the tracker on Python floats or numpy (None: by the number of points).
         Returns (s, e, x, y, psi, kappa, dkappa, g) with g the global segment index.
         """
         pid = np.asarray(pid, dtype=np.intp)
@@ -140,4 +145,4 @@ class PathSet:
         ay = np.asarray(ay, dtype=float)
         return warm_project(self, pid, ax, ay, s_guess, self.window, self._global, start=start, hint=hint,
                             fast=small is not None or start is not None, lost_ratio=lost_ratio,
-                            lost_margin=lost_margin)
+                            lost_margin=lost_margin, floats=floats)

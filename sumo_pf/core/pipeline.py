@@ -97,16 +97,17 @@ def observe(path: "Path", x: npt.ArrayLike, y: npt.ArrayLike, psi: npt.ArrayLike
 
 
 def project(ps: "PathSet", pid: npt.NDArray[np.intp], x: FloatArray, y: FloatArray, s_guess: FloatArray,
-            advance: FloatArray | float, hint: npt.NDArray[np.intp] | None) -> Foot:
+            advance: FloatArray | float, hint: npt.NDArray[np.intp] | None, floats: bool | None = None) -> Foot:
     """One warm-started projection of every ego's A on its own path ``pid`` of ``ps``:
     the closest point within ``ps.window`` of s_guess (the last foot points), tracked
     incrementally from s_guess + advance (:mod:`sumo_pf.core.projection`).
 
     advance [m]: how far the foot point is expected to have moved since s_guess (e.g. the
     distance driven in the last step; any value gives the same foot points, a good one
-    fewer Newton steps); hint: last step's segment indices."""
+    fewer Newton steps); hint: last step's segment indices; floats: the tracker on Python
+    floats or numpy (the step loop's choice; None: by the number of egos)."""
     start = np.asarray(s_guess, dtype=float) + advance
-    s, e, px, py, ppsi, kap, _dk, g = ps.project(pid, x, y, s_guess, hint=hint, start=start)
+    s, e, px, py, ppsi, kap, _dk, g = ps.project(pid, x, y, s_guess, hint=hint, start=start, floats=floats)
     return Foot(s, e, ppsi, kap, g, px, py)
 
 

@@ -62,7 +62,9 @@ NEAR_LIMIT = 0.8
 #: Newton steps of the tracker; a query not converged after them goes to the window search
 TRACK_ITERS = 5
 #: Up to this many points, tracking runs point by point on Python floats (numpy's
-#: per-call overhead dominates for a handful of vehicles)
+#: per-call overhead dominates for a handful of vehicles): the default of direct callers
+#: (``floats=None``); the step loop decides for all its parts at once and passes ``floats``
+#: (:data:`sumo_pf.sumo.loop.SMALL_MAX`)
 SCALAR_MAX = 6
 _CONVERGED = 1e-10  # |Newton step| [m] accepted as converged (the next step is ~1e-20 m)
 
@@ -320,14 +322,16 @@ GlobalSearch = Callable[[int, np.ndarray, np.ndarray], tuple[np.ndarray, np.ndar
 
 def warm_project(ps: "PathSet", pid: np.ndarray, ax: np.ndarray, ay: np.ndarray, s_guess: Any, window: float,
                  global_search: GlobalSearch, *, start: Any = None, hint: Any = None, fast: bool = True,
-                 lost_ratio: float = 2.0, lost_margin: float = 1.0) -> tuple[Any, ...]:
+                 lost_ratio: float = 2.0, lost_margin: float = 1.0, floats: bool | None = None) -> tuple[Any, ...]:
     """Closest point of A = (ax, ay) on path pid within [s_guess - window, s_guess + window]
     (s_guess clipped to the path); returns (s, e, x, y, psi, kappa, dkappa, g).
 
     fast: try incremental tracking first, Newton from ``start`` [m] (None: s_guess) with
     segment hint ``hint`` (None: looked up). The warm start counts as *lost*, and
     ``global_search(p, ax, ay) -> (s, d2)`` replaces it, when the window optimum lies on a
-    window edge inside the path and its distance d_w exceeds lost_ratio d_global + lost_margin."""
+    window edge inside the path and its distance d_w exceeds lost_ratio d_global + lost_margin.
+    floats: track point by point on Python floats (:func:`track_one`) or all at once with numpy
+    (:func:`track`), the same arithmetic; None: floats up to :data:`SCALAR_MAX` points."""
     n = pid.size
     L = ps.length[pid]
     sg = np.minimum(np.maximum(np.asarray(s_guess, dtype=float), 0.0), L)
@@ -336,7 +340,7 @@ def warm_project(ps: "PathSet", pid: np.ndarray, ax: np.ndarray, ay: np.ndarray,
     lo_s = np.maximum(sg - window, 0.0)
     hi_s = np.minimum(sg + window, L)
     st = sg if start is None else np.broadcast_to(np.asarray(start, dtype=float), (n,))
-    if fast and n and n <= SCALAR_MAX:
+    if fast and n and (n <= SCALAR_MAX if floats is None else floats):
         gh = ps.segment(pid, st) if hint is None else np.asarray(hint)
         rows = [track_one(ps, p, x, y, s0, g0, lo, hi, window) for p, x, y, s0, g0, lo, hi in
                 zip(pid.tolist(), ax.tolist(), ay.tolist(), st.tolist(), gh.tolist(), lo_s.tolist(), hi_s.tolist())]
@@ -390,7 +394,7 @@ def warm_project_one(ps: "PathSet", p: int, ax: float, ay: float, s_guess: float
     r = track_one(ps, p, ax, ay, start, hint, max(sg - window, 0.0), min(sg + window, L), window)
     if r is None:
         out = warm_project(ps, np.array([p], dtype=np.intp), np.array([ax]), np.array([ay]), np.array([s_guess]),
-                           window, global_search, start=np.array([start]), hint=np.array([hint], dtype=np.intp))
+                           window, global_search, fast=False)  # the tracker gave up: the window search
         s_, e_, x_, y_, psi_, k_ = (float(a[0]) for a in out[:6])
         return s_, e_, x_, y_, psi_, k_, int(out[7][0])
     s, g, px, py, psi, k, _ = r

@@ -142,9 +142,16 @@ class SumoConnectionLost(SumoError):
 def _values(a: Any, n: int, kind: type) -> list[Any]:
     """``a`` (one value or one per vehicle) as a list of n Python values of ``kind``; a
     list of n such values (the loop's small-ego step) as it is."""
-    if type(a) is list and len(a) == n and all(type(v) is kind for v in a):
-        return a
-    out: list[Any] = np.broadcast_to(np.asarray(a, dtype=kind), (n,)).tolist()
+    if type(a) is list and len(a) == n:
+        for v in a:
+            if type(v) is not kind:
+                break
+        else:
+            return a
+    if type(a) is np.ndarray and a.shape == (n,):
+        out: list[Any] = (a if a.dtype == kind else a.astype(kind)).tolist()
+        return out
+    out = np.broadcast_to(np.asarray(a, dtype=kind), (n,)).tolist()
     return out
 
 
@@ -571,7 +578,8 @@ class SumoBackend:
 
     def _sim_var(self, var: int, name: str) -> Any:
         """A subscribed simulation variable of the last step (before the first step: asked)."""
-        self._check_open(f"simulation.{name}")
+        if self._closed:
+            self._check_open(f"simulation.{name}")
         hit = self._sim_state.get(var)
         return self._sim_get(name) if hit is None else hit
 
@@ -649,7 +657,8 @@ class SumoBackend:
         Raises SumoError naming the first id without subscription results (unknown,
         left the network, or not subscribed).
         """
-        self._check_open("vehicle.getAllSubscriptionResults")
+        if self._closed:
+            self._check_open("vehicle.getAllSubscriptionResults")
         try:
             allres = self._vehicle.getAllSubscriptionResults()
         except self._errors as e:

@@ -151,9 +151,6 @@ def copy_lead(v_next: npt.ArrayLike, v_now: npt.ArrayLike, lead_prev: npt.ArrayL
     return out
 
 
-_FLOAT_MAX = 6  # up to this many egos :meth:`SumoDriver.lead` runs on Python floats
-
-
 def _copy_lead_one(vn: float, v0: float, lp: float, dt: float, decel: float, emergency_decel: float,
                    max_speed: float) -> float:
     """:func:`copy_lead` of one ego on Python floats (the same arithmetic)."""
@@ -298,10 +295,10 @@ class SumoDriver:
 
     def lead(self, veh_ids: Sequence[str], v_next: npt.ArrayLike) -> FloatArray:
         """Distance [m] ahead of each ego's next pose at which its SUMO copy is written
-        (:func:`copy_lead`; v_next: the speeds of the next step [m/s]); remembered for the
-        next step."""
+        (:func:`copy_lead`; v_next: the speeds of the next step [m/s], a list in the loop's float
+        step: the same arithmetic on Python floats); remembered for the next step."""
         n = len(veh_ids)
-        if n <= _FLOAT_MAX:  # a few egos: the same arithmetic on Python floats (numpy's call cost dominates)
+        if type(v_next) is list:  # the loop's float step (few egos): the same arithmetic on Python floats
             out_l = []
             for vid, v in zip(veh_ids, np.asarray(v_next, dtype=float).tolist()):
                 d_, e_, vm = self._limits.get(vid) or (

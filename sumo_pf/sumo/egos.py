@@ -11,6 +11,7 @@ from __future__ import annotations
 
 import logging
 import math
+from bisect import bisect_right
 from dataclasses import dataclass, field, replace
 from typing import Any, Callable, Hashable, Iterator, Mapping, Sequence, cast
 
@@ -221,6 +222,14 @@ class Ego:
     stage_state: EgoStageState | None = None  #: its sensor/actuator/plant states between set changes
     gains_label: str = ""  #: which gains drive it (designed / scheduled / fixed, and their values)
     speed_factor: float | None = None  #: its vType's speed factor (lane speed limits), None: no limits
+    _env_list: tuple[Any, list[float]] | None = field(default=None, repr=False, compare=False)
+
+    def envelope_list(self) -> list[float]:
+        """:attr:`envelope` as Python floats (the float step's), converted once per envelope."""
+        c = self._env_list
+        if c is None or c[0] is not self.envelope:
+            c = self._env_list = (self.envelope, self.envelope.tolist())
+        return c[1]
 
     @property
     def controller_label(self) -> str:
@@ -252,8 +261,11 @@ class EgoArrays:
     """
 
     def __init__(self, egos: list[Ego], pathset: PathSet, lane_paths: list[LanePath],
-                 path_index: dict[int, int]) -> None:
+                 path_index: dict[int, int], floats: bool = False) -> None:
         self.egos = egos
+        #: the step's parts run ego by ego on Python floats (few egos: the loop's choice,
+        #: :data:`sumo_pf.sumo.loop.SMALL_MAX`), else on numpy arrays
+        self.floats = floats
         self.ids = [e.veh_id for e in egos]
         self.ids_arr = np.asarray(self.ids)
         self.ps = pathset
@@ -277,20 +289,7 @@ class EgoArrays:
         self.distance = f(lambda e: e.distance)
         self.last_gamma = f(lambda e: e.last_gamma)
         self.g = pathset.segment(self.pid, np.clip(self.s, 0.0, pathset.length[self.pid]))
-        # envelopes: one table per distinct array, indexed like the path samples
-        env_arrays: dict[int, int] = {}
-        chunks = []
-        off = 0
-        env_start = []
-        for e in egos:
-            k = id(e.envelope)
-            if k not in env_arrays:
-                env_arrays[k] = off
-                chunks.append(e.envelope)
-                off += len(e.envelope)
-            env_start.append(env_arrays[k])
-        self.env = np.concatenate(chunks)
-        self.env_shift = np.array(env_start, dtype=np.intp) - pathset.start[self.pid]
+        self._env: tuple[FloatArray, npt.NDArray[np.intp]] | None = None
         # lane pieces of every path, concatenated (for the moveToXY lane hint)
         pieces: list[Any] = []
         pstart = []
@@ -308,6 +307,7 @@ class EgoArrays:
         self._pkey = self.piece_starts + np.repeat(np.arange(len(npieces)) * B, npieces)
         self.p_lo = np.array(pstart, dtype=np.intp)[self.pid]
         self.p_hi = self.p_lo + npieces[self.pid] - 1
+        self._plists: tuple[list[Any], ...] | None = None  # the piece tables as lists (piece_index, few egos)
         groups: dict[tuple[Hashable, Vehicle, int | None], list[int]] = {}
         for i, e in enumerate(egos):
             key = (_group_key(e.controller), e.cfg.vehicle, id(e.lane_path) if e.controller.uses_path else None)
@@ -323,6 +323,34 @@ class EgoArrays:
 
     def __len__(self) -> int:
         return len(self.ids)
+
+    @property
+    def env(self) -> FloatArray:
+        """The speed envelopes [m/s], one table per distinct array, concatenated (made on first
+        use: the float step reads each ego's own)."""
+        return self._envelopes()[0]
+
+    @property
+    def env_shift(self) -> npt.NDArray[np.intp]:
+        """Per ego: its envelope's offset in :attr:`env` minus its path's start in the PathSet
+        (envelope index = global sample index + env_shift)."""
+        return self._envelopes()[1]
+
+    def _envelopes(self) -> tuple[FloatArray, npt.NDArray[np.intp]]:
+        if self._env is None:
+            env_arrays: dict[int, int] = {}
+            chunks = []
+            off = 0
+            env_start = []
+            for e in self.egos:
+                k = id(e.envelope)
+                if k not in env_arrays:
+                    env_arrays[k] = off
+                    chunks.append(e.envelope)
+                    off += len(e.envelope)
+                env_start.append(env_arrays[k])
+            self._env = (np.concatenate(chunks), np.array(env_start, dtype=np.intp) - self.ps.start[self.pid])
+        return self._env
 
     def lane_true(self, s: FloatArray, path: bool = True) -> tuple[FloatArray, FloatArray | None]:
         """(lane_dev, path_dev) [m] of every ego: A's signed distance from the centre line of
@@ -367,6 +395,17 @@ class EgoArrays:
     def piece_index(self, s: FloatArray) -> npt.NDArray[np.intp]:
         """Exactly ``LanePath.piece_index`` of each ego's lane path, as global piece indices."""
         B = self.ps._B
+        if self.floats:  # a few egos: the same search on Python floats (bisect_right is
+            # searchsorted side="right"; numpy's per-call cost dominates there)
+            if self._plists is None:
+                self._plists = (self._pkey.tolist(), self.piece_starts.tolist(), self.p_lo.tolist(),
+                                self.p_hi.tolist(), self.pid.tolist())
+            pkey, pst, plo, phi, pid = self._plists
+            out_l = []
+            for si, p, lo, hi in zip(s.tolist(), pid, plo, phi):
+                j0 = min(max(bisect_right(pkey, si + p * B) - 1, lo), hi)
+                out_l.append(j0 - 1 if pst[j0] > si and j0 > lo else j0)
+            return np.array(out_l, dtype=np.intp)
         j = np.searchsorted(self._pkey, s + (self.pid * B), side="right") - 1
         j = np.minimum(np.maximum(j, self.p_lo), self.p_hi)
         out: npt.NDArray[np.intp] = j - ((self.piece_starts[j] > s) & (j > self.p_lo))
@@ -404,6 +443,9 @@ class EgoRegistry:
         self._ps: PathSet | None = None
         self._ps_index: dict[int, int] = {}
         self._ps_lps: list[LanePath] = []
+        #: up to this many egos the arrays view says ``floats`` (the step loop sets it: one threshold
+        #: for every part of the step)
+        self.float_max = 0
         #: designs each distinct ego's gains once per run, kept on disk across runs (the user cache)
         self.designer = GainDesigner(store=DesignStore.default())
 
@@ -547,7 +589,7 @@ class EgoRegistry:
                 self._ps = ps
                 self._ps_lps = list(lps.values())
                 self._ps_index = {k: i for i, k in enumerate(lps)}
-            self._arrays = EgoArrays(egos, ps, self._ps_lps, self._ps_index)
+            self._arrays = EgoArrays(egos, ps, self._ps_lps, self._ps_index, len(egos) <= self.float_max)
         return self._arrays
 
     @property

@@ -148,12 +148,23 @@ class StepLoop:
         #: the log's columns: :data:`~sumo_pf.log.SUMO_COLUMNS`, plus the stage columns
         #: when the selector turns a sensor/actuator/plant model on
         self._log_stages = selector.staged
-        #: largest ego count of the float step (0: always the vectorised one)
         self.small_max = SMALL_MAX
         self._plan_for: object = None  # the EgoArrays the float step's plan was made for
         self._plan: _FloatPlan | None = None
         self.columns = sumo_columns(self._log_stages)
         self._warned_columns = False
+
+    @property
+    def small_max(self) -> int:
+        """Largest ego count of the float step (0: always the vectorised one): ONE threshold for
+        every part of the step (projection, speeds' tables, copy lead, write-back), handed down
+        with the set of egos (``EgoArrays.floats``)."""
+        return self.registry.float_max
+
+    @small_max.setter
+    def small_max(self, n: int) -> None:
+        self.registry.float_max = int(n)
+        self._sync_out()  # the next step lays the egos out again with the new choice
 
     @property
     def egos(self) -> Mapping[str, Ego]:
@@ -288,7 +299,7 @@ class StepLoop:
         if self._plan_for is b:
             return self._plan
         plan = None
-        if (0 < len(b) <= self.small_max and self._stages is None and self.pipeline.sensor is None
+        if (b.floats and len(b) and self._stages is None and self.pipeline.sensor is None
                 and self.pipeline.actuator is None and self.overlay is None
                 and all(callable(getattr(g.controller, "steer_one", None)) for g in b.groups)):
             plan = _FloatPlan(b)
@@ -316,11 +327,12 @@ class StepLoop:
             self._steer_floats(b, plan, states, t, dt)
             return
         ps = b.ps
-        foot = project(ps, b.pid, b.x, b.y, b.s, b.v * dt, b.g)  # b.v * dt: the last step's distance
+        floats = b.floats  # the loop's choice for the tracker too (few egos with stages)
+        foot = project(ps, b.pid, b.x, b.y, b.s, b.v * dt, b.g, floats)  # b.v * dt: the last step's distance
 
         def locate(sel: np.ndarray, x: np.ndarray, y: np.ndarray, s_guess: np.ndarray):
             """Measured poses of egos ``sel`` projected on their own paths (pose sensors)."""
-            f = project(ps, b.pid[sel], x, y, s_guess, 0.0, b.g[sel])
+            f = project(ps, b.pid[sel], x, y, s_guess, 0.0, b.g[sel], floats)
             return f.s, f.e, f.psi_path, f.kappa
         s, e = foot.s, foot.e
         if self.overlay is not None:
@@ -424,7 +436,7 @@ class StepLoop:
             arrived.append(b.ids[i])
 
         v_pre = pol.speeds(sim, b.speed_inputs(states.lane_id, states.lane_pos), dt, np.array(arr), remove).tolist()
-        env, shift, H, PS = plan.env, plan.env_shift, plan.h, plan.s
+        ENV, FIRST, HL, SL = plan.env, plan.first, plan.h, plan.s
         stats = self._stats
         assert stats is not None
         sink = self.sink
@@ -433,9 +445,9 @@ class StepLoop:
         for i in range(n):
             ctrl, veh, lp = plan.controller[i], plan.vehicle[i], plan.lane_path[i]
             s_i, e_i, _px, _py, ppsi, k_i, g_i = foot[i]
-            ei = g_i + shift[i]
-            e0 = env[ei]
-            v_env = (env[ei + 1] - e0) / H[g_i] * (s_i - PS[g_i]) + e0
+            gl, env = g_i - FIRST[i], ENV[i]  # the ego's own tables (local index): SpeedCaps.cap's values
+            e0 = env[gl]
+            v_env = (env[gl + 1] - e0) / HL[i][gl] * (s_i - SL[i][gl]) + e0
             vp = v_pre[i]
             if pol.gentle_cap:  # as SpeedCaps.cap(inf, ...) then the decel floor
                 v_next = _fmin(vp, _fmax(_fmin(math.inf, v_env), V[i] - DEC[i] * dt))
@@ -476,8 +488,8 @@ class StepLoop:
                    "lane_dev": np.array(LDEV), "path_dev": path_dev}
             sink({c: (row[c] if keep is None else row[c][keep]) for c in self.columns})
         # write-back of the pose after the step (SUMO's copy ahead of it by ``lead``), then the new state
-        lead_a = pol.copy_lead(b.ids, np.array(V1))
-        lead = None if lead_a is None else lead_a.tolist()
+        lead_a = pol.copy_lead(b.ids, V1)  # a list: the float form (the loop's choice)
+        lead = None if lead_a is None else (lead_a if type(lead_a) is list else lead_a.tolist())
         wb = self.writeback
         pkey, pst, plo, phi, B, unique = plan.pkey, plan.piece_starts, plan.p_lo, plan.p_hi, ps._B, plan.unique
         RTB = plan.rtb
@@ -533,7 +545,7 @@ class StepLoop:
         o = self.options
         if o.end is not None and self.sim.time >= o.end - 1e-9:
             return True
-        if self.sim.min_expected_number() <= 0 and not self.registry.active:
+        if not self.registry.active and self.sim.min_expected_number() <= 0:
             return True
         return bool(stop_when_egos_done and self.done and not self.registry.active
                     and not self.unseen(self.selector.ids))
@@ -578,10 +590,13 @@ class _FloatPlan:
         self.lane_path = [e.lane_path for e in b.egos]
         self.ahead, self.accel, self.decel = b.b_ahead.tolist(), b.accel.tolist(), b.decel.tolist()
         self.rtb: list[float] = b.rtb.tolist()
-        self.env: list[float] = b.env.tolist()
-        self.env_shift: list[int] = b.env_shift.tolist()
-        self.h: list[float] = ps.h.tolist()
-        self.s: list[float] = ps.s.tolist()
+        # each ego's own envelope and path tables (not the set's concatenated ones: a plan is made
+        # whenever egos come or go, and those are as long as all their paths together)
+        self.env: list[list[float]] = [e.envelope_list() for e in b.egos]
+        own = [ps.local(p) for p in self.pid]
+        self.first: list[int] = [t[8] for t in own]
+        self.h: list[list[float]] = [t[6] for t in own]
+        self.s: list[list[float]] = [t[0] for t in own]
         self.pkey: list[float] = b._pkey.tolist()
         self.piece_starts: list[float] = b.piece_starts.tolist()
         self.p_lo: list[int] = b.p_lo.tolist()
