@@ -488,7 +488,7 @@ class StepLoop:
                    "lane_dev": np.array(LDEV), "path_dev": path_dev}
             sink({c: (row[c] if keep is None else row[c][keep]) for c in self.columns})
         # write-back of the pose after the step (SUMO's copy ahead of it by ``lead``), then the new state
-        lead_a = pol.copy_lead(b.ids, V1)  # a list: the float form (the loop's choice)
+        lead_a = pol.copy_lead(b.ids, V1)  # type: ignore[arg-type]  # a list: the float form (the loop's choice)
         lead = None if lead_a is None else (lead_a if type(lead_a) is list else lead_a.tolist())
         wb = self.writeback
         pkey, pst, plo, phi, B, unique = plan.pkey, plan.piece_starts, plan.p_lo, plan.p_hi, ps._B, plan.unique
