@@ -14,7 +14,7 @@ import logging
 from dataclasses import dataclass
 from pathlib import Path
 from types import TracebackType
-from typing import Any, Callable, Literal, Sequence
+from typing import Any, Callable, Literal, NamedTuple, Sequence
 
 import numpy as np
 import numpy.typing as npt
@@ -30,6 +30,7 @@ __all__ = [
     "SumoError",
     "SumoConnectionLost",
     "VehicleStates",
+    "EgoLanes",
     "SumoBackend",
     "open_backend",
     "sumo_binary",
@@ -175,6 +176,15 @@ class VehicleStates:
     route_index: npt.NDArray[np.int64]
     lane_id: tuple[str, ...]
     road_id: tuple[str, ...]
+
+
+class EgoLanes(NamedTuple):
+    """The subscribed lanes of several vehicles (:meth:`SumoBackend.ego_lanes`): lane ids,
+    front bumper along the lane [m], lateral offset from the lane centre [m], left positive."""
+
+    lane_id: tuple[str, ...]
+    lane_pos: list[float]
+    lateral_offset: list[float]
 
 
 def sumo_binary(gui: bool = False) -> str:
@@ -689,6 +699,28 @@ class SumoBackend:
             lanes.append(r[tc.VAR_LANE_ID])
             roads.append(r[tc.VAR_ROAD_ID])
         return VehicleStates(tuple(veh_ids), x, y, ang, v, lpos, lat, ridx, tuple(lanes), tuple(roads))
+
+    def ego_lanes(self, veh_ids: Sequence[str]) -> EgoLanes:
+        """The lanes of :meth:`ego_states` alone (lane id, position [m], lateral offset [m], as
+        Python values): what the loop's few-ego step reads of the subscription each step."""
+        if self._closed:
+            self._check_open("vehicle.getAllSubscriptionResults")
+        try:
+            allres = self._vehicle.getAllSubscriptionResults()
+        except self._errors as e:
+            raise self._fail(e, "vehicle.getAllSubscriptionResults", None) from e
+        lanes, pos, lat = [], [], []
+        for vid in veh_ids:
+            r = allres.get(vid)
+            if not r or tc.VAR_POSITION not in r:
+                raise SumoError(
+                    f"no subscription results for vehicle {vid!r} (unknown, not in the network any more, "
+                    "or subscribe_ego() was not called)"
+                )
+            lanes.append(r[tc.VAR_LANE_ID])
+            pos.append(float(r[tc.VAR_LANEPOSITION]))
+            lat.append(float(r[tc.VAR_LANEPOSITION_LAT]))
+        return EgoLanes(tuple(lanes), pos, lat)
 
     def subscription_results(self, veh_id: str) -> dict[int, Any]:
         """Raw subscription results {variable id: value} of one vehicle for the last step."""

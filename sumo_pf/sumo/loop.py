@@ -251,20 +251,24 @@ class StepLoop:
         for vid in sim.departed_ids():
             if vid not in self.registry.seen:
                 self._admit(vid)
-        arrived = set(sim.arrived_ids())
-        teleported = set(sim.starting_teleport_ids())
-        colliding = set(sim.colliding_ids())
-        # An ego no longer in the network has left it, whatever removed it (teleport,
-        # collision, another TraCI client, SUMO itself); getIDList is live, unlike the
-        # subscription results, which are those of the last step.
-        present = set(sim.vehicle_ids()) if self.registry.active else set()
-        for vid in list(self.registry.active):
-            if vid in teleported or vid in colliding or vid not in present:
-                reason = ("teleported" if vid in teleported else "collision" if vid in colliding
-                          else "arrived" if vid in arrived else "removed by SUMO")
-                if reason != "arrived":
-                    self.warn(f"ego {vid} {reason} at t={sim.time:.2f} s; its run ends, the others go on")
-                self._finish(vid, reason, reason == "arrived")
+        active = self.registry.active
+        if active:
+            teleported = set(sim.starting_teleport_ids())
+            colliding = set(sim.colliding_ids())
+            # An ego no longer in the network has left it, whatever removed it (teleport,
+            # collision, another TraCI client, SUMO itself); getIDList is live, unlike the
+            # subscription results, which are those of the last step. (The egos less the
+            # ids listed: no set of every vehicle's id built per step.)
+            gone = set(active).difference(sim.vehicle_ids())
+            if teleported or colliding or gone:
+                arrived = set(sim.arrived_ids())
+                for vid in list(active):
+                    if vid in teleported or vid in colliding or vid in gone:
+                        reason = ("teleported" if vid in teleported else "collision" if vid in colliding
+                                  else "arrived" if vid in arrived else "removed by SUMO")
+                        if reason != "arrived":
+                            self.warn(f"ego {vid} {reason} at t={sim.time:.2f} s; its run ends, the others go on")
+                        self._finish(vid, reason, reason == "arrived")
         if self.registry.active and self.lane_changer is not None:
             self._change_lanes()
         if self.registry.active:
@@ -321,11 +325,11 @@ class StepLoop:
                 self._stages = StageSet([e.cfg.stages for e in b.egos], [e.cfg.vehicle for e in b.egos], b.ids,
                                         [e.stage_state for e in b.egos], b.x, b.y, b.psi, b.s)
         n = len(b)
-        states = sim.ego_states(b.ids)
         plan = self._small_plan(b)
-        if plan is not None:
-            self._steer_floats(b, plan, states, t, dt)
+        if plan is not None:  # of the subscription it needs only the lanes (values as ego_states reads them)
+            self._steer_floats(b, plan, sim.ego_lanes(b.ids), t, dt)
             return
+        states = sim.ego_states(b.ids)
         ps = b.ps
         floats = b.floats  # the loop's choice for the tracker too (few egos with stages)
         foot = project(ps, b.pid, b.x, b.y, b.s, b.v * dt, b.g, floats)  # b.v * dt: the last step's distance
@@ -484,7 +488,7 @@ class StepLoop:
             row = {"t": np.full(n, t), "veh_id": b.ids_arr, "x": b.x, "y": b.y, "psi": b.psi, "s": fa[0],
                    "e": fa[1], "theta": oa[0], "theta0": oa[1], "kappa": fa[5], "gamma": np.array(GAM),
                    "gamma_ff": oa[2], "gamma_fb": oa[3], "v": b.v,
-                   "lane_id": np.asarray(states.lane_id), "lane_lat": states.lateral_offset,
+                   "lane_id": np.asarray(states.lane_id), "lane_lat": np.array(states.lateral_offset, dtype=float),
                    "lane_dev": np.array(LDEV), "path_dev": path_dev}
             sink({c: (row[c] if keep is None else row[c][keep]) for c in self.columns})
         # write-back of the pose after the step (SUMO's copy ahead of it by ``lead``), then the new state
