@@ -18,8 +18,8 @@ and demand, medians of ``--repeats`` fresh SUMO runs, after the egos were admitt
   moveToXY with precomputed poses (the lane centre at 20 m/s; keepRoute 2, 5 m: the
   call write-back "auto" makes there), simulationStep;
 * plugin: ``StepLoop.step()`` with the offset controller, a log sink that drops
-  the rows (so the log columns are built), longitudinal "constant" (and "sumo": SUMO's own driver, and "follow": the earlier
-  leader + light subset);
+  the rows (so the log columns are built), longitudinal "constant" (and "sumo": SUMO's own
+  driver, and "follow": the earlier leader + light subset);
 * before: the per-ego reference loop (``StepLoop(vectorised=False)``, the code
   before issue #5), up to ``--before-max`` egos.
 
@@ -501,8 +501,8 @@ def many_egos(tmp: FsPath, end: float, dt: float, every: int = 10) -> dict:
                    "--duration-log.disable", "true", *sumo_opts])
     rec = tmp / "rec_many.json"
     run = child([sys.executable, str(REPLAY), "record", str(rec), "--", "run",
-                 "--net", str(city / "network.net.xml.gz"), *[a for r in routes for a in ("--routes", str(r))], "--step-length", repr(dt), "--end", repr(end),
-                 "--", *sumo_opts])
+                 "--net", str(city / "network.net.xml.gz"), *[a for r in routes for a in ("--routes", str(r))],
+                 "--step-length", repr(dt), "--end", repr(end), "--", *sumo_opts])
     egos = sum(1 for s in __import__("json").load(open(rec))["steps"] for ev in s if ev[0] == "p")
     return dict(alone=alone, run=run, egos=egos, steps=run["steps"], cars=count[0])
 
@@ -551,7 +551,10 @@ class Targets:
             print(f"{'PASS' if r <= lim else 'MISS'}  {r:7.2f}x  (target <= {lim:g}x)  {what}")
 
 
-def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None:
+USE_PARTS = ("bundled", "cities", "many", "evaluate", "start")
+
+
+def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets, parts=USE_PARTS) -> None:
     if not NETS.is_dir():
         print(f"\n# the use (issue 13): skipped, no {NETS} (set SUMO_PF_NETS)")
         return
@@ -562,8 +565,9 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
           f"CPU = user + sys (the machine is shared: CPU ratios are the steadier ones)")
     print(f"{'case':34} {'steps':>6} |")
     child([sys.executable, "-m", "compileall", "-q", str(ROOT / "sumo_pf")])  # the bytecode, as installed
-    cases = [("bundled urban (dt 0.05)", ["urban"]), ("bundled rural (dt 0.05)", ["rural"])]
-    cities = ["tavf_hamburg"] if quick else ["tavf_hamburg", "port_cologne"]
+    cases = ([("bundled urban (dt 0.05)", ["urban"]), ("bundled rural (dt 0.05)", ["rural"])]
+             if "bundled" in parts else [])
+    cities = [] if "cities" not in parts else ["tavf_hamburg"] if quick else ["tavf_hamburg", "port_cologne"]
     for city in cities:
         net, routes = city_routes(tmp, city)
         rf = write_ego_routes(tmp / f"{city}_ego.rou.xml", routes, ids=["ego"])
@@ -584,7 +588,15 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
                         m["plugin"]["cpu"] / m["floor"]["cpu"], 2.0)
             targets.add(f"one ego, {name}: loop CPU / floor loop",
                         m["plugin"]["loop_cpu"] / m["floor"]["loop_cpu"], 5.0)
-    end = 60.0 if quick else 300.0
+    if "many" in parts:
+        many_table(tmp, 60.0 if quick else 300.0, targets)
+    if "evaluate" in parts:
+        evaluate_table(tmp, 2 if quick else 5)
+    if "start" in parts:
+        start_table(3 if quick else 10, targets)
+
+
+def many_table(tmp: FsPath, end: float, targets: Targets) -> None:
     me = many_egos(tmp, end, 0.1)
     a, r = me["alone"], me["run"]
     print(f"\n# many egos in real traffic: tavf_hamburg with its demand (cars every 0.18 s, trucks, buses), "
@@ -595,7 +607,9 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
           "pose on (ego admissions with their lane paths included)")
     targets.add(f"many egos (tavf_hamburg, every 10th car, {end:g} s): sumo-pf run CPU / sumo alone",
                 r["cpu"] / a["cpu"], 1.5)
-    k = 2 if quick else 5
+
+
+def evaluate_table(tmp: FsPath, k: int) -> None:
     ev = evaluate_throughput(tmp, k)
     e, s = ev["evaluate"], ev["alone"]
     print(f"\n# evaluate throughput: {k} tavf_hamburg routes ({ev['km']:.1f} km), one offset run each, dt 0.05 s, "
@@ -603,7 +617,10 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
     print(f"sumo-pf evaluate {60 * k / e['wall']:.1f} runs/min ({e['wall']:.1f} s wall, {e['cpu']:.1f} s CPU); "
           f"sumo alone on the same routes {60 * k / s['wall']:.1f} runs/min ({s['wall']:.1f} s wall, "
           f"{s['cpu']:.1f} s CPU): {e['wall'] / s['wall']:.1f}x wall, {e['cpu'] / s['cpu']:.1f}x CPU")
-    st = start_times(3 if quick else 10)
+
+
+def start_table(repeats: int, targets: Targets) -> None:
+    st = start_times(repeats)
     print(f"\n# start: sumo-pf --help {st['--help']:.2f} s, --version {st['--version']:.2f} s, "
           f"python -c 'import libsumo' {st['import libsumo']:.2f} s (mean wall)")
     targets.add("sumo-pf --help / import libsumo", st["--help"] / st["import libsumo"], 1.3)
@@ -619,6 +636,10 @@ def main(argv=None) -> int:
     ap.add_argument("--dt", type=float, nargs="*", default=None, help="default 0.1 0.01 (quick: 0.1)")
     ap.add_argument("--backends", nargs="*", default=None, help="default libsumo traci (quick: libsumo)")
     ap.add_argument("--no-use", action="store_true", help="skip the one-ego / real-map / evaluate / start tables")
+    ap.add_argument("--use-only", nargs="+", choices=USE_PARTS, default=None,
+                    help="only these rows of the use tables, then the targets (no straight road): bundled (the "
+                         "one-ego bundled maps), cities (one ego on the real maps), many (many egos in real "
+                         "traffic), evaluate, start")
     ap.add_argument("--traci-max", type=int, default=100, help="largest ego count on TraCI (default 100)")
     ap.add_argument("--before-max", type=int, default=100, help="largest ego count for the per-ego loop")
     ap.add_argument("--no-sumo-mode", action="store_true", help="skip the longitudinal 'sumo' rows")
@@ -639,6 +660,10 @@ def main(argv=None) -> int:
     steps = a.steps or (60 if a.quick else 200)
     tmp = FsPath(tempfile.mkdtemp(prefix="sumo_pf_bench_"))
     targets = Targets()
+    if a.use_only:
+        use_tables(tmp, a.quick, R, targets, tuple(a.use_only))
+        targets.print()
+        return 0
     if not a.no_use:
         use_tables(tmp, a.quick, R, targets)
         print()
@@ -647,7 +672,8 @@ def main(argv=None) -> int:
           f"{SPEED:g} m/s; {steps} timed steps, median of {R} runs; tmp {tmp}")
     print(f"# TraCI only up to {a.traci_max} egos (socket calls: 1000 egos take too long); "
           f"per-ego 'before' loop only up to {a.before_max} egos")
-    hdr = f"{'backend':8} {'dt':>5} {'egos':>5} {'mode':16} {'us/ego/step':>12} {'x floor':>8} {'steps/s':>9} {'RTF':>9}"
+    hdr = (f"{'backend':8} {'dt':>5} {'egos':>5} {'mode':16} {'us/ego/step':>12} {'x floor':>8} {'steps/s':>9} "
+           f"{'RTF':>9}")
     print(hdr)
     print("-" * len(hdr))
     for kind in a.backends:
