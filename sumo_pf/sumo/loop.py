@@ -62,10 +62,12 @@ Sink = Callable[[Mapping[str, object]], None]
 
 #: Up to this many egos (with ideal stages and controllers that have a float law,
 #: ``steer_one``) the step runs on Python floats (:meth:`StepLoop._steer_floats`); numpy's
-#: per-call cost dominates there. More egos: the vectorised step. Both give the same
-#: trajectories (tests/test_small_step.py). Measured on the straight road of tools/bench.py
-#: (us per ego and step, vectorised -> float): 10 egos 450 -> 310, 30 egos 171 -> 140,
-#: 100 egos 73 -> 88 (the vectorised step wins there).
+#: per-call cost dominates there. More egos: the vectorised step. The ONE threshold of the
+#: step: every part (tracker, lane pieces, copy lead, write-back) follows it
+#: (``EgoArrays.floats``). Both give the same trajectories (tests/test_small_step.py).
+#: Crossover measured on the straight road of tools/bench.py (us per ego and step with
+#: SUMO's, floats / numpy): SUMO's driver 16 egos 249 / 324, 32: 198 / 254, 64: 187 / 186;
+#: constant speed with a log 16: 265 / 305, 32: 184 / 185, 48: 149 / 129.
 SMALL_MAX = 32
 
 
