@@ -18,8 +18,8 @@ and demand, medians of ``--repeats`` fresh SUMO runs, after the egos were admitt
   moveToXY with precomputed poses (the lane centre at 20 m/s; keepRoute 2, 5 m: the
   call write-back "auto" makes there), simulationStep;
 * plugin: ``StepLoop.step()`` with the offset controller, a log sink that drops
-  the rows (so the log columns are built), longitudinal "constant" (and "sumo": SUMO's own driver,
-  and "follow": the earlier leader + light subset);
+  the rows (so the log columns are built), longitudinal "constant" (and "sumo": SUMO's own
+  driver, and "follow": the earlier leader + light subset);
 * before: the per-ego reference loop (``StepLoop(vectorised=False)``, the code
   before issue #5), up to ``--before-max`` egos.
 
@@ -318,15 +318,12 @@ def core_cost(n=1000, reps=200):
     v = np.full(n, SPEED)
     dt = 0.1
     g = ps.segment(pid, s)
-    e_abs = np.zeros(n)
     t0 = time.process_time()
-    for _ in range(reps):
-        small = 2.0 * e_abs + v * dt + 1.0
-        s, e, _, _, ppsi, kap, _, g = ps.project(pid, x, y, s, small=small, hint=g)
+    for _ in range(reps):  # the loop's projection: tracked from the last foot point + the distance driven
+        s, e, _, _, ppsi, kap, _, g = ps.project(pid, x, y, s, hint=g, start=s + v * dt)
         theta = wrap_angle(psi - ppsi)
         st = ctrl.steer(Observation(x, y, psi, v, s, e, theta, kap, None), veh)
         x, y, psi = step_exact(x, y, psi, st.gamma, v * dt, veh.l, veh.d)
-        e_abs = np.abs(e)
     vec = (time.process_time() - t0) / reps / n * 1e6
     # the old way: one Path.project per ego on a 1-element array
     t0 = time.process_time()
@@ -512,8 +509,7 @@ def many_egos(tmp: FsPath, end: float, dt: float, every: int = 10) -> dict:
     rec = tmp / "rec_many.json"
     run = child([sys.executable, str(REPLAY), "record", str(rec), "--", "run",
                  "--net", str(city / "network.net.xml.gz"), *[a for r in routes for a in ("--routes", str(r))],
-                 "--step-length", repr(dt), "--end", repr(end),
-                 "--", *sumo_opts])
+                 "--step-length", repr(dt), "--end", repr(end), "--", *sumo_opts])
     egos = sum(1 for s in __import__("json").load(open(rec))["steps"] for ev in s if ev[0] == "p")
     return dict(alone=alone, run=run, egos=egos, steps=run["steps"], cars=count[0])
 
@@ -562,7 +558,10 @@ class Targets:
             print(f"{'PASS' if r <= lim else 'MISS'}  {r:7.2f}x  (target <= {lim:g}x)  {what}")
 
 
-def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None:
+USE_PARTS = ("bundled", "cities", "many", "evaluate", "start")
+
+
+def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets, parts=USE_PARTS) -> None:
     if not NETS.is_dir():
         print(f"\n# the use (issue 13): skipped, no {NETS} (set SUMO_PF_NETS)")
         return
@@ -573,8 +572,9 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
           f"CPU = user + sys (the machine is shared: CPU ratios are the steadier ones)")
     print(f"{'case':34} {'steps':>6} |")
     child([sys.executable, "-m", "compileall", "-q", str(ROOT / "sumo_pf")])  # the bytecode, as installed
-    cases = [("bundled urban (dt 0.05)", ["urban"]), ("bundled rural (dt 0.05)", ["rural"])]
-    cities = ["tavf_hamburg"] if quick else ["tavf_hamburg", "port_cologne"]
+    cases = ([("bundled urban (dt 0.05)", ["urban"]), ("bundled rural (dt 0.05)", ["rural"])]
+             if "bundled" in parts else [])
+    cities = [] if "cities" not in parts else ["tavf_hamburg"] if quick else ["tavf_hamburg", "port_cologne"]
     for city in cities:
         net, routes = city_routes(tmp, city)
         rf = write_ego_routes(tmp / f"{city}_ego.rou.xml", routes, ids=["ego"])
@@ -590,12 +590,22 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
     for name, args in cases:
         m = one_ego(tmp, name, args, repeats)
         print_one_ego(name, m)
+        p, f = m["plugin"], m["floor"]
+        print(f"start to first step: {p['first_step_cpu']:.2f} s CPU (floor {f['first_step_cpu']:.2f} s)")
         if name.startswith("tavf_hamburg"):
             targets.add(f"one ego, {name}: `sumo-pf run` process CPU / replay-floor process",
                         m["plugin"]["cpu"] / m["floor"]["cpu"], 2.0)
             targets.add(f"one ego, {name}: loop CPU / floor loop",
                         m["plugin"]["loop_cpu"] / m["floor"]["loop_cpu"], 5.0)
-    end = 60.0 if quick else 300.0
+    if "many" in parts:
+        many_table(tmp, 60.0 if quick else 300.0, targets)
+    if "evaluate" in parts:
+        evaluate_table(tmp, 2 if quick else 5)
+    if "start" in parts:
+        start_table(3 if quick else 10, targets)
+
+
+def many_table(tmp: FsPath, end: float, targets: Targets) -> None:
     me = many_egos(tmp, end, 0.1)
     a, r = me["alone"], me["run"]
     print(f"\n# many egos in real traffic: tavf_hamburg with its demand (cars every 0.18 s, trucks, buses), "
@@ -606,7 +616,9 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
           "pose on (ego admissions with their lane paths included)")
     targets.add(f"many egos (tavf_hamburg, every 10th car, {end:g} s): sumo-pf run CPU / sumo alone",
                 r["cpu"] / a["cpu"], 1.5)
-    k = 2 if quick else 5
+
+
+def evaluate_table(tmp: FsPath, k: int) -> None:
     ev = evaluate_throughput(tmp, k)
     e, s = ev["evaluate"], ev["alone"]
     print(f"\n# evaluate throughput: {k} tavf_hamburg routes ({ev['km']:.1f} km), one offset run each, dt 0.05 s, "
@@ -614,7 +626,10 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
     print(f"sumo-pf evaluate {60 * k / e['wall']:.1f} runs/min ({e['wall']:.1f} s wall, {e['cpu']:.1f} s CPU); "
           f"sumo alone on the same routes {60 * k / s['wall']:.1f} runs/min ({s['wall']:.1f} s wall, "
           f"{s['cpu']:.1f} s CPU): {e['wall'] / s['wall']:.1f}x wall, {e['cpu'] / s['cpu']:.1f}x CPU")
-    st = start_times(3 if quick else 10)
+
+
+def start_table(repeats: int, targets: Targets) -> None:
+    st = start_times(repeats)
     print(f"\n# start: sumo-pf --help {st['--help']:.2f} s, --version {st['--version']:.2f} s, "
           f"python -c 'import libsumo' {st['import libsumo']:.2f} s (mean wall)")
     targets.add("sumo-pf --help / import libsumo", st["--help"] / st["import libsumo"], 1.3)
@@ -622,50 +637,17 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets) -> None
 
 
 def selected_rows(rows: list[str], quick: bool, repeats: int) -> int:
-    """The tables ``--rows`` names, alone (the build and start figures of issue 13)."""
+    """The tables ``--rows`` names, alone: ``lanes`` (lane-path build times) and the use
+    tables' parts (``one-ego`` is ``cities``); then the targets they measure."""
     tmp = FsPath(tempfile.mkdtemp(prefix="sumo_pf_bench_"))
     targets = Targets()
     if "lanes" in rows:
         lp = lane_path_times(tmp, quick)
         print_lane_paths(lp)
         targets.add(f"lane paths of {lp['lanes']} lanes: build time over 5 s (issue 5)", lp["all"] / 5.0, 1.0)
-    if ("one-ego" in rows or "many" in rows) and not NETS.is_dir():
-        print(f"# one-ego / many-ego rows skipped: no {NETS} (set SUMO_PF_NETS)")
-        rows = [r for r in rows if r not in ("one-ego", "many")]
-    if "one-ego" in rows:
-        child([sys.executable, "-m", "compileall", "-q", str(ROOT / "sumo_pf")])  # the bytecode, as installed
-        net, routes = city_routes(tmp, "tavf_hamburg")
-        rf = write_ego_routes(tmp / "tavf_hamburg_ego.rou.xml", routes, ids=["ego"])
-        name = f"tavf_hamburg {routes[0][2] / 1000:.2f} km (dt 0.02)"
-        t0, c0 = time.perf_counter(), time.process_time()
-        rn = load_network(net)
-        t1, c1 = time.perf_counter(), time.process_time()
-        lpath = rn.lane_path(routes[0][1], 0)
-        t2, c2 = time.perf_counter(), time.process_time()
-        print(f"tavf_hamburg: reading the network {t1 - t0:.2f} s ({c1 - c0:.2f} s CPU); the route's lane path "
-              f"({len(routes[0][1])} edges, {lpath.length:.0f} m) {t2 - t1:.2f} s ({c2 - c1:.2f} s CPU)")
-        m = one_ego(tmp, name, ["--net", str(net), "--routes", str(rf), "--ego", "ego", "--step-length", "0.02"],
-                    repeats)
-        print_one_ego(name, m)
-        p, f = m["plugin"], m["floor"]
-        print(f"start to first step: {p['first_step_cpu']:.2f} s CPU (floor {f['first_step_cpu']:.2f} s)")
-        targets.add(f"one ego, {name}: `sumo-pf run` process CPU / replay-floor process", p["cpu"] / f["cpu"], 2.0)
-        targets.add(f"one ego, {name}: loop CPU / floor loop", p["loop_cpu"] / f["loop_cpu"], 5.0)
-    if "many" in rows:
-        end = 60.0 if quick else 300.0
-        me = many_egos(tmp, end, 0.1)
-        a, r = me["alone"], me["run"]
-        print(f"many egos: tavf_hamburg demand, every 10th car an ego ({me['egos']} egos), dt 0.1 s, to t = {end:g} s: "
-              f"sumo alone {a['cpu']:.2f} s CPU, sumo-pf run {r['cpu']:.2f} s CPU ({r['cpu'] / a['cpu']:.2f}x; "
-              f"{r['first_step_cpu']:.2f} s to the first step, {r['loop_cpu']:.2f} s from the first ego pose on)")
-        targets.add(f"many egos (tavf_hamburg, every 10th car, {end:g} s): sumo-pf run CPU / sumo alone",
-                    r["cpu"] / a["cpu"], 1.5)
-    if "start" in rows:
-        st = start_times(3 if quick else 10)
-        print(f"start: sumo-pf --help {st['--help']:.2f} s, --version {st['--version']:.2f} s, "
-              f"python -c 'import libsumo' {st['import libsumo']:.2f} s (mean wall)")
-        targets.add("sumo-pf --help / import libsumo", st["--help"] / st["import libsumo"], 1.3)
-        targets.add("sumo-pf --version / import libsumo", st["--version"] / st["import libsumo"], 1.3)
+    parts = tuple(p for p in USE_PARTS if p in rows or (p == "cities" and "one-ego" in rows))
+    if parts:
+        use_tables(tmp, quick, repeats, targets, parts)
     targets.print()
     return 0
 
@@ -686,10 +668,11 @@ def main(argv=None) -> int:
     ap.add_argument("--no-ring", action="store_true", help="skip the curvy-ring write-back table")
     ap.add_argument("--background", type=int, default=1000,
                     help="SUMO-driven cars of the in-traffic table (default 1000; 0 skips it)")
-    ap.add_argument("--rows", nargs="+", choices=["lanes", "start", "one-ego", "many"], default=None,
-                    help="only these tables: lane-path build times, --help/--version start, one ego on "
-                         "tavf_hamburg (process and start to first step against its floor), many egos "
-                         "(tavf_hamburg demand, every 10th car); with --quick the short versions")
+    ap.add_argument("--rows", nargs="+", choices=("lanes", "one-ego") + USE_PARTS, default=None,
+                    help="only these tables, then the targets they measure (no straight road): lanes (lane-path "
+                         "build times), bundled (one ego on the bundled maps), cities or one-ego (one ego on the "
+                         "real maps against the replay floor, start to first step), many (many egos in real "
+                         "traffic), evaluate, start (--help/--version); with --quick the short versions")
     a = ap.parse_args(argv)
     if a.rows:
         return selected_rows(a.rows, a.quick, a.repeats or (1 if a.quick else 3))
@@ -713,7 +696,8 @@ def main(argv=None) -> int:
           f"{SPEED:g} m/s; {steps} timed steps, median of {R} runs; tmp {tmp}")
     print(f"# TraCI only up to {a.traci_max} egos (socket calls: 1000 egos take too long); "
           f"per-ego 'before' loop only up to {a.before_max} egos")
-    hdr = f"{'backend':8} {'dt':>5} {'egos':>5} {'mode':16} {'us/ego/step':>12} {'x floor':>8} {'steps/s':>9} {'RTF':>9}"
+    hdr = (f"{'backend':8} {'dt':>5} {'egos':>5} {'mode':16} {'us/ego/step':>12} {'x floor':>8} {'steps/s':>9} "
+           f"{'RTF':>9}")
     print(hdr)
     print("-" * len(hdr))
     for kind in a.backends:
