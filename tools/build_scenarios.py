@@ -8,7 +8,8 @@ nodes/edges) and ``routes.rou.xml``: background traffic plus egos ``ego0``, ``eg
     python tools/build_scenarios.py priority   # one
 
 Scenarios: priority (minor road crossing a busy main road), right_before_left, traffic_light
-(egos meeting red and yellow), stop (a stop in the route), zipper (two lanes merging),
+(egos meeting red and yellow), yellow_turn (a light right before a sharp turn, 3 s of yellow),
+stop (a stop in the route), zipper (two lanes merging),
 roundabout (entry against circulating traffic), pedestrian (a crossing with priority,
 given explicitly: netconvert guessed none here); and for lane changes: overtake (a slow car
 ahead on a two-lane road), strategic (a turn from lane 1 only, behind two short edges),
@@ -77,6 +78,19 @@ SCENARIOS: dict[str, dict] = {
                           routes=f"""{_CAR}
   <flow id="we" type="car" begin="0" end="90" period="6" from="WC" to="CE" departSpeed="max"/>
 {_egos(6, 0, 7, "SC", "CN")}"""),
+    # issue 11: a light right before a sharp right turn (the curve cap brakes the ego for the
+    # turn inside the junction, a braking SUMO's driver does not know of), 3 s of yellow, an
+    # ego every 6.3 s (speed factor 1.25, as the Hamburg field's brisker drivers), each alone, at a phase of
+    # the 60 s cycle 6.3 s on from the last: some meet the yellow where SUMO's driver can no longer stop and goes on
+    "yellow_turn": dict(nodes=_CROSS_NODES.format(type="traffic_light"), edges="""<edges>
+  <edge id="WC" from="W" to="C" priority="1" numLanes="1" speed="13.9"/>
+  <edge id="CE" from="C" to="E" priority="1" numLanes="1" speed="13.9"/>
+  <edge id="SC" from="S" to="C" priority="1" numLanes="1" speed="16.7"/>
+  <edge id="CN" from="C" to="N" priority="1" numLanes="1" speed="13.9"/>
+</edges>""", yellow=3, routes=f"""{_CAR}
+  <vType id="brisk" accel="2.6" decel="4.5" emergencyDecel="9" sigma="0.5" speedDev="0" speedFactor="1.25"/>
+  <flow id="we" type="car" begin="0" end="90" period="6" from="WC" to="CN" departSpeed="max"/>
+{_egos(40, 0, 6.3, "SC", "CE").replace('type="car"', 'type="brisk"')}"""),
     # a 15 s stop halfway along the route
     "stop": dict(nodes=_CROSS_NODES.format(type="priority"), edges=_CROSS_EDGES.format(main=3, sw=""),
                  routes=f"""{_CAR}
@@ -191,7 +205,7 @@ def build(name: str) -> Path:
             con = ["-x", str(Path(tmp) / "n.con.xml")]
         subprocess.run([netconvert, "-n", str(nod), "-e", str(edg), *con, "-o", str(out / "net.net.xml"),
                         "--no-turnarounds", "true", "--tls.default-type", "static", "--tls.cycle.time", "60",
-                        "--tls.yellow.time", "4", "--output.street-names", "false",
+                        "--tls.yellow.time", str(sc.get("yellow", 4)), "--output.street-names", "false",
                         *sc.get("netconvert", ())], check=True, capture_output=True, text=True)
     (out / "routes.rou.xml").write_text(f"<routes>\n  {sc['routes'].strip()}\n</routes>\n")
     return out

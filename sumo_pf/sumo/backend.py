@@ -1040,6 +1040,12 @@ class SumoBackend:
         lane, or its target lane when it has none."""
         return [str(lk[4]) if len(lk) > 4 and lk[4] else str(lk[0]) for lk in self._ln("getLinks", str(lane_id))]
 
+    def lane_link_states(self, lane_id: str) -> list[tuple[str, str]]:
+        """Each link at the end of ``lane_id``: (the lane it leads to, its state now: SUMO's
+        link state character, e.g. 'G', 'y', 'r' at a traffic light, 'M' / 'm' at a
+        priority junction)."""
+        return [(str(lk[0]), str(lk[5])) for lk in self._ln("getLinks", str(lane_id))]
+
     def lane_width(self, lane_id: str) -> float:
         """Lane width [m]."""
         return float(self._ln("getWidth", str(lane_id)))

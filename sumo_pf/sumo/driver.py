@@ -93,7 +93,19 @@ from .backend import SPEED_MODE_ALL_CHECKS_OFF, SPEED_MODE_DEFAULT, SumoBackend
 
 FloatArray = npt.NDArray[np.float64]
 
-__all__ = ["SumoDriver", "copy_lead", "lane_position"]
+__all__ = ["SumoDriver", "copy_lead", "lane_position", "brake_gap"]
+
+
+def brake_gap(speed: float, decel: float, dt: float) -> float:
+    """SUMO's braking distance [m] from ``speed`` [m/s] at ``decel`` [m/s^2] in steps of
+    ``dt`` [s] (``MSCFModel::brakeGap``, Euler update, no headway): the distance of the
+    steps at speed, speed - decel dt, ... until the speed reduction exceeds what is left.
+    Its driver stops for a yellow light only beyond this distance."""
+    red = decel * dt
+    if red <= 0.0:
+        return math.inf
+    steps = int(speed / red)
+    return dt * (steps * speed - red * steps * (steps + 1) / 2.0)
 
 
 def _nearest(shape: npt.ArrayLike, x: float, y: float) -> tuple[float, float, float, float]:
@@ -189,6 +201,10 @@ class SumoDriver:
     #: much above what the lead itself may show (the lane-position rounding of a pose on the lane's
     #: centre line is far below it: 1 m/s^2 is 2.5 mm at 0.05 s)
     STALL_MARGIN = 1.0
+    #: [m] the ego's stop for a light ends this far before the line: SUMO counts a copy that
+    #: stands within POSITION_EPS (0.1 m) of the lane's end at red as an emergency stop there
+    #: (Hamburg: 8 such warnings at 0.00-0.02 m, braking 0.1-1.7 m/s^2)
+    STOP_MARGIN = 0.2
 
     def __init__(self, sim: SumoBackend) -> None:
         self.sim = sim
@@ -206,16 +222,21 @@ class SumoDriver:
         self._now: dict[str, tuple[str, float]] = {}  # SUMO's lane and lane position of each copy now
         self._next: dict[str, list[str]] = {}  # lane id -> the lanes after it
         self._gained: dict[str, float] = {}  # distance [m] the ego gained on SUMO's choices, steps in a row
+        self._decided: dict[str, tuple[tuple[str, int], bool]] = {}  # ego -> (tls, link index), go over yellow
+        self._routes: dict[str, list[str]] = {}  # ego -> its route's edges (as at admission)
+        self._route_at: dict[str, int] = {}  # ego -> index in it of the copy's edge, last found
 
     def prepare(self, veh_id: str) -> None:
         """Take the ego over with SUMO's speed checks kept (speed mode 31)."""
         self.sim.prepare_ego(veh_id, speed_mode=self.speed_mode)
+        self._routes[veh_id] = self.sim.get_route(veh_id)
         self._limits[veh_id] = (self.sim.get_decel(veh_id), self.sim.get_emergency_decel(veh_id),
                                 self.sim.get_max_speed(veh_id))
 
     def forget(self, veh_id: str) -> None:
         self._limits.pop(veh_id, None)
-        for d in (self._v_now, self._lead, self._lead_used, self._last_w, self._now, self._gained):
+        for d in (self._v_now, self._lead, self._lead_used, self._last_w, self._now, self._gained, self._decided,
+                  self._routes, self._route_at):
             d.pop(veh_id, None)
         self._switched.discard(veh_id)
         self._held.pop(veh_id, None)
@@ -278,6 +299,7 @@ class SumoDriver:
         if not math.isfinite(w) or w < 0.0:  # not on the road (INVALID_DOUBLE_VALUE)
             return max(v_now, 0.0)
         self._last_w[veh_id] = w
+        w = min(w, self.light_speed(veh_id, v_now, lane_id, lane_pos))
         # The copy SUMO decided for stood ``err`` [m] ahead of the ego (the lead's prediction
         # error after a braking onset: the copy went on at the predicted, not the chosen speed).
         # A braking beyond decel that this error explains is kept at decel, but only while the
@@ -295,6 +317,95 @@ class SumoDriver:
                 self._gained[veh_id] = gained + extra
                 w = v_comfort
         return w
+
+    def holds_speed(self, veh_id: str) -> bool:
+        """True while the ego goes on over the yellow light ahead (:meth:`light_speed`'s
+        decision "go"): SUMO's yellow rule assumes that a driver who cannot stop clears the
+        line before red, and a slowdown SUMO cannot know of (the curve cap's braking preview
+        for the turn behind the line) breaks that: the copy then reaches the line on red and
+        SUMO stops it there (an emergency stop). So the caller does not let the cap slow the
+        ego further before the line while this holds."""
+        got = self._decided.get(veh_id)
+        return got is not None and got[1]
+
+    def light_speed(self, veh_id: str, v_now: float, lane_id: str, lane_pos: float = math.nan) -> float:
+        """Speed bound [m/s] from the traffic light ahead of SUMO's copy (inf: none).
+
+        SUMO's driver decides at a yellow light once per approach by its own test
+        (``MSVehicle::processLinkApproaches``): it stops when it can before the line at its
+        vType's decel (distance > :func:`brake_gap` of its speed, or speed < decel dt), else
+        it goes on. Its own cars keep that decision, because their stop follows the stopping
+        envelope on which the test stays true. SUMO's copy of an ego is placed by moveToXY a
+        step ahead (:func:`copy_lead`), and its speed and position as SUMO reads them jitter by
+        the lead's changes (tenths of m/s): on the envelope that flips SUMO's test, and the
+        driver that started to stop "goes on" in mid-stop, too late to clear the line before
+        red (Hamburg: braking at decel for a yellow at 14.9 m, switching to go 9.6 m before the
+        line, red 3.6 m before it, emergency stop at 10 m/s^2, the copy into the junction on
+        red). So the decision is taken once, with SUMO's test on the copy's distance and the
+        ego's true speed, when the link first shows yellow (red: stop), and kept for that
+        link until the copy has passed it or it is green: "stop" bounds the speed by SUMO's
+        car-following stop speed for the copy's distance to the line less ``STOP_MARGIN``
+        (``getStopSpeed``, the vType's own model; the ego is behind its copy), "go"
+        bounds nothing here (:meth:`holds_speed`: the curve cap is held)."""
+        tls = self.sim.get_next_tls(veh_id)
+        if not tls:
+            tls = self._light_at_lane_end(veh_id, v_now, lane_id, lane_pos)
+        if not tls:
+            self._decided.pop(veh_id, None)
+            return math.inf
+        tls_id, index, dist, state = tls[0]
+        key = (tls_id, index)
+        got = self._decided.get(veh_id)
+        if got is not None and got[0] != key:
+            got = None
+        if state not in "yYrRu":  # green (or off): no decision to keep
+            self._decided.pop(veh_id, None)
+            return math.inf
+        scale = self.lane_scale(lane_id)
+        v = max(v_now, 0.0) * scale  # SUMO's units on the copy's lane
+        decel = (self._limits.get(veh_id) or (self.sim.get_decel(veh_id), 0.0, 0.0))[0]
+        if got is None:
+            go = state in "yY" and not (dist > brake_gap(v, decel, self.dt) or v < decel * self.dt)
+            got = self._decided[veh_id] = (key, go)
+        if got[1] or dist <= 0.0:
+            return math.inf
+        v_hi = v + 5.0 * self.dt  # the stop speed can only bind within a step's reach of the envelope
+        if dist > brake_gap(v_hi, decel, self.dt) + v_hi * self.dt + 1.0:
+            return math.inf
+        return self.sim.get_stop_speed(veh_id, v, max(dist - self.STOP_MARGIN, 0.0)) / scale
+
+    def _light_at_lane_end(self, veh_id: str, v_now: float, lane_id: str,
+                           lane_pos: float) -> list[tuple[str, int, float, str]]:
+        """The light at the end of the copy's lane on its route, as ``getNextTLS`` gives it
+        ([(lane id, -1, distance [m], state)], or []), read from the lane's links. SUMO's
+        ``getNextTLS`` follows the vehicle's best lanes, which for a copy moved by moveToXY
+        onto a short lane (an 8 m lane behind a junction, Hamburg) can be stale: it listed
+        no light while the copy drove at 7 m/s on a light red for 4.7 s, 0.7 m before it,
+        and SUMO's driver, planning on the same lanes, saw it only at the line (an
+        emergency stop, the copy into the junction). Read near the lane's end only."""
+        if not lane_id or lane_id.startswith(":") or not math.isfinite(lane_pos):
+            return []
+        length = self._lane(lane_id)[1]
+        dist = length - lane_pos
+        v_hi = max(v_now, 0.0) * self.lane_scale(lane_id) + 5.0 * self.dt
+        decel = (self._limits.get(veh_id) or (self.sim.get_decel(veh_id), 0.0, 0.0))[0]
+        if dist > brake_gap(v_hi, decel, self.dt) + v_hi * self.dt + 1.0:
+            return []
+        route = self._routes.get(veh_id)  # as at admission: a free moveToXY match may cut SUMO's
+        if route is None:                  # copy of it short (a route ending on this lane's edge)
+            route = self._routes[veh_id] = self.sim.get_route(veh_id)
+        edge = lane_id.rsplit("_", 1)[0]
+        k = self._route_at.get(veh_id, 0)
+        if not (k < len(route) and route[k] == edge):
+            k = route.index(edge, k) if edge in route[k:] else (route.index(edge) if edge in route else -1)
+        if not 0 <= k < len(route) - 1:
+            return []
+        self._route_at[veh_id] = k
+        nxt = route[k + 1]
+        for to_lane, state in self.sim.lane_link_states(lane_id):
+            if to_lane.rsplit("_", 1)[0] == nxt and state in "yYrRuGg":
+                return [(lane_id, -1, dist, state)]
+        return []
 
     def lead(self, veh_ids: Sequence[str], v_next: npt.ArrayLike) -> FloatArray:
         """Distance [m] ahead of each ego's next pose at which its SUMO copy is written

@@ -94,6 +94,12 @@ class LongitudinalPolicy(Protocol):
         (None: at the pose itself); v_next: the egos' speeds of the next step [m/s]."""
         ...
 
+    def holds_speed(self, veh_id: str) -> bool:
+        """True when the curve cap must not slow this ego below its current speed in this
+        step (asked only where the cap would; policies with ``gentle_cap``): SUMO's driver has
+        committed it to pass a yellow light (:meth:`SumoDriver.holds_speed`)."""
+        ...
+
     def speeds(self, sim: SumoBackend, egos: SpeedInputs, dt: float, arriving: npt.NDArray[np.bool_],
                remove: Callable[[int], None]) -> FloatArray:
         """Speed [m/s] over the next step of each ego (before the speed cap).
@@ -115,6 +121,9 @@ class _ExactSpeed:
 
     def copy_lead(self, ids: Sequence[str], v_next: FloatArray) -> FloatArray | None:
         return None
+
+    def holds_speed(self, veh_id: str) -> bool:
+        return False
 
     def forget(self, veh_id: str) -> None:
         pass
@@ -160,6 +169,9 @@ class SumoDriverSpeed:
 
     def copy_lead(self, ids: Sequence[str], v_next: FloatArray) -> FloatArray | None:
         return self.driver.lead(ids, v_next)
+
+    def holds_speed(self, veh_id: str) -> bool:
+        return self.driver.holds_speed(veh_id)
 
     def send(self, sim: SumoBackend, ids: Sequence[str], v: npt.ArrayLike, edges: Sequence[str], lanes: Sequence[int],
              xb: npt.ArrayLike, yb: npt.ArrayLike, angle_deg: npt.ArrayLike, keep_route: npt.ArrayLike,

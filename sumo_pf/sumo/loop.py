@@ -339,6 +339,9 @@ class StepLoop:
         v_pre = pol.speeds(sim, b.speed_inputs(states.lane_id, states.lane_pos), dt, arr, remove)
         if pol.gentle_cap:  # the path's envelope brakes at most at decel; SUMO's own choice as it is
             v_env = SpeedCaps.cap(np.full(n, np.inf), b.env, b.env_shift, ps, s, foot.g)
+            for i in np.flatnonzero((v_env < v_pre) & (v_env < b.v)).tolist():  # the cap would slow it
+                if pol.holds_speed(b.ids[i]):  # SUMO's driver goes on over a yellow light: not before the line
+                    v_env[i] = max(float(v_env[i]), float(b.v[i]))
             v_next = np.minimum(v_pre, np.maximum(v_env, b.v - b.decel * dt))
         else:
             v_next = SpeedCaps.cap(v_pre, b.env, b.env_shift, ps, s, foot.g)
@@ -438,6 +441,8 @@ class StepLoop:
             v_env = (env[ei + 1] - e0) / H[g_i] * (s_i - PS[g_i]) + e0
             vp = v_pre[i]
             if pol.gentle_cap:  # as SpeedCaps.cap(inf, ...) then the decel floor
+                if v_env < vp and v_env < V[i] and pol.holds_speed(b.ids[i]):  # as the array form
+                    v_env = _fmax(v_env, V[i])
                 v_next = _fmin(vp, _fmax(_fmin(math.inf, v_env), V[i] - DEC[i] * dt))
             else:
                 v_next = _fmin(vp, v_env)
