@@ -49,16 +49,25 @@ def reference_trip(name):
 
 
 def drive(name, lane_change, log=None):
-    """ego0 driven by sumo_pf: (summary, log frame, the loop)."""
+    """ego0 driven by sumo_pf: (summary, log frame, the loop, its last lane path: read off the
+    ego while it drives)."""
     rows = []
     net = load_network(ROOT / name / "net.net.xml")
+    path = None
     with open_backend("libsumo", _args(name, log)) as sim:
         loop = StepLoop(sim, net, EgoSelector(ids=frozenset({"ego0"})),
                         LoopOptions(end=300.0, lane_change=lane_change), sink=rows.append, warn=lambda m: None)
-        res = loop.run(stop_when_egos_done=True)
+        try:
+            while not loop.finished(stop_when_egos_done=True):
+                loop.step()
+                if "ego0" in loop.egos:
+                    path = loop.egos["ego0"].lane_path
+        finally:
+            loop.finish_all()
+        res = loop.result()
     frame = pd.concat([pd.DataFrame({k: np.asarray(v) for k, v in r.items()}) for r in rows], ignore_index=True)
     (ego,) = res.egos
-    return ego, frame, loop
+    return ego, frame, loop, path
 
 
 def test_wish_is_a_direction_with_a_reason_not_blocked():
@@ -99,16 +108,16 @@ def test_replanned_blend_is_c2_with_the_quintic_curvature():
 def test_ego_passes_the_slow_car_like_sumo_and_stays_behind_without_lane_changes():
     t_ref, lanes_ref = reference_trip("overtake")
     assert "WE_1" in lanes_ref  # SUMO's own driver passes on the left
-    ego, frame, loop = drive("overtake", "sumo")
+    ego, frame, loop, final = drive("overtake", "sumo")
     assert ego.completed
     trip = ego.end_time - ego.depart_time
     assert abs(trip - t_ref) <= 0.1 * t_ref, (trip, t_ref)
     assert (frame.lane_id == "WE_1").any() and frame.lane_id.iloc[-1] == "WE_0"  # out and back (keep right)
     # lane_dev follows the re-planned lanes: small outside the blends of the final path
-    made = loop.lane_changer.made
-    assert [p.target_lane for _, p in made] == [1, 0]
-    assert "speed_gain" in made[0][1].wish.reasons and "keep_right" in made[1][1].wish.reasons
-    final = made[-1][1].lane_path
+    made = list(loop.lane_changer.made)
+    assert [(r.from_lane, r.to_lane, r.kind) for r in made] == [(0, 1, "change"), (1, 0, "change")]
+    assert "speed_gain" in made[0].reasons and "keep_right" in made[1].reasons
+    assert loop.lane_changer.counts == {"change": 2, "abort": 0}
     assert len(final.blends) == 2
     out = ~final.in_lane_change(frame.s.to_numpy())
     assert np.abs(frame.lane_dev.to_numpy()[out]).max() < 0.05
@@ -117,14 +126,14 @@ def test_ego_passes_the_slow_car_like_sumo_and_stays_behind_without_lane_changes
 
     seg = {r["segment"]: r for r in segment_metrics(frame, 2.5, lane_path=final)}
     assert "lane_change" in seg and seg["straight"]["max_abs_lane_dev"] < 0.05
-    ego_none, frame_none, _ = drive("overtake", "none")
+    ego_none, frame_none, _, _ = drive("overtake", "none")
     assert not (frame_none.lane_id == "WE_1").any()
     assert ego_none.end_time - ego_none.depart_time > 1.5 * t_ref  # stuck behind the 4 m/s car
 
 
 def test_strategic_change_reaches_the_turn_lane_in_time_without_warnings(tmp_path):
     log = tmp_path / "messages.log"
-    ego, frame, _ = drive("strategic", "sumo", log)
+    ego, frame, _, _ = drive("strategic", "sumo", log)
     assert ego.completed
     lanes = frame.lane_id.tolist()
     k = lanes.index(":J_1_0")
@@ -154,10 +163,10 @@ def test_cooperative_change_makes_room_like_sumo():
     sumo_pf ego does the same, and keeps the middle lane with lane changes off."""
     _, lanes_ref = reference_trip("cooperative")
     assert "WM_2" in lanes_ref
-    ego, frame, loop = drive("cooperative", "sumo")
+    ego, frame, loop, _ = drive("cooperative", "sumo")
     assert ego.completed
-    first = loop.lane_changer.made[0][1]
-    assert first.target_lane == 2 and "cooperative" in first.wish.reasons
+    first = loop.lane_changer.made[0]
+    assert (first.from_lane, first.to_lane) == (1, 2) and "cooperative" in first.reasons
     assert "WM_2" in set(frame.lane_id) and frame.lane_id.iloc[-1] == "ME_1"
-    _, frame_none, _ = drive("cooperative", "none")
+    _, frame_none, _, _ = drive("cooperative", "none")
     assert "WM_2" not in set(frame_none.lane_id)

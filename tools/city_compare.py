@@ -14,6 +14,7 @@ against the same cars driven by SUMO (ratio p5 / median / p95 / worst).
 from __future__ import annotations
 
 import argparse
+import csv
 import re
 import sys
 import tempfile
@@ -157,7 +158,8 @@ def with_egos(files, dt, end, egos, longitudinal, tmp, gains="paper", lane_chang
         loop.step = watched_step
         res = loop.run()
         if loop.lane_changer is not None:
-            res.lane_changes = (len(loop.lane_changer.made), loop.lane_changer.queries)
+            lc = loop.lane_changer
+            res.lane_changes = (lc.counts["change"], lc.counts["abort"], lc.queries)
     trip = {e.veh_id: e.end_time - e.depart_time for e in res.egos if e.completed}
     res.true_speeds = speeds
     res.true_times = times
@@ -165,6 +167,14 @@ def with_egos(files, dt, end, egos, longitudinal, tmp, gains="paper", lane_chang
     res.true_kappas = kappas
     res.capped = capped
     return trip, read_safety(log), watch.crossings, res
+
+
+def _write_csv(path, header, rows) -> None:
+    """A CSV file at ``path``: the ``header`` names, then one line per row (values as str())."""
+    with open(path, "w", newline="") as fh:
+        w = csv.writer(fh)
+        w.writerow(header)
+        w.writerows(rows)
 
 
 def _details(a, res, trip, ref_trip) -> None:
@@ -182,10 +192,7 @@ def _details(a, res, trip, ref_trip) -> None:
         print(f"  braking onsets >= 9 m/s^2: {len(onsets)}, {internal} on internal lanes; with the curve cap "
               f"binding (SUMO's choice above the speed driven) {sum(1 for o in onsets if o[6] > 1e-3)}")
     if a.onsets:
-        with open(a.onsets, "w") as fh:
-            fh.write("t,veh_id,lane_id,v_before,v_after,kappa,capped_by\n")
-            for o in onsets:
-                fh.write(",".join(str(x) for x in o) + "\n")
+        _write_csv(a.onsets, ("t", "veh_id", "lane_id", "v_before", "v_after", "kappa", "capped_by"), onsets)
     rows = []
     for vid in sorted(set(trip) & set(ref_trip)):
         v = np.asarray(ts.get(vid, []))
@@ -204,10 +211,7 @@ def _details(a, res, trip, ref_trip) -> None:
               f"excess trip time median {np.median([x[1] - x[2] for x in rows]):.1f} s "
               f"(ratio median {np.median(r):.2f})")
     if a.trips:
-        with open(a.trips, "w") as fh:
-            fh.write("veh_id,trip,ref_trip,ratio,lost_to_cap,stopped\n")
-            for x in rows:
-                fh.write(",".join(str(y) for y in x) + "\n")
+        _write_csv(a.trips, ("veh_id", "trip", "ref_trip", "ratio", "lost_to_cap", "stopped"), rows)
 
 
 def main(argv=None) -> int:
@@ -249,7 +253,7 @@ def main(argv=None) -> int:
     print(f"wall: reference {t1 - t0:.0f} s, with egos {t2 - t1:.0f} s")
     lc = getattr(res, "lane_changes", None)
     if lc is not None:
-        print(f"lane changes: {lc[0]} re-plans, {lc[1]} lane-change states read")
+        print(f"lane changes: {lc[0]} re-plans, {lc[1]} aborted in the blend, {lc[2]} lane-change states read")
     print(f"red-light crossings by egos: {len(red)} by {len({v for _, v, _ in red})} egos"
           + (f" (median speed {np.median([x for *_, x in red]):.1f} m/s)" if red else ""))
     egoset = {e.veh_id for e in driven}

@@ -15,25 +15,43 @@ edge's end), then the rest of the route on lanes (strategic choice for the whole
 A change is not made inside a junction, inside a blend, when the blend would be shorter
 than ``min_length`` [m] or ``min_time`` [s] at the ego's speed, onto a lane with no
 connection to the next route edge, nor back within ``hold_time`` [s] of the last one.
+
+During the blend the change is re-checked (``abort``): while SUMO's copy is still on the
+origin lane (the path's lane hint switches to the target lane where the blend crosses the
+lane boundary, half-way), the model's state for the target side is read every step; when
+it turns blocked (a car arrives alongside, a follower closes in: SUMO's own LC2013 would
+not start into that gap) the change is aborted: the path is re-planned from the ego's
+current pose back onto the origin lane (:func:`abort_path`: the blend's lateral offset,
+its slope and curvature at the ego's position continued by a quintic back to the lane
+centre, C2, peaking at most ``abort_peak`` of the lane-centre distance off the origin lane,
+so the copy never crosses into the blocked lane). Past the half-way point the change is
+committed, as SUMO's own lane changes are.
+
+What is kept: :attr:`LaneChanger.made`, a bounded record (the last ``record_max``
+changes and aborts: time, ego, edge, from / to lane, reasons) and :attr:`LaneChanger.counts`;
+the current path of an ego is its own (``Ego.lane_path``), not kept here.
 """
 
 from __future__ import annotations
 
 import logging
 import math
-from dataclasses import dataclass
+from collections import deque
+from dataclasses import dataclass, replace
 from typing import TYPE_CHECKING
 
 import numpy as np
 
 from ..core.params import ParameterError
+from ..core.path import Path
 from .backend import LANE_CHANGE_BITS, LaneChangeBits, SumoBackend
 from .network import LanePath, RoadNetwork, _polyline_arclength, _polyline_segments
 
 if TYPE_CHECKING:
     from .egos import EgoArrays
 
-__all__ = ["LANE_CHANGE_MODES", "LaneChangeOptions", "LaneChangeWish", "Replan", "LaneChanger", "wish_of"]
+__all__ = ["LANE_CHANGE_MODES", "LaneChangeOptions", "LaneChangeWish", "LaneChangeRecord", "Replan", "LaneChanger",
+           "wish_of", "abort_path"]
 
 _log = logging.getLogger(__name__)
 
@@ -44,12 +62,19 @@ LANE_CHANGE_MODES = ("sumo", "none")
 class LaneChangeOptions:
     """mode: "sumo" (changes as SUMO's lane-change model decides) or "none" (the route's
     lanes only); hold_time [s]: no change back within this time of a change; min_length
-    [m] / min_time [s]: the shortest blend (in distance / in time at the ego's speed)."""
+    [m] / min_time [s]: the shortest blend (in distance / in time at the ego's speed);
+    abort: re-check a change during its blend and abort it when the target side turns
+    blocked; abort_peak: the largest lateral offset of an abort's return, as a share of the
+    lane-centre distance (below 1/2: the copy stays on the origin lane); record_max: how
+    many changes :attr:`LaneChanger.made` keeps (the oldest are dropped)."""
 
     mode: str = "none"
     hold_time: float = 5.0
     min_length: float = 20.0
     min_time: float = 2.0
+    abort: bool = True
+    abort_peak: float = 0.45
+    record_max: int = 10000
 
     def __post_init__(self) -> None:
         if self.mode not in LANE_CHANGE_MODES:
@@ -58,6 +83,11 @@ class LaneChangeOptions:
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ParameterError(f"lane-change {name} must be a finite number >= 0, got {v!r}")
+        if not 0.0 < self.abort_peak < 0.5:
+            raise ParameterError(f"lane-change abort_peak must be in (0, 0.5) of the lane-centre distance, "
+                                 f"got {self.abort_peak!r}")
+        if not (isinstance(self.record_max, int) and self.record_max >= 1):
+            raise ParameterError(f"lane-change record_max must be an integer >= 1, got {self.record_max!r}")
 
 
 @dataclass(frozen=True)
@@ -84,7 +114,9 @@ def wish_of(state: int, direction: int, bits: LaneChangeBits = LANE_CHANGE_BITS)
 
 @dataclass(frozen=True)
 class Replan:
-    """An ego's new path: the lane path, A's arc length on it [m] (re-admitted by projection)."""
+    """An ego's new path: the lane path, A's arc length on it [m] (re-admitted by projection);
+    kind "change" (onto ``target_lane``) or "abort" (back onto the origin lane,
+    ``target_lane``)."""
 
     veh_id: str
     lane_path: LanePath
@@ -92,6 +124,38 @@ class Replan:
     wish: LaneChangeWish
     edge_id: str
     target_lane: int
+    kind: str = "change"
+
+
+@dataclass(frozen=True)
+class LaneChangeRecord:
+    """One change made or aborted: time [s], ego, edge, lane index from / to, the model's
+    reasons, kind ("change" or "abort": ``to_lane`` is then the origin lane again)."""
+
+    time: float
+    veh_id: str
+    edge_id: str
+    from_lane: int
+    to_lane: int
+    reasons: tuple[str, ...]
+    kind: str = "change"
+
+
+@dataclass(frozen=True)
+class _Blending:
+    """A change in its blend: what an abort needs (the path before it and its blend)."""
+
+    lane_path: LanePath  # the path with the change
+    direction: int
+    edge_id: str
+    origin_lane: str  # SUMO lane id
+    origin_index: int
+    target_index: int
+    a: float  # the blend on lane_path [m of arc length]
+    e: float
+    forced_before: dict  # the forced changes without this one
+    width: float  # lane-centre distance [m], signed (+ left)
+    reasons: tuple[str, ...]
 
 
 class LaneChanger:
@@ -103,13 +167,22 @@ class LaneChanger:
         self._last: dict[str, tuple[float, int]] = {}  # veh_id -> (time [s], direction) of its last change
         self._forced: dict[str, dict[int, list[tuple[int, float, float]]]] = {}
         self.queries = 0  #: lane-change states read (for the cost figure)
-        self.made: list[tuple[float, Replan]] = []  #: (time [s], re-plan) of every change made
+        #: the last ``options.record_max`` changes and aborts, oldest first
+        self.made: deque[LaneChangeRecord] = deque(maxlen=options.record_max)
+        self.counts = {"change": 0, "abort": 0}  #: all changes and aborts of the run
+        self._blending: dict[str, _Blending] = {}
         self._n_lanes: dict[str, int] = {}
         self._gate: tuple["EgoArrays", np.ndarray] | None = None
 
     def forget(self, veh_id: str) -> None:
         self._last.pop(veh_id, None)
         self._forced.pop(veh_id, None)
+        self._blending.pop(veh_id, None)
+
+    def _record(self, t: float, plan: Replan, from_lane: int) -> None:
+        self.made.append(LaneChangeRecord(t, plan.veh_id, plan.edge_id, from_lane, plan.target_lane,
+                                          plan.wish.reasons, plan.kind))
+        self.counts[plan.kind] += 1
 
     def plans(self, sim: SumoBackend, b: "EgoArrays", t: float) -> list[Replan]:
         """The re-plans of this step for the egos of ``b`` (state at time t [s]). Only egos on
@@ -117,9 +190,23 @@ class LaneChanger:
         out: list[Replan] = []
         dt = float(sim.step_length)
         s_all = b.s + b.v * dt  # about where A is now
+        done: set[str] = set()
+        if self._blending:
+            at = {vid: i for i, vid in enumerate(b.ids)}
+            for vid in list(self._blending):
+                i = at.get(vid)
+                if i is None:
+                    continue
+                ab = self._recheck(sim, vid, b.egos[i].lane_path, float(s_all[i]), float(b.x[i]), float(b.y[i]),
+                                   float(b.v[i]), float(b.b_ahead[i]), dt, t)
+                if ab is not None:
+                    out.append(ab)
+                    done.add(vid)
         pj = b.piece_index(s_all)
         for i in np.flatnonzero(self._changeable(b)[pj]).tolist():
             ego = b.egos[i]
+            if ego.veh_id in done:
+                continue
             lp, s = ego.lane_path, float(s_all[i])
             if s >= lp.length or any(a - self.options.min_length <= s <= e for a, e in lp.blends):
                 continue  # inside a blend, or one begins just ahead
@@ -131,9 +218,48 @@ class LaneChanger:
             plan = self._replan(sim, ego.veh_id, lp, piece, s, float(b.x[i]), float(b.y[i]), float(b.v[i]), wish)
             if plan is not None:
                 self._last[ego.veh_id] = (t, wish.direction)
-                self.made.append((t, plan))
+                self._record(t, plan, piece.lane_index)
                 out.append(plan)
         return out
+
+    def _recheck(self, sim: SumoBackend, veh_id: str, lp: LanePath, s: float, x: float, y: float, v: float,
+                 ahead: float, dt: float, t: float) -> Replan | None:
+        """A change in its blend, re-checked: None while it goes on (or once committed), the
+        abort's re-plan when the model's state for the target side turns blocked."""
+        ch = self._blending[veh_id]
+        mid = 0.5 * (ch.a + ch.e)
+        # the copy (written ``ahead`` + a step ahead of A) crosses into the target lane at mid
+        if lp is not ch.lane_path or s + ahead + 2.0 * v * dt >= mid or s >= ch.e:
+            self._blending.pop(veh_id)  # done, committed, or the path was changed otherwise
+            return None
+        if sim.get_lane_id(veh_id) != ch.origin_lane:
+            self._blending.pop(veh_id)
+            return None
+        self.queries += 1
+        if not sim.lane_change_state(veh_id, ch.direction) & LANE_CHANGE_BITS.blocked:
+            return None
+        s_ab = s + v * dt  # the return starts where A will be when the new path is used
+        try:
+            base = self.network.lane_path(lp.route, lp.pieces[0].lane_index, ch.forced_before)
+            new = abort_path(base, ch.a, ch.e, s_ab, ch.width, self.options.abort_peak,
+                             max(self.options.min_length, self.options.min_time * v))
+        except Exception as exc:  # an abort that cannot be built leaves the change going on
+            _log.warning("ego %s: lane-change abort not planned: %s", veh_id, exc)
+            new = None
+        if new is None:  # no return within the peak bound: too late, the change goes on
+            self._blending.pop(veh_id)
+            return None
+        self._blending.pop(veh_id)
+        if ch.forced_before:
+            self._forced[veh_id] = {k: list(vv) for k, vv in ch.forced_before.items()}
+        else:
+            self._forced.pop(veh_id, None)
+        self._last[veh_id] = (t, -ch.direction)  # no new try to that side within the hold time
+        proj = new.path.project(np.array([x]), np.array([y]), s_guess=np.array([s]), window=30.0)
+        plan = Replan(veh_id, new, float(proj.s[0]), LaneChangeWish(-ch.direction, ("abort",) + ch.reasons), ch.edge_id,
+                      ch.origin_index, "abort")
+        self._record(t, plan, ch.target_index)
+        return plan
 
     def _lanes(self, edge_id: str) -> int:
         """Number of lanes of an edge (cached)."""
@@ -195,8 +321,16 @@ class LaneChanger:
             _log.warning("ego %s: lane change to %s not planned: %s", veh_id, target.getID(), exc)
             return None
         proj = new.path.project(np.array([x]), np.array([y]), s_guess=np.array([s]), window=30.0)
+        s_new = float(proj.s[0])
+        if self.options.abort and new.blends:
+            ba, be = min(new.blends, key=lambda w: abs(w[0] - (s_new + v * float(sim.step_length))))
+            width = 0.5 * (float(lanes[piece.lane_index].getWidth()) + float(target.getWidth()))
+            self._blending[veh_id] = _Blending(new, wish.direction, piece.edge_id, piece.lane_id, piece.lane_index,
+                                               target.getIndex(), float(ba), float(be),
+                                               {k: list(vv) for k, vv in self._forced.get(veh_id, {}).items()},
+                                               wish.direction * width, wish.reasons)
         self._forced[veh_id] = forced
-        return Replan(veh_id, new, float(proj.s[0]), wish, piece.edge_id, target.getIndex())
+        return Replan(veh_id, new, s_new, wish, piece.edge_id, target.getIndex())
 
 
 def _along(shape: np.ndarray, x: float, y: float) -> float:
@@ -208,3 +342,96 @@ def _along(shape: np.ndarray, x: float, y: float) -> float:
     k = int(np.argmin(np.einsum("ij,ij->i", d, d)))
     seg = np.sqrt(L2)
     return float(np.sum(seg[:k]) + t[k] * seg[k])
+
+
+def _smoothstep(u: float) -> tuple[float, float, float]:
+    """The quintic smoothstep 10u^3 - 15u^4 + 6u^5 on [0, 1] (0 before, 1 after) and its
+    first two derivatives in u."""
+    if u <= 0.0:
+        return 0.0, 0.0, 0.0
+    if u >= 1.0:
+        return 1.0, 0.0, 0.0
+    return (u ** 3 * (10.0 - 15.0 * u + 6.0 * u * u), 30.0 * u * u * (1.0 - u) ** 2,
+            60.0 * u * (1.0 - u) * (1.0 - 2.0 * u))
+
+
+def _return_quintic(q0: float, q1: float, q2: float, length: float, t: np.ndarray) -> tuple[np.ndarray, ...]:
+    """The quintic from value q0, slope q1 [1/m], second derivative q2 [1/m^2] at t = 0 to
+    (0, 0, 0) at t = ``length`` [m]: its value, first and second derivatives at t (clipped to
+    [0, length])."""
+    L = length
+    T = np.clip(t / L, 0.0, 1.0)
+    h = (1 - 10 * T**3 + 15 * T**4 - 6 * T**5, (T - 6 * T**3 + 8 * T**4 - 3 * T**5) * L,
+         (0.5 * T**2 - 1.5 * T**3 + 1.5 * T**4 - 0.5 * T**5) * L * L)
+    d1 = ((-30 * T**2 + 60 * T**3 - 30 * T**4) / L, 1 - 18 * T**2 + 32 * T**3 - 15 * T**4,
+          (T - 4.5 * T**2 + 6 * T**3 - 2.5 * T**4) * L)
+    d2 = ((-60 * T + 180 * T**2 - 120 * T**3) / L**2, (-36 * T + 96 * T**2 - 60 * T**3) / L,
+          1 - 9 * T + 18 * T**2 - 10 * T**3)
+    return tuple(q0 * a + q1 * b + q2 * c for a, b, c in (h, d1, d2))
+
+
+#: candidate lengths [m] of an abort's return, as shares of the change's blend length
+_RETURN_SHARES = (1.0, 0.9, 0.8, 0.7, 0.6, 0.5, 0.4, 0.3)
+
+
+def abort_path(base: LanePath, a: float, e: float, s_abort: float, width: float, peak: float = 0.45,
+               min_length: float = 10.0) -> LanePath | None:
+    """The path of an aborted lane change: ``base`` (the path without the change, on the
+    origin lane), offset sideways by the change's blend up to ``s_abort`` [m] (the quintic
+    smoothstep over its window a..e [m of arc length], times ``width``: the signed distance
+    [m] of the target lane's centre, + left), then by the quintic that carries on from the
+    blend's offset, slope and curvature at s_abort and comes back to 0 (the origin lane's
+    centre) with zero slope and curvature: C2 everywhere, the ego on it where it is. The
+    return is the longest of ``_RETURN_SHARES`` of the blend's length (at least
+    ``min_length``) whose peak offset stays within ``peak`` x |width| (the blend's slope
+    carries the ego on a little before it turns back); None when none does (too late to
+    abort). The offset curve is exact: heading psi + atan(q' / (1 - kappa q)), curvature
+    from its derivative, arc length integrated; pieces and blends moved to it."""
+    L = e - a
+    if L <= 1e-6 or not a <= s_abort < e:
+        return None
+    u = (s_abort - a) / L
+    f0, f1, f2 = _smoothstep(u)
+    q0, q1, q2 = width * f0, width * f1 / L, width * f2 / L**2
+    bound = peak * abs(width)
+    if abs(q0) >= bound:
+        return None
+    t = np.linspace(0.0, 1.0, 201)
+    for share in _RETURN_SHARES:
+        length = max(share * L, min_length)
+        q = _return_quintic(q0, q1, q2, length, t * length)[0]
+        if np.max(np.abs(q)) <= bound:
+            break
+    else:
+        return None
+    P = base.path
+    s_b = P.s
+    # the samples: the base path's, plus the window's at 0.5 m (the offset's own shape)
+    extra = np.arange(a, s_abort + length, 0.5)
+    sb = np.unique(np.concatenate([s_b, extra[(extra > 0.0) & (extra < P.length)], [s_abort]]))
+    pt = P.evaluate(sb)
+    q, dq, ddq = (np.zeros_like(sb) for _ in range(3))
+    blend = (sb >= a) & (sb < s_abort)
+    for k in np.flatnonzero(blend).tolist():
+        w0, w1, w2 = _smoothstep((sb[k] - a) / L)
+        q[k], dq[k], ddq[k] = width * w0, width * w1 / L, width * w2 / L**2
+    ret = sb >= s_abort
+    rq, rdq, rddq = _return_quintic(q0, q1, q2, length, sb[ret] - s_abort)
+    q[ret], dq[ret], ddq[ret] = rq, rdq, rddq
+    k, dk = pt.kappa, pt.dkappa
+    c = 1.0 - k * q
+    nx, ny = -np.sin(pt.psi), np.cos(pt.psi)
+    x, y = pt.x + q * nx, pt.y + q * ny
+    sigma = np.hypot(c, dq)  # |d(offset curve)/ds|
+    psi = pt.psi + np.arctan2(dq, c)
+    dpsi = k + (ddq * c + dq * (dk * q + k * dq)) / (c * c + dq * dq)
+    kappa = dpsi / sigma
+    s_new = np.r_[0.0, np.cumsum(0.5 * (sigma[1:] + sigma[:-1]) * np.diff(sb))]
+    path = Path(s_new, x, y, psi, kappa)
+
+    def moved(v: float) -> float:
+        return float(np.interp(v, sb, s_new))
+
+    pieces = tuple(replace(p, s_start=moved(p.s_start)) for p in base.pieces)
+    blends = tuple(sorted([(moved(b0), moved(b1)) for b0, b1 in base.blends] + [(moved(a), moved(s_abort + length))]))
+    return replace(base, path=path, pieces=pieces, blends=blends)
