@@ -170,3 +170,60 @@ def test_cooperative_change_makes_room_like_sumo():
     assert "WM_2" in set(frame.lane_id) and frame.lane_id.iloc[-1] == "ME_1"
     _, frame_none, _, _ = drive("cooperative", "none")
     assert "WM_2" not in set(frame_none.lane_id)
+
+
+def _drive_abort(abort, log):
+    """ego0 on the abort scenario (abort re-check on or off): (summary, frame, loop, samples of
+    (t, SUMO's lane of ego0, x of ego0 minus x of the car beside) while both drive)."""
+    from sumo_pf.sumo.lanechange import LaneChanger
+
+    rows, beside = [], []
+    net = load_network(ROOT / "abort" / "net.net.xml")
+    with open_backend("libsumo", _args("abort", log) + ["--collision.check-junctions", "true"]) as sim:
+        loop = StepLoop(sim, net, EgoSelector(ids=frozenset({"ego0"})), LoopOptions(end=120.0, lane_change="sumo"),
+                        sink=rows.append, warn=lambda m: None)
+        loop.lane_changer = LaneChanger(net, LaneChangeOptions("sumo", abort=abort))
+        try:
+            while not loop.finished(stop_when_egos_done=True):
+                loop.step()
+                ids = set(sim.vehicle_ids())
+                if {"ego0", "beside"} <= ids:
+                    beside.append((sim.time, sim.get_lane_id("ego0"),
+                                   sim.get_position("ego0")[0] - sim.get_position("beside")[0]))
+        finally:
+            loop.finish_all()
+        res = loop.result()
+    frame = pd.concat([pd.DataFrame({k: np.asarray(v) for k, v in r.items()}) for r in rows], ignore_index=True)
+    (ego,) = res.egos
+    return ego, frame, loop, beside
+
+
+def test_change_is_aborted_when_a_car_arrives_beside_in_the_blend(tmp_path):
+    """Behind the slow car the model asks for the left lane (speed gain) once the fast car has
+    passed; while the ego blends out, a car enters the left lane beside it (t = 10.6 s) and
+    the model's state for the left turns blocked. The change is aborted: the ego returns to
+    its lane on a C2 path from where it is (no jump: |e| stays at the controller's few cm),
+    at most 0.45 of the lane-centre distance out, its copy never on the left lane while the
+    car is beside it; the change is made again once that car has gone on, and no vehicle
+    brakes hard or collides. Without the re-check the blend goes on into that car's lane."""
+    log = tmp_path / "abort.log"
+    ego, frame, loop, beside = _drive_abort(True, log)
+    assert ego.completed
+    made = list(loop.lane_changer.made)
+    assert [(r.from_lane, r.to_lane, r.kind) for r in made[:3]] == [(0, 1, "change"), (1, 0, "abort"), (0, 1, "change")]
+    assert "speed_gain" in made[1].reasons and 10.6 <= made[1].time <= 11.6
+    assert loop.lane_changer.counts["abort"] == 1
+    during = frame[(frame.t >= made[0].time) & (frame.t < made[2].time)]
+    out = np.abs(during.lane_dev.to_numpy())
+    assert 0.1 < out.max() <= 0.45 * 3.2 + 0.02, out.max()  # it had started; it stays nearer its own lane
+    assert out[-1] < 0.02  # back on the lane centre before it tries again
+    assert np.abs(frame.e).max() < 0.05
+    alongside = [lane for t, lane, dx in beside if abs(dx) < 15.0 and t < made[2].time]
+    assert alongside and set(alongside) == {"WE_0"}
+    text = log.read_text()
+    for bad in ("collision", "emergency braking", "emergency stop", "teleport"):
+        assert bad not in text.lower(), text
+    _, _, loop_off, beside_off = _drive_abort(False, tmp_path / "off.log")
+    assert loop_off.lane_changer.counts["abort"] == 0
+    # without it the blend goes on into the left lane, the car just ahead (30 m at the crossing)
+    assert any(lane == "WE_1" and t < made[2].time for t, lane, _ in beside_off)

@@ -12,7 +12,8 @@ Scenarios: priority (minor road crossing a busy main road), right_before_left, t
 roundabout (entry against circulating traffic), pedestrian (a crossing with priority,
 given explicitly: netconvert guessed none here); and for lane changes: overtake (a slow car
 ahead on a two-lane road), strategic (a turn from lane 1 only, behind two short edges),
-cooperative (a lane ending: the ego makes room for the cars that must merge).
+cooperative (a lane ending: the ego makes room for the cars that must merge), abort (a car
+enters the target lane beside the ego while it blends out: the change is aborted).
 """
 
 from __future__ import annotations
@@ -171,6 +172,20 @@ SCENARIOS: dict[str, dict] = {
 </connections>""", routes=f"""{_CAR}
   <flow id="m" type="car" begin="0" end="60" period="2" from="WM" to="ME" departLane="0" departSpeed="max"/>
   <trip id="ego0" type="car" depart="5" from="WM" to="ME" departLane="1" departSpeed="max"/>"""),
+    # issue 11 (lane changes re-checked in the blend): the overtake road; a fast car passes
+    # on the left first (the model waits for it), then, while the ego blends out behind the
+    # slow car, a car enters the left lane beside it: the target side turns blocked
+    "abort": dict(nodes="""<nodes>
+  <node id="W" x="0" y="0"/><node id="E" x="700" y="0"/>
+</nodes>""", edges="""<edges>
+  <edge id="WE" from="W" to="E" numLanes="2" speed="13.9"/>
+</edges>""", routes=f"""{_CAR}
+  <vType id="slow" accel="2.6" decel="4.5" emergencyDecel="9" sigma="0" speedDev="0" maxSpeed="4"/>
+  <vType id="fast" accel="2.6" decel="4.5" emergencyDecel="9" sigma="0" speedDev="0" speedFactor="1.8"/>
+  <trip id="slow" type="slow" depart="0" from="WE" to="WE" departLane="0" departPos="100" departSpeed="max"/>
+  <trip id="ego0" type="car" depart="0" from="WE" to="WE" departLane="0" departSpeed="max"/>
+  <trip id="fast" type="fast" depart="4.5" from="WE" to="WE" departLane="1" departSpeed="25"/>
+  <trip id="beside" type="car" depart="10.6" from="WE" to="WE" departLane="1" departPos="118" departSpeed="8"/>"""),
 }
 
 
