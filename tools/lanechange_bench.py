@@ -79,7 +79,8 @@ def main(argv: list[str]) -> int:
     call_t.sort()
     print(f"getLaneChangeState: {1e6 * call_t[len(call_t) // 2]:.1f} us per call (median of {len(call_t)} x 200)")
     print(f"lane-change step part: {1e6 * spent[0] / max(ego_steps[0], 1):.1f} us per ego and step "
-          f"({ego_steps[0]} ego-steps, {lc.queries} queries, {lc.counts['change']} re-plans, {lc.counts['abort']} aborts)")
+          f"({ego_steps[0]} ego-steps, {lc.queries} queries, {lc.counts['change']} re-plans, "
+          f"{lc.counts['abort']} aborts)")
     rest = spent[0] - in_replan[0]
     print(f"  without the re-plans: {1e6 * rest / max(ego_steps[0], 1):.1f} us per ego and step; "
           f"a re-plan (a wish checked, the path rebuilt): {1e3 * in_replan[0] / max(n_replan[0], 1):.1f} ms "

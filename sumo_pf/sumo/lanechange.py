@@ -412,9 +412,9 @@ def abort_path(base: LanePath, a: float, e: float, s_abort: float, width: float,
     pt = P.evaluate(sb)
     q, dq, ddq = (np.zeros_like(sb) for _ in range(3))
     blend = (sb >= a) & (sb < s_abort)
-    for k in np.flatnonzero(blend).tolist():
-        w0, w1, w2 = _smoothstep((sb[k] - a) / L)
-        q[k], dq[k], ddq[k] = width * w0, width * w1 / L, width * w2 / L**2
+    for j in np.flatnonzero(blend).tolist():
+        w0, w1, w2 = _smoothstep((sb[j] - a) / L)
+        q[j], dq[j], ddq[j] = width * w0, width * w1 / L, width * w2 / L**2
     ret = sb >= s_abort
     rq, rdq, rddq = _return_quintic(q0, q1, q2, length, sb[ret] - s_abort)
     q[ret], dq[ret], ddq[ret] = rq, rdq, rddq
