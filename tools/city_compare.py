@@ -269,6 +269,14 @@ def main(argv=None) -> int:
     pose = sum(s.pose_brakings(e, tt[e], ts[e], 4.5) for e in egoset if e in ts and e in tt)
     print(f"  of which involve egos: collisions {col_ego}, emergency brakings by egos {eb_ego} ({pose} of them "
           f"their pose's: true speed within decel), by their collision/SSM partners {s.caused_brakings(egoset)}")
+    if col_ego:  # who ran into whom (SUMO names the collider first)
+        by: dict[tuple[str, str], int] = {}
+        for a_, b_ in s.collisions:
+            for who, role in ((a_, "ran into a car"), (b_, "was run into")):
+                if who in egoset:
+                    by[(who, role)] = by.get((who, role), 0) + 1
+        top = sorted(by.items(), key=lambda kv: -kv[1])[:6]
+        print("  collisions with egos, by ego: " + ", ".join(f"{e} {role} {n}x" for (e, role), n in top))
     # SUMO's criterion (decel >= emergencyDecel, 9 m/s^2 here), on the egos' true speeds
     hard = above = 0
     for v in getattr(res, "true_speeds", {}).values():

@@ -56,14 +56,21 @@ probes on a priority crossing, /work/notes/p11 and tests/test_traffic_rules.py):
   not the one it was moved to at the step's end (read as the latter, the roundabout's exit
   from a 0.89 ring lane onto a 1.0 internal lane was a braking of 16 m/s^2 in one step).
 * SUMO derives the speed of a moveToXY-driven vehicle from the distance along its lanes to
-  the new pose. Where the pose moves to a parallel lane of the same edge (a lane change, or
-  from one internal lane of a junction to the one beside it) that distance is wrong (shorter:
-  lanes differ in length and shape), SUMO reads the step as a braking at emergencyDecel,
-  warns "performs emergency braking" and its followers see the wrong speed (the Hamburg test
-  field, 110 egos over 200 s: 100 such warnings, none a real braking). Such a step is written
-  with the exact recipe instead (speed mode 0 + ``setSpeed``); SUMO's driver choice of that
-  step is not used (the previous one is kept for one step), the next step restores speed mode
-  31 and ``setSpeed(-1)``.
+  the new pose (``implicitSpeedRemote``: the route distance from the copy's lane and
+  position to the new pose's; with speed mode 31 not below emergencyDecel's floor) and
+  warns "performs emergency braking" when that is a braking at emergencyDecel. Three ways
+  that distance was not the distance driven (the Hamburg test field, 300 s, 167 egos: 58 of
+  74 such warnings by egos with a true braking within decel), each now written so SUMO
+  reads the ego's speed (:meth:`SumoDriver.write_back`):
+  the path's piece boundary lies a little after SUMO's lane boundary, so SUMO had already
+  put the copy on the next lane while the hint still named the lane before: hinted back,
+  SUMO read no advance (33 of them); the copy on a lane the path does not take (a foe
+  internal lane of a large junction, which SUMO's local match picked, keepRoute 3 as well,
+  and kept while the pose crossed it at an angle: up to 9 in a row); a pose onto a
+  parallel lane of the same edge (a lane-change blend, or one internal lane to the one
+  beside it), written before with speed mode 0 and ``setSpeed`` (no floor: SUMO read up to
+  184 m/s^2), now with the speed SUMO will read from the new lane's position. The last two
+  by the stall rule below.
 * SUMO maps a moveToXY pose onto its lane by the nearest point of the lane's polyline, its
   vertices included (lane position = offset of that point, times length / shape length).
   Off the centre line, on the outer side of a vertex, that point stays at the vertex while
@@ -89,7 +96,7 @@ from typing import Sequence
 import numpy as np
 import numpy.typing as npt
 
-from .backend import SPEED_MODE_ALL_CHECKS_OFF, SPEED_MODE_DEFAULT, SumoBackend
+from .backend import SPEED_MODE_DEFAULT, SumoBackend
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -329,61 +336,66 @@ class SumoDriver:
     def write_back(self, veh_ids: Sequence[str], speeds, edge_ids: Sequence[str], lane_indices: Sequence[int],
                    x, y, angle_deg, keep_route, match_threshold, lane_ids_now: Sequence[str]) -> None:
         """The write-back of this policy: ``setPreviousSpeed`` + ``moveToXY`` (the arguments of
-        :meth:`SumoBackend.set_speed_move_xy`), except for egos whose new pose lies on a
-        parallel lane of the edge they are on (``lane_ids_now``: SUMO's lane of each now):
-        speed mode 0 + ``setSpeed`` + ``moveToXY`` for those (see the module notes)."""
-        sim = self.sim
+        :meth:`SumoBackend.set_speed_move_xy`; ``lane_ids_now``: SUMO's lane of each copy now),
+        with the lane hint and the speed written made to agree with what SUMO will read:
+
+        * a copy that SUMO already placed on the lane after the hinted one (SUMO's lane
+          boundary lies a little before the path's piece boundary) is hinted on the lane it is
+          on: hinted back, SUMO moved it back to the end of the lane behind, read that as no
+          advance and warned of an emergency braking at emergencyDecel;
+        * a move whose lane position SUMO will read as a braking harder than the lead itself
+          may show (:meth:`_stalls`: a stall off the centre line, a pose onto a parallel lane
+          of the same edge, a copy that SUMO's match put on a lane the path does not take
+          there, e.g. a crossing internal lane of a large junction, where it stays while the
+          pose crosses it at an angle) is written with the speed SUMO will read from it
+          (module notes).
+        """
         n = len(veh_ids)
-        switch = [i for i in range(n)
-                  if lane_ids_now[i] and lane_ids_now[i] != f"{edge_ids[i]}_{lane_indices[i]}"
-                  and lane_ids_now[i].rsplit("_", 1)[0] == edge_ids[i]]
-        scale = [self.lane_scale(f"{e}_{ln}") for e, ln in zip(edge_ids, lane_indices)]
+        edges, lanes = list(edge_ids), list(lane_indices)
+        for i in range(n):
+            now, hint = lane_ids_now[i], f"{edges[i]}_{lanes[i]}"
+            if now and now != hint and now in self._successors(hint):  # the copy is on the lane after the hinted one
+                edge, _, idx = now.rpartition("_")
+                edges[i], lanes[i] = edge, int(idx)
+        scale = [self.lane_scale(f"{e}_{ln}") for e, ln in zip(edges, lanes)]
         if type(speeds) is list:  # Python floats (the loop's small-ego step): the same products
             speeds = [float(v) * f for v, f in zip(speeds, scale)]
         else:
             speeds = np.asarray(speeds, dtype=float) * np.array(scale)  # SUMO's units on the lane written to
-        for i, adv in self._stalls(veh_ids, speeds, edge_ids, lane_indices, x, y, lane_ids_now, set(switch)).items():
+        for i, adv in self._stalls(veh_ids, speeds, edges, lanes, x, y, lane_ids_now).items():
             stalled = max(adv, 0.0) / self.dt  # the speed SUMO will read from the copy's move
             self._held[veh_ids[i]] = float(speeds[i]) - stalled
             speeds[i] = stalled
-        if not switch:
-            sim.set_speed_move_xy(veh_ids, speeds, edge_ids, lane_indices, x, y, angle_deg, keep_route,
-                                  match_threshold, previous=True)
-            return
-        kr = np.broadcast_to(np.asarray(keep_route), (n,))
-        mt = np.broadcast_to(np.asarray(match_threshold), (n,))
-        sw = set(switch)
-        normal = [i for i in range(n) if i not in sw]
-        v, xx, yy, aa = (np.asarray(a, dtype=float) for a in (speeds, x, y, angle_deg))
-        for idx, previous in ((normal, True), (switch, False)):
-            if not idx:
-                continue
-            ids = [veh_ids[i] for i in idx]
-            if not previous:
-                for vid in ids:
-                    sim.set_speed_mode(vid, SPEED_MODE_ALL_CHECKS_OFF)
-                self._switched.update(ids)
-            sim.set_speed_move_xy(ids, v[idx], [edge_ids[i] for i in idx], [lane_indices[i] for i in idx],
-                                  xx[idx], yy[idx], aa[idx], kr[idx], mt[idx], previous=previous)
+        self.sim.set_speed_move_xy(veh_ids, speeds, edges, lanes, x, y, angle_deg, keep_route, match_threshold,
+                                   previous=True)
 
     def _stalls(self, veh_ids: Sequence[str], speeds: FloatArray, edge_ids: Sequence[str],
-                lane_indices: Sequence[int], x, y, lane_ids_now: Sequence[str], skip: set[int]) -> dict[int, float]:
+                lane_indices: Sequence[int], x, y, lane_ids_now: Sequence[str]) -> dict[int, float]:
         """Egos whose copy, written at (x, y), SUMO would read as braking harder than the
         lead itself may show (:func:`copy_lead`'s bound, or the ego's own braking), by more
         than ``STALL_MARGIN``: its lane position (:func:`lane_position`) advances too little
         from where the copy is now (see the module notes); index -> that advance [m, SUMO's
-        units]."""
+        units]. On the same lane, onto the lane after it, or onto a parallel lane of the same
+        edge (SUMO reads the new lane's position minus the old one; a position behind the old
+        one it reads as the straight distance between the poses instead: no braking)."""
         out: dict[int, float] = {}
         xx, yy = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
         for i, vid in enumerate(veh_ids):
             lane = f"{edge_ids[i]}_{lane_indices[i]}"
             lane0, pos0 = self._now.get(vid, ("", math.nan))
-            if i in skip or lane0 != lane_ids_now[i] or not lane0 or not math.isfinite(pos0):
+            if lane0 != lane_ids_now[i] or not lane0 or not math.isfinite(pos0):
                 continue
+            parallel = lane != lane0 and lane0.rpartition("_")[0] == edge_ids[i]
+            if lane != lane0 and not parallel and lane not in self._successors(lane0):
+                lane = lane0  # off the path's lanes: SUMO keeps the copy on its lane (measured)
             px, py = float(xx[i]), float(yy[i])
             shape, length = self._lane(lane)
             off, d2, total, ext = _nearest(shape, px, py)
-            if ext > total + 1e-9:  # beyond the lane's end: SUMO puts the copy on the nearest lane after it
+            if parallel:  # onto a parallel lane of the same edge: its position against the old one
+                adv = (off * length / total if total > 1e-9 else 0.0) - pos0
+                if adv < 0.0:
+                    continue
+            elif ext > total + 1e-9:  # beyond the lane's end: SUMO puts the copy on the nearest lane after it
                 nxt = []
                 for succ in self._successors(lane):
                     o2, e2, t2, _ = _nearest(self._lane(succ)[0], px, py)
