@@ -213,6 +213,8 @@ class SumoDriver:
         self._now: dict[str, tuple[str, float]] = {}  # SUMO's lane and lane position of each copy now
         self._next: dict[str, list[str]] = {}  # lane id -> the lanes after it
         self._gained: dict[str, float] = {}  # distance [m] the ego gained on SUMO's choices, steps in a row
+        self._widths: dict[str, float] = {}  # lane id -> width [m]
+        self._no_lane: set[str] = set()  # lane ids that do not exist (edges' outer neighbours)
 
     def prepare(self, veh_id: str) -> None:
         """Take the ego over with SUMO's speed checks kept (speed mode 31)."""
@@ -252,6 +254,31 @@ class SumoDriver:
             got = (self.sim.lane_shape(lane_id), self.sim.lane_length(lane_id))
             self._shapes[lane_id] = got
         return got
+
+    def _width(self, lane_id: str) -> float:
+        w = self._widths.get(lane_id)
+        if w is None:
+            w = self._widths[lane_id] = self.sim.lane_width(lane_id)
+        return w
+
+    def _beside(self, lane_id: str, x: float, y: float, d2: float) -> str | None:
+        """The lane of the same edge next to ``lane_id`` that is nearer to (x, y) than
+        ``d2`` [m^2] (the point's squared distance from lane_id), or None."""
+        edge, _, idx = lane_id.rpartition("_")
+        best, out = d2, None
+        for k in (int(idx) - 1, int(idx) + 1):
+            other = f"{edge}_{k}"
+            if k < 0 or other in self._no_lane:
+                continue
+            try:
+                shape = self._lane(other)[0]
+            except Exception:  # no such lane (SUMO's error): remembered
+                self._no_lane.add(other)
+                continue
+            dk = _nearest(shape, x, y)[1]
+            if dk < best:
+                best, out = dk, other
+        return out
 
     def speed(self, veh_id: str, v_now: float, lane_id: str = "", lane_pos: float = math.nan) -> float:
         """Speed [m/s] for the next step: SUMO's driver's choice for its copy, which stood
@@ -377,7 +404,9 @@ class SumoDriver:
         from where the copy is now (see the module notes); index -> that advance [m, SUMO's
         units]. On the same lane, onto the lane after it, or onto a parallel lane of the same
         edge (SUMO reads the new lane's position minus the old one; a position behind the old
-        one it reads as the straight distance between the poses instead: no braking)."""
+        one it reads as the straight distance between the poses instead: no braking); a pose
+        more than half a lane width off the hinted lane is mapped by SUMO onto the lane beside
+        it when that is nearer (a blend's crossing a step before the hint's switch)."""
         out: dict[int, float] = {}
         xx, yy = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
         for i, vid in enumerate(veh_ids):
@@ -391,6 +420,12 @@ class SumoDriver:
             px, py = float(xx[i]), float(yy[i])
             shape, length = self._lane(lane)
             off, d2, total, ext = _nearest(shape, px, py)
+            if d2 > (0.5 * self._width(lane)) ** 2:  # off the hinted lane: SUMO maps onto the lane beside it
+                side = self._beside(lane, px, py, d2)
+                if side is not None:
+                    lane, (shape, length) = side, self._lane(side)
+                    off, d2, total, ext = _nearest(shape, px, py)
+                    parallel = lane != lane0 and lane0.rpartition("_")[0] == lane.rpartition("_")[0]
             if parallel:  # onto a parallel lane of the same edge: its position against the old one
                 adv = (off * length / total if total > 1e-9 else 0.0) - pos0
                 if adv < 0.0:
