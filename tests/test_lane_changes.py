@@ -227,3 +227,33 @@ def test_change_is_aborted_when_a_car_arrives_beside_in_the_blend(tmp_path):
     assert loop_off.lane_changer.counts["abort"] == 0
     # without it the blend goes on into the left lane, the car just ahead (30 m at the crossing)
     assert any(lane == "WE_1" and t < made[2].time for t, lane, _ in beside_off)
+
+
+def test_abort_path_continues_the_blend_c2_and_returns_within_the_peak():
+    """abort_path: the path with the change up to the abort point (same offset, heading and
+    curvature there: the ego on it stays on it), then a quintic back to the origin lane's
+    centre, curvature continuous, peak within the bound; None once no return fits."""
+    from sumo_pf.sumo.lanechange import abort_path
+
+    net = load_network(ROOT / "overtake" / "net.net.xml")
+    change = net.lane_path(["WE"], 0, {0: [(1, 100.0, 160.0)]})
+    base = net.lane_path(["WE"], 0)
+    ((a, e),) = change.blends
+    w = 3.2
+    for s_ab, bounded in ((105.0, True), (115.0, True), (122.0, True), (127.0, False)):
+        ab = abort_path(base, a, e, s_ab, w, 0.45, 20.0)
+        if not bounded:
+            assert ab is None  # the blend is 0.58 of the way out there: committed
+            continue
+        s = np.linspace(0.0, ab.path.length, 14001)
+        p = ab.path.evaluate(s)
+        off = base.lane_offset(p.x, p.y, s)
+        assert 0.0 <= off.max() <= 0.45 * w + 1e-3 and abs(off[-1]) < 1e-6
+        # C2: the curvature has no step (its largest change between samples halves with the spacing)
+        k2 = ab.path.evaluate(np.linspace(0.0, ab.path.length, 28001)).kappa
+        assert np.max(np.abs(np.diff(k2))) < 0.6 * np.max(np.abs(np.diff(p.kappa)))
+        sc = np.linspace(a, s_ab, 40)
+        pc, pa = change.path.evaluate(sc), ab.path.evaluate(sc)
+        assert np.hypot(pc.x - pa.x, pc.y - pa.y).max() < 0.01  # the change's own path up to the abort
+        assert np.abs(pc.kappa[-1] - pa.kappa[-1]) < 2e-3
+        assert [pc.lane_id for pc in ab.pieces] == ["WE_0"] and ab.in_lane_change(np.array([s_ab]))[0]
