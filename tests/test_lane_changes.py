@@ -49,16 +49,25 @@ def reference_trip(name):
 
 
 def drive(name, lane_change, log=None):
-    """ego0 driven by sumo_pf: (summary, log frame, the loop)."""
+    """ego0 driven by sumo_pf: (summary, log frame, the loop, its last lane path: read off the
+    ego while it drives)."""
     rows = []
     net = load_network(ROOT / name / "net.net.xml")
+    path = None
     with open_backend("libsumo", _args(name, log)) as sim:
         loop = StepLoop(sim, net, EgoSelector(ids=frozenset({"ego0"})),
                         LoopOptions(end=300.0, lane_change=lane_change), sink=rows.append, warn=lambda m: None)
-        res = loop.run(stop_when_egos_done=True)
+        try:
+            while not loop.finished(stop_when_egos_done=True):
+                loop.step()
+                if "ego0" in loop.egos:
+                    path = loop.egos["ego0"].lane_path
+        finally:
+            loop.finish_all()
+        res = loop.result()
     frame = pd.concat([pd.DataFrame({k: np.asarray(v) for k, v in r.items()}) for r in rows], ignore_index=True)
     (ego,) = res.egos
-    return ego, frame, loop
+    return ego, frame, loop, path
 
 
 def test_wish_is_a_direction_with_a_reason_not_blocked():
@@ -99,16 +108,16 @@ def test_replanned_blend_is_c2_with_the_quintic_curvature():
 def test_ego_passes_the_slow_car_like_sumo_and_stays_behind_without_lane_changes():
     t_ref, lanes_ref = reference_trip("overtake")
     assert "WE_1" in lanes_ref  # SUMO's own driver passes on the left
-    ego, frame, loop = drive("overtake", "sumo")
+    ego, frame, loop, final = drive("overtake", "sumo")
     assert ego.completed
     trip = ego.end_time - ego.depart_time
     assert abs(trip - t_ref) <= 0.1 * t_ref, (trip, t_ref)
     assert (frame.lane_id == "WE_1").any() and frame.lane_id.iloc[-1] == "WE_0"  # out and back (keep right)
     # lane_dev follows the re-planned lanes: small outside the blends of the final path
-    made = loop.lane_changer.made
-    assert [p.target_lane for _, p in made] == [1, 0]
-    assert "speed_gain" in made[0][1].wish.reasons and "keep_right" in made[1][1].wish.reasons
-    final = made[-1][1].lane_path
+    made = list(loop.lane_changer.made)
+    assert [(r.from_lane, r.to_lane, r.kind) for r in made] == [(0, 1, "change"), (1, 0, "change")]
+    assert "speed_gain" in made[0].reasons and "keep_right" in made[1].reasons
+    assert loop.lane_changer.counts == {"change": 2, "abort": 0}
     assert len(final.blends) == 2
     out = ~final.in_lane_change(frame.s.to_numpy())
     assert np.abs(frame.lane_dev.to_numpy()[out]).max() < 0.05
@@ -117,14 +126,14 @@ def test_ego_passes_the_slow_car_like_sumo_and_stays_behind_without_lane_changes
 
     seg = {r["segment"]: r for r in segment_metrics(frame, 2.5, lane_path=final)}
     assert "lane_change" in seg and seg["straight"]["max_abs_lane_dev"] < 0.05
-    ego_none, frame_none, _ = drive("overtake", "none")
+    ego_none, frame_none, _, _ = drive("overtake", "none")
     assert not (frame_none.lane_id == "WE_1").any()
     assert ego_none.end_time - ego_none.depart_time > 1.5 * t_ref  # stuck behind the 4 m/s car
 
 
 def test_strategic_change_reaches_the_turn_lane_in_time_without_warnings(tmp_path):
     log = tmp_path / "messages.log"
-    ego, frame, _ = drive("strategic", "sumo", log)
+    ego, frame, _, _ = drive("strategic", "sumo", log)
     assert ego.completed
     lanes = frame.lane_id.tolist()
     k = lanes.index(":J_1_0")
@@ -154,10 +163,97 @@ def test_cooperative_change_makes_room_like_sumo():
     sumo_pf ego does the same, and keeps the middle lane with lane changes off."""
     _, lanes_ref = reference_trip("cooperative")
     assert "WM_2" in lanes_ref
-    ego, frame, loop = drive("cooperative", "sumo")
+    ego, frame, loop, _ = drive("cooperative", "sumo")
     assert ego.completed
-    first = loop.lane_changer.made[0][1]
-    assert first.target_lane == 2 and "cooperative" in first.wish.reasons
+    first = loop.lane_changer.made[0]
+    assert (first.from_lane, first.to_lane) == (1, 2) and "cooperative" in first.reasons
     assert "WM_2" in set(frame.lane_id) and frame.lane_id.iloc[-1] == "ME_1"
-    _, frame_none, _ = drive("cooperative", "none")
+    _, frame_none, _, _ = drive("cooperative", "none")
     assert "WM_2" not in set(frame_none.lane_id)
+
+
+def _drive_abort(abort, log):
+    """ego0 on the abort scenario (abort re-check on or off): (summary, frame, loop, samples of
+    (t, SUMO's lane of ego0, x of ego0 minus x of the car beside) while both drive)."""
+    from sumo_pf.sumo.lanechange import LaneChanger
+
+    rows, beside = [], []
+    net = load_network(ROOT / "abort" / "net.net.xml")
+    with open_backend("libsumo", _args("abort", log) + ["--collision.check-junctions", "true"]) as sim:
+        loop = StepLoop(sim, net, EgoSelector(ids=frozenset({"ego0"})), LoopOptions(end=120.0, lane_change="sumo"),
+                        sink=rows.append, warn=lambda m: None)
+        loop.lane_changer = LaneChanger(net, LaneChangeOptions("sumo", abort=abort))
+        try:
+            while not loop.finished(stop_when_egos_done=True):
+                loop.step()
+                ids = set(sim.vehicle_ids())
+                if {"ego0", "beside"} <= ids:
+                    beside.append((sim.time, sim.get_lane_id("ego0"),
+                                   sim.get_position("ego0")[0] - sim.get_position("beside")[0]))
+        finally:
+            loop.finish_all()
+        res = loop.result()
+    frame = pd.concat([pd.DataFrame({k: np.asarray(v) for k, v in r.items()}) for r in rows], ignore_index=True)
+    (ego,) = res.egos
+    return ego, frame, loop, beside
+
+
+def test_change_is_aborted_when_a_car_arrives_beside_in_the_blend(tmp_path):
+    """Behind the slow car the model asks for the left lane (speed gain) once the fast car has
+    passed; while the ego blends out, a car enters the left lane beside it (t = 10.6 s) and
+    the model's state for the left turns blocked. The change is aborted: the ego returns to
+    its lane on a C2 path from where it is (no jump: |e| stays at the controller's few cm),
+    at most 0.45 of the lane-centre distance out, its copy never on the left lane while the
+    car is beside it; the change is made again once that car has gone on, and no vehicle
+    brakes hard or collides. Without the re-check the blend goes on into that car's lane."""
+    log = tmp_path / "abort.log"
+    ego, frame, loop, beside = _drive_abort(True, log)
+    assert ego.completed
+    made = list(loop.lane_changer.made)
+    assert [(r.from_lane, r.to_lane, r.kind) for r in made[:3]] == [(0, 1, "change"), (1, 0, "abort"), (0, 1, "change")]
+    assert "speed_gain" in made[1].reasons and 10.6 <= made[1].time <= 11.6
+    assert loop.lane_changer.counts["abort"] == 1
+    during = frame[(frame.t >= made[0].time) & (frame.t < made[2].time)]
+    out = np.abs(during.lane_dev.to_numpy())
+    assert 0.1 < out.max() <= 0.45 * 3.2 + 0.02, out.max()  # it had started; it stays nearer its own lane
+    assert out[-1] < 0.02  # back on the lane centre before it tries again
+    assert np.abs(frame.e).max() < 0.05
+    alongside = [lane for t, lane, dx in beside if abs(dx) < 15.0 and t < made[2].time]
+    assert alongside and set(alongside) == {"WE_0"}
+    text = log.read_text()
+    for bad in ("collision", "emergency braking", "emergency stop", "teleport"):
+        assert bad not in text.lower(), text
+    _, _, loop_off, beside_off = _drive_abort(False, tmp_path / "off.log")
+    assert loop_off.lane_changer.counts["abort"] == 0
+    # without it the blend goes on into the left lane, the car just ahead (30 m at the crossing)
+    assert any(lane == "WE_1" and t < made[2].time for t, lane, _ in beside_off)
+
+
+def test_abort_path_continues_the_blend_c2_and_returns_within_the_peak():
+    """abort_path: the path with the change up to the abort point (same offset, heading and
+    curvature there: the ego on it stays on it), then a quintic back to the origin lane's
+    centre, curvature continuous, peak within the bound; None once no return fits."""
+    from sumo_pf.sumo.lanechange import abort_path
+
+    net = load_network(ROOT / "overtake" / "net.net.xml")
+    change = net.lane_path(["WE"], 0, {0: [(1, 100.0, 160.0)]})
+    base = net.lane_path(["WE"], 0)
+    ((a, e),) = change.blends
+    w = 3.2
+    for s_ab, bounded in ((105.0, True), (115.0, True), (122.0, True), (127.0, False)):
+        ab = abort_path(base, a, e, s_ab, w, 0.45, 20.0)
+        if not bounded:
+            assert ab is None  # the blend is 0.58 of the way out there: committed
+            continue
+        s = np.linspace(0.0, ab.path.length, 14001)
+        p = ab.path.evaluate(s)
+        off = base.lane_offset(p.x, p.y, s)
+        assert 0.0 <= off.max() <= 0.45 * w + 1e-3 and abs(off[-1]) < 1e-6
+        # C2: the curvature has no step (its largest change between samples halves with the spacing)
+        k2 = ab.path.evaluate(np.linspace(0.0, ab.path.length, 28001)).kappa
+        assert np.max(np.abs(np.diff(k2))) < 0.6 * np.max(np.abs(np.diff(p.kappa)))
+        sc = np.linspace(a, s_ab, 40)
+        pc, pa = change.path.evaluate(sc), ab.path.evaluate(sc)
+        assert np.hypot(pc.x - pa.x, pc.y - pa.y).max() < 0.01  # the change's own path up to the abort
+        assert np.abs(pc.kappa[-1] - pa.kappa[-1]) < 2e-3
+        assert [pc.lane_id for pc in ab.pieces] == ["WE_0"] and ab.in_lane_change(np.array([s_ab]))[0]
