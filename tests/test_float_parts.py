@@ -100,3 +100,25 @@ def test_copy_lead_and_pose():
                           (True, 1.0, 6.0, 1.0)]:
         kr, mt = wb.match(np.array([u]), np.array([ae]), np.array([te]), np.array([st]))
         assert wb.match_one(u, ae, te, st) == (int(kr[0]), float(mt[0]))
+
+
+def test_nearest_point_on_a_lane_polyline():
+    """The write-back's per-step lane mapping on a cached float segment table gives the
+    numpy form's bits: random polylines (with repeated vertices, i.e. zero-length segments,
+    and a zero-length lane), points on, beside and beyond both ends."""
+    from sumo_pf.sumo.driver import _nearest, nearest_on_segments, segments
+
+    rng = np.random.default_rng(11)
+    for n in range(300):
+        m = int(rng.integers(2, 12))
+        p = np.cumsum(rng.normal(0.0, 5.0, (m, 2)), axis=0)
+        if n % 7 == 0:
+            p[m // 2] = p[m // 2 - 1]  # a repeated vertex
+        if n == 5:
+            p[:] = p[0]  # a lane of length 0
+        tab = segments(p)
+        lo, hi = p.min(axis=0) - 10.0, p.max(axis=0) + 10.0
+        for x, y in rng.uniform(lo, hi, (20, 2)):
+            assert nearest_on_segments(tab, float(x), float(y)) == _nearest(p, float(x), float(y))
+        for x, y in p:  # on the vertices: ties between the segments that meet there
+            assert nearest_on_segments(tab, float(x), float(y)) == _nearest(p, float(x), float(y))

@@ -135,6 +135,48 @@ def _nearest(shape: npt.ArrayLike, x: float, y: float) -> tuple[float, float, fl
     return float(cum[k] + u[k] * seg[k]), float(dist2[k]), float(cum[-1]), float(cum[k] + uk * seg[k])
 
 
+Segments = tuple[list[float], list[float], list[float], list[float], list[float], list[float]]
+
+
+def segments(shape: npt.ArrayLike) -> Segments:
+    """A polyline's segment table as Python floats for :func:`nearest_on_segments`: start
+    points (x, y), directions (dx, dy), lengths and cumulative offsets [m]; lengths and
+    offsets computed as :func:`_nearest` computes them (numpy's hypot and cumsum)."""
+    p = np.asarray(shape, dtype=float)
+    d = np.diff(p, axis=0)
+    seg = np.hypot(d[:, 0], d[:, 1])
+    cum = np.r_[0.0, np.cumsum(seg)]
+    return (p[:-1, 0].tolist(), p[:-1, 1].tolist(), d[:, 0].tolist(), d[:, 1].tolist(), seg.tolist(),
+            cum.tolist())
+
+
+def nearest_on_segments(tab: Segments, x: float, y: float) -> tuple[float, float, float, float]:
+    """:func:`_nearest` on a :func:`segments` table, on Python floats: the same arithmetic
+    in the same order, so the same bits (a lane has a few vertices: a per-step call costs
+    a few microseconds against numpy's tens)."""
+    ax, ay, dx, dy, seg, cum = tab
+    total = cum[-1]
+    if total <= 1e-9:
+        return 0.0, (ax[0] - x) ** 2 + (ay[0] - y) ** 2, 0.0, 0.0  # as _nearest: C pow on both
+    best, k, uk, rk = math.inf, 0, 0.0, math.nan
+    for j in range(len(seg)):
+        sj = seg[j]
+        if sj > 1e-12:
+            raw = ((x - ax[j]) * dx[j] + (y - ay[j]) * dy[j]) / (sj * sj)
+            u = 0.0 if raw < 0.0 else 1.0 if raw > 1.0 else raw
+        else:
+            raw, u = math.nan, 0.0
+        ex, ey = ax[j] + u * dx[j] - x, ay[j] + u * dy[j] - y
+        d2 = ex * ex + ey * ey
+        if d2 < best:
+            best, k, uk, rk = d2, j, u, raw
+    last = len(seg) - 1
+    ext = uk
+    if seg[k] > 1e-12 and ((k == last and rk > 1.0) or (k == 0 and rk < 0.0)):
+        ext = rk
+    return cum[k] + uk * seg[k], best, total, cum[k] + ext * seg[k]
+
+
 def lane_position(shape: npt.ArrayLike, length: float, x: float, y: float, extend: bool = False) -> float:
     """SUMO's lane position [m] of the point (x, y) on a lane of centre line ``shape``
     ((n, 2) [m]) and ``length`` [m]: the offset along the polyline of its nearest point,
@@ -229,6 +271,7 @@ class SumoDriver:
         self._routes: dict[str, list[str]] = {}  # ego -> its route's edges (as at admission)
         self._route_at: dict[str, int] = {}  # ego -> index in it of the copy's edge, last found
         self._widths: dict[str, float] = {}  # lane id -> width [m]
+        self._segs: dict[str, Segments] = {}  # lane id -> its centre line's segment table
         self._no_lane: set[str] = set()  # lane ids that do not exist (edges' outer neighbours)
 
     def prepare(self, veh_id: str) -> None:
@@ -271,6 +314,13 @@ class SumoDriver:
             self._shapes[lane_id] = got
         return got
 
+    def _nearest(self, lane_id: str, x: float, y: float) -> tuple[float, float, float, float]:
+        """:func:`_nearest` on the lane's centre line, from its cached segment table."""
+        tab = self._segs.get(lane_id)
+        if tab is None:
+            tab = self._segs[lane_id] = segments(self._lane(lane_id)[0])
+        return nearest_on_segments(tab, x, y)
+
     def _width(self, lane_id: str) -> float:
         w = self._widths.get(lane_id)
         if w is None:
@@ -287,11 +337,10 @@ class SumoDriver:
             if k < 0 or other in self._no_lane:
                 continue
             try:
-                shape = self._lane(other)[0]
+                dk = self._nearest(other, x, y)[1]
             except Exception:  # no such lane (SUMO's error): remembered
                 self._no_lane.add(other)
                 continue
-            dk = _nearest(shape, x, y)[1]
             if dk < best:
                 best, out = dk, other
         return out
@@ -519,13 +568,13 @@ class SumoDriver:
             if lane != lane0 and not parallel and lane not in self._successors(lane0):
                 lane = lane0  # off the path's lanes: SUMO keeps the copy on its lane (measured)
             px, py = float(xx[i]), float(yy[i])
-            shape, length = self._lane(lane)
-            off, d2, total, ext = _nearest(shape, px, py)
+            length = self._lane(lane)[1]
+            off, d2, total, ext = self._nearest(lane, px, py)
             if d2 > (0.5 * self._width(lane)) ** 2:  # off the hinted lane: SUMO maps onto the lane beside it
                 side = self._beside(lane, px, py, d2)
                 if side is not None:
-                    lane, (shape, length) = side, self._lane(side)
-                    off, d2, total, ext = _nearest(shape, px, py)
+                    lane, length = side, self._lane(side)[1]
+                    off, d2, total, ext = self._nearest(lane, px, py)
                     parallel = lane != lane0 and lane0.rpartition("_")[0] == lane.rpartition("_")[0]
             if parallel:  # onto a parallel lane of the same edge: its position against the old one
                 adv = (off * length / total if total > 1e-9 else 0.0) - pos0
@@ -534,7 +583,7 @@ class SumoDriver:
             elif ext > total + 1e-9:  # beyond the lane's end: SUMO puts the copy on the nearest lane after it
                 nxt = []
                 for succ in self._successors(lane):
-                    o2, e2, t2, _ = _nearest(self._lane(succ)[0], px, py)
+                    o2, e2, t2, _ = self._nearest(succ, px, py)
                     nxt.append((e2, succ, o2 * self._lane(succ)[1] / t2 if t2 > 1e-9 else 0.0))
                 if not nxt:
                     continue
