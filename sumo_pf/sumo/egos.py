@@ -400,16 +400,24 @@ class EgoArrays:
             if self._plists is None:
                 self._plists = (self._pkey.tolist(), self.piece_starts.tolist(), self.p_lo.tolist(),
                                 self.p_hi.tolist(), self.pid.tolist())
-            pkey, pst, plo, phi, pid = self._plists
-            out_l = []
-            for si, p, lo, hi in zip(s.tolist(), pid, plo, phi):
-                j0 = min(max(bisect_right(pkey, si + p * B) - 1, lo), hi)
-                out_l.append(j0 - 1 if pst[j0] > si and j0 > lo else j0)
-            return np.array(out_l, dtype=np.intp)
+            return np.array(self.piece_index_list(s.tolist()), dtype=np.intp)
         j = np.searchsorted(self._pkey, s + (self.pid * B), side="right") - 1
         j = np.minimum(np.maximum(j, self.p_lo), self.p_hi)
         out: npt.NDArray[np.intp] = j - ((self.piece_starts[j] > s) & (j > self.p_lo))
         return out
+
+    def piece_index_list(self, s: list[float]) -> list[int]:
+        """:meth:`piece_index` on Python floats, as a list (the few-ego step's form)."""
+        B = self.ps._B
+        if self._plists is None:
+            self._plists = (self._pkey.tolist(), self.piece_starts.tolist(), self.p_lo.tolist(),
+                            self.p_hi.tolist(), self.pid.tolist())
+        pkey, pst, plo, phi, pid = self._plists
+        out_l = []
+        for si, p, lo, hi in zip(s, pid, plo, phi):
+            j0 = min(max(bisect_right(pkey, si + p * B) - 1, lo), hi)
+            out_l.append(j0 - 1 if pst[j0] > si and j0 > lo else j0)
+        return out_l
 
     def store(self, stats: list[dict[str, float]]) -> None:
         """Copy the arrays into the Ego records (before the arrays are dropped)."""

@@ -189,7 +189,16 @@ class LaneChanger:
         a lane piece of a multi-lane edge (not a junction) are asked about (vectorised gate)."""
         out: list[Replan] = []
         dt = float(sim.step_length)
-        s_all = b.s + b.v * dt  # about where A is now
+        if b.floats:  # a few egos: the gate on Python floats (numpy's per-call cost dominates)
+            s_all = [si + vi * dt for si, vi in zip(b.s.tolist(), b.v.tolist())]  # about where A is now
+            pj = b.piece_index_list(s_all)
+            gate = self._changeable(b).tolist()
+            cand = [i for i, j in enumerate(pj) if gate[j]]
+        else:
+            s_arr = b.s + b.v * dt
+            pj_arr = b.piece_index(s_arr)
+            cand = np.flatnonzero(self._changeable(b)[pj_arr]).tolist()
+            s_all, pj = s_arr.tolist(), pj_arr.tolist()
         done: set[str] = set()
         if self._blending:
             at = {vid: i for i, vid in enumerate(b.ids)}
@@ -197,20 +206,19 @@ class LaneChanger:
                 i = at.get(vid)
                 if i is None:
                     continue
-                ab = self._recheck(sim, vid, b.egos[i].lane_path, float(s_all[i]), float(b.x[i]), float(b.y[i]),
+                ab = self._recheck(sim, vid, b.egos[i].lane_path, s_all[i], float(b.x[i]), float(b.y[i]),
                                    float(b.v[i]), float(b.b_ahead[i]), dt, t)
                 if ab is not None:
                     out.append(ab)
                     done.add(vid)
-        pj = b.piece_index(s_all)
-        for i in np.flatnonzero(self._changeable(b)[pj]).tolist():
+        for i in cand:
             ego = b.egos[i]
             if ego.veh_id in done:
                 continue
-            lp, s = ego.lane_path, float(s_all[i])
+            lp, s = ego.lane_path, s_all[i]
             if s >= lp.length or any(a - self.options.min_length <= s <= e for a, e in lp.blends):
                 continue  # inside a blend, or one begins just ahead
-            j = int(pj[i])
+            j = pj[i]
             wish = self._wish(sim, ego.veh_id, b.piece_lane[j], self._lanes(b.piece_edge[j]), t)
             if wish is None:
                 continue
