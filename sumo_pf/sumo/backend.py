@@ -247,6 +247,15 @@ def _libsumo_program() -> str:
         return "sumo"
 
 
+
+def _ego_results(allres: dict[str, Any], vid: str) -> dict[int, Any]:
+    """One ego's subscription results; SumoError naming it when there are none."""
+    r = allres.get(vid)
+    if not r or tc.VAR_POSITION not in r:
+        raise SumoError(f"no subscription results for vehicle {vid!r} (unknown, not in the network any more, "
+                        "or subscribe_ego() was not called)")
+    return r  # type: ignore[no-any-return]
+
 class SumoBackend:
     """A running SUMO simulation behind libsumo, socket TraCI or sumo-gui; use :func:`open_backend`.
 
@@ -661,18 +670,21 @@ class SumoBackend:
         """Subscribe :data:`EGO_VARIABLES` for an ego (results are available immediately)."""
         self.subscribe(veh_id, EGO_VARIABLES)
 
+    def _all_subscription_results(self) -> dict[str, Any]:
+        if self._closed:
+            self._check_open("vehicle.getAllSubscriptionResults")
+        try:
+            return self._vehicle.getAllSubscriptionResults()  # type: ignore[no-any-return]
+        except self._errors as e:
+            raise self._fail(e, "vehicle.getAllSubscriptionResults", None) from e
+
     def ego_states(self, veh_ids: Sequence[str]) -> VehicleStates:
         """Subscribed state of ``veh_ids`` (subscribed with :meth:`subscribe_ego`), as arrays.
 
         Raises SumoError naming the first id without subscription results (unknown,
         left the network, or not subscribed).
         """
-        if self._closed:
-            self._check_open("vehicle.getAllSubscriptionResults")
-        try:
-            allres = self._vehicle.getAllSubscriptionResults()
-        except self._errors as e:
-            raise self._fail(e, "vehicle.getAllSubscriptionResults", None) from e
+        allres = self._all_subscription_results()
         n = len(veh_ids)
         x = np.empty(n)
         y = np.empty(n)
@@ -684,12 +696,7 @@ class SumoBackend:
         lanes: list[str] = []
         roads: list[str] = []
         for i, vid in enumerate(veh_ids):
-            r = allres.get(vid)
-            if not r or tc.VAR_POSITION not in r:
-                raise SumoError(
-                    f"no subscription results for vehicle {vid!r} (unknown, not in the network any more, "
-                    "or subscribe_ego() was not called)"
-                )
+            r = _ego_results(allres, vid)
             x[i], y[i] = r[tc.VAR_POSITION]
             ang[i] = r[tc.VAR_ANGLE]
             v[i] = r[tc.VAR_SPEED]
@@ -703,20 +710,10 @@ class SumoBackend:
     def ego_lanes(self, veh_ids: Sequence[str]) -> EgoLanes:
         """The lanes of :meth:`ego_states` alone (lane id, position [m], lateral offset [m], as
         Python values): what the loop's few-ego step reads of the subscription each step."""
-        if self._closed:
-            self._check_open("vehicle.getAllSubscriptionResults")
-        try:
-            allres = self._vehicle.getAllSubscriptionResults()
-        except self._errors as e:
-            raise self._fail(e, "vehicle.getAllSubscriptionResults", None) from e
+        allres = self._all_subscription_results()
         lanes, pos, lat = [], [], []
         for vid in veh_ids:
-            r = allres.get(vid)
-            if not r or tc.VAR_POSITION not in r:
-                raise SumoError(
-                    f"no subscription results for vehicle {vid!r} (unknown, not in the network any more, "
-                    "or subscribe_ego() was not called)"
-                )
+            r = _ego_results(allres, vid)
             lanes.append(r[tc.VAR_LANE_ID])
             pos.append(float(r[tc.VAR_LANEPOSITION]))
             lat.append(float(r[tc.VAR_LANEPOSITION_LAT]))
