@@ -71,7 +71,8 @@ EGO_VTYPE = (
     '        <param key="sumo_pf.controller" value="offset"/>\n'
     "    </vType>\n"
 )
-CAR_VTYPE = '    <vType id="car" vClass="passenger" length="4.5" minGap="2.5" maxSpeed="36" speedDev="0.1" color="1,1,0"/>\n'
+CAR_VTYPE = ('    <vType id="car" vClass="passenger" length="4.5" minGap="2.5" maxSpeed="36" speedDev="0.1"'
+             ' color="1,1,0"/>\n')
 
 
 # --------------------------------------------------------------------------- tools

@@ -205,7 +205,8 @@ def _drive(vid: str, path: Path2D, s0: float, speeds: list[float], kr: int, hint
 
 
 def e3_speed(tmp: Path, net: Path, rou: Path) -> None:
-    hdr("E3 speed SUMO reports after moveToXY (dt=0.1 s, vType maxSpeed 50, decel 4.5, emergencyDecel 9, lane limit 30)")
+    hdr("E3 speed SUMO reports after moveToXY "
+        "(dt=0.1 s, vType maxSpeed 50, decel 4.5, emergencyDecel 9, lane limit 30)")
     profile = [20.0] * 20 + [5.0] * 10 + [40.0] * 10 + [70.0] * 5
     pick = {19: "cruise 20", 20: "1st step 20->5 (-150 m/s^2)", 29: "cruise 5",
             30: "1st step 5->40", 39: "cruise 40 (>lane 30)", 44: "70 (>maxSpeed 50)"}
@@ -253,8 +254,10 @@ def e3b_follower(tmp: Path, net: Path, rou: Path) -> None:
                 gaps.append(lead[1] if lead and lead[0] == "ego" else math.nan)
             rep = ls.vehicle.getSpeed("ego")
             vf = ls.vehicle.getSpeed("fol") if "fol" in ls.vehicle.getIDList() else math.nan
+        min_gap = np.nanmin(gaps) if np.isfinite(gaps).any() else math.nan
         print(f"setSpeed(10) each step={set_speed}: ego reported speed={rep:.2f} (true 10), follower speed "
-              f"after 6 s={vf:.2f}, min gap={np.nanmin(gaps) if np.isfinite(gaps).any() else math.nan:.2f} m, collisions={sim_coll}; warnings={dict(sim.warnings()) or '{}'}")
+              f"after 6 s={vf:.2f}, min gap={min_gap:.2f} m, collisions={sim_coll}; "
+              f"warnings={dict(sim.warnings()) or '{}'}")
 
 
 def e4_warnings(tmp: Path, net: Path, rou: Path) -> None:
@@ -495,7 +498,8 @@ def main(argv: list[str] | None = None) -> int:
         tmp = Path(d)
         net, rou = build(tmp)
         print(f"network built in {tmp}; step length {DT} s")
-        for f in (e8_bumper, e1_timing, e2_lateral, e3_speed, e3b_follower, e4_warnings, e5_route_end, e6_loop, e7_cost, e9_stale):
+        for f in (e8_bumper, e1_timing, e2_lateral, e3_speed, e3b_follower, e4_warnings, e5_route_end, e6_loop,
+                  e7_cost, e9_stale):
             f(tmp, net, rou)
     return 0
 

@@ -21,7 +21,7 @@ import numpy as np
 
 sys.path.insert(0, str(FsPath(__file__).resolve().parents[1]))
 
-from sumo_pf.study.paper import run_paper  # noqa: E402
+from sumo_pf.study.paper import run_paper
 
 
 def late_max(run, late: float) -> float:

@@ -131,7 +131,7 @@ def run_option(net: Path, rou: Path, edges: int, option: str, steps: int) -> dic
             cost.append((time.perf_counter() - t0) / len(ids))
             ls.simulationStep()
             if k >= 3:
-                for v, x, y, ang, edge, lane, pos in targets:
+                for v, x, y, _ang, _edge, _lane, _pos in targets:
                     px, py = veh.getPosition(v)
                     pos_err.append(math.hypot(px - x, py - y))
                     lat_err.append(abs(veh.getLateralLanePosition(v) - LAT))
