@@ -239,25 +239,35 @@ def track_one(ps: "PathSet", p: int, ax: float, ay: float, start: float, g: int,
               window: float) -> tuple[Any, ...] | None:
     """:func:`track` of one point on Python floats (path p's tables as lists,
     :meth:`PathSet.local`); None where it is not certified."""
-    S, X, Y, PSI, K, DK, H, C, first, L, COS, SIN = ps.local(p)
+    return _track_local(ps.local(p), ax, ay, start, g, lo_s, hi_s, window)
+
+
+def _track_local(loc: tuple[Any, ...], ax: float, ay: float, start: float, g: int, lo_s: float, hi_s: float,
+                 window: float) -> tuple[Any, ...] | None:
+    """:func:`track_one` on the path's :meth:`PathSet.local` tables ``loc``."""
+    S, X, Y, PSI, K, DK, H, C, first, L, COS, SIN = loc
     hi_i = len(S) - 2
     s = min(max(start, lo_s), hi_s)
     i = _seg_local(S, s, g - first, hi_i)
     cos, sin = math.cos, math.sin
     step = math.inf
     for _ in range(TRACK_ITERS):
-        x, y, psi, k, _ = _hermite_one(S, X, Y, PSI, K, DK, H, COS, SIN, s, i)
+        x, y, psi, k, dk = _hermite_one(S, X, Y, PSI, K, DK, H, COS, SIN, s, i)
         c, sn = cos(psi), sin(psi)
         rx, ry = ax - x, ay - y
         s_new = min(max(s + (rx * c + ry * sn) / max(1.0 - k * (-rx * sn + ry * c), 0.2), lo_s), hi_s)
         step = abs(s_new - s)
         s = s_new
-        i = _seg_local(S, s, i, hi_i)
+        if not (S[i] <= s and (i == hi_i or s < S[i + 1])):  # else i is _seg_local's answer already
+            i = _seg_local(S, s, i, hi_i)
         if step < _CONVERGED:
             break
     if not step < _CONVERGED:
         return None
-    px, py, psi, k, dk = _hermite_one(S, X, Y, PSI, K, DK, H, COS, SIN, s, i)
+    if step == 0.0:  # s (and so i) unchanged: the point just evaluated
+        px, py = x, y
+    else:
+        px, py, psi, k, dk = _hermite_one(S, X, Y, PSI, K, DK, H, COS, SIN, s, i)
     tol = 1e-9 * max(L, 1.0)
     if (s <= lo_s + tol and lo_s > 0.0) or (s >= hi_s - tol and hi_s < L):
         return None
@@ -389,9 +399,10 @@ def warm_project_one(ps: "PathSet", p: int, ax: float, ay: float, s_guess: float
     (s, e, x, y, psi, kappa, g). The tracker's certified answer in floats; where it is
     not certified, :func:`warm_project` on one-element arrays (the window search, then
     the global one), so the answer is the same as the array call's."""
-    L = float(ps.length[p])
+    loc = ps.local(p)
+    L = loc[9]  # the path's length, as ps.length[p]
     sg = min(max(s_guess, 0.0), L)
-    r = track_one(ps, p, ax, ay, start, hint, max(sg - window, 0.0), min(sg + window, L), window)
+    r = _track_local(loc, ax, ay, start, hint, max(sg - window, 0.0), min(sg + window, L), window)
     if r is None:
         out = warm_project(ps, np.array([p], dtype=np.intp), np.array([ax]), np.array([ay]), np.array([s_guess]),
                            window, global_search, fast=False)  # the tracker gave up: the window search

@@ -91,7 +91,7 @@ probes on a priority crossing, /work/notes/p11 and tests/test_traffic_rules.py):
 from __future__ import annotations
 
 import math
-from typing import Sequence
+from typing import Sequence, cast
 
 import numpy as np
 import numpy.typing as npt
@@ -480,21 +480,25 @@ class SumoDriver:
                 return [(lane_id, -1, dist, state)]
         return []
 
-    def lead(self, veh_ids: Sequence[str], v_next: npt.ArrayLike) -> FloatArray:
+    def lead(self, veh_ids: Sequence[str], v_next: "npt.ArrayLike | list[float]",
+             floats: bool = False) -> "FloatArray | list[float]":
         """Distance [m] ahead of each ego's next pose at which its SUMO copy is written
-        (:func:`copy_lead`; v_next: the speeds of the next step [m/s], a list in the loop's float
-        step: the same arithmetic on Python floats); remembered for the next step."""
-        n = len(veh_ids)
-        if type(v_next) is list:  # the loop's float step (few egos): the same arithmetic on Python floats
+        (:func:`copy_lead`; v_next: the speeds of the next step [m/s]); remembered for the next
+        step. ``floats``: v_next is a list of Python floats and so is the result (the loop's
+        few-ego step: the same arithmetic, :func:`_copy_lead_one`)."""
+        if floats:
             out_l = []
-            for vid, v in zip(veh_ids, np.asarray(v_next, dtype=float).tolist()):
-                d_, e_, vm = self._limits.get(vid) or (
+            limits, last, used, v_now, dt = self._limits, self._lead, self._lead_used, self._v_now, self.dt
+            for vid, v in zip(veh_ids, cast("list[float]", v_next)):
+                d_, e_, vm = limits.get(vid) or (
                     self.sim.get_decel(vid), self.sim.get_emergency_decel(vid), self.sim.get_max_speed(vid))
-                lp_ = self._lead.get(vid, 0.0)
-                out_l.append(_copy_lead_one(v, self._v_now.get(vid, v), lp_, self.dt, d_, e_, vm))
-                self._lead_used[vid] = lp_
-                self._lead[vid] = out_l[-1]
-            return np.array(out_l)
+                lp_ = last.get(vid, 0.0)
+                lead = _copy_lead_one(v, v_now.get(vid, v), lp_, dt, d_, e_, vm)
+                used[vid] = lp_
+                last[vid] = lead
+                out_l.append(lead)
+            return out_l
+        n = len(veh_ids)
         v0, lp, dec, edec, vmax = (np.empty(n) for _ in range(5))
         vn = np.asarray(v_next, dtype=float)
         for i, vid in enumerate(veh_ids):
@@ -529,17 +533,20 @@ class SumoDriver:
         """
         n = len(veh_ids)
         edges, lanes = list(edge_ids), list(lane_indices)
+        hints = []  # the lane ids of the hints
         for i in range(n):
             now, hint = lane_ids_now[i], f"{edges[i]}_{lanes[i]}"
             if now and now != hint and now in self._successors(hint):  # the copy is on the lane after the hinted one
                 edge, _, idx = now.rpartition("_")
                 edges[i], lanes[i] = edge, int(idx)
-        scale = [self.lane_scale(f"{e}_{ln}") for e, ln in zip(edges, lanes)]
+                hint = now
+            hints.append(hint)
+        scale = [self.lane_scale(h) for h in hints]
         if type(speeds) is list:  # Python floats (the loop's small-ego step): the same products
             speeds = [float(v) * f for v, f in zip(speeds, scale)]
         else:
             speeds = np.asarray(speeds, dtype=float) * np.array(scale)  # SUMO's units on the lane written to
-        for i, adv in self._stalls(veh_ids, speeds, edges, lanes, x, y, lane_ids_now).items():
+        for i, adv in self._stalls(veh_ids, speeds, edges, hints, x, y, lane_ids_now).items():
             stalled = max(adv, 0.0) / self.dt  # the speed SUMO will read from the copy's move
             self._held[veh_ids[i]] = float(speeds[i]) - stalled
             speeds[i] = stalled
@@ -547,7 +554,7 @@ class SumoDriver:
                                    previous=True)
 
     def _stalls(self, veh_ids: Sequence[str], speeds: FloatArray, edge_ids: Sequence[str],
-                lane_indices: Sequence[int], x, y, lane_ids_now: Sequence[str]) -> dict[int, float]:
+                lane_ids: Sequence[str], x, y, lane_ids_now: Sequence[str]) -> dict[int, float]:
         """Egos whose copy, written at (x, y), SUMO would read as braking harder than the
         lead itself may show (:func:`copy_lead`'s bound, or the ego's own braking), by more
         than ``STALL_MARGIN``: its lane position (:func:`lane_position`) advances too little
@@ -556,18 +563,18 @@ class SumoDriver:
         edge (SUMO reads the new lane's position minus the old one; a position behind the old
         one it reads as the straight distance between the poses instead: no braking); a pose
         more than half a lane width off the hinted lane is mapped by SUMO onto the lane beside
-        it when that is nearer (a blend's crossing a step before the hint's switch)."""
+        it when that is nearer (a blend's crossing a step before the hint's switch). ``lane_ids``:
+        the hinted lanes (of ``edge_ids``)."""
         out: dict[int, float] = {}
-        xx, yy = np.asarray(x, dtype=float), np.asarray(y, dtype=float)
         for i, vid in enumerate(veh_ids):
-            lane = f"{edge_ids[i]}_{lane_indices[i]}"
+            lane = lane_ids[i]
             lane0, pos0 = self._now.get(vid, ("", math.nan))
             if lane0 != lane_ids_now[i] or not lane0 or not math.isfinite(pos0):
                 continue
             parallel = lane != lane0 and lane0.rpartition("_")[0] == edge_ids[i]
             if lane != lane0 and not parallel and lane not in self._successors(lane0):
                 lane = lane0  # off the path's lanes: SUMO keeps the copy on its lane (measured)
-            px, py = float(xx[i]), float(yy[i])
+            px, py = float(x[i]), float(y[i])
             length = self._lane(lane)[1]
             off, d2, total, ext = self._nearest(lane, px, py)
             if d2 > (0.5 * self._width(lane)) ** 2:  # off the hinted lane: SUMO maps onto the lane beside it

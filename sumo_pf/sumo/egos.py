@@ -252,16 +252,72 @@ def _group_key(ctrl: Controller) -> Hashable:
         return ("id", id(ctrl))
 
 
+#: The per-step state of :class:`EgoArrays` (A's pose, foot point, speed, distance, last
+#: steering, segment hint): numpy arrays, or Python lists in the float step
+_STATE = ("x", "y", "psi", "s", "v", "distance", "last_gamma", "g")
+
+
+def _state(name: str) -> property:
+    """An :class:`EgoArrays` state column: an array, made from the float step's list on first
+    read after it wrote one (``np.array`` of ``tolist`` is the identity on float64 and intp)."""
+    def get(self: "EgoArrays") -> Any:
+        a = self._arr[name]
+        if a is None:
+            a = self._arr[name] = np.array(self._lst[name], dtype=np.intp if name == "g" else float)
+        return a
+
+    def put(self: "EgoArrays", value: Any) -> None:
+        self._arr[name] = value
+        self._lst[name] = None
+        self._lt = None
+
+    return property(get, put)
+
+
 class EgoArrays:
     """The active egos as arrays, in registry order; rebuilt whenever an ego comes or goes.
 
     Lane paths shared by egos are stored once (a :class:`PathSet`), so are envelopes; the
     lane pieces of every path are concatenated (for the moveToXY lane hint); egos are
     grouped by (controller, vehicle) (and path, for controllers that look at it).
+    The state columns (:data:`_STATE`) are arrays for the vectorised step; the float step
+    reads and writes them as lists (:meth:`lists`, :meth:`set_lists`), made into arrays only
+    when something reads them as such.
     """
+
+    x = _state("x")
+    y = _state("y")
+    psi = _state("psi")
+    s = _state("s")
+    v = _state("v")
+    distance = _state("distance")
+    last_gamma = _state("last_gamma")
+    g = _state("g")
+    _arr: dict[str, Any]  # the state columns as arrays (None: not made yet)
+    _lst: dict[str, Any]  # the same as lists (None: not made yet)
+    _lt: tuple[list[Any], ...] | None  # all of _lst, when every column is a list
+
+    def lists(self) -> tuple[list[Any], ...]:
+        """The state columns (:data:`_STATE` order) as Python lists (the float step's form)."""
+        if self._lt is None:
+            lst, arr = self._lst, self._arr
+            for k in _STATE:
+                if lst[k] is None:
+                    lst[k] = arr[k].tolist()
+            self._lt = tuple(lst[k] for k in _STATE)
+        return self._lt
+
+    def set_lists(self, *cols: list[Any]) -> None:
+        """The float step's new state: every column (:data:`_STATE` order) as a Python list."""
+        self._lt = cols
+        self._lst = dict(zip(_STATE, cols))
+        self._arr = dict.fromkeys(_STATE)
 
     def __init__(self, egos: list[Ego], pathset: PathSet, lane_paths: list[LanePath],
                  path_index: dict[int, int], floats: bool = False) -> None:
+        self._arr = dict.fromkeys(_STATE)
+        self._lst = dict.fromkeys(_STATE)
+        self._lt = None
         self.egos = egos
         #: the step's parts run ego by ego on Python floats (few egos: the loop's choice,
         #: :data:`sumo_pf.sumo.loop.SMALL_MAX`), else on numpy arrays

@@ -172,7 +172,7 @@ class LaneChanger:
         self.counts = {"change": 0, "abort": 0}  #: all changes and aborts of the run
         self._blending: dict[str, _Blending] = {}
         self._n_lanes: dict[str, int] = {}
-        self._gate: tuple["EgoArrays", np.ndarray] | None = None
+        self._gate: tuple["EgoArrays", np.ndarray, list[bool]] | None = None
 
     def forget(self, veh_id: str) -> None:
         self._last.pop(veh_id, None)
@@ -190,11 +190,13 @@ class LaneChanger:
         out: list[Replan] = []
         dt = float(sim.step_length)
         if b.floats:  # a few egos: the gate on Python floats (numpy's per-call cost dominates)
-            s_all = [si + vi * dt for si, vi in zip(b.s.tolist(), b.v.tolist())]  # about where A is now
+            X, Y, _, S, V, *_ = b.lists()
+            s_all = [si + vi * dt for si, vi in zip(S, V)]  # about where A is now
             pj = b.piece_index_list(s_all)
-            gate = self._changeable(b).tolist()
+            gate = self._changeable_list(b)
             cand = [i for i, j in enumerate(pj) if gate[j]]
         else:
+            X, Y, V = b.x, b.y, b.v
             s_arr = b.s + b.v * dt
             pj_arr = b.piece_index(s_arr)
             cand = np.flatnonzero(self._changeable(b)[pj_arr]).tolist()
@@ -206,8 +208,8 @@ class LaneChanger:
                 i = at.get(vid)
                 if i is None:
                     continue
-                ab = self._recheck(sim, vid, b.egos[i].lane_path, s_all[i], float(b.x[i]), float(b.y[i]),
-                                   float(b.v[i]), float(b.b_ahead[i]), dt, t)
+                ab = self._recheck(sim, vid, b.egos[i].lane_path, s_all[i], float(X[i]), float(Y[i]),
+                                   float(V[i]), float(b.b_ahead[i]), dt, t)
                 if ab is not None:
                     out.append(ab)
                     done.add(vid)
@@ -223,7 +225,7 @@ class LaneChanger:
             if wish is None:
                 continue
             piece = lp.piece_at(s)
-            plan = self._replan(sim, ego.veh_id, lp, piece, s, float(b.x[i]), float(b.y[i]), float(b.v[i]), wish)
+            plan = self._replan(sim, ego.veh_id, lp, piece, s, float(X[i]), float(Y[i]), float(V[i]), wish)
             if plan is not None:
                 self._last[ego.veh_id] = (t, wish.direction)
                 self._record(t, plan, piece.lane_index)
@@ -279,8 +281,15 @@ class LaneChanger:
     def _changeable(self, b: "EgoArrays") -> np.ndarray:
         """Per lane piece of ``b`` (its global piece order): a normal lane of a multi-lane edge?"""
         if self._gate is None or self._gate[0] is not b:
-            self._gate = (b, np.array([not e.startswith(":") and self._lanes(e) > 1 for e in b.piece_edge], bool))
+            gate = [not e.startswith(":") and self._lanes(e) > 1 for e in b.piece_edge]
+            self._gate = (b, np.array(gate, bool), gate)
         return self._gate[1]
+
+    def _changeable_list(self, b: "EgoArrays") -> list[bool]:
+        """:meth:`_changeable` as a list (the few-ego gate)."""
+        self._changeable(b)
+        assert self._gate is not None
+        return self._gate[2]
 
     def _wish(self, sim: SumoBackend, veh_id: str, lane_index: int, n_lanes: int, t: float) -> LaneChangeWish | None:
         last = self._last.get(veh_id)

@@ -89,9 +89,12 @@ class LongitudinalPolicy(Protocol):
         ``lanes_now``: SUMO's lane of each ego now)."""
         ...
 
-    def copy_lead(self, ids: Sequence[str], v_next: FloatArray) -> FloatArray | None:
+    def copy_lead(self, ids: Sequence[str], v_next: "FloatArray | list[float]",
+                  floats: bool = False) -> "FloatArray | list[float] | None":
         """Distance [m] ahead of each ego's next pose at which SUMO's copy of it is written
-        (None: at the pose itself); v_next: the egos' speeds of the next step [m/s]."""
+        (None: at the pose itself); v_next: the egos' speeds of the next step [m/s];
+        ``floats``: v_next is a list of Python floats and so is the result (the loop's
+        few-ego step)."""
         ...
 
     def holds_speed(self, veh_id: str) -> bool:
@@ -119,7 +122,8 @@ class _ExactSpeed:
     def take_over(self, sim: SumoBackend, veh_id: str) -> None:
         sim.prepare_ego(veh_id, speed_mode=SPEED_MODE_ALL_CHECKS_OFF)
 
-    def copy_lead(self, ids: Sequence[str], v_next: FloatArray) -> FloatArray | None:
+    def copy_lead(self, ids: Sequence[str], v_next: "FloatArray | list[float]",
+                  floats: bool = False) -> "FloatArray | list[float] | None":
         return None
 
     def holds_speed(self, veh_id: str) -> bool:
@@ -167,8 +171,9 @@ class SumoDriverSpeed:
                 out[i] = self.driver.speed(vid, v0[i], egos.lane_ids[i] if egos.lane_ids else "", float(pos[i]))
         return out
 
-    def copy_lead(self, ids: Sequence[str], v_next: FloatArray) -> FloatArray | None:
-        return self.driver.lead(ids, v_next)
+    def copy_lead(self, ids: Sequence[str], v_next: "FloatArray | list[float]",
+                  floats: bool = False) -> "FloatArray | list[float] | None":
+        return self.driver.lead(ids, v_next, floats)
 
     def holds_speed(self, veh_id: str) -> bool:
         return self.driver.holds_speed(veh_id)

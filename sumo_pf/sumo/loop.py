@@ -421,22 +421,23 @@ class StepLoop:
         """:meth:`_steer` for a few egos on Python floats, ego by ego: the same steps and
         arithmetic (projection, arrival, speeds and the curve cap, the controller law, the
         exact arc, statistics, the copy lead and the write-back arguments); SUMO's calls
-        and the log rows as the vectorised step makes them."""
+        and the log rows as the vectorised step makes them. The state stays Python lists
+        from step to step (:meth:`EgoArrays.lists`); the per-ego constants are the plan's."""
         sim, pol, ps = self.sim, self.longitudinal, b.ps
         n = len(b)
-        X, Y, PSI, V, S, G = b.x.tolist(), b.y.tolist(), b.psi.tolist(), b.v.tolist(), b.s.tolist(), b.g.tolist()
-        AHEAD, ACC, DEC, LEN = plan.ahead, plan.accel, plan.decel, plan.length
+        X, Y, PSI, S, V, D, LG, G = b.lists()
         window, glob = ps.window, ps._global
+        early = pol.arrive_early
         foot = []
         arr = []
-        for i in range(n):
-            L = LEN[i]
-            f = warm_project_one(ps, plan.pid[i], X[i], Y[i], S[i], window, glob, S[i] + V[i] * dt, G[i])
+        for i, (p, L, ah, acc) in enumerate(plan.track):
+            si, vi = S[i], V[i]
+            f = warm_project_one(ps, p, X[i], Y[i], si, window, glob, si + vi * dt, G[i])
             foot.append(f)
-            si, ah = f[0], AHEAD[i]
+            si = f[0]
             a = si + ah >= L - 0.05 or si >= L - 1e-6
-            if pol.arrive_early:
-                a = a or si + ah + (2.0 * V[i] + 3.0 * ACC[i] * dt) * dt >= L - 0.05
+            if early:
+                a = a or si + ah + (2.0 * vi + 3.0 * acc * dt) * dt >= L - 0.05
             arr.append(a)
         arrived: list[str] = []
 
@@ -445,106 +446,122 @@ class StepLoop:
             arrived.append(b.ids[i])
 
         v_pre = pol.speeds(sim, b.speed_inputs(states.lane_id, states.lane_pos), dt, np.array(arr), remove).tolist()
-        ENV, FIRST, HL, SL = plan.env, plan.first, plan.h, plan.s
         stats = self._stats
         assert stats is not None
         sink = self.sink
-        LG, LDEV = b.last_gamma.tolist(), []
-        V1, X1, Y1, PSI1, GAM, DIST, OUT = [], [], [], [], [], [], []
-        for i in range(n):
-            ctrl, veh, lp = plan.controller[i], plan.vehicle[i], plan.lane_path[i]
+        gentle, ids = pol.gentle_cap, b.ids
+        V1: list[float] = []
+        X1: list[float] = []
+        Y1: list[float] = []
+        PSI1: list[float] = []
+        GAM: list[float] = []
+        DIST: list[float] = []
+        OUT = []
+        for i, (ctrl, veh, l, d, lp, env, first, HL, SL, dec) in enumerate(plan.law):
             s_i, e_i, _px, _py, ppsi, k_i, g_i = foot[i]
-            gl, env = g_i - FIRST[i], ENV[i]  # the ego's own tables (local index): SpeedCaps.cap's values
+            gl = g_i - first  # the ego's own tables (local index): SpeedCaps.cap's values
             e0 = env[gl]
-            v_env = (env[gl + 1] - e0) / HL[i][gl] * (s_i - SL[i][gl]) + e0
-            vp = v_pre[i]
-            if pol.gentle_cap:  # as SpeedCaps.cap(inf, ...) then the decel floor
-                if v_env < vp and v_env < V[i] and pol.holds_speed(b.ids[i]):  # as the array form
-                    v_env = _fmax(v_env, V[i])
-                v_next = _fmin(vp, _fmax(_fmin(math.inf, v_env), V[i] - DEC[i] * dt))
+            v_env = (env[gl + 1] - e0) / HL[gl] * (s_i - SL[gl]) + e0
+            vp, vi = v_pre[i], V[i]
+            if gentle:  # as SpeedCaps.cap(inf, ...) then the decel floor
+                if v_env < vp and v_env < vi and pol.holds_speed(ids[i]):  # as the array form
+                    v_env = _fmax(v_env, vi)
+                v_next = _fmin(vp, _fmax(_fmin(math.inf, v_env), vi - dec * dt))
             else:
                 v_next = _fmin(vp, v_env)
             dist = v_next * dt
-            theta = wrap_angle_one(PSI[i] - ppsi)
+            xi, yi, psii = X[i], Y[i], PSI[i]
+            theta = wrap_angle_one(psii - ppsi)
             gamma, gff, gfb, th0 = ctrl.steer_one(e_i, theta, k_i, _fmax(v_next, V_OBS_MIN), veh)
-            x1, y1, psi1 = step_exact_one(X[i], Y[i], PSI[i], gamma, dist, veh.l, veh.d)
+            x1, y1, psi1 = step_exact_one(xi, yi, psii, gamma, dist, l, d)
             V1.append(v_next)
             X1.append(x1)
             Y1.append(y1)
             PSI1.append(psi1)
             GAM.append(gamma)
             DIST.append(dist)
-            OUT.append((theta, th0, gff, gfb))
-            # statistics at time t (state before the step)
-            ld = lp.lane_offset_one(X[i], Y[i], s_i) if sink is None else None
-            LDEV.append(ld)
-        path_dev = None
+            if sink is None:  # statistics at time t (state before the step)
+                if not arr[i]:
+                    stats.update_one(i, e_i, theta, th0, vi, LG[i], gamma, l, dt, lp.lane_offset_one(xi, yi, s_i),
+                                     v_next)
+            else:
+                OUT.append((theta, th0, gff, gfb))
+        keep = None if not any(arr) else [not a for a in arr]
         if sink is not None:  # the log's lane columns as the vectorised step makes them
             lane_dev_a, path_dev = b.lane_true(np.array([f[0] for f in foot]), path=True)
             LDEV = lane_dev_a.tolist()
-        for i in range(n):
-            if not arr[i]:
-                theta, th0 = OUT[i][0], OUT[i][1]
-                stats.update_one(i, foot[i][1], theta, th0, V[i], LG[i], GAM[i], plan.vehicle[i].l, dt, LDEV[i],
-                                 V1[i])
-        keep = None if not any(arr) else np.array([not a for a in arr])
-        if sink is not None and (keep is None or keep.any()):
-            assert path_dev is not None
-            fa = [np.array(c) for c in zip(*foot)]
-            oa = [np.array(c) for c in zip(*OUT)]
-            row = {"t": np.full(n, t), "veh_id": b.ids_arr, "x": b.x, "y": b.y, "psi": b.psi, "s": fa[0],
-                   "e": fa[1], "theta": oa[0], "theta0": oa[1], "kappa": fa[5], "gamma": np.array(GAM),
-                   "gamma_ff": oa[2], "gamma_fb": oa[3], "v": b.v,
-                   "lane_id": np.asarray(states.lane_id), "lane_lat": np.array(states.lateral_offset, dtype=float),
-                   "lane_dev": np.array(LDEV), "path_dev": path_dev}
-            sink({c: (row[c] if keep is None else row[c][keep]) for c in self.columns})
+            for i in range(n):
+                if not arr[i]:
+                    theta, th0 = OUT[i][0], OUT[i][1]
+                    stats.update_one(i, foot[i][1], theta, th0, V[i], LG[i], GAM[i], plan.law[i][2], dt, LDEV[i],
+                                     V1[i])
+            keep_a = None if keep is None else np.array(keep)
+            if keep_a is None or keep_a.any():
+                assert path_dev is not None
+                fa = [np.array(c) for c in zip(*foot)]
+                oa = [np.array(c) for c in zip(*OUT)]
+                row = {"t": np.full(n, t), "veh_id": b.ids_arr, "x": b.x, "y": b.y, "psi": b.psi, "s": fa[0],
+                       "e": fa[1], "theta": oa[0], "theta0": oa[1], "kappa": fa[5], "gamma": np.array(GAM),
+                       "gamma_ff": oa[2], "gamma_fb": oa[3], "v": b.v,
+                       "lane_id": np.asarray(states.lane_id),
+                       "lane_lat": np.array(states.lateral_offset, dtype=float),
+                       "lane_dev": np.array(LDEV), "path_dev": path_dev}
+                sink({c: (row[c] if keep_a is None else row[c][keep_a]) for c in self.columns})
         # write-back of the pose after the step (SUMO's copy ahead of it by ``lead``), then the new state
-        lead_a = pol.copy_lead(b.ids, V1)  # type: ignore[arg-type]  # a list: the float form (the loop's choice)
-        lead = None if lead_a is None else (lead_a if type(lead_a) is list else lead_a.tolist())
+        lead = pol.copy_lead(ids, V1, floats=True)  # Python floats (the loop's choice)
         wb = self.writeback
-        pkey, pst, plo, phi, B, unique = plan.pkey, plan.piece_starts, plan.p_lo, plan.p_hi, ps._B, plan.unique
-        RTB = plan.rtb
-        ids: list[Any] = []
-        wv: list[Any] = []
-        edges: list[Any] = []
-        lanes: list[Any] = []
-        xb: list[Any] = []
-        yb: list[Any] = []
-        ang: list[Any] = []
-        kr: list[Any] = []
-        mt: list[Any] = []
-        lanes_now: list[Any] = []
-        for i in range(n):
+        pkey, pst, B, unique = plan.pkey, plan.piece_starts, ps._B, plan.unique
+        piece_edge, piece_lane, lane_ids = b.piece_edge, b.piece_lane, states.lane_id
+        wids: list[str] = []
+        wv: list[float] = []
+        edges: list[str] = []
+        lanes: list[int] = []
+        xb: list[float] = []
+        yb: list[float] = []
+        ang: list[float] = []
+        kr: list[int] = []
+        mt: list[float] = []
+        lanes_now: list[str] = []
+        for i, (p, L, ah, lo, hi, rtb, d) in enumerate(plan.write):
             if arr[i]:
                 continue
-            p, L = plan.pid[i], LEN[i]
-            s_i, e_i, k_i = foot[i][0], foot[i][1], foot[i][5]
+            f = foot[i]
+            s_i, e_i, k_i = f[0], f[1], f[5]
             x1, y1, psi1 = X1[i], Y1[i], PSI1[i]
-            ahead = s_i + AHEAD[i]
+            ahead = s_i + ah
             if lead is not None:  # on along the arc of the path's curvature
-                ld_ = _fmin(lead[i], _fmax(L - 0.05 - (s_i + AHEAD[i] + DIST[i]), 0.0))
+                ld_ = _fmin(lead[i], _fmax(L - 0.05 - (s_i + ah + DIST[i]), 0.0))
                 turn = k_i * ld_
                 x1, y1 = x1 + ld_ * math.cos(psi1 + 0.5 * turn), y1 + ld_ * math.sin(psi1 + 0.5 * turn)
                 psi1 = psi1 + turn
-                ahead = s_i + AHEAD[i] + ld_
+                ahead = s_i + ah + ld_
             # b.piece_index(ahead) on floats
-            j = min(max(bisect_right(pkey, ahead + p * B) - 1, plo[i]), phi[i])
-            if j > plo[i] and pst[j] > ahead:
+            j = min(max(bisect_right(pkey, ahead + p * B) - 1, lo), hi)
+            if j > lo and pst[j] > ahead:
                 j -= 1
             k_r, m_t = wb.match_one(unique[j], abs(e_i), L - ahead, DIST[i])
-            bx, by, ba = wb.sumo_pose_one(x1, y1, psi1, RTB[i], plan.vehicle[i].d)
-            for col, val in ((ids, b.ids[i]), (wv, V1[i]), (edges, b.piece_edge[j]), (lanes, b.piece_lane[j]),
-                             (xb, bx), (yb, by), (ang, ba), (kr, k_r), (mt, m_t), (lanes_now, states.lane_id[i])):
-                col.append(val)
-        pol.send(sim, ids, wv, edges, lanes, xb, yb, ang, kr, mt, lanes_now=lanes_now)
+            bx, by, ba = wb.sumo_pose_one(x1, y1, psi1, rtb, d)
+            wids.append(ids[i])
+            wv.append(V1[i])
+            edges.append(piece_edge[j])
+            lanes.append(piece_lane[j])
+            xb.append(bx)
+            yb.append(by)
+            ang.append(ba)
+            kr.append(k_r)
+            mt.append(m_t)
+            lanes_now.append(lane_ids[i])
+        pol.send(sim, wids, wv, edges, lanes, xb, yb, ang, kr, mt, lanes_now=lanes_now)
+        S1, G1 = [f[0] for f in foot], [f[6] for f in foot]
         if keep is None:
-            b.x, b.y, b.psi, b.v, b.last_gamma = np.array(X1), np.array(Y1), np.array(PSI1), np.array(V1), np.array(GAM)
-            b.distance = b.distance + np.array(DIST)
-        else:
-            b.x, b.y, b.psi = (np.where(keep, X1, b.x), np.where(keep, Y1, b.y), np.where(keep, PSI1, b.psi))
-            b.v, b.last_gamma = np.where(keep, V1, b.v), np.where(keep, GAM, b.last_gamma)
-            b.distance = np.where(keep, b.distance + np.array(DIST), b.distance)
-        b.s, b.g = np.array([f[0] for f in foot]), np.array([f[6] for f in foot], dtype=np.intp)
+            b.set_lists(X1, Y1, PSI1, S1, V1, [a + c for a, c in zip(D, DIST)], GAM, G1)
+        else:  # as np.where(keep, new, old)
+            kept = keep
+
+            def pick(new: list[float], old: list[float]) -> list[float]:
+                return [c if k else o for k, c, o in zip(kept, new, old)]
+            b.set_lists(pick(X1, X), pick(Y1, Y), pick(PSI1, PSI), S1, pick(V1, V),
+                        [o + c if k else o for k, c, o in zip(keep, DIST, D)], pick(GAM, LG), G1)
         for vid in arrived:
             self._finish(vid, "arrived", True)
 
@@ -613,6 +630,12 @@ class _FloatPlan:
         self.p_lo: list[int] = b.p_lo.tolist()
         self.p_hi: list[int] = b.p_hi.tolist()
         self.unique: list[bool] = b.piece_unique.tolist()
+        # per ego, what each part of the step reads (one tuple each: no per-step lookups)
+        self.track = list(zip(self.pid, self.length, self.ahead, self.accel))
+        self.law = list(zip(self.controller, self.vehicle, [v.l for v in self.vehicle], [v.d for v in self.vehicle],
+                            self.lane_path, self.env, self.first, self.h, self.s, self.decel))
+        self.write = list(zip(self.pid, self.length, self.ahead, self.p_lo, self.p_hi, self.rtb,
+                              [v.d for v in self.vehicle]))
 
 
 def _fmax(a: float, b: float) -> float:
