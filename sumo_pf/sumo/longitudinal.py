@@ -160,15 +160,23 @@ class SumoDriverSpeed:
 
     def speeds(self, sim: SumoBackend, egos: SpeedInputs, dt: float, arriving: npt.NDArray[np.bool_],
                remove: Callable[[int], None]) -> FloatArray:
-        out = np.empty(len(egos.ids))
-        v0, arr = egos.v.tolist(), arriving.tolist()
-        pos = list(egos.lane_pos) if len(egos.lane_pos) else [math.nan] * len(egos.ids)
-        for i, vid in enumerate(egos.ids):
-            if arr[i]:
+        return np.array(self.speeds_floats(sim, egos.ids, egos.v.tolist(), egos.lane_ids, egos.lane_pos,
+                                           arriving.tolist(), remove), dtype=float)
+
+    def speeds_floats(self, sim: SumoBackend, ids: Sequence[str], v: list[float], lane_ids: Sequence[str],
+                      lane_pos: Sequence[float] | FloatArray, arriving: list[bool],
+                      remove: Callable[[int], None]) -> list[float]:
+        """:meth:`speeds` on Python values (the loop's few-ego step): ids, last speeds v [m/s],
+        SUMO's lane and position [m] of each copy (empty: not read), arriving flags; a list."""
+        pos = list(lane_pos) if len(lane_pos) else [math.nan] * len(ids)
+        speed = self.driver.speed
+        out: list[float] = []
+        for i, vid in enumerate(ids):
+            if arriving[i]:
                 remove(i)
-                out[i] = 0.0
+                out.append(0.0)
             else:
-                out[i] = self.driver.speed(vid, v0[i], egos.lane_ids[i] if egos.lane_ids else "", float(pos[i]))
+                out.append(float(speed(vid, v[i], lane_ids[i] if lane_ids else "", float(pos[i]))))
         return out
 
     def copy_lead(self, ids: Sequence[str], v_next: "FloatArray | list[float]",

@@ -445,7 +445,12 @@ class StepLoop:
             sim.remove(b.ids[i], "arrived")
             arrived.append(b.ids[i])
 
-        v_pre = pol.speeds(sim, b.speed_inputs(states.lane_id, states.lane_pos), dt, np.array(arr), remove).tolist()
+        speeds_floats = getattr(pol, "speeds_floats", None)  # the policy's own float form, where it has one
+        if speeds_floats is not None:
+            v_pre = speeds_floats(sim, b.ids, V, states.lane_id, states.lane_pos, arr, remove)
+        else:
+            v_pre = pol.speeds(sim, b.speed_inputs(states.lane_id, states.lane_pos), dt, np.array(arr),
+                               remove).tolist()
         stats = self._stats
         assert stats is not None
         sink = self.sink
