@@ -577,7 +577,7 @@ def _clean_polyline(P: np.ndarray, min_sep: float) -> np.ndarray:
     for _ in range(P.shape[0] + 1):
         d = np.hypot(*np.diff(P, axis=0).T)
         keep = np.concatenate([[True], d > min_sep])
-        P = P[keep]
+        P = np.asarray(P[keep])  # boolean indexing is typed Any in numpy's stubs
         if not keep[-1]:
             P[-1] = P_end  # the true end point, not the first of a cluster near it
         if P.shape[0] < 2 or (P.shape[0] == 2 and math.hypot(*(P[1] - P[0])) <= min_sep):

@@ -74,7 +74,8 @@ class PathSet:
         for _ in range(3):
             step = ((g < hi) & (S[np.minimum(g + 1, hi + 1)] <= s)).astype(np.intp) - ((g > lo) & (S[g] > s))
             if not step.any():
-                return g
+                out: np.ndarray = g  # numpy's stubs type the mixed-dtype arithmetic above as Any
+                return out
             g = g + step
         return self.segment(pid, s)
 
