@@ -342,3 +342,64 @@ def test_distance_beyond_is_exact_above_its_threshold():
         above = exact > thr
         np.testing.assert_array_equal(got[above], exact[above])
         assert np.all(got[~above] >= exact[~above]) and np.all(got[~above] <= thr)
+
+
+def test_scipy_routines_loaded_alone_are_scipys_bit_for_bit():
+    """The reference line's scipy routines from their compiled modules alone (core/_lapack:
+    no scipy package import) give the public functions' results bit for bit: the natural
+    cubic spline's derivatives at its knots (CubicSpline), the banded Cholesky solve
+    (solveh_banded), the k-d tree (cKDTree)."""
+    from scipy.interpolate import CubicSpline
+    from scipy.linalg import solveh_banded
+    from scipy.spatial import cKDTree
+
+    from sumo_pf.core._lapack import kd_tree, natural_spline_derivatives, solveh_banded_upper
+
+    rng = np.random.default_rng(7)
+    cases = [(np.cumsum(rng.uniform(0.01, 1.0, n)), rng.normal(size=(n, 2)) * scale)
+             for n in (3, 4, 7, 60, 2500) for scale in (1e-3, 1.0, 300.0)]
+    p = Path.from_lanes(_bend(0.5 * R_VEH, math.pi / 2, lead=30.0), KL)  # a reference line's own points
+    cases.append((p.s, np.column_stack([p.x, p.y])))
+    for x, y in cases:
+        cs = CubicSpline(x, y, axis=0, bc_type="natural")
+        d1, d2 = natural_spline_derivatives(x, y)
+        np.testing.assert_array_equal(d1, cs(x, 1))
+        np.testing.assert_array_equal(d2, cs(x, 2))
+        assert np.array_equal(np.signbit(d1), np.signbit(cs(x, 1)))
+    for m in (5, 80, 3000):
+        ab = np.zeros((3, m))
+        ab[0, 2:], ab[1, 1:], ab[2] = rng.normal(size=m - 2), rng.normal(size=m - 1), 6.0 + rng.random(m)
+        b = rng.normal(size=(m, 2))
+        np.testing.assert_array_equal(solveh_banded_upper(ab, b), solveh_banded(ab, b, lower=False,
+                                                                                 check_finite=False))
+    with pytest.raises(np.linalg.LinAlgError):
+        solveh_banded_upper(np.array([[0.0, 0.0, 5.0], [0.0, 5.0, 5.0], [1.0, 1.0, 1.0]]), np.ones((3, 2)))
+    pts = rng.normal(size=(400, 2)) * 20.0
+    tree = kd_tree(pts)
+    assert isinstance(tree, cKDTree)
+    np.testing.assert_array_equal(tree.query_pairs(3.0, output_type="ndarray"),
+                                  cKDTree(pts).query_pairs(3.0, output_type="ndarray"))
+
+
+def test_lane_true_path_build_imports_no_scipy_package():
+    """Building a lane-true path with a departure (window LPs), its certificate and a global
+    projection imports none of scipy's linalg / interpolate / optimize / spatial packages
+    (about 1 s of CPU at a run's start): only their compiled modules (core/_lapack)."""
+    import subprocess
+    import sys
+
+    code = ("import math, sys\n"
+            "import numpy as np\n"
+            "from sumo_pf.core.path import Path\n"
+            "t = np.linspace(0.0, math.pi / 2, 40)\n"
+            "xy = np.vstack([np.column_stack([np.linspace(-30, 0, 31), np.zeros(31)]),\n"
+            "                np.column_stack([2.0 * np.sin(t), 2.0 - 2.0 * np.cos(t)])[1:],\n"
+            "                np.column_stack([np.full(30, 2.0), 2.0 + np.arange(1, 31)])])\n"
+            "p = Path.from_lanes(xy, 0.2)\n"
+            "p._certificate()\n"
+            "p.project(np.array([1.0]), np.array([5.0]))\n"
+            "print(sorted(m for m in ('scipy.linalg', 'scipy.interpolate', 'scipy.optimize', 'scipy.spatial')\n"
+            "             if m in sys.modules), float(np.max(np.abs(p.kappa))))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out[0] == "[]", out
+    assert float(out[1]) <= 0.2 + 1e-9  # (the bend is sharper than the limit: a departure was solved)

@@ -22,6 +22,7 @@ from typing import TYPE_CHECKING, Any, Callable, Sequence
 import numpy as np
 
 from .params import finite_number, positive_number
+from ._lapack import kd_tree, solveh_banded_upper
 from .projection import _chord, _foot_step, _hermite, certificate, warm_project
 from .reference import ReferenceError, _arc_table, _dtd_bands, _max_filter, reference_line
 
@@ -264,9 +265,7 @@ class Path:
         frac = (np.arange(seg.size) - np.repeat(start, sub)) / np.repeat(sub, sub)
         sq = self._s[seg] + frac * self._h[seg]
         pts = self.evaluate(np.append(sq, self.length))
-        from scipy.spatial import cKDTree
-
-        self._tree = cKDTree(np.column_stack([pts.x, pts.y]))
+        self._tree = kd_tree(np.column_stack([pts.x, pts.y]))
         self._tree_seg = np.append(seg, self._h.size - 1)
 
     def _global(self, ax: np.ndarray, ay: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
@@ -642,8 +641,6 @@ def _polyline_samples(P: np.ndarray, kl: float, noise: float, ds: float,
     4. Arc length from the chords of the smoothed points (+ chord-to-arc term); heading
        and curvature from the C2 spline through them at those arc lengths.
     """
-    from scipy.linalg import solveh_banded
-
     u = np.concatenate([[0.0], np.cumsum(np.hypot(*np.diff(P, axis=0).T))])
     U = float(u[-1])
     # short shapes get a finer grid so the Hermite interpolation stays consistent
@@ -683,7 +680,7 @@ def _polyline_samples(P: np.ndarray, kl: float, noise: float, ds: float,
         ab[1, 1:] = lam * off1
         ab[2, :] = w + lam * main
         try:
-            Z = solveh_banded(ab, w[:, None] * X, lower=False, check_finite=False)
+            Z = solveh_banded_upper(ab, w[:, None] * X)
         except np.linalg.LinAlgError:
             return None
         d1 = _diff1(Z, h)

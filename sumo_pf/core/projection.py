@@ -174,9 +174,9 @@ def certificate(s: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray, ka
     xd, yd, *_ = _hermite(s, x, y, psi, kappa, dkappa, h, sd, segd)
     kabs = np.abs(kappa)
     sag = 0.25 * float(np.max(h * h * np.maximum(kabs[:-1], kabs[1:])))  # chord vs curve (window search)
-    from scipy.spatial import cKDTree
+    from ._lapack import kd_tree
 
-    tree = cKDTree(np.column_stack([xd, yd]))
+    tree = kd_tree(np.column_stack([xd, yd]))
     pairs = tree.query_pairs(CLEAR_MAX, output_type="ndarray")
     i, j = pairs[:, 0], pairs[:, 1]
     gap = np.abs(sd[i] - sd[j])

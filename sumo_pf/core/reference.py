@@ -50,6 +50,8 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
+from ._lapack import extension, natural_spline_derivatives, solveh_banded_upper
+
 __all__ = ["Departure", "ReferenceLine", "ReferenceError", "lane_radius", "reference_line"]
 
 
@@ -164,8 +166,6 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
     """Whittaker fit of X that removes the rounding noise and stays within ``tolerance``
     of the drawn line X and of every vertex P (nearest sample iv) wherever its curvature
     stays below the limit (bandwidth halved locally there)."""
-    from scipy.linalg import solveh_banded
-
     m = X.shape[0]
     U = h * (m - 1)
     b_noise = max(1.0, 100.0 * noise)  # [m]: averages SUMO's 1 cm rounding over >= 4 points
@@ -184,7 +184,7 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
     target = 0.97 * kl
     for _ in range(6):
         ab[2, :] = w + lam * main
-        Z: np.ndarray = solveh_banded(ab, w[:, None] * X, lower=False, check_finite=False)
+        Z = solveh_banded_upper(ab, w[:, None] * X)
         _, _, kap = _curvature(Z, h)
         # distance from the lane: at the vertices, and at every point from the drawn
         # line between them (the chords, or the curve through sparse vertices)
@@ -205,8 +205,6 @@ def _guide(R: np.ndarray, Zb: np.ndarray, h: float, kl: float) -> np.ndarray | N
     """A first guess for the window: R smoothed (fixed ends = Zb's first/last three
     points) until its radius is >= 1 / (1.5 kappa_limit), so the normals the QP moves
     the points along do not cross within the departure."""
-    from scipy.linalg import solveh_banded
-
     n = R.shape[0]
     main, off1, off2 = _dtd_bands(n)
     w = np.ones(n)
@@ -219,7 +217,7 @@ def _guide(R: np.ndarray, Zb: np.ndarray, h: float, kl: float) -> np.ndarray | N
         ab[0, 2:] = lam * off2
         ab[1, 1:] = lam * off1
         ab[2, :] = w + lam * main
-        G: np.ndarray = solveh_banded(ab, w[:, None] * target, lower=False, check_finite=False)
+        G = solveh_banded_upper(ab, w[:, None] * target)
         _, _, k = _curvature(G, h)
         if np.all(np.abs(k[3:-3]) <= 1.5 * kl):
             return G
@@ -408,10 +406,8 @@ def _linprog(c: np.ndarray, A: tuple[np.ndarray, np.ndarray, np.ndarray, tuple[i
     loop over the marginals, which this program does not read (a third of the LP time);
     linprog itself where that binding is not found."""
     indptr, indices, data, shape = A
-    try:
-        from scipy.optimize._highspy import _core as h
-        from scipy.optimize._highspy._core import HighsModelStatus
-    except ImportError:  # pragma: no cover - another scipy layout: the public call
+    h = extension("scipy.optimize._highspy._core")  # (not scipy.optimize: its import is 0.8 s)
+    if h is None:  # pragma: no cover - another scipy layout: the public call
         from scipy.optimize import linprog
         from scipy.sparse import csc_array
 
@@ -421,21 +417,22 @@ def _linprog(c: np.ndarray, A: tuple[np.ndarray, np.ndarray, np.ndarray, tuple[i
     n, m = c.size, b.size
     inf = h.kHighsInf  # (linprog maps +-inf to +-kHighsInf, itself inf)
     lb, ub = (np.clip(v, -inf, inf) for v in bounds.T)
-    lp = h.HighsLp()
-    lp.num_col_, lp.num_row_ = n, m
-    lp.a_matrix_.num_col_, lp.a_matrix_.num_row_ = n, m
-    lp.a_matrix_.format_ = h.MatrixFormat.kColwise
-    lp.col_cost_, lp.col_lower_, lp.col_upper_ = c, lb, ub
     rhs = np.clip(b, -inf, inf)
-    lp.row_lower_, lp.row_upper_ = np.full(m, -inf), rhs
-    lp.a_matrix_.start_, lp.a_matrix_.index_, lp.a_matrix_.value_ = indptr, indices, data
     highs = h._Highs()
     opts = h.HighsOptions()
     opts.presolve, opts.solver, opts.output_flag, opts.log_to_console = "off", "simplex", False, False
     opts.simplex_strategy = 1  # dual (linprog's kSimplexStrategyDual for highs-ds)
-    if highs.passOptions(opts) == h.HighsStatus.kError or highs.passModel(lp) == h.HighsStatus.kError:
+    if highs.passOptions(opts) == h.HighsStatus.kError:
         return None
-    if highs.run() == h.HighsStatus.kError or highs.getModelStatus() != HighsModelStatus.kOptimal:
+    # the model as arrays (HiGHS copies them in C++; a HighsLp's fields would be converted
+    # element by element, a quarter of the LP time): linprog's model, all columns continuous
+    status = highs.passModel(n, m, int(indptr[-1]), int(h.MatrixFormat.kColwise), int(h.ObjSense.kMinimize), 0.0,
+                             np.ascontiguousarray(c, dtype=float), np.ascontiguousarray(lb),
+                             np.ascontiguousarray(ub), np.full(m, -inf), np.ascontiguousarray(rhs), indptr, indices,
+                             np.ascontiguousarray(data, dtype=float), np.zeros(n, dtype=np.int32))
+    if status == h.HighsStatus.kError:
+        return None
+    if highs.run() == h.HighsStatus.kError or highs.getModelStatus() != h.HighsModelStatus.kOptimal:
         return None
     sol = highs.getSolution()
     x = np.array(sol.col_value)
@@ -826,16 +823,13 @@ def _arc_table(Z: np.ndarray, kap: np.ndarray,
     lengths, so they agree with the positions between samples (the Path's Hermite
     interpolation) also where the points are unevenly spaced; differences on the
     points' own parameter would tilt the heading there by ~ kappa x the spacing change."""
-    from scipy.interpolate import CubicSpline
-
     chord = np.hypot(*np.diff(Z, axis=0).T)
     kmid = 0.5 * (kap[1:] + kap[:-1])
     ds_arc = chord * (1.0 + (chord * kmid) ** 2 / 24.0)
     if np.any(ds_arc <= 0.0):
         return None
     s = np.concatenate([[0.0], np.cumsum(ds_arc)])
-    cs = CubicSpline(s, Z, axis=0, bc_type="natural")
-    v, a = cs(s, 1), cs(s, 2)
+    v, a = natural_spline_derivatives(s, Z)  # CubicSpline(s, Z, bc_type="natural")'s, bit for bit
     psi = np.unwrap(np.arctan2(v[:, 1], v[:, 0]))
     with np.errstate(divide="ignore", invalid="ignore"):
         ks = (v[:, 0] * a[:, 1] - v[:, 1] * a[:, 0]) / np.hypot(*v.T) ** 3
