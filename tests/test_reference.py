@@ -403,3 +403,54 @@ def test_lane_true_path_build_imports_no_scipy_package():
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
     assert out[0] == "[]", out
     assert float(out[1]) <= 0.2 + 1e-9  # (the bend is sharper than the limit: a departure was solved)
+
+
+@pytest.mark.parametrize("layout", ["missing", "changed"])
+def test_public_scipy_fallback_gives_the_fast_paths_line(monkeypatch, layout):
+    """Where scipy's compiled modules are not the layout core/_lapack expects (another scipy
+    version: a module not found, or one whose routines take other arguments), the public
+    functions (solveh_banded, CubicSpline, linprog highs-ds, cKDTree) are called instead,
+    and the lane-true path, its certificate and a global projection equal the fast path's
+    bit for bit (a junction turn tighter than the car: the window LPs are solved)."""
+    import scipy.interpolate
+    import scipy.linalg
+    import scipy.optimize
+    import scipy.spatial
+
+    import sumo_pf.core._lapack as L
+
+    P = _bend(0.5 * R_VEH, math.pi / 2, lead=30.0)
+
+    def build() -> tuple[np.ndarray, ...]:
+        p = Path.from_lanes(P, KL)
+        pr = p.project(np.array([3.0, -20.0]), np.array([4.0, 0.5]))
+        return (p.s, p.x, p.y, p.psi, p.kappa, p.dkappa, np.asarray(p._certificate()), pr.s, pr.e)
+
+    fast = build()
+    public = {"linalg": scipy.linalg, "interpolate": scipy.interpolate, "optimize": scipy.optimize,
+              "spatial": scipy.spatial}
+    names = {"linalg": "solveh_banded", "interpolate": "CubicSpline", "optimize": "linprog", "spatial": "cKDTree"}
+    called: dict[str, int] = dict.fromkeys(names, 0)
+    for key, mod in public.items():
+        orig = getattr(mod, names[key])
+
+        def counted(*a, _orig=orig, _key=key, **k):
+            called[_key] += 1
+            return _orig(*a, **k)
+
+        monkeypatch.setattr(mod, names[key], counted)
+
+    class Changed:  # a module whose routines exist but take other arguments
+        kHighsInf = math.inf
+
+        def __getattr__(self, name):
+            def routine(*a, **k):
+                raise TypeError(f"{name}() got an unexpected keyword argument")
+            return routine
+
+    monkeypatch.setattr(L, "extension", lambda name: None if layout == "missing" else Changed())
+    slow = build()
+    assert all(n > 0 for n in called.values()), called  # every routine took the public call
+    for a, b in zip(fast, slow):
+        np.testing.assert_array_equal(a, b)
+    assert float(np.max(np.abs(fast[4]))) <= KL + 1e-9  # (a departure was solved: the LPs ran)

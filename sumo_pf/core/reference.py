@@ -50,7 +50,7 @@ from dataclasses import dataclass
 import numpy as np
 import numpy.typing as npt
 
-from ._lapack import extension, natural_spline_derivatives, solveh_banded_upper
+from ._lapack import highs_ds, natural_spline_derivatives, solveh_banded_upper
 
 __all__ = ["Departure", "ReferenceLine", "ReferenceError", "lane_radius", "reference_line"]
 
@@ -398,51 +398,10 @@ _GROUP = 300  # [points] per LP
 
 def _linprog(c: np.ndarray, A: tuple[np.ndarray, np.ndarray, np.ndarray, tuple[int, int]], b: np.ndarray,
              bounds: np.ndarray) -> np.ndarray | None:
-    """x minimising c x subject to A x <= b, bounds[:, 0] <= x <= bounds[:, 1] (dual simplex
-    of HiGHS, no presolve), A as compressed columns (indptr, indices, data, shape):
-    ``scipy.optimize.linprog(method="highs-ds", options={"presolve": False})``'s solution,
-    None where linprog's status is not 0. HiGHS is called through scipy's own binding (the
-    model, options and feasibility check linprog uses) without linprog's per-column Python
-    loop over the marginals, which this program does not read (a third of the LP time);
-    linprog itself where that binding is not found."""
-    indptr, indices, data, shape = A
-    h = extension("scipy.optimize._highspy._core")  # (not scipy.optimize: its import is 0.8 s)
-    if h is None:  # pragma: no cover - another scipy layout: the public call
-        from scipy.optimize import linprog
-        from scipy.sparse import csc_array
-
-        res = linprog(c, A_ub=csc_array((data, indices, indptr), shape=shape), b_ub=b, bounds=bounds,
-                      method="highs-ds", options={"presolve": False})
-        return np.asarray(res.x) if res.status == 0 and res.x is not None else None
-    n, m = c.size, b.size
-    inf = h.kHighsInf  # (linprog maps +-inf to +-kHighsInf, itself inf)
-    lb, ub = (np.clip(v, -inf, inf) for v in bounds.T)
-    rhs = np.clip(b, -inf, inf)
-    highs = h._Highs()
-    opts = h.HighsOptions()
-    opts.presolve, opts.solver, opts.output_flag, opts.log_to_console = "off", "simplex", False, False
-    opts.simplex_strategy = 1  # dual (linprog's kSimplexStrategyDual for highs-ds)
-    if highs.passOptions(opts) == h.HighsStatus.kError:
-        return None
-    # the model as arrays (HiGHS copies them in C++; a HighsLp's fields would be converted
-    # element by element, a quarter of the LP time): linprog's model, all columns continuous
-    status = highs.passModel(n, m, int(indptr[-1]), int(h.MatrixFormat.kColwise), int(h.ObjSense.kMinimize), 0.0,
-                             np.ascontiguousarray(c, dtype=float), np.ascontiguousarray(lb),
-                             np.ascontiguousarray(ub), np.full(m, -inf), np.ascontiguousarray(rhs), indptr, indices,
-                             np.ascontiguousarray(data, dtype=float), np.zeros(n, dtype=np.int32))
-    if status == h.HighsStatus.kError:
-        return None
-    if highs.run() == h.HighsStatus.kError or highs.getModelStatus() != h.HighsModelStatus.kOptimal:
-        return None
-    sol = highs.getSolution()
-    x = np.array(sol.col_value)
-    slack = rhs - np.asarray(sol.row_value)
-    tol = math.sqrt(1e-9) * 10.0  # linprog's feasibility check of a solution (_check_result)
-    fun = highs.getInfo().objective_function_value
-    if (np.isnan(x).any() or np.isnan(slack).any() or math.isnan(fun)
-            or not np.all((x >= bounds[:, 0] - tol) & (x <= bounds[:, 1] + tol)) or (slack < -tol).any()):
-        return None
-    return x
+    """x minimising c x subject to A x <= b, bounds[:, 0] <= x <= bounds[:, 1], A as
+    compressed columns (indptr, indices, data, shape): ``linprog(method="highs-ds",
+    options={"presolve": False})``'s solution, None where its status is not 0 (core/_lapack)."""
+    return highs_ds(c, A, b, bounds)
 
 
 def _uniform(G: np.ndarray) -> np.ndarray:
