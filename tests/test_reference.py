@@ -384,7 +384,9 @@ def test_scipy_routines_loaded_alone_are_scipys_bit_for_bit():
 def test_lane_true_path_build_imports_no_scipy_package():
     """Building a lane-true path with a departure (window LPs), its certificate and a global
     projection imports none of scipy's linalg / interpolate / optimize / spatial packages
-    (about 1 s of CPU at a run's start): only their compiled modules (core/_lapack)."""
+    (about 1 s of CPU at a run's start): only their compiled modules (core/_lapack); the
+    build and its certificate not even the k-d tree's (0.3 s: it imports scipy.sparse),
+    which only a global projection loads."""
     import subprocess
     import sys
 
@@ -397,12 +399,13 @@ def test_lane_true_path_build_imports_no_scipy_package():
             "                np.column_stack([np.full(30, 2.0), 2.0 + np.arange(1, 31)])])\n"
             "p = Path.from_lanes(xy, 0.2)\n"
             "p._certificate()\n"
+            "print('scipy.spatial._ckdtree' in sys.modules, 'scipy.sparse' in sys.modules)\n"
             "p.project(np.array([1.0]), np.array([5.0]))\n"
             "print(sorted(m for m in ('scipy.linalg', 'scipy.interpolate', 'scipy.optimize', 'scipy.spatial')\n"
             "             if m in sys.modules), float(np.max(np.abs(p.kappa))))\n")
     out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
-    assert out[0] == "[]", out
-    assert float(out[1]) <= 0.2 + 1e-9  # (the bend is sharper than the limit: a departure was solved)
+    assert out[:3] == ["False", "False", "[]"], out
+    assert float(out[3]) <= 0.2 + 1e-9  # (the bend is sharper than the limit: a departure was solved)
 
 
 @pytest.mark.parametrize("layout", ["missing", "changed"])
@@ -454,3 +457,34 @@ def test_public_scipy_fallback_gives_the_fast_paths_line(monkeypatch, layout):
     for a, b in zip(fast, slow):
         np.testing.assert_array_equal(a, b)
     assert float(np.max(np.abs(fast[4]))) <= KL + 1e-9  # (a departure was solved: the LPs ran)
+
+
+def test_certificate_near_pairs_are_the_kd_trees(monkeypatch):
+    """The certificate's near pairs (projection.near_pairs: a sweep over index offsets, no
+    k-d tree module at a run's start) are cKDTree.query_pairs' pairs in the arc band it
+    reads, boundary included (points exactly CLEAR_MAX apart on a straight line); the
+    tree branch (a band too wide to sweep) gives the same pairs, and the certificate of a
+    lane-true path is the one computed from the tree's pairs bit for bit."""
+    from scipy.spatial import cKDTree
+
+    import sumo_pf.core.projection as PR
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 200.0, 0.5)
+    loops = 60.0 * np.linspace(0.0, 4.0 * math.pi, 900)
+    cases = [(t, t.copy(), np.zeros_like(t)),  # exact distances of 8 m between points 16 apart
+             (np.cumsum(rng.uniform(0.05, 0.5, 900)), 6.0 * np.cos(loops / 60.0) + rng.normal(0, 0.01, 900),
+              6.0 * np.sin(loops / 60.0))]  # a tight loop passing itself: pairs far apart in s
+    for sd, xd, yd in cases:
+        want = {tuple(p) for p in cKDTree(np.column_stack([xd, yd])).query_pairs(PR.CLEAR_MAX)
+                if PR.LEVELS[0] <= sd[p[1]] - sd[p[0]] <= PR.REACH}
+        i, j = PR.near_pairs(sd, xd, yd, PR.CLEAR_MAX, PR.LEVELS[0], PR.REACH)
+        got = set(zip(i.tolist(), j.tolist()))
+        assert len(got) == i.size and got == want and want
+        if sd[1] - sd[0] == 0.5:
+            assert (0, 16) in got  # 8 m exactly: inclusive like the tree's
+    p = Path.from_lanes(_bend(0.5 * R_VEH, math.pi, lead=30.0), KL)  # a U-turn: both sides near
+    sweep = PR.certificate(p.s, p.x, p.y, p.psi, p.kappa, p.dkappa)
+    monkeypatch.setattr(PR, "_SWEEP_MAX", 0)  # the tree branch
+    tree = PR.certificate(p.s, p.x, p.y, p.psi, p.kappa, p.dkappa)
+    np.testing.assert_array_equal(sweep, tree)

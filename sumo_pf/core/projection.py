@@ -43,7 +43,7 @@ import numpy as np
 if TYPE_CHECKING:
     from .pathset import PathSet
 
-__all__ = ["LEVELS", "DELTA", "REACH", "CLEAR_MAX", "SCALAR_MAX", "certificate", "track", "track_one",
+__all__ = ["LEVELS", "DELTA", "REACH", "CLEAR_MAX", "SCALAR_MAX", "certificate", "near_pairs", "track", "track_one",
            "window_search", "warm_project", "warm_project_one"]
 
 #: near-region radii rho [m] of the certificate (one must pass): a small one for tight
@@ -158,6 +158,45 @@ def _chord(S: Any, X: Any, Y: Any, H: Any, ax: Any, ay: Any, seg: Any, lo_s: Any
     return S[k] + t[r, j] * h[r, j], d2[r, j], k
 
 
+#: largest number of index pairs near_pairs sweeps before it takes the k-d tree instead
+_SWEEP_MAX = 20_000_000
+
+
+def near_pairs(sd: np.ndarray, xd: np.ndarray, yd: np.ndarray, r: float, gap_min: float,
+               gap_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i, j), i < j, of the points (xd, yd) [m] at arc lengths sd [m]
+    (increasing) no farther than r [m] apart, among those gap_min <= sd[j] - sd[i] <= gap_max:
+    the pairs of ``cKDTree.query_pairs(r)`` in that band (its test: (xi - xj)^2 + (yi - yj)^2
+    <= r^2), in another order. A sweep over index offsets (the band holds a few hundred),
+    which spares the run the k-d tree's module (0.3 s to import: scipy.sparse); the tree
+    where the band is wide (points much denser than DELTA)."""
+    n = sd.size
+    lo = np.searchsorted(sd, sd + gap_min, side="left") - np.arange(n)  # first offset in the band
+    hi = np.searchsorted(sd, sd + gap_max, side="right") - np.arange(n)  # one past the last
+    k0, k1 = max(int(lo.min()), 1), int(hi.max())
+    if (k1 - k0) * n > _SWEEP_MAX:
+        from ._lapack import kd_tree
+
+        pairs = kd_tree(np.column_stack([xd, yd])).query_pairs(r, output_type="ndarray")
+        i, j = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
+        gap = sd[j] - sd[i]
+        keep = (gap >= gap_min) & (gap <= gap_max)
+        return i[keep], j[keep]
+    r2 = r * r
+    iv: list[np.ndarray] = []
+    jv: list[np.ndarray] = []
+    for k in range(k0, k1):
+        dx = xd[:-k] - xd[k:]
+        dy = yd[:-k] - yd[k:]
+        gap = sd[k:] - sd[:-k]
+        ok = np.flatnonzero((dx * dx + dy * dy <= r2) & (gap >= gap_min) & (gap <= gap_max))
+        iv.append(ok)
+        jv.append(ok + k)
+    if not iv:
+        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
+    return np.concatenate(iv), np.concatenate(jv)
+
+
 def certificate(s: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray, kappa: np.ndarray,
                 dkappa: np.ndarray) -> np.ndarray:
     """Per-segment tables of one path's certificate: shape (2 len(LEVELS), n) with rows
@@ -174,11 +213,7 @@ def certificate(s: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray, ka
     xd, yd, *_ = _hermite(s, x, y, psi, kappa, dkappa, h, sd, segd)
     kabs = np.abs(kappa)
     sag = 0.25 * float(np.max(h * h * np.maximum(kabs[:-1], kabs[1:])))  # chord vs curve (window search)
-    from ._lapack import kd_tree
-
-    tree = kd_tree(np.column_stack([xd, yd]))
-    pairs = tree.query_pairs(CLEAR_MAX, output_type="ndarray")
-    i, j = pairs[:, 0], pairs[:, 1]
+    i, j = near_pairs(sd, xd, yd, CLEAR_MAX, min(LEVELS), REACH)
     gap = np.abs(sd[i] - sd[j])
     dist = np.hypot(xd[i] - xd[j], yd[i] - yd[j])
     out = np.zeros((2 * len(LEVELS), n))
