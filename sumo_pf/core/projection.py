@@ -158,8 +158,9 @@ def _chord(S: Any, X: Any, Y: Any, H: Any, ax: Any, ay: Any, seg: Any, lo_s: Any
     return S[k] + t[r, j] * h[r, j], d2[r, j], k
 
 
-#: largest number of index pairs near_pairs sweeps before it takes the k-d tree instead
+#: largest number of point pairs near_pairs tests before it takes the k-d tree instead
 _SWEEP_MAX = 20_000_000
+_BLOCK = 16  # consecutive points per bounding box in near_pairs
 
 
 def near_pairs(sd: np.ndarray, xd: np.ndarray, yd: np.ndarray, r: float, gap_min: float,
@@ -167,14 +168,31 @@ def near_pairs(sd: np.ndarray, xd: np.ndarray, yd: np.ndarray, r: float, gap_min
     """Index pairs (i, j), i < j, of the points (xd, yd) [m] at arc lengths sd [m]
     (increasing) no farther than r [m] apart, among those gap_min <= sd[j] - sd[i] <= gap_max:
     the pairs of ``cKDTree.query_pairs(r)`` in that band (its test: (xi - xj)^2 + (yi - yj)^2
-    <= r^2), in another order. A sweep over index offsets (the band holds a few hundred),
-    which spares the run the k-d tree's module (0.3 s to import: scipy.sparse); the tree
-    where the band is wide (points much denser than DELTA)."""
-    n = sd.size
-    lo = np.searchsorted(sd, sd + gap_min, side="left") - np.arange(n)  # first offset in the band
-    hi = np.searchsorted(sd, sd + gap_max, side="right") - np.arange(n)  # one past the last
-    k0, k1 = max(int(lo.min()), 1), int(hi.max())
-    if (k1 - k0) * n > _SWEEP_MAX:
+    <= r^2), in another order. Bounding boxes of runs of consecutive points prune the pairs
+    (a box distance never exceeds its points' one in floating point either), which spares
+    the run the k-d tree's module (0.3 s to import: scipy.sparse); the tree where too many
+    pairs remain (a path folded onto itself many times)."""
+    n, B = sd.size, _BLOCK
+    starts = np.arange(0, n, B)
+    last = np.minimum(starts + B, n) - 1
+    nb = starts.size
+    x0, x1 = np.minimum.reduceat(xd, starts), np.maximum.reduceat(xd, starts)
+    y0, y1 = np.minimum.reduceat(yd, starts), np.maximum.reduceat(yd, starts)
+    s0, s1 = sd[starts], sd[last]
+    r2 = r * r
+    ca: list[np.ndarray] = []
+    for d in range(nb):  # box pairs (a, a + d) whose arc ranges and boxes can hold a pair
+        a = np.arange(nb - d)
+        b = a + d
+        reach = s0[b] - s1[a] <= gap_max
+        if not reach.any():  # (s0[a + d] - s1[a] only grows with d)
+            break
+        gx = np.maximum(np.maximum(x0[b] - x1[a], x0[a] - x1[b]), 0.0)
+        gy = np.maximum(np.maximum(y0[b] - y1[a], y0[a] - y1[b]), 0.0)
+        ok = reach & (s1[b] - s0[a] >= gap_min) & (gx * gx + gy * gy <= r2)
+        ca.append(np.column_stack([a[ok], b[ok]]))
+    cand = np.concatenate(ca) if ca else np.zeros((0, 2), dtype=np.intp)
+    if cand.shape[0] * B * B > _SWEEP_MAX:
         from ._lapack import kd_tree
 
         pairs = kd_tree(np.column_stack([xd, yd])).query_pairs(r, output_type="ndarray")
@@ -182,19 +200,17 @@ def near_pairs(sd: np.ndarray, xd: np.ndarray, yd: np.ndarray, r: float, gap_min
         gap = sd[j] - sd[i]
         keep = (gap >= gap_min) & (gap <= gap_max)
         return i[keep], j[keep]
-    r2 = r * r
-    iv: list[np.ndarray] = []
-    jv: list[np.ndarray] = []
-    for k in range(k0, k1):
-        dx = xd[:-k] - xd[k:]
-        dy = yd[:-k] - yd[k:]
-        gap = sd[k:] - sd[:-k]
-        ok = np.flatnonzero((dx * dx + dy * dy <= r2) & (gap >= gap_min) & (gap <= gap_max))
-        iv.append(ok)
-        jv.append(ok + k)
-    if not iv:
-        return np.zeros(0, dtype=np.intp), np.zeros(0, dtype=np.intp)
-    return np.concatenate(iv), np.concatenate(jv)
+    off = np.arange(B)
+    i = (starts[cand[:, 0]][:, None, None] + off[None, :, None]) + 0 * off[None, None, :]
+    j = (starts[cand[:, 1]][:, None, None] + off[None, None, :]) + 0 * off[None, :, None]
+    i, j = i.ravel(), j.ravel()
+    valid = (i < j) & (j < n)
+    i, j = i[valid], j[valid]
+    dx = xd[i] - xd[j]
+    dy = yd[i] - yd[j]
+    gap = sd[j] - sd[i]
+    keep = (dx * dx + dy * dy <= r2) & (gap >= gap_min) & (gap <= gap_max)
+    return i[keep], j[keep]
 
 
 def certificate(s: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray, kappa: np.ndarray,
