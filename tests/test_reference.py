@@ -342,3 +342,149 @@ def test_distance_beyond_is_exact_above_its_threshold():
         above = exact > thr
         np.testing.assert_array_equal(got[above], exact[above])
         assert np.all(got[~above] >= exact[~above]) and np.all(got[~above] <= thr)
+
+
+def test_scipy_routines_loaded_alone_are_scipys_bit_for_bit():
+    """The reference line's scipy routines from their compiled modules alone (core/_lapack:
+    no scipy package import) give the public functions' results bit for bit: the natural
+    cubic spline's derivatives at its knots (CubicSpline), the banded Cholesky solve
+    (solveh_banded), the k-d tree (cKDTree)."""
+    from scipy.interpolate import CubicSpline
+    from scipy.linalg import solveh_banded
+    from scipy.spatial import cKDTree
+
+    from sumo_pf.core._lapack import kd_tree, natural_spline_derivatives, solveh_banded_upper
+
+    rng = np.random.default_rng(7)
+    cases = [(np.cumsum(rng.uniform(0.01, 1.0, n)), rng.normal(size=(n, 2)) * scale)
+             for n in (3, 4, 7, 60, 2500) for scale in (1e-3, 1.0, 300.0)]
+    p = Path.from_lanes(_bend(0.5 * R_VEH, math.pi / 2, lead=30.0), KL)  # a reference line's own points
+    cases.append((p.s, np.column_stack([p.x, p.y])))
+    for x, y in cases:
+        cs = CubicSpline(x, y, axis=0, bc_type="natural")
+        d1, d2 = natural_spline_derivatives(x, y)
+        np.testing.assert_array_equal(d1, cs(x, 1))
+        np.testing.assert_array_equal(d2, cs(x, 2))
+        assert np.array_equal(np.signbit(d1), np.signbit(cs(x, 1)))
+    for m in (5, 80, 3000):
+        ab = np.zeros((3, m))
+        ab[0, 2:], ab[1, 1:], ab[2] = rng.normal(size=m - 2), rng.normal(size=m - 1), 6.0 + rng.random(m)
+        b = rng.normal(size=(m, 2))
+        np.testing.assert_array_equal(solveh_banded_upper(ab, b), solveh_banded(ab, b, lower=False,
+                                                                                 check_finite=False))
+    with pytest.raises(np.linalg.LinAlgError):
+        solveh_banded_upper(np.array([[0.0, 0.0, 5.0], [0.0, 5.0, 5.0], [1.0, 1.0, 1.0]]), np.ones((3, 2)))
+    pts = rng.normal(size=(400, 2)) * 20.0
+    tree = kd_tree(pts)
+    assert isinstance(tree, cKDTree)
+    np.testing.assert_array_equal(tree.query_pairs(3.0, output_type="ndarray"),
+                                  cKDTree(pts).query_pairs(3.0, output_type="ndarray"))
+
+
+def test_lane_true_path_build_imports_no_scipy_package():
+    """Building a lane-true path with a departure (window LPs), its certificate and a global
+    projection imports none of scipy's linalg / interpolate / optimize / spatial packages
+    (about 1 s of CPU at a run's start): only their compiled modules (core/_lapack); the
+    build and its certificate not even the k-d tree's (0.3 s: it imports scipy.sparse),
+    which only a global projection loads."""
+    import subprocess
+    import sys
+
+    code = ("import math, sys\n"
+            "import numpy as np\n"
+            "from sumo_pf.core.path import Path\n"
+            "t = np.linspace(0.0, math.pi / 2, 40)\n"
+            "xy = np.vstack([np.column_stack([np.linspace(-30, 0, 31), np.zeros(31)]),\n"
+            "                np.column_stack([2.0 * np.sin(t), 2.0 - 2.0 * np.cos(t)])[1:],\n"
+            "                np.column_stack([np.full(30, 2.0), 2.0 + np.arange(1, 31)])])\n"
+            "p = Path.from_lanes(xy, 0.2)\n"
+            "p._certificate()\n"
+            "print('scipy.spatial._ckdtree' in sys.modules, 'scipy.sparse' in sys.modules)\n"
+            "p.project(np.array([1.0]), np.array([5.0]))\n"
+            "print(sorted(m for m in ('scipy.linalg', 'scipy.interpolate', 'scipy.optimize', 'scipy.spatial')\n"
+            "             if m in sys.modules), float(np.max(np.abs(p.kappa))))\n")
+    out = subprocess.run([sys.executable, "-c", code], capture_output=True, text=True, check=True).stdout.split()
+    assert out[:3] == ["False", "False", "[]"], out
+    assert float(out[3]) <= 0.2 + 1e-9  # (the bend is sharper than the limit: a departure was solved)
+
+
+@pytest.mark.parametrize("layout", ["missing", "changed"])
+def test_public_scipy_fallback_gives_the_fast_paths_line(monkeypatch, layout):
+    """Where scipy's compiled modules are not the layout core/_lapack expects (another scipy
+    version: a module not found, or one whose routines take other arguments), the public
+    functions (solveh_banded, CubicSpline, linprog highs-ds, cKDTree) are called instead,
+    and the lane-true path, its certificate and a global projection equal the fast path's
+    bit for bit (a junction turn tighter than the car: the window LPs are solved)."""
+    import scipy.interpolate
+    import scipy.linalg
+    import scipy.optimize
+    import scipy.spatial
+
+    import sumo_pf.core._lapack as L
+
+    P = _bend(0.5 * R_VEH, math.pi / 2, lead=30.0)
+
+    def build() -> tuple[np.ndarray, ...]:
+        p = Path.from_lanes(P, KL)
+        pr = p.project(np.array([3.0, -20.0]), np.array([4.0, 0.5]))
+        return (p.s, p.x, p.y, p.psi, p.kappa, p.dkappa, np.asarray(p._certificate()), pr.s, pr.e)
+
+    fast = build()
+    public = {"linalg": scipy.linalg, "interpolate": scipy.interpolate, "optimize": scipy.optimize,
+              "spatial": scipy.spatial}
+    names = {"linalg": "solveh_banded", "interpolate": "CubicSpline", "optimize": "linprog", "spatial": "cKDTree"}
+    called: dict[str, int] = dict.fromkeys(names, 0)
+    for key, mod in public.items():
+        orig = getattr(mod, names[key])
+
+        def counted(*a, _orig=orig, _key=key, **k):
+            called[_key] += 1
+            return _orig(*a, **k)
+
+        monkeypatch.setattr(mod, names[key], counted)
+
+    class Changed:  # a module whose routines exist but take other arguments
+        kHighsInf = math.inf
+
+        def __getattr__(self, name):
+            def routine(*a, **k):
+                raise TypeError(f"{name}() got an unexpected keyword argument")
+            return routine
+
+    monkeypatch.setattr(L, "extension", lambda name: None if layout == "missing" else Changed())
+    slow = build()
+    assert all(n > 0 for n in called.values()), called  # every routine took the public call
+    for a, b in zip(fast, slow):
+        np.testing.assert_array_equal(a, b)
+    assert float(np.max(np.abs(fast[4]))) <= KL + 1e-9  # (a departure was solved: the LPs ran)
+
+
+def test_certificate_near_pairs_are_the_kd_trees(monkeypatch):
+    """The certificate's near pairs (projection.near_pairs: a sweep over index offsets, no
+    k-d tree module at a run's start) are cKDTree.query_pairs' pairs in the arc band it
+    reads, boundary included (points exactly CLEAR_MAX apart on a straight line); the
+    tree branch (a band too wide to sweep) gives the same pairs, and the certificate of a
+    lane-true path is the one computed from the tree's pairs bit for bit."""
+    from scipy.spatial import cKDTree
+
+    import sumo_pf.core.projection as PR
+
+    rng = np.random.default_rng(3)
+    t = np.arange(0.0, 200.0, 0.5)
+    loops = 60.0 * np.linspace(0.0, 4.0 * math.pi, 900)
+    cases = [(t, t.copy(), np.zeros_like(t)),  # exact distances of 8 m between points 16 apart
+             (np.cumsum(rng.uniform(0.05, 0.5, 900)), 6.0 * np.cos(loops / 60.0) + rng.normal(0, 0.01, 900),
+              6.0 * np.sin(loops / 60.0))]  # a tight loop passing itself: pairs far apart in s
+    for sd, xd, yd in cases:
+        want = {tuple(p) for p in cKDTree(np.column_stack([xd, yd])).query_pairs(PR.CLEAR_MAX)
+                if PR.LEVELS[0] <= sd[p[1]] - sd[p[0]] <= PR.REACH}
+        i, j = PR.near_pairs(sd, xd, yd, PR.CLEAR_MAX, PR.LEVELS[0], PR.REACH)
+        got = set(zip(i.tolist(), j.tolist()))
+        assert len(got) == i.size and got == want and want
+        if sd[1] - sd[0] == 0.5:
+            assert (0, 16) in got  # 8 m exactly: inclusive like the tree's
+    p = Path.from_lanes(_bend(0.5 * R_VEH, math.pi, lead=30.0), KL)  # a U-turn: both sides near
+    sweep = PR.certificate(p.s, p.x, p.y, p.psi, p.kappa, p.dkappa)
+    monkeypatch.setattr(PR, "_SWEEP_MAX", 0)  # the tree branch
+    tree = PR.certificate(p.s, p.x, p.y, p.psi, p.kappa, p.dkappa)
+    np.testing.assert_array_equal(sweep, tree)

@@ -43,7 +43,7 @@ import numpy as np
 if TYPE_CHECKING:
     from .pathset import PathSet
 
-__all__ = ["LEVELS", "DELTA", "REACH", "CLEAR_MAX", "SCALAR_MAX", "certificate", "track", "track_one",
+__all__ = ["LEVELS", "DELTA", "REACH", "CLEAR_MAX", "SCALAR_MAX", "certificate", "near_pairs", "track", "track_one",
            "window_search", "warm_project", "warm_project_one"]
 
 #: near-region radii rho [m] of the certificate (one must pass): a small one for tight
@@ -158,6 +158,61 @@ def _chord(S: Any, X: Any, Y: Any, H: Any, ax: Any, ay: Any, seg: Any, lo_s: Any
     return S[k] + t[r, j] * h[r, j], d2[r, j], k
 
 
+#: largest number of point pairs near_pairs tests before it takes the k-d tree instead
+_SWEEP_MAX = 20_000_000
+_BLOCK = 16  # consecutive points per bounding box in near_pairs
+
+
+def near_pairs(sd: np.ndarray, xd: np.ndarray, yd: np.ndarray, r: float, gap_min: float,
+               gap_max: float) -> tuple[np.ndarray, np.ndarray]:
+    """Index pairs (i, j), i < j, of the points (xd, yd) [m] at arc lengths sd [m]
+    (increasing) no farther than r [m] apart, among those gap_min <= sd[j] - sd[i] <= gap_max:
+    the pairs of ``cKDTree.query_pairs(r)`` in that band (its test: (xi - xj)^2 + (yi - yj)^2
+    <= r^2), in another order. Bounding boxes of runs of consecutive points prune the pairs
+    (a box distance never exceeds its points' one in floating point either), which spares
+    the run the k-d tree's module (0.3 s to import: scipy.sparse); the tree where too many
+    pairs remain (a path folded onto itself many times)."""
+    n, B = sd.size, _BLOCK
+    starts = np.arange(0, n, B)
+    last = np.minimum(starts + B, n) - 1
+    nb = starts.size
+    x0, x1 = np.minimum.reduceat(xd, starts), np.maximum.reduceat(xd, starts)
+    y0, y1 = np.minimum.reduceat(yd, starts), np.maximum.reduceat(yd, starts)
+    s0, s1 = sd[starts], sd[last]
+    r2 = r * r
+    ca: list[np.ndarray] = []
+    for d in range(nb):  # box pairs (a, a + d) whose arc ranges and boxes can hold a pair
+        a = np.arange(nb - d)
+        b = a + d
+        reach = s0[b] - s1[a] <= gap_max
+        if not reach.any():  # (s0[a + d] - s1[a] only grows with d)
+            break
+        gx = np.maximum(np.maximum(x0[b] - x1[a], x0[a] - x1[b]), 0.0)
+        gy = np.maximum(np.maximum(y0[b] - y1[a], y0[a] - y1[b]), 0.0)
+        ok = reach & (s1[b] - s0[a] >= gap_min) & (gx * gx + gy * gy <= r2)
+        ca.append(np.column_stack([a[ok], b[ok]]))
+    cand = np.concatenate(ca) if ca else np.zeros((0, 2), dtype=np.intp)
+    if cand.shape[0] * B * B > _SWEEP_MAX:
+        from ._lapack import kd_tree
+
+        pairs = kd_tree(np.column_stack([xd, yd])).query_pairs(r, output_type="ndarray")
+        i, j = np.minimum(pairs[:, 0], pairs[:, 1]), np.maximum(pairs[:, 0], pairs[:, 1])
+        gap = sd[j] - sd[i]
+        keep = (gap >= gap_min) & (gap <= gap_max)
+        return i[keep], j[keep]
+    off = np.arange(B)
+    i = (starts[cand[:, 0]][:, None, None] + off[None, :, None]) + 0 * off[None, None, :]
+    j = (starts[cand[:, 1]][:, None, None] + off[None, None, :]) + 0 * off[None, :, None]
+    i, j = i.ravel(), j.ravel()
+    valid = (i < j) & (j < n)
+    i, j = i[valid], j[valid]
+    dx = xd[i] - xd[j]
+    dy = yd[i] - yd[j]
+    gap = sd[j] - sd[i]
+    keep = (dx * dx + dy * dy <= r2) & (gap >= gap_min) & (gap <= gap_max)
+    return i[keep], j[keep]
+
+
 def certificate(s: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray, kappa: np.ndarray,
                 dkappa: np.ndarray) -> np.ndarray:
     """Per-segment tables of one path's certificate: shape (2 len(LEVELS), n) with rows
@@ -174,11 +229,7 @@ def certificate(s: np.ndarray, x: np.ndarray, y: np.ndarray, psi: np.ndarray, ka
     xd, yd, *_ = _hermite(s, x, y, psi, kappa, dkappa, h, sd, segd)
     kabs = np.abs(kappa)
     sag = 0.25 * float(np.max(h * h * np.maximum(kabs[:-1], kabs[1:])))  # chord vs curve (window search)
-    from scipy.spatial import cKDTree
-
-    tree = cKDTree(np.column_stack([xd, yd]))
-    pairs = tree.query_pairs(CLEAR_MAX, output_type="ndarray")
-    i, j = pairs[:, 0], pairs[:, 1]
+    i, j = near_pairs(sd, xd, yd, CLEAR_MAX, min(LEVELS), REACH)
     gap = np.abs(sd[i] - sd[j])
     dist = np.hypot(xd[i] - xd[j], yd[i] - yd[j])
     out = np.zeros((2 * len(LEVELS), n))
