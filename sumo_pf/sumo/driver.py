@@ -115,13 +115,20 @@ def brake_gap(speed: float, decel: float, dt: float) -> float:
     return dt * (steps * speed - red * steps * (steps + 1) / 2.0)
 
 
+def _polyline_table(shape: npt.ArrayLike) -> tuple[FloatArray, FloatArray, FloatArray, FloatArray]:
+    """A polyline's vertices, segment vectors, segment lengths and cumulative offsets [m]:
+    the one set-up of :func:`_nearest` and :func:`segments` (so both give the same bits)."""
+    p = np.asarray(shape, dtype=float)
+    d = np.diff(p, axis=0)
+    seg = np.hypot(d[:, 0], d[:, 1])
+    return p, d, seg, np.r_[0.0, np.cumsum(seg)]
+
+
 def _nearest(shape: npt.ArrayLike, x: float, y: float) -> tuple[float, float, float, float]:
     """(offset of the nearest polyline point [m], its squared distance [m^2], shape length
     [m], the offset without clipping to the first / last segment's ends [m])."""
-    p = np.asarray(shape, dtype=float)
-    a, d = p[:-1], np.diff(p, axis=0)
-    seg = np.hypot(d[:, 0], d[:, 1])
-    cum = np.r_[0.0, np.cumsum(seg)]
+    p, d, seg, cum = _polyline_table(shape)
+    a = p[:-1]
     if cum[-1] <= 1e-9:
         return 0.0, float((p[0, 0] - x) ** 2 + (p[0, 1] - y) ** 2), 0.0, 0.0
     with np.errstate(invalid="ignore", divide="ignore"):
@@ -141,11 +148,8 @@ Segments = tuple[list[float], list[float], list[float], list[float], list[float]
 def segments(shape: npt.ArrayLike) -> Segments:
     """A polyline's segment table as Python floats for :func:`nearest_on_segments`: start
     points (x, y), directions (dx, dy), lengths and cumulative offsets [m]; lengths and
-    offsets computed as :func:`_nearest` computes them (numpy's hypot and cumsum)."""
-    p = np.asarray(shape, dtype=float)
-    d = np.diff(p, axis=0)
-    seg = np.hypot(d[:, 0], d[:, 1])
-    cum = np.r_[0.0, np.cumsum(seg)]
+    offsets computed as :func:`_nearest` computes them (:func:`_polyline_table`)."""
+    p, d, seg, cum = _polyline_table(shape)
     return (p[:-1, 0].tolist(), p[:-1, 1].tolist(), d[:, 0].tolist(), d[:, 1].tolist(), seg.tolist(),
             cum.tolist())
 
