@@ -17,7 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "netconvert_binary"]
+__all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "netconvert_binary"]
 
 
 def netconvert_binary() -> str:
@@ -31,23 +31,26 @@ def _shape(pts) -> str:
 
 
 def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: float,
-           connections: list[tuple] = (), lanes: int = 1) -> Path:
-    """nodes: (id, x, y); edges: (id, from, to, shape points); connections: (from edge,
-    to edge) added to netconvert's own; lanes: per edge. Returns the .net.xml."""
+           connections: list[tuple] = (), lanes: int = 1, spread: str = "center", speed: float = 13.89) -> Path:
+    """nodes: (id, x, y); edges: (id, from, to, shape points[, lanes]); connections: (from
+    edge, to edge[, from lane, to lane]) added to netconvert's own (lanes 0 to 0 unless
+    given); lanes: per edge unless the edge gives its own; spread: netconvert's spreadType;
+    speed: the edges' speed limit [m/s]. Returns the .net.xml."""
     out.mkdir(parents=True, exist_ok=True)
     nod = out / f"{name}.nod.xml"
     edg = out / f"{name}.edg.xml"
     nod.write_text("<nodes>\n" + "".join(f'    <node id="{i}" x="{x:.3f}" y="{y:.3f}" type="priority"/>\n'
                                          for i, x, y in nodes) + "</nodes>\n")
     edg.write_text("<edges>\n" + "".join(
-        f'    <edge id="{i}" from="{a}" to="{b}" numLanes="{lanes}" speed="13.89" width="{width:g}" '
-        f'spreadType="center" shape="{_shape(pts)}"/>\n' for i, a, b, pts in edges) + "</edges>\n")
+        f'    <edge id="{e[0]}" from="{e[1]}" to="{e[2]}" numLanes="{e[4] if len(e) > 4 else lanes}" speed="{speed:g}" '
+        f'width="{width:g}" spreadType="{spread}" shape="{_shape(e[3])}"/>\n' for e in edges) + "</edges>\n")
     net = out / f"{name}.net.xml"
     extra = []
     if connections:
         con = out / f"{name}.con.xml"
         con.write_text("<connections>\n" + "".join(
-            f'    <connection from="{a}" to="{b}" fromLane="0" toLane="0"/>\n' for a, b in connections)
+            f'    <connection from="{c[0]}" to="{c[1]}" fromLane="{c[2] if len(c) > 2 else 0}" '
+            f'toLane="{c[3] if len(c) > 3 else 0}"/>\n' for c in connections)
             + "</connections>\n")
         extra = ["-x", str(con)]
     subprocess.run([netconvert_binary(), "-n", str(nod), "-e", str(edg), *extra, "-o", str(net),
@@ -109,6 +112,18 @@ def corner_net(out: Path, width: float = 3.2, lanes: int = 2, length: float = 10
     nodes = [("a", -length, 0.0), ("j", 0.0, 0.0), ("b", 0.0, length)]
     edges = [("in", "a", "j", [(-length, 0.0), (-gap, 0.0)]), ("up", "j", "b", [(0.0, gap), (0.0, length)])]
     return _write(out, name, nodes, edges, width, lanes=lanes)
+
+
+def widen_net(out: Path, speed: float = 30.0, width: float = 3.2, length: float = 100.0, name: str = "widen") -> Path:
+    """Two-lane edge ``in`` (east) onto the three-lane ``out`` straight on at junction ``j``,
+    lanes right of the edge line, speed limit ``speed`` [m/s]: ``in_0`` goes on to ``out_0``
+    and ``in_1`` to ``out_2`` (route ``in out``), on the one internal edge ``:j_0`` whose
+    two lanes SUMO gives one length, 8.4 m: ``:j_0_1`` runs straight on a shape of 8.0 m,
+    ``:j_0_0`` bends across to ``out_0`` on 8.8 m."""
+    nodes = [("a", -length, 0.0), ("j", 0.0, 0.0), ("b", length, 0.0)]
+    edges = [("in", "a", "j", [(-length, 0.0), (0.0, 0.0)], 2), ("out", "j", "b", [(0.0, 0.0), (length, 0.0)], 3)]
+    return _write(out, name, nodes, edges, width, connections=[("in", "out", 0, 0), ("in", "out", 1, 2)],
+                  spread="right", speed=speed)
 
 
 def main(argv: list[str]) -> int:

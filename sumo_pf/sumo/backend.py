@@ -1073,6 +1073,10 @@ class SumoBackend:
         """Lane length [m]."""
         return float(self._ln("getLength", str(lane_id)))
 
+    def lane_max_speed(self, lane_id: str) -> float:
+        """Lane speed limit [m/s]."""
+        return float(self._ln("getMaxSpeed", str(lane_id)))
+
     def lane_successors(self, lane_id: str) -> list[str]:
         """The lanes a vehicle enters at the end of ``lane_id``: each link's internal (via)
         lane, or its target lane when it has none."""

@@ -273,6 +273,8 @@ class SumoDriver:
         self._widths: dict[str, float] = {}  # lane id -> width [m]
         self._segs: dict[str, Segments] = {}  # lane id -> its centre line's segment table
         self._no_lane: set[str] = set()  # lane ids that do not exist (edges' outer neighbours)
+        self._factor: dict[str, float] = {}  # ego -> its speed factor
+        self._lane_vmax: dict[str, float] = {}  # lane id -> speed limit [m/s]
 
     def prepare(self, veh_id: str) -> None:
         """Take the ego over with SUMO's speed checks kept (speed mode 31)."""
@@ -280,11 +282,12 @@ class SumoDriver:
         self._routes[veh_id] = self.sim.get_route(veh_id)
         self._limits[veh_id] = (self.sim.get_decel(veh_id), self.sim.get_emergency_decel(veh_id),
                                 self.sim.get_max_speed(veh_id))
+        self._factor[veh_id] = self.sim.get_speed_factor(veh_id)
 
     def forget(self, veh_id: str) -> None:
         self._limits.pop(veh_id, None)
         for d in (self._v_now, self._lead, self._lead_used, self._last_w, self._now, self._gained, self._decided,
-                  self._routes, self._route_at):
+                  self._routes, self._route_at, self._factor):
             d.pop(veh_id, None)
         self._held.pop(veh_id, None)
 
@@ -546,10 +549,26 @@ class SumoDriver:
             speeds = [float(v) * f for v, f in zip(speeds, scale)]
         else:
             speeds = np.asarray(speeds, dtype=float) * np.array(scale)  # SUMO's units on the lane written to
-        for i, adv in self._stalls(veh_ids, speeds, edges, hints, x, y, lane_ids_now).items():
+        stalls = self._stalls(veh_ids, speeds, edges, hints, x, y, lane_ids_now)
+        for i, adv in stalls.items():
             stalled = max(adv, 0.0) / self.dt  # the speed SUMO will read from the copy's move
             self._held[veh_ids[i]] = float(speeds[i]) - stalled
             speeds[i] = stalled
+        for i, vid in enumerate(veh_ids):
+            # A lane longer for SUMO than its shape (the lanes of an internal edge share one
+            # length) gives a speed in SUMO's units above the copy's maximum there, from which
+            # SUMO's driver "brakes" to it in a step: written at that maximum, the rest held
+            # (Hamburg's :gneJ153_0_4, 8.65 m on a shape of 8.03: 14.96 -> 13.89 m/s read as 10.7 m/s^2)
+            f = self._factor.get(vid)
+            if f is None or i in stalls:
+                continue
+            vmax = self._lane_vmax.get(hints[i])
+            if vmax is None:
+                vmax = self._lane_vmax[hints[i]] = self.sim.lane_max_speed(hints[i])
+            cap = min(vmax * f, self._limits[vid][2]) if vid in self._limits else vmax * f
+            if float(speeds[i]) > cap:
+                self._held[vid] = float(speeds[i]) - cap
+                speeds[i] = cap
         self.sim.set_speed_move_xy(veh_ids, speeds, edges, lanes, x, y, angle_deg, keep_route, match_threshold,
                                    previous=True)
 

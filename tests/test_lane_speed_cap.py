@@ -1,0 +1,53 @@
+"""The speed written to SUMO's copy of an ego stays at the copy's maximum on the lane
+written to (SumoDriver.write_back): the lanes of an internal edge share one length, so on
+one of a shorter shape an ego at the limit moves above the limit in SUMO's units."""
+
+import pytest
+
+from sumo_pf.sumo.backend import open_backend
+from sumo_pf.sumo.loop import SMALL_MAX, EgoSelector, LoopOptions, StepLoop
+from sumo_pf.sumo.network import load_network
+from sumo_pf.sumo.safety import read_safety, safety_args
+
+from test_evaluate import _road_nets
+
+pytestmark = pytest.mark.sumo
+
+LIMIT = 30.0  # [m/s]
+
+
+@pytest.mark.parametrize("small_max", [SMALL_MAX, 0])
+def test_no_emergency_braking_on_an_internal_lane_longer_for_sumo(tmp_path, small_max):
+    """tools/road_nets.py widen at 30 m/s: ``:j_0_1`` runs straight on a shape of 8.0 m that
+    SUMO gives its edge's length, 8.4 m, so an ego at the limit moves at 31.5 m/s in SUMO's
+    units there. Written so, SUMO's driver read its steps down to its maximum (30 m/s) as
+    brakings at 15 and 10.5 m/s^2, two emergency brakings of each ego; written at that
+    maximum it warns of none, and reads the copy nowhere above the limit. Both the few-ego float step
+    (``small_max`` SMALL_MAX) and the vectorised one (0)."""
+    net = _road_nets().widen_net(tmp_path, speed=LIMIT)
+    rou = tmp_path / "r.rou.xml"
+    veh = "".join(f'<vehicle id="ego{i}" type="t" route="r" depart="{4 * i}" departLane="1" departSpeed="max"/>'
+                  for i in range(2))
+    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
+                   f'<route id="r" edges="in out"/>{veh}</routes>')
+    log = tmp_path / "log.txt"
+    args = ["-n", str(net), "-r", str(rou), "--step-length", "0.1", "--no-step-log", "true", *safety_args(log)]
+    sel = EgoSelector(ids=frozenset({"ego0", "ego1"}))
+    on_short: list[float] = []  # SUMO's speed of the copies on :j_0_1 [m/s]
+    top = 0.0
+    with open_backend("libsumo", args) as sim:
+        loop = StepLoop(sim, load_network(net), sel, LoopOptions(longitudinal="sumo", lane_change="none", end=30.0))
+        loop.small_max = small_max
+        for _ in range(300):
+            if sim.min_expected_number() <= 0 and not loop.egos:
+                break
+            loop.step()
+            st = sim.ego_states(list(loop.egos))  # SUMO's reading of the copies
+            top = max([top, *st.speed])
+            on_short += [float(v) for v, lane in zip(st.speed, st.lane_id) if lane == ":j_0_1"]
+        res = loop.run()
+    assert sorted(e.end_reason for e in res.egos) == ["arrived"] * 2
+    assert len(on_short) >= 2 * 2  # each copy read on :j_0_1 in 2-3 steps
+    assert top <= LIMIT + 1e-6  # the limit x speed factor 1, nowhere above
+    assert min(on_short) > LIMIT - 0.5  # the egos went through at the limit
+    assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]
