@@ -182,14 +182,16 @@ def _on_lane_fit(X: np.ndarray, h: float, vertex_gap: np.ndarray, kl: float, noi
     ab[0, 2:] = lam * off2
     ab[1, 1:] = lam * off1
     target = 0.97 * kl
+    segs_x = _segments(X)  # (X is the same in every pass)
+    near_p = np.clip(iv, 0, m - 2)
     for _ in range(6):
         ab[2, :] = w + lam * main
         Z = solveh_banded_upper(ab, w[:, None] * X)
         _, _, kap = _curvature(Z, h)
         # distance from the lane: at the vertices, and at every point from the drawn
         # line between them (the chords, or the curve through sparse vertices)
-        dev = _distance_beyond(X, Z, 2, tolerance)
-        dev[iv] = np.maximum(dev[iv], _distance_beyond(Z, P, 3, tolerance, np.clip(iv, 0, m - 2)))
+        dev = _distance_beyond(X, Z, 2, tolerance, segs=segs_x)
+        dev[iv] = np.maximum(dev[iv], _distance_beyond(Z, P, 3, tolerance, near_p))
         tight = (dev > tolerance) & (np.abs(kap) < 0.8 * target) & (w < w_max)
         if not np.any(tight):
             break
@@ -544,12 +546,20 @@ def _lane_normal(Z: np.ndarray, P: np.ndarray) -> np.ndarray:
     return np.column_stack([-u[:, 1], u[:, 0]])
 
 
-def _distance(X: np.ndarray, Z: np.ndarray, k: int, near: np.ndarray | None = None) -> np.ndarray:
+def _segments(X: np.ndarray) -> tuple[np.ndarray, np.ndarray, np.ndarray]:
+    """The polyline X's segments: start points A, vectors AB and squared lengths L2 (at
+    least 1e-18), as ``_distance`` reads them."""
+    AB = np.diff(X, axis=0)
+    return X[:-1], AB, np.maximum(np.einsum("ij,ij->i", AB, AB), 1e-18)
+
+
+def _distance(X: np.ndarray, Z: np.ndarray, k: int, near: np.ndarray | None = None,
+              segs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """Distance [m] of each point Z[i] from the polyline through X, searched over its
-    segments near[i] - k .. near[i] + k (default near[i] = i: Z[i] was built from X[i])."""
+    segments near[i] - k .. near[i] + k (default near[i] = i: Z[i] was built from X[i]);
+    segs: ``_segments(X)`` if already known."""
     m = X.shape[0]
-    A, AB = X[:-1], np.diff(X, axis=0)
-    L2 = np.maximum(np.einsum("ij,ij->i", AB, AB), 1e-18)
+    A, AB, L2 = _segments(X) if segs is None else segs
     i = np.arange(Z.shape[0]) if near is None else near
     best = np.full(Z.shape[0], np.inf)
     for j in range(-k, k + 1):
@@ -561,18 +571,21 @@ def _distance(X: np.ndarray, Z: np.ndarray, k: int, near: np.ndarray | None = No
 
 
 def _distance_beyond(X: np.ndarray, Z: np.ndarray, k: int, threshold: float,
-                     near: np.ndarray | None = None) -> np.ndarray:
+                     near: np.ndarray | None = None,
+                     segs: tuple[np.ndarray, np.ndarray, np.ndarray] | None = None) -> np.ndarray:
     """``_distance(X, Z, k, near)`` where it exceeds ``threshold`` [m] (exactly: the same
     arithmetic), and elsewhere a value between it and ``threshold``: the distance from
     the one segment near[i] (one of the 2k + 1 whose minimum ``_distance`` takes), refined
     over all of them only where that exceeds the threshold. For callers that compare with
     the threshold and read the values above it: the fit keeps within centimetres of its
-    own segment nearly everywhere, so most points need one segment instead of 2k + 1."""
+    own segment nearly everywhere, so most points need one segment instead of 2k + 1.
+    segs: ``_segments(X)`` if already known (X's segments are built once for both passes)."""
     near = np.arange(Z.shape[0]) if near is None else near
-    out = _distance(X, Z, 0, near)
+    segs = _segments(X) if segs is None else segs
+    out = _distance(X, Z, 0, near, segs)
     far = np.flatnonzero(out > threshold)
     if far.size:
-        out[far] = _distance(X, Z[far], k, near[far])
+        out[far] = _distance(X, Z[far], k, near[far], segs)
     return out
 
 
