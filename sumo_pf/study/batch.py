@@ -446,7 +446,7 @@ def _frame(rows: list[dict]):
     df = pd.DataFrame(rows, columns=list(RESULT_COLUMNS))
     for c in ("run_key", "status", "error", "map", "route_id", "controller", "veh_id", "end_reason", "gains",
               "worker"):
-        df[c] = df[c].fillna("").astype(str)
+        df[c] = df[c].astype(object).fillna("").astype(str)  # an all-missing column is float64: "" not a float
     for c in GRID_KEYS + _SUMMARY_FLOATS:
         df[c] = df[c].astype("float64")
     df["seed"] = df["seed"].astype("int64")
