@@ -569,7 +569,7 @@ class SumoDriver:
             vmax = self._lane_vmax.get(hints[i])
             if vmax is None:
                 vmax = self._lane_vmax[hints[i]] = self.sim.lane_max_speed(hints[i])
-            cap = min(vmax * f, self._limits[vid][2]) if vid in self._limits else vmax * f
+            cap = min(vmax * f, self._limits[vid][2])  # prepare() sets both, forget() pops both
             if float(speeds[i]) > cap:
                 self._held[vid] = float(speeds[i]) - cap
                 speeds[i] = cap

@@ -32,7 +32,7 @@ if TYPE_CHECKING:
     from ..core.pathset import PathSet
     from .network import LanePath
 
-__all__ = ["LongitudinalPolicy", "SpeedInputs", "Admitted", "SumoDriverSpeed", "SumoCarFollowing",
+__all__ = ["LongitudinalPolicy", "SpeedsFloats", "SpeedInputs", "Admitted", "SumoDriverSpeed", "SumoCarFollowing",
            "ConstantSpeed", "SpeedCaps", "make_longitudinal", "LONGITUDINAL_MODES"]
 
 FloatArray = npt.NDArray[np.float64]
@@ -111,6 +111,13 @@ class LongitudinalPolicy(Protocol):
         (it takes the ego out of SUMO); a policy that asks SUMO ego by ego does so in ego
         order, so that the egos behind see the traffic they would see one by one."""
         ...
+
+
+#: A policy's optional float form of :meth:`LongitudinalPolicy.speeds`, for the loop's few-ego
+#: step (found with ``getattr(policy, "speeds_floats", None)``): ids, last speeds v [m/s], SUMO's
+#: lane and position [m] of each copy (empty: not read), arriving flags, remove; a list [m/s].
+SpeedsFloats = Callable[["SumoBackend", Sequence[str], list[float], Sequence[str],
+                         "Sequence[float] | FloatArray", list[bool], Callable[[int], None]], list[float]]
 
 
 class _ExactSpeed:

@@ -46,7 +46,7 @@ from ..log import sumo_columns
 from .backend import SumoBackend
 from .egos import Ego, EgoConfig, EgoRegistry, EgoSelector, NotDriven, PARAM_PREFIX
 from .lanechange import LaneChanger, LaneChangeOptions
-from .longitudinal import LONGITUDINAL_MODES, SpeedCaps, make_longitudinal
+from .longitudinal import LONGITUDINAL_MODES, SpeedCaps, SpeedsFloats, make_longitudinal
 from .network import RoadNetwork
 from .overlay import GuiOverlay
 from .progress import Progress
@@ -445,7 +445,7 @@ class StepLoop:
             sim.remove(b.ids[i], "arrived")
             arrived.append(b.ids[i])
 
-        speeds_floats = getattr(pol, "speeds_floats", None)  # the policy's own float form, where it has one
+        speeds_floats: SpeedsFloats | None = getattr(pol, "speeds_floats", None)  # its float form, if any
         if speeds_floats is not None:
             v_pre = speeds_floats(sim, b.ids, V, states.lane_id, states.lane_pos, arr, remove)
         else:
