@@ -65,10 +65,13 @@ def _base_args(files, dt, end, log):
             + safety_args(log))
 
 
-def reference(files, dt, end, tmp):
-    log = tmp / "ref.log"
+def reference(files, dt, end, tmp, extra=(), name="ref"):
+    """SUMO alone: each car's travel time [s] and SUMO's safety report; ``extra``: SUMO options
+    appended (the chaos floor's perturbation)."""
+    log = tmp / f"{name}.log"
     dep, trip = {}, {}
-    with sumo_console(tmp / "ref.console.txt"), open_backend("libsumo", _base_args(files, dt, end, log)) as sim:
+    with sumo_console(tmp / f"{name}.console.txt"), \
+            open_backend("libsumo", _base_args(files, dt, end, log) + list(extra)) as sim:
         while sim.time < end - 1e-9 and sim.min_expected_number() > 0:
             sim.step()
             for v in sim.departed_ids():
@@ -229,6 +232,10 @@ def main(argv=None) -> int:
                     help="the egos' gains: Table I (the library's EgoConfig default) or designed for each ego")
     ap.add_argument("--trips", default=None, help="CSV of each ego trip against SUMO's, with where it lost time")
     ap.add_argument("--onsets", default=None, help="CSV of the egos' braking onsets >= 9 m/s^2 (true speed)")
+    ap.add_argument("--floor", default=None, metavar="SUMO_ARGS",
+                    help='also run SUMO alone a second time with these SUMO options (e.g. "--seed 1") and report '
+                         "its travel times of the same cars against the first run: what a city's chaos alone "
+                         "gives the ratio, without any ego")
     a = ap.parse_args(argv)
     if not Path(a.config).exists():
         print(f"config {a.config} not found (../shared/nets is needed)", file=sys.stderr)
@@ -241,6 +248,9 @@ def main(argv=None) -> int:
         t0 = time.perf_counter()
         ref_trip, ref_s = reference(files, a.step_length, a.end, tmp)
         t1 = time.perf_counter()
+        floor = None
+        if a.floor:
+            floor = reference(files, a.step_length, a.end, tmp, a.floor.split(), "floor")
         trip, s, red, res = with_egos(files, a.step_length, a.end, egos, a.longitudinal, tmp, a.gains,
                                       a.lane_change)
         t2 = time.perf_counter()
@@ -297,6 +307,18 @@ def main(argv=None) -> int:
     if len(ratio):
         print(f"travel time ego/SUMO over {len(ratio)} trips: p5 {np.percentile(ratio, 5):.3f}, median "
               f"{np.median(ratio):.3f}, p95 {np.percentile(ratio, 95):.3f}, worst {ratio.max():.3f}")
+    if floor is not None:
+        f_trip, f_s = floor
+        fb = sorted(set(f_trip) & set(ref_trip) & egos)
+        fr = np.array([f_trip[e] / ref_trip[e] for e in fb])
+        stops = sum(v.emergency_stops for v in f_s.vehicles.values())
+        tele = sum(v.teleports for v in f_s.vehicles.values())
+        print(f"chaos floor, SUMO alone with {a.floor}: collisions {len(f_s.collisions)}, emergency brakings "
+              f"{f_s.emergency_brakings()}, emergency stops {stops}, teleports {tele}")
+        if len(fr):
+            print(f"  travel time of the same cars, SUMO ({a.floor}) / SUMO, over {len(fr)} trips: p5 "
+                  f"{np.percentile(fr, 5):.3f}, median {np.median(fr):.3f}, p95 {np.percentile(fr, 95):.3f}, "
+                  f"worst {fr.max():.3f}, best {fr.min():.3f}")
     return 0
 
 
