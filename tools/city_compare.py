@@ -153,10 +153,18 @@ def with_egos(files, dt, end, egos, longitudinal, tmp, gains="paper", lane_chang
         watch = _RedLightWatch(loop)
         step = loop.step
 
+        dep: dict[str, float] = {}
+        everyone: dict[str, float] = {}  # every car's travel time [s] (the egos' and the others')
+
         def watched_step():
             watch.before()
             step()
             watch.after()
+            for v in sim.departed_ids():
+                dep[v] = sim.time
+            for v in sim.arrived_ids():
+                if v in dep:
+                    everyone[v] = sim.time - dep[v]
 
         loop.step = watched_step
         res = loop.run()
@@ -169,6 +177,7 @@ def with_egos(files, dt, end, egos, longitudinal, tmp, gains="paper", lane_chang
     res.true_lanes = lanes
     res.true_kappas = kappas
     res.capped = capped
+    res.everyone = everyone
     return trip, read_safety(log), watch.crossings, res
 
 
@@ -307,6 +316,13 @@ def main(argv=None) -> int:
     if len(ratio):
         print(f"travel time ego/SUMO over {len(ratio)} trips: p5 {np.percentile(ratio, 5):.3f}, median "
               f"{np.median(ratio):.3f}, p95 {np.percentile(ratio, 95):.3f}, worst {ratio.max():.3f}")
+    others = getattr(res, "everyone", {})
+    ob = sorted(set(others) & set(ref_trip) - egos)
+    if ob:  # do the egos slow the traffic, or themselves?
+        r = np.array([others[e] / ref_trip[e] for e in ob])
+        print(f"travel time of the other cars (not egos), with egos / SUMO alone, over {len(r)} trips: p5 "
+              f"{np.percentile(r, 5):.3f}, median {np.median(r):.3f}, p95 {np.percentile(r, 95):.3f}, "
+              f"worst {r.max():.3f}")
     if floor is not None:
         f_trip, f_s = floor
         fb = sorted(set(f_trip) & set(ref_trip) & egos)
