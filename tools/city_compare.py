@@ -277,6 +277,16 @@ def main(argv=None) -> int:
                     by[(who, role)] = by.get((who, role), 0) + 1
         top = sorted(by.items(), key=lambda kv: -kv[1])[:6]
         print("  collisions with egos, by ego: " + ", ".join(f"{e} {role} {n}x" for (e, role), n in top))
+    # the same ids under SUMO alone: SUMO's own cars stand at the waiting position of some
+    # cluster junctions' internal junctions, which the crossing cars ignore (docs/history.md)
+    alone = [c for c in ref_s.collisions if set(c) & egoset]
+    per_id: dict[str, int] = {}
+    for c in alone:
+        for e in set(c) & egoset:
+            per_id[e] = per_id.get(e, 0) + 1
+    top_alone = sorted(per_id.items(), key=lambda kv: -kv[1])[:4]
+    print(f"  SUMO alone, the same ids: collisions {len(alone)}"
+          + (" (" + ", ".join(f"{e} {n}x" for e, n in top_alone) + ")" if alone else ""))
     # SUMO's criterion (decel >= emergencyDecel, 9 m/s^2 here), on the egos' true speeds
     hard = above = 0
     for v in getattr(res, "true_speeds", {}).values():
