@@ -527,14 +527,18 @@ class EgoRegistry:
         return [i for i in ids if i not in self.seen]
 
     # -- admission ---------------------------------------------------------------
-    def admit(self, veh_id: str) -> Ego | None:
+    def admit(self, veh_id: str, before: Callable[[], None] | None = None) -> Ego | None:
         """Admit a departed vehicle if it is an ego (None if not; raises :class:`NotDriven`
-        when its route cannot be driven, :class:`EgoError` on bad parameters)."""
+        when its route cannot be driven, :class:`EgoError` on bad parameters). ``before``:
+        called once the vehicle is known to be an ego, before anything else is done for it
+        (the loop stores its arrays' state there: a vehicle SUMO keeps changes nothing)."""
         self.seen.add(veh_id)
         sim = self.sim
         type_id = sim.get_type(veh_id)
         if not self.selector.is_ego(sim, veh_id, type_id):
             return None
+        if before is not None:
+            before()
         cfg = self.selector.config(sim, veh_id, type_id, sim.get_length(veh_id))
         veh = cfg.vehicle
         route = sim.get_route(veh_id)

@@ -204,9 +204,10 @@ class StepLoop:
         self._sync_out()
 
     def _admit(self, veh_id: str) -> None:
-        self._sync_out()
+        # the arrays' state is stored (and the arrays, statistics and plan made again next
+        # step) only when an ego comes: most departures in real traffic are SUMO's own cars
         try:
-            ego = self.registry.admit(veh_id)
+            ego = self.registry.admit(veh_id, before=self._sync_out)
         except NotDriven as nd:
             self.warn(f"ego {veh_id} is left to SUMO (not steered): {nd.reason}")
             self.done.append(not_driven(veh_id, nd.controller, nd.reason, self.sim.time))
