@@ -51,3 +51,42 @@ def test_no_emergency_braking_on_an_internal_lane_longer_for_sumo(tmp_path, smal
     assert top <= LIMIT + 1e-6  # the limit x speed factor 1, nowhere above
     assert min(on_short) > LIMIT - 0.5  # the egos went through at the limit
     assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]
+
+
+@pytest.mark.parametrize("small_max", [SMALL_MAX, 0])
+def test_no_emergency_braking_onto_a_lane_longer_for_sumo_than_its_shape(tmp_path, small_max):
+    """tools/road_nets.py stretch: ``long`` is 43 m for SUMO on a shape of 20 m (Hamburg's
+    ``51215083#1``: 44.86 m on 20.85 m), so SUMO's lane positions there run 2.15 times the
+    distance driven. Where the copy's move onto it reads as a stalled lane position
+    (SumoDriver._stalls) the speed written is the one SUMO will read from the move, 2.15 x
+    the ego's: above the lane's limit, which SUMO's implied speed of a moved vehicle never
+    exceeds (its lane's maximum), so SUMO read the step down to the limit as an emergency
+    braking (Hamburg: 15.04 -> 13.89 m/s read as 11.5 m/s^2). Written at that limit too, none,
+    and the copy is read nowhere above the limit."""
+    net = _road_nets().stretch_net(tmp_path)
+    rou = tmp_path / "r.rou.xml"
+    veh = "".join(f'<vehicle id="ego{i}" type="t" route="r" depart="{6 * i}" departSpeed="{v}"/>'
+                  for i, v in enumerate((13.0, 8.0)))
+    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
+                   f'<route id="r" edges="in long out"/>{veh}</routes>')
+    log = tmp_path / "log.txt"
+    args = ["-n", str(net), "-r", str(rou), "--step-length", "0.1", "--no-step-log", "true", *safety_args(log)]
+    sel = EgoSelector(ids=frozenset({"ego0", "ego1"}))
+    on_long = 0
+    top = 0.0
+    limit = 13.89
+    with open_backend("libsumo", args) as sim:
+        loop = StepLoop(sim, load_network(net), sel, LoopOptions(longitudinal="sumo", lane_change="none", end=60.0))
+        loop.small_max = small_max
+        for _ in range(600):
+            if sim.min_expected_number() <= 0 and not loop.egos:
+                break
+            loop.step()
+            st = sim.ego_states(list(loop.egos))
+            top = max([top, *st.speed])
+            on_long += sum(1 for lane in st.lane_id if lane == "long_0")
+        res = loop.run()
+    assert sorted(e.end_reason for e in res.egos) == ["arrived"] * 2
+    assert on_long >= 2 * 10  # each copy read on long_0 for a second or more
+    assert top <= limit + 1e-6
+    assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]

@@ -17,7 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "netconvert_binary"]
+__all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "netconvert_binary"]
 
 
 def netconvert_binary() -> str:
@@ -32,7 +32,8 @@ def _shape(pts) -> str:
 
 def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: float,
            connections: list[tuple] = (), lanes: int = 1, spread: str = "center", speed: float = 13.89) -> Path:
-    """nodes: (id, x, y); edges: (id, from, to, shape points[, lanes]); connections: (from
+    """nodes: (id, x, y); edges: (id, from, to, shape points[, lanes[, length]]) (lanes 0 or
+    absent: ``lanes``; length [m]: SUMO's length of the edge, apart from its shape's); connections: (from
     edge, to edge[, from lane, to lane]) added to netconvert's own (lanes 0 to 0 unless
     given); lanes: per edge unless the edge gives its own; spread: netconvert's spreadType;
     speed: the edges' speed limit [m/s]. Returns the .net.xml."""
@@ -42,8 +43,9 @@ def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: 
     nod.write_text("<nodes>\n" + "".join(f'    <node id="{i}" x="{x:.3f}" y="{y:.3f}" type="priority"/>\n'
                                          for i, x, y in nodes) + "</nodes>\n")
     edg.write_text("<edges>\n" + "".join(
-        f'    <edge id="{e[0]}" from="{e[1]}" to="{e[2]}" numLanes="{e[4] if len(e) > 4 else lanes}" speed="{speed:g}" '
-        f'width="{width:g}" spreadType="{spread}" shape="{_shape(e[3])}"/>\n' for e in edges) + "</edges>\n")
+        f'    <edge id="{e[0]}" from="{e[1]}" to="{e[2]}" numLanes="{e[4] if len(e) > 4 and e[4] else lanes}" '
+        f'speed="{speed:g}" width="{width:g}" spreadType="{spread}" shape="{_shape(e[3])}"'
+        + (f' length="{e[5]:g}"' if len(e) > 5 else "") + "/>\n" for e in edges) + "</edges>\n")
     net = out / f"{name}.net.xml"
     extra = []
     if connections:
@@ -124,6 +126,18 @@ def widen_net(out: Path, speed: float = 30.0, width: float = 3.2, length: float 
     edges = [("in", "a", "j", [(-length, 0.0), (0.0, 0.0)], 2), ("out", "j", "b", [(0.0, 0.0), (length, 0.0)], 3)]
     return _write(out, name, nodes, edges, width, connections=[("in", "out", 0, 0), ("in", "out", 1, 2)],
                   spread="right", speed=speed)
+
+
+def stretch_net(out: Path, length: float = 43.0, shape: float = 20.0, speed: float = 13.89, width: float = 3.2,
+                lead: float = 100.0, name: str = "stretch") -> Path:
+    """One lane straight east: ``in`` (``lead`` m), ``long`` (a shape of ``shape`` m that SUMO
+    gives the length ``length`` m, as netconvert's edge attribute ``length`` does: SUMO's lane
+    positions there run length/shape times the distance driven), ``out`` (``lead`` m); speed
+    limit ``speed`` [m/s]; route ``in long out``. Hamburg's ``51215083#1`` is 44.86 m on 20.85 m."""
+    nodes = [("a", -lead, 0.0), ("b", 0.0, 0.0), ("c", shape, 0.0), ("d", shape + lead, 0.0)]
+    edges = [("in", "a", "b", [(-lead, 0.0), (0.0, 0.0)]), ("long", "b", "c", [(0.0, 0.0), (shape, 0.0)], 0, length),
+             ("out", "c", "d", [(shape, 0.0), (shape + lead, 0.0)])]
+    return _write(out, name, nodes, edges, width, speed=speed)
 
 
 def main(argv: list[str]) -> int:

@@ -562,16 +562,18 @@ class SumoDriver:
             # A lane longer for SUMO than its shape (the lanes of an internal edge share one
             # length) gives a speed in SUMO's units above the copy's maximum there, from which
             # SUMO's driver "brakes" to it in a step: written at that maximum, the rest held
-            # (Hamburg's :gneJ153_0_4, 8.65 m on a shape of 8.03: 14.96 -> 13.89 m/s read as 10.7 m/s^2)
+            # (Hamburg's :gneJ153_0_4, 8.65 m on a shape of 8.03: 14.96 -> 13.89 m/s read as 10.7 m/s^2).
+            # A stalled move's speed too: SUMO's implied speed of a moved copy never exceeds its
+            # lane's maximum (Hamburg's 51215083#1, 44.86 m on 20.85: 15.04 -> 13.89 read as 11.5 m/s^2)
             f = self._factor.get(vid)
-            if f is None or i in stalls:
+            if f is None:
                 continue
             vmax = self._lane_vmax.get(hints[i])
             if vmax is None:
                 vmax = self._lane_vmax[hints[i]] = self.sim.lane_max_speed(hints[i])
             cap = min(vmax * f, self._limits[vid][2]) if vid in self._limits else vmax * f
             if float(speeds[i]) > cap:
-                self._held[vid] = float(speeds[i]) - cap
+                self._held[vid] = (self._held.get(vid, 0.0) if i in stalls else 0.0) + float(speeds[i]) - cap
                 speeds[i] = cap
         self.sim.set_speed_move_xy(veh_ids, speeds, edges, lanes, x, y, angle_deg, keep_route, match_threshold,
                                    previous=True)
