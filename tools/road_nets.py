@@ -17,7 +17,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "netconvert_binary"]
+__all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "kink_net",
+           "netconvert_binary"]
 
 
 def netconvert_binary() -> str:
@@ -33,10 +34,11 @@ def _shape(pts) -> str:
 def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: float,
            connections: list[tuple] = (), lanes: int = 1, spread: str = "center", speed: float = 13.89) -> Path:
     """nodes: (id, x, y); edges: (id, from, to, shape points[, lanes[, length]]) (lanes 0 or
-    absent: ``lanes``; length [m]: SUMO's length of the edge, apart from its shape's); connections: (from
-    edge, to edge[, from lane, to lane]) added to netconvert's own (lanes 0 to 0 unless
-    given); lanes: per edge unless the edge gives its own; spread: netconvert's spreadType;
-    speed: the edges' speed limit [m/s]. Returns the .net.xml."""
+    absent: ``lanes``; length [m]: SUMO's length of the edge, apart from its shape's);
+    connections: (from edge, to edge[, from lane, to lane[, internal lane shape]]) added to
+    netconvert's own (lanes 0 to 0 unless given); lanes: per edge unless the edge gives its
+    own; spread: netconvert's spreadType; speed: the edges' speed limit [m/s]. Returns the
+    .net.xml."""
     out.mkdir(parents=True, exist_ok=True)
     nod = out / f"{name}.nod.xml"
     edg = out / f"{name}.edg.xml"
@@ -52,7 +54,8 @@ def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: 
         con = out / f"{name}.con.xml"
         con.write_text("<connections>\n" + "".join(
             f'    <connection from="{c[0]}" to="{c[1]}" fromLane="{c[2] if len(c) > 2 else 0}" '
-            f'toLane="{c[3] if len(c) > 3 else 0}"/>\n' for c in connections)
+            f'toLane="{c[3] if len(c) > 3 else 0}"' + (f' shape="{_shape(c[4])}"' if len(c) > 4 else "") + "/>\n"
+            for c in connections)
             + "</connections>\n")
         extra = ["-x", str(con)]
     subprocess.run([netconvert_binary(), "-n", str(nod), "-e", str(edg), *extra, "-o", str(net),
@@ -138,6 +141,23 @@ def stretch_net(out: Path, length: float = 43.0, shape: float = 20.0, speed: flo
     edges = [("in", "a", "b", [(-lead, 0.0), (0.0, 0.0)]), ("long", "b", "c", [(0.0, 0.0), (shape, 0.0)], 0, length),
              ("out", "c", "d", [(shape, 0.0), (shape + lead, 0.0)])]
     return _write(out, name, nodes, edges, width, speed=speed)
+
+
+def kink_net(out: Path, kink_deg: float = 30.0, gap: float = 6.0, length: float = 100.0, width: float = 3.2,
+             name: str = "kink") -> Path:
+    """Edge ``in`` (east) ends ``gap`` m before junction ``j``, where it goes straight on onto
+    ``on`` (east) or turns left onto ``up`` (north, route ``in up``) on an internal lane whose
+    shape starts ``kink_deg`` deg to the left of ``in``'s direction (a corner in the centre
+    line where the two lanes meet, as Hamburg's ``39088967#0_2`` onto ``:94_6_0``): a point
+    just past ``in``'s end on the outer (right) side of that corner lies beyond both lanes'
+    perpendicular reach, while the straight-on internal lane runs past it."""
+    k = math.radians(kink_deg)
+    a = (-gap + 3.0 * math.cos(k), 3.0 * math.sin(k))
+    turn = [(-gap, 0.0), a, (-0.5, 2.0), (0.0, gap)]
+    nodes = [("w", -length, 0.0), ("j", 0.0, 0.0), ("e", length, 0.0), ("n", 0.0, length)]
+    edges = [("in", "w", "j", [(-length, 0.0), (-gap, 0.0)]), ("on", "j", "e", [(gap, 0.0), (length, 0.0)]),
+             ("up", "j", "n", [(0.0, gap), (0.0, length)])]
+    return _write(out, name, nodes, edges, width, connections=[("in", "on"), ("in", "up", 0, 0, turn)])
 
 
 def main(argv: list[str]) -> int:

@@ -96,7 +96,7 @@ from typing import Sequence, cast
 import numpy as np
 import numpy.typing as npt
 
-from .backend import SPEED_MODE_DEFAULT, SumoBackend
+from .backend import KEEP_ROUTE, MAY_LEAVE_NETWORK, SPEED_MODE_DEFAULT, SumoBackend
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -548,6 +548,7 @@ class SumoDriver:
                 edges[i], lanes[i] = edge, int(idx)
                 hint = now
             hints.append(hint)
+        keep_route, match_threshold = self._off_lane_ends(hints, x, y, keep_route, match_threshold, lane_ids_now)
         scale = [self.lane_scale(h) for h in hints]
         if type(speeds) is list:  # Python floats (the loop's small-ego step): the same products
             speeds = [float(v) * f for v, f in zip(speeds, scale)]
@@ -577,6 +578,49 @@ class SumoDriver:
                 speeds[i] = cap
         self.sim.set_speed_move_xy(veh_ids, speeds, edges, lanes, x, y, angle_deg, keep_route, match_threshold,
                                    previous=True)
+
+    def _reaches(self, lane_id: str, x: float, y: float) -> bool:
+        """True when SUMO's local match can map (x, y) onto ``lane_id``: its nearest point on
+        the lane's centre line is not past either end (see :meth:`_off_lane_ends`)."""
+        _, _, total, ext = self._nearest(lane_id, x, y)
+        return -1e-9 <= ext <= total + 1e-9
+
+    def _off_lane_ends(self, hints: Sequence[str], x, y, keep_route, match_threshold,
+                       lane_ids_now: Sequence[str]):
+        """keepRoute / matchThreshold per ego, the local match (keepRoute 2) switched to the
+        route match (keepRoute 3) for a pose that SUMO's local match cannot map onto the lanes
+        it should: neither onto the hinted lane, a lane after it nor the copy's lane, because
+        it lies past their ends (SUMO's ``Helper::moveToXYMap`` ranks a lane whose nearest
+        point is past its end, not where the pose is perpendicular to it, as far away). That
+        happens where a lane meets the next at a corner of their centre lines, on the corner's
+        outer side. SUMO then took another lane within 5 m that runs past the pose (a
+        straight-on internal lane beside a turn), replaced the copy's route by that lane's two
+        edges and, the pose beyond that lane's width, put the copy off the road: an emergency
+        stop "because there is no connection to the next edge", the ego stopped with it
+        (Hamburg's 39088967#0_2 onto :94_6_0, PKW410; 74543943#0_2 onto the U-turn
+        :cluster_3_6_0, PKW950, whose route of 20 edges was cut to 2). The route match maps by
+        the plain nearest point on the route's lanes and keeps the route."""
+        n = len(hints)
+        kr = [int(v) for v in keep_route] if np.ndim(keep_route) else [int(keep_route)] * n
+        local = MAY_LEAVE_NETWORK
+        if local not in kr:
+            return keep_route, match_threshold
+        mt = [float(v) for v in match_threshold] if np.ndim(match_threshold) else [float(match_threshold)] * n
+        changed = False
+        for i in range(n):
+            if kr[i] != local:
+                continue
+            px, py, hint = float(x[i]), float(y[i]), hints[i]
+            if self._reaches(hint, px, py):
+                continue
+            now = lane_ids_now[i]
+            if now and now != hint and self._reaches(now, px, py):
+                continue
+            if any(self._reaches(nxt, px, py) for nxt in self._successors(hint)):
+                continue
+            kr[i], mt[i] = KEEP_ROUTE | MAY_LEAVE_NETWORK, 100.0
+            changed = True
+        return (kr, mt) if changed else (keep_route, match_threshold)
 
     def _stalls(self, veh_ids: Sequence[str], speeds: FloatArray, edge_ids: Sequence[str],
                 lane_ids: Sequence[str], x, y, lane_ids_now: Sequence[str]) -> dict[int, float]:
