@@ -42,3 +42,47 @@ def test_pose_past_a_lane_end_at_a_corner_keeps_the_copy_on_its_route(tmp_path):
     assert seen[-1] == (":j_1_0", ("in", "up")), seen
     assert all(route == ("in", "up") for _, route in seen), seen
     assert sum(v.emergency_stops for v in read_safety(log).vehicles.values()) == 0, log.read_text()[-600:]
+
+
+def test_a_copy_whose_route_sumo_cut_gets_it_back_on_the_next_edge(tmp_path):
+    """SUMO's local match sets the route of a copy it maps onto another route's lane to that
+    lane's two edges (Hamburg: ``:308_1_0`` beside the path's ``:308_5_1``); back on the path
+    the copy's route ends an edge on, and SUMO's driver slows it to a stop there. Cut here by
+    hand (``in long`` of ``in long out``, tools/road_nets.py stretch at 20 m on 20 m) while the
+    copy is on ``in``: on entering ``long`` the write-back gives it ``long out`` again, and
+    the ego drives through at the limit (cut, SUMO's driver stopped it at the end of ``long``)."""
+    from sumo_pf.sumo.loop import EgoSelector, LoopOptions, StepLoop
+    from sumo_pf.sumo.network import load_network
+
+    net = _road_nets().stretch_net(tmp_path, length=20.0, shape=20.0)
+    rou = tmp_path / "r.rou.xml"
+    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
+                   '<route id="r" edges="in long out"/>'
+                   '<vehicle id="e" type="t" route="r" depart="0" departSpeed="max"/></routes>')
+    log = tmp_path / "log.txt"
+    args = ["-n", str(net), "-r", str(rou), "--step-length", "0.1", "--no-step-log", "true", *safety_args(log)]
+    on_long: list[tuple[str, ...]] = []
+    speeds: list[float] = []
+    with open_backend("libsumo", args) as sim:
+        loop = StepLoop(sim, load_network(net), EgoSelector(ids=frozenset({"e"})),
+                        LoopOptions(longitudinal="sumo", lane_change="none", end=30.0))
+        cut = False
+        for _ in range(300):
+            if sim.min_expected_number() <= 0 and not loop.egos:
+                break
+            loop.step()
+            if "e" not in loop.egos:
+                continue
+            lane = sim.get_lane_id("e")
+            if not cut and lane == "in_0" and sim.get_lane_position("e") > 50.0:
+                sim.set_route("e", ["in", "long"])
+                cut = True
+            if lane == "long_0":
+                on_long.append(tuple(sim.get_route("e")))
+                speeds.append(sim.get_speed("e"))
+        res = loop.run()
+    assert cut and on_long
+    assert len(on_long) >= 10 and all(r[-1] == "out" for r in on_long[1:]), on_long  # given back on the next write
+    assert [e.end_reason for e in res.egos] == ["arrived"]
+    assert min(speeds) > 13.0, speeds  # at the limit, 13.89 m/s, not braking for a route's end
+    assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]

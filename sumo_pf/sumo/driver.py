@@ -96,7 +96,7 @@ from typing import Sequence, cast
 import numpy as np
 import numpy.typing as npt
 
-from .backend import KEEP_ROUTE, MAY_LEAVE_NETWORK, SPEED_MODE_DEFAULT, SumoBackend
+from .backend import KEEP_ROUTE, MAY_LEAVE_NETWORK, SPEED_MODE_DEFAULT, SumoBackend, SumoConnectionLost, SumoError
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -279,6 +279,7 @@ class SumoDriver:
         self._no_lane: set[str] = set()  # lane ids that do not exist (edges' outer neighbours)
         self._factor: dict[str, float] = {}  # ego -> its speed factor
         self._lane_vmax: dict[str, float] = {}  # lane id -> speed limit [m/s]
+        self._edge_now: dict[str, str] = {}  # ego -> the normal edge its copy was last seen on
 
     def prepare(self, veh_id: str) -> None:
         """Take the ego over with SUMO's speed checks kept (speed mode 31)."""
@@ -291,7 +292,7 @@ class SumoDriver:
     def forget(self, veh_id: str) -> None:
         self._limits.pop(veh_id, None)
         for d in (self._v_now, self._lead, self._lead_used, self._last_w, self._now, self._gained, self._decided,
-                  self._routes, self._route_at, self._factor):
+                  self._routes, self._route_at, self._factor, self._edge_now):
             d.pop(veh_id, None)
         self._held.pop(veh_id, None)
 
@@ -549,6 +550,7 @@ class SumoDriver:
                 hint = now
             hints.append(hint)
         keep_route, match_threshold = self._off_lane_ends(hints, x, y, keep_route, match_threshold, lane_ids_now)
+        self._restore_routes(veh_ids, lane_ids_now)
         scale = [self.lane_scale(h) for h in hints]
         if type(speeds) is list:  # Python floats (the loop's small-ego step): the same products
             speeds = [float(v) * f for v, f in zip(speeds, scale)]
@@ -578,6 +580,33 @@ class SumoDriver:
                 speeds[i] = cap
         self.sim.set_speed_move_xy(veh_ids, speeds, edges, lanes, x, y, angle_deg, keep_route, match_threshold,
                                    previous=True)
+
+    def _restore_routes(self, veh_ids: Sequence[str], lane_ids_now: Sequence[str]) -> None:
+        """Give a copy that entered a normal edge its route again where SUMO's local match
+        replaced it. Where the match puts the copy on a lane of another route (a lane merging
+        into the path's, Hamburg's ``:308_1_0`` beside ``:308_5_1``) it sets the copy's route
+        to that lane's two edges; back on the path the copy keeps a route that ends one edge on
+        (later cut to the one edge it is on), and SUMO's driver slows it to a stop at that
+        route's end, edge after edge (Hamburg PKW950 and PKW160: emergency brakings at the ends
+        of their cut routes). Read once per edge entered (one ``getRoute``)."""
+        for vid, lane in zip(veh_ids, lane_ids_now):
+            edge = lane.rpartition("_")[0] if lane and not lane.startswith(":") else ""
+            if not edge or self._edge_now.get(vid) == edge:
+                continue
+            self._edge_now[vid] = edge
+            route = self._routes.get(vid)
+            if not route or edge not in route:
+                continue
+            k0 = self._route_at.get(vid, 0)
+            k = route.index(edge, k0) if edge in route[k0:] else route.index(edge)
+            self._route_at[vid] = k
+            if self.sim.get_route(vid)[-(len(route) - k):] != route[k:]:
+                try:
+                    self.sim.set_route(vid, route[k:])
+                except SumoConnectionLost:
+                    raise
+                except SumoError:  # SUMO refused it (the copy not where it has the edge): left as it is
+                    pass
 
     def _reaches(self, lane_id: str, x: float, y: float) -> bool:
         """True when SUMO's local match can map (x, y) onto ``lane_id``: its nearest point on
