@@ -5,6 +5,7 @@ import pytest
 
 from sumo_pf.sumo.backend import open_backend
 from sumo_pf.sumo.driver import SumoDriver
+from sumo_pf.sumo.loop import SMALL_MAX
 from sumo_pf.sumo.safety import read_safety, safety_args
 
 from test_evaluate import _road_nets
@@ -85,4 +86,31 @@ def test_a_copy_whose_route_sumo_cut_gets_it_back_on_the_next_edge(tmp_path):
     assert len(on_long) >= 10 and all(r[-1] == "out" for r in on_long[1:]), on_long  # given back on the next write
     assert [e.end_reason for e in res.egos] == ["arrived"]
     assert min(speeds) > 13.0, speeds  # at the limit, 13.89 m/s, not braking for a route's end
+    assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]
+
+
+@pytest.mark.parametrize("small_max", [SMALL_MAX, 0])
+def test_no_emergency_braking_where_the_pose_passes_a_lane_end_onto_the_route_s_turn(tmp_path, small_max):
+    """tools/road_nets.py kink, route ``in up``: the pose just past ``in_0``'s end is 0.07 m
+    from the straight-on ``:j_0_0`` and 0.32 m from the turn ``:j_1_0``; SUMO puts the copy
+    on the turn (the route's lane), 0.1 m less far along than on the straight lane. The
+    write-back's prediction of SUMO's reading (SumoDriver._stalls) took the nearest lane and
+    read no stall, so SUMO read the copy's step as a braking at emergencyDecel, one for every
+    ego; predicted on the route's lane, none. Both the few-ego float step and the vectorised one."""
+    from sumo_pf.sumo.loop import EgoSelector, LoopOptions, StepLoop
+    from sumo_pf.sumo.network import load_network
+
+    net = _road_nets().kink_net(tmp_path)
+    rou = tmp_path / "r.rou.xml"
+    veh = "".join(f'<vehicle id="e{i}" type="t" route="r" depart="{6 * i}" departSpeed="max"/>' for i in range(4))
+    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1.2" speedDev="0"/>'
+                   f'<route id="r" edges="in up"/>{veh}</routes>')
+    log = tmp_path / "log.txt"
+    args = ["-n", str(net), "-r", str(rou), "--step-length", "0.1", "--no-step-log", "true", *safety_args(log)]
+    with open_backend("libsumo", args) as sim:
+        loop = StepLoop(sim, load_network(net), EgoSelector(ids=frozenset(f"e{i}" for i in range(4))),
+                        LoopOptions(longitudinal="sumo", lane_change="none", end=60.0))
+        loop.small_max = small_max
+        res = loop.run()
+    assert [e.end_reason for e in res.egos] == ["arrived"] * 4
     assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]

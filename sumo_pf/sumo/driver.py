@@ -571,15 +571,39 @@ class SumoDriver:
             f = self._factor.get(vid)
             if f is None:
                 continue
-            vmax = self._lane_vmax.get(hints[i])
-            if vmax is None:
-                vmax = self._lane_vmax[hints[i]] = self.sim.lane_max_speed(hints[i])
+            vmax = self._vmax(hints[i])
             cap = min(vmax * f, self._limits[vid][2]) if vid in self._limits else vmax * f
             if float(speeds[i]) > cap:
                 self._held[vid] = (self._held.get(vid, 0.0) if i in stalls else 0.0) + float(speeds[i]) - cap
                 speeds[i] = cap
         self.sim.set_speed_move_xy(veh_ids, speeds, edges, lanes, x, y, angle_deg, keep_route, match_threshold,
                                    previous=True)
+
+    def _leads_on(self, veh_id: str, lane_id: str, succ: str) -> bool:
+        """True when the lane ``succ`` after ``lane_id`` leads onto the edge after lane_id's
+        on the ego's route (through the internal lanes it chains to)."""
+        route = self._routes.get(veh_id)
+        edge = lane_id.rpartition("_")[0]
+        if not route or edge not in route:
+            return False
+        k = route.index(edge, self._route_at.get(veh_id, 0)) if edge in route[self._route_at.get(veh_id, 0):] \
+            else route.index(edge)
+        if k + 1 >= len(route):
+            return False
+        lane, seen = succ, 0
+        while lane.startswith(":") and seen < 4:
+            nxt = self._successors(lane)
+            if not nxt:
+                return False
+            lane, seen = nxt[0], seen + 1
+        return lane.rpartition("_")[0] == route[k + 1]
+
+    def _vmax(self, lane_id: str) -> float:
+        """The lane's speed limit [m/s] (cached)."""
+        vmax = self._lane_vmax.get(lane_id)
+        if vmax is None:
+            vmax = self._lane_vmax[lane_id] = self.sim.lane_max_speed(lane_id)
+        return vmax
 
     def _restore_routes(self, veh_ids: Sequence[str], lane_ids_now: Sequence[str]) -> None:
         """Give a copy that entered a normal edge its route again where SUMO's local match
@@ -686,13 +710,14 @@ class SumoDriver:
                 if adv < 0.0:
                     continue
             elif ext > total + 1e-9:  # beyond the lane's end: SUMO puts the copy on the nearest lane after it
-                nxt = []
-                for succ in self._successors(lane):
-                    o2, e2, t2, _ = self._nearest(succ, px, py)
-                    nxt.append((e2, succ, o2 * self._lane(succ)[1] / t2 if t2 > 1e-9 else 0.0))
+                nxt = []  # that the pose reaches on the route, if any (measured: SUMO took the turn of the
+                for succ in self._successors(lane):  # route 0.32 m off over the straight-on lane 0.07 m off)
+                    o2, e2, t2, x2 = self._nearest(succ, px, py)
+                    off_route = not (-1e-9 <= x2 <= t2 + 1e-9 and self._leads_on(vid, lane, succ))
+                    nxt.append((off_route, e2, succ, o2 * self._lane(succ)[1] / t2 if t2 > 1e-9 else 0.0))
                 if not nxt:
                     continue
-                _, nlane, npos = min(nxt)
+                _, _, nlane, npos = min(nxt)
                 adv = (length - pos0 if lane == lane0 else math.nan) + npos
                 if lane != lane0:  # the copy is two lanes on: leave it to SUMO
                     continue
