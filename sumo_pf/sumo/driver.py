@@ -537,7 +537,10 @@ class SumoDriver:
           of the same edge, a copy that SUMO's match put on a lane the path does not take
           there, e.g. a crossing internal lane of a large junction, where it stays while the
           pose crosses it at an angle) is written with the speed SUMO will read from it
-          (module notes).
+          (module notes);
+        * a pose past the ends of the lanes it should map onto goes by the route match
+          (:meth:`_off_lane_ends`), and a copy that enters a normal edge gets its route back
+          where SUMO's local match replaced it (:meth:`_restore_routes`).
         """
         n = len(veh_ids)
         edges, lanes = list(edge_ids), list(lane_indices)
