@@ -17,7 +17,8 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "netconvert_binary"]
+__all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "kink_net",
+           "netconvert_binary"]
 
 
 def netconvert_binary() -> str:
@@ -32,25 +33,29 @@ def _shape(pts) -> str:
 
 def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: float,
            connections: list[tuple] = (), lanes: int = 1, spread: str = "center", speed: float = 13.89) -> Path:
-    """nodes: (id, x, y); edges: (id, from, to, shape points[, lanes]); connections: (from
-    edge, to edge[, from lane, to lane]) added to netconvert's own (lanes 0 to 0 unless
-    given); lanes: per edge unless the edge gives its own; spread: netconvert's spreadType;
-    speed: the edges' speed limit [m/s]. Returns the .net.xml."""
+    """nodes: (id, x, y); edges: (id, from, to, shape points[, lanes[, length]]) (lanes 0 or
+    absent: ``lanes``; length [m]: SUMO's length of the edge, apart from its shape's);
+    connections: (from edge, to edge[, from lane, to lane[, internal lane shape]]) added to
+    netconvert's own (lanes 0 to 0 unless given); lanes: per edge unless the edge gives its
+    own; spread: netconvert's spreadType; speed: the edges' speed limit [m/s]. Returns the
+    .net.xml."""
     out.mkdir(parents=True, exist_ok=True)
     nod = out / f"{name}.nod.xml"
     edg = out / f"{name}.edg.xml"
     nod.write_text("<nodes>\n" + "".join(f'    <node id="{i}" x="{x:.3f}" y="{y:.3f}" type="priority"/>\n'
                                          for i, x, y in nodes) + "</nodes>\n")
     edg.write_text("<edges>\n" + "".join(
-        f'    <edge id="{e[0]}" from="{e[1]}" to="{e[2]}" numLanes="{e[4] if len(e) > 4 else lanes}" speed="{speed:g}" '
-        f'width="{width:g}" spreadType="{spread}" shape="{_shape(e[3])}"/>\n' for e in edges) + "</edges>\n")
+        f'    <edge id="{e[0]}" from="{e[1]}" to="{e[2]}" numLanes="{e[4] if len(e) > 4 and e[4] else lanes}" '
+        f'speed="{speed:g}" width="{width:g}" spreadType="{spread}" shape="{_shape(e[3])}"'
+        + (f' length="{e[5]:g}"' if len(e) > 5 else "") + "/>\n" for e in edges) + "</edges>\n")
     net = out / f"{name}.net.xml"
     extra = []
     if connections:
         con = out / f"{name}.con.xml"
         con.write_text("<connections>\n" + "".join(
             f'    <connection from="{c[0]}" to="{c[1]}" fromLane="{c[2] if len(c) > 2 else 0}" '
-            f'toLane="{c[3] if len(c) > 3 else 0}"/>\n' for c in connections)
+            f'toLane="{c[3] if len(c) > 3 else 0}"' + (f' shape="{_shape(c[4])}"' if len(c) > 4 else "") + "/>\n"
+            for c in connections)
             + "</connections>\n")
         extra = ["-x", str(con)]
     subprocess.run([netconvert_binary(), "-n", str(nod), "-e", str(edg), *extra, "-o", str(net),
@@ -124,6 +129,35 @@ def widen_net(out: Path, speed: float = 30.0, width: float = 3.2, length: float 
     edges = [("in", "a", "j", [(-length, 0.0), (0.0, 0.0)], 2), ("out", "j", "b", [(0.0, 0.0), (length, 0.0)], 3)]
     return _write(out, name, nodes, edges, width, connections=[("in", "out", 0, 0), ("in", "out", 1, 2)],
                   spread="right", speed=speed)
+
+
+def stretch_net(out: Path, length: float = 43.0, shape: float = 20.0, speed: float = 13.89, width: float = 3.2,
+                lead: float = 100.0, name: str = "stretch") -> Path:
+    """One lane straight east: ``in`` (``lead`` m), ``long`` (a shape of ``shape`` m that SUMO
+    gives the length ``length`` m, as netconvert's edge attribute ``length`` does: SUMO's lane
+    positions there run length/shape times the distance driven), ``out`` (``lead`` m); speed
+    limit ``speed`` [m/s]; route ``in long out``. Hamburg's ``51215083#1`` is 44.86 m on 20.85 m."""
+    nodes = [("a", -lead, 0.0), ("b", 0.0, 0.0), ("c", shape, 0.0), ("d", shape + lead, 0.0)]
+    edges = [("in", "a", "b", [(-lead, 0.0), (0.0, 0.0)]), ("long", "b", "c", [(0.0, 0.0), (shape, 0.0)], 0, length),
+             ("out", "c", "d", [(shape, 0.0), (shape + lead, 0.0)])]
+    return _write(out, name, nodes, edges, width, speed=speed)
+
+
+def kink_net(out: Path, kink_deg: float = 30.0, gap: float = 6.0, length: float = 100.0, width: float = 3.2,
+             name: str = "kink") -> Path:
+    """Edge ``in`` (east) ends ``gap`` m before junction ``j``, where it goes straight on onto
+    ``on`` (east) or turns left onto ``up`` (north, route ``in up``) on an internal lane whose
+    shape starts ``kink_deg`` deg to the left of ``in``'s direction (a corner in the centre
+    line where the two lanes meet, as Hamburg's ``39088967#0_2`` onto ``:94_6_0``): a point
+    just past ``in``'s end on the outer (right) side of that corner lies beyond both lanes'
+    perpendicular reach, while the straight-on internal lane runs past it."""
+    k = math.radians(kink_deg)
+    a = (-gap + 3.0 * math.cos(k), 3.0 * math.sin(k))
+    turn = [(-gap, 0.0), a, (-0.5, 2.0), (0.0, gap)]
+    nodes = [("w", -length, 0.0), ("j", 0.0, 0.0), ("e", length, 0.0), ("n", 0.0, length)]
+    edges = [("in", "w", "j", [(-length, 0.0), (-gap, 0.0)]), ("on", "j", "e", [(gap, 0.0), (length, 0.0)]),
+             ("up", "j", "n", [(0.0, gap), (0.0, length)])]
+    return _write(out, name, nodes, edges, width, connections=[("in", "on"), ("in", "up", 0, 0, turn)])
 
 
 def main(argv: list[str]) -> int:

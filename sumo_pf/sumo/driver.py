@@ -96,7 +96,7 @@ from typing import Sequence, cast
 import numpy as np
 import numpy.typing as npt
 
-from .backend import SPEED_MODE_DEFAULT, SumoBackend
+from .backend import KEEP_ROUTE, MAY_LEAVE_NETWORK, SPEED_MODE_DEFAULT, SumoBackend, SumoConnectionLost, SumoError
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -279,6 +279,7 @@ class SumoDriver:
         self._no_lane: set[str] = set()  # lane ids that do not exist (edges' outer neighbours)
         self._factor: dict[str, float] = {}  # ego -> its speed factor
         self._lane_vmax: dict[str, float] = {}  # lane id -> speed limit [m/s]
+        self._edge_now: dict[str, str] = {}  # ego -> the normal edge its copy was last seen on
 
     def prepare(self, veh_id: str) -> None:
         """Take the ego over with SUMO's speed checks kept (speed mode 31)."""
@@ -291,7 +292,7 @@ class SumoDriver:
     def forget(self, veh_id: str) -> None:
         self._limits.pop(veh_id, None)
         for d in (self._v_now, self._lead, self._lead_used, self._last_w, self._now, self._gained, self._decided,
-                  self._routes, self._route_at, self._factor):
+                  self._routes, self._route_at, self._factor, self._edge_now):
             d.pop(veh_id, None)
         self._held.pop(veh_id, None)
 
@@ -536,7 +537,10 @@ class SumoDriver:
           of the same edge, a copy that SUMO's match put on a lane the path does not take
           there, e.g. a crossing internal lane of a large junction, where it stays while the
           pose crosses it at an angle) is written with the speed SUMO will read from it
-          (module notes).
+          (module notes);
+        * a pose past the ends of the lanes it should map onto goes by the route match
+          (:meth:`_off_lane_ends`), and a copy that enters a normal edge gets its route back
+          where SUMO's local match replaced it (:meth:`_restore_routes`).
         """
         n = len(veh_ids)
         edges, lanes = list(edge_ids), list(lane_indices)
@@ -548,6 +552,8 @@ class SumoDriver:
                 edges[i], lanes[i] = edge, int(idx)
                 hint = now
             hints.append(hint)
+        keep_route, match_threshold = self._off_lane_ends(hints, x, y, keep_route, match_threshold, lane_ids_now)
+        self._restore_routes(veh_ids, lane_ids_now)
         scale = [self.lane_scale(h) for h in hints]
         if type(speeds) is list:  # Python floats (the loop's small-ego step): the same products
             speeds = [float(v) * f for v, f in zip(speeds, scale)]
@@ -562,19 +568,115 @@ class SumoDriver:
             # A lane longer for SUMO than its shape (the lanes of an internal edge share one
             # length) gives a speed in SUMO's units above the copy's maximum there, from which
             # SUMO's driver "brakes" to it in a step: written at that maximum, the rest held
-            # (Hamburg's :gneJ153_0_4, 8.65 m on a shape of 8.03: 14.96 -> 13.89 m/s read as 10.7 m/s^2)
+            # (Hamburg's :gneJ153_0_4, 8.65 m on a shape of 8.03: 14.96 -> 13.89 m/s read as 10.7 m/s^2).
+            # A stalled move's speed too: SUMO's implied speed of a moved copy never exceeds its
+            # lane's maximum (Hamburg's 51215083#1, 44.86 m on 20.85: 15.04 -> 13.89 read as 11.5 m/s^2)
             f = self._factor.get(vid)
-            if f is None or i in stalls:
+            if f is None:
                 continue
-            vmax = self._lane_vmax.get(hints[i])
-            if vmax is None:
-                vmax = self._lane_vmax[hints[i]] = self.sim.lane_max_speed(hints[i])
+            vmax = self._vmax(hints[i])
             cap = min(vmax * f, self._limits[vid][2])  # prepare() sets both, forget() pops both
             if float(speeds[i]) > cap:
-                self._held[vid] = float(speeds[i]) - cap
+                self._held[vid] = (self._held.get(vid, 0.0) if i in stalls else 0.0) + float(speeds[i]) - cap
                 speeds[i] = cap
         self.sim.set_speed_move_xy(veh_ids, speeds, edges, lanes, x, y, angle_deg, keep_route, match_threshold,
                                    previous=True)
+
+    def _leads_on(self, veh_id: str, lane_id: str, succ: str) -> bool:
+        """True when the lane ``succ`` after ``lane_id`` leads onto the edge after lane_id's
+        on the ego's route (through the internal lanes it chains to)."""
+        route = self._routes.get(veh_id)
+        edge = lane_id.rpartition("_")[0]
+        if not route or edge not in route:
+            return False
+        k = route.index(edge, self._route_at.get(veh_id, 0)) if edge in route[self._route_at.get(veh_id, 0):] \
+            else route.index(edge)
+        if k + 1 >= len(route):
+            return False
+        lane, seen = succ, 0
+        while lane.startswith(":") and seen < 4:
+            nxt = self._successors(lane)
+            if not nxt:
+                return False
+            lane, seen = nxt[0], seen + 1
+        return lane.rpartition("_")[0] == route[k + 1]
+
+    def _vmax(self, lane_id: str) -> float:
+        """The lane's speed limit [m/s] (cached)."""
+        vmax = self._lane_vmax.get(lane_id)
+        if vmax is None:
+            vmax = self._lane_vmax[lane_id] = self.sim.lane_max_speed(lane_id)
+        return vmax
+
+    def _restore_routes(self, veh_ids: Sequence[str], lane_ids_now: Sequence[str]) -> None:
+        """Give a copy that entered a normal edge its route again where SUMO's local match
+        replaced it. Where the match puts the copy on a lane of another route (a lane merging
+        into the path's, Hamburg's ``:308_1_0`` beside ``:308_5_1``) it sets the copy's route
+        to that lane's two edges; back on the path the copy keeps a route that ends one edge on
+        (later cut to the one edge it is on), and SUMO's driver slows it to a stop at that
+        route's end, edge after edge (Hamburg PKW950 and PKW160: emergency brakings at the ends
+        of their cut routes). Read once per edge entered (one ``getRoute``)."""
+        for vid, lane in zip(veh_ids, lane_ids_now):
+            edge = lane.rpartition("_")[0] if lane and not lane.startswith(":") else ""
+            if not edge or self._edge_now.get(vid) == edge:
+                continue
+            self._edge_now[vid] = edge
+            route = self._routes.get(vid)
+            if not route or edge not in route:
+                continue
+            k0 = self._route_at.get(vid, 0)
+            k = route.index(edge, k0) if edge in route[k0:] else route.index(edge)
+            self._route_at[vid] = k
+            if self.sim.get_route(vid)[-(len(route) - k):] != route[k:]:
+                try:
+                    self.sim.set_route(vid, route[k:])
+                except SumoConnectionLost:
+                    raise
+                except SumoError:  # SUMO refused it (the copy not where it has the edge): left as it is
+                    pass
+
+    def _reaches(self, lane_id: str, x: float, y: float) -> bool:
+        """True when SUMO's local match can map (x, y) onto ``lane_id``: its nearest point on
+        the lane's centre line is not past either end (see :meth:`_off_lane_ends`)."""
+        _, _, total, ext = self._nearest(lane_id, x, y)
+        return -1e-9 <= ext <= total + 1e-9
+
+    def _off_lane_ends(self, hints: Sequence[str], x, y, keep_route, match_threshold,
+                       lane_ids_now: Sequence[str]):
+        """keepRoute / matchThreshold per ego, the local match (keepRoute 2) switched to the
+        route match (keepRoute 3) for a pose that SUMO's local match cannot map onto the lanes
+        it should: neither onto the hinted lane, a lane after it nor the copy's lane, because
+        it lies past their ends (SUMO's ``Helper::moveToXYMap`` ranks a lane whose nearest
+        point is past its end, not where the pose is perpendicular to it, as far away). That
+        happens where a lane meets the next at a corner of their centre lines, on the corner's
+        outer side. SUMO then took another lane within 5 m that runs past the pose (a
+        straight-on internal lane beside a turn), replaced the copy's route by that lane's two
+        edges and, the pose beyond that lane's width, put the copy off the road: an emergency
+        stop "because there is no connection to the next edge", the ego stopped with it
+        (Hamburg's 39088967#0_2 onto :94_6_0, PKW410; 74543943#0_2 onto the U-turn
+        :cluster_3_6_0, PKW950, whose route of 20 edges was cut to 2). The route match maps by
+        the plain nearest point on the route's lanes and keeps the route."""
+        n = len(hints)
+        kr = [int(v) for v in keep_route] if np.ndim(keep_route) else [int(keep_route)] * n
+        local = MAY_LEAVE_NETWORK
+        if local not in kr:
+            return keep_route, match_threshold
+        mt = [float(v) for v in match_threshold] if np.ndim(match_threshold) else [float(match_threshold)] * n
+        changed = False
+        for i in range(n):
+            if kr[i] != local:
+                continue
+            px, py, hint = float(x[i]), float(y[i]), hints[i]
+            if self._reaches(hint, px, py):
+                continue
+            now = lane_ids_now[i]
+            if now and now != hint and self._reaches(now, px, py):
+                continue
+            if any(self._reaches(nxt, px, py) for nxt in self._successors(hint)):
+                continue
+            kr[i], mt[i] = KEEP_ROUTE | MAY_LEAVE_NETWORK, 100.0
+            changed = True
+        return (kr, mt) if changed else (keep_route, match_threshold)
 
     def _stalls(self, veh_ids: Sequence[str], speeds: FloatArray, edge_ids: Sequence[str],
                 lane_ids: Sequence[str], x, y, lane_ids_now: Sequence[str]) -> dict[int, float]:
@@ -611,13 +713,14 @@ class SumoDriver:
                 if adv < 0.0:
                     continue
             elif ext > total + 1e-9:  # beyond the lane's end: SUMO puts the copy on the nearest lane after it
-                nxt = []
-                for succ in self._successors(lane):
-                    o2, e2, t2, _ = self._nearest(succ, px, py)
-                    nxt.append((e2, succ, o2 * self._lane(succ)[1] / t2 if t2 > 1e-9 else 0.0))
+                nxt = []  # that the pose reaches on the route, if any (measured: SUMO took the turn of the
+                for succ in self._successors(lane):  # route 0.32 m off over the straight-on lane 0.07 m off)
+                    o2, e2, t2, x2 = self._nearest(succ, px, py)
+                    off_route = not (-1e-9 <= x2 <= t2 + 1e-9 and self._leads_on(vid, lane, succ))
+                    nxt.append((off_route, e2, succ, o2 * self._lane(succ)[1] / t2 if t2 > 1e-9 else 0.0))
                 if not nxt:
                     continue
-                _, nlane, npos = min(nxt)
+                _, _, nlane, npos = min(nxt)
                 adv = (length - pos0 if lane == lane0 else math.nan) + npos
                 if lane != lane0:  # the copy is two lanes on: leave it to SUMO
                     continue
