@@ -251,6 +251,9 @@ class SumoDriver:
     #: much above what the lead itself may show (the lane-position rounding of a pose on the lane's
     #: centre line is far below it: 1 m/s^2 is 2.5 mm at 0.05 s)
     STALL_MARGIN = 1.0
+    #: distance [m] within which a lane after another starts at its end for the two to meet
+    #: (netconvert joins a lane and its internal lane at one point: 0 to rounding)
+    MEET_GAP = 0.5
     #: [m] the ego's stop for a light ends this far before the line: SUMO counts a copy that
     #: stands within POSITION_EPS (0.1 m) of the lane's end at red as an emergency stop there
     #: (Hamburg: 8 such warnings at 0.00-0.02 m, braking 0.1-1.7 m/s^2)
@@ -276,6 +279,7 @@ class SumoDriver:
         self._route_at: dict[str, int] = {}  # ego -> index in it of the copy's edge, last found
         self._widths: dict[str, float] = {}  # lane id -> width [m]
         self._segs: dict[str, Segments] = {}  # lane id -> its centre line's segment table
+        self._meet: dict[str, bool] = {}  # lane id -> a lane after it starts where it ends
         self._no_lane: set[str] = set()  # lane ids that do not exist (edges' outer neighbours)
         self._factor: dict[str, float] = {}  # ego -> its speed factor
         self._lane_vmax: dict[str, float] = {}  # lane id -> speed limit [m/s]
@@ -641,6 +645,20 @@ class SumoDriver:
         _, _, total, ext = self._nearest(lane_id, x, y)
         return -1e-9 <= ext <= total + 1e-9
 
+    def _meets(self, lane_id: str) -> bool:
+        """True when a lane after ``lane_id`` starts within ``MEET_GAP`` [m] of its end (an internal
+        lane, or the next edge's lane on a network without internal lanes that touches it):
+        only there is a pose past both ends a corner of two centre lines. Across a junction
+        without internal lanes the pose is in the gap between them, which the local match
+        maps as it should, and the route match would hold the copy at the lane's end."""
+        got = self._meet.get(lane_id)
+        if got is None:
+            end = self._lane(lane_id)[0][-1]
+            got = any(math.hypot(*(self._lane(nxt)[0][0] - end)) <= self.MEET_GAP
+                      for nxt in self._successors(lane_id))
+            self._meet[lane_id] = got
+        return got
+
     def _off_lane_ends(self, hints: Sequence[str], x, y, keep_route, match_threshold,
                        lane_ids_now: Sequence[str]):
         """keepRoute / matchThreshold per ego, the local match (keepRoute 2) switched to the
@@ -667,7 +685,7 @@ class SumoDriver:
             if kr[i] != local:
                 continue
             px, py, hint = float(x[i]), float(y[i]), hints[i]
-            if self._reaches(hint, px, py):
+            if self._reaches(hint, px, py) or not self._meets(hint):
                 continue
             now = lane_ids_now[i]
             if now and now != hint and self._reaches(now, px, py):
