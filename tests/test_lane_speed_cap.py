@@ -90,3 +90,37 @@ def test_no_emergency_braking_onto_a_lane_longer_for_sumo_than_its_shape(tmp_pat
     assert on_long >= 2 * 10  # each copy read on long_0 for a second or more
     assert top <= limit + 1e-6
     assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]
+
+
+def test_no_emergency_braking_where_a_pose_past_the_lane_end_lands_on_a_slower_lane(tmp_path):
+    """tools/road_nets.py kink, route ``in up``: the left turn ``:j_1_0`` has the limit 6.81 m/s
+    (netconvert's turn speed), ``in_0`` 13.89. A pose 0.3 m past ``in_0``'s end on the turn, still hinted
+    on ``in_0`` (the path's piece boundary lies a little after SUMO's lane end), puts the copy
+    on ``:j_1_0``, where SUMO's implied speed of the move is capped at 6.81 m/s; the speed
+    written (the previous speed SUMO reads the braking from), capped by ``in_0``'s limit only,
+    stayed at the ego's 9 m/s: read as a braking at (9 - 6.81) / 0.1 = 21.9 m/s^2 (Hamburg
+    PKW400 onto ``:cluster_13_3_0``, 6.06 m/s: 14.0 m/s^2). Capped by the lane the pose lands
+    on, none."""
+    from sumo_pf.sumo.driver import SumoDriver
+
+    net = _road_nets().kink_net(tmp_path)
+    rou = tmp_path / "r.rou.xml"
+    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
+                   '<route id="r" edges="in up"/>'
+                   '<vehicle id="e" type="t" route="r" depart="0" departPos="87.7" departSpeed="9"/></routes>')
+    log = tmp_path / "log.txt"
+    args = ["-n", str(net), "-r", str(rou), "--step-length", "0.1", "--no-step-log", "true", *safety_args(log)]
+    with open_backend("libsumo", args) as sim:
+        sim.step()
+        drv = SumoDriver(sim)
+        drv.prepare("e")
+        assert abs(sim.lane_max_speed(":j_1_0") - 6.81) < 1e-6
+        # poses along in_0 at 9 m/s (0.9 m a step), then 0.3 m into the turn, hinted on in_0
+        poses = [(88.6 + 0.9 * k, 0.0, 90.0) for k in range(6)] + [(94.26, 0.15, 60.0)]
+        for x, y, angle in poses:
+            drv.write_back(["e"], [9.0], ["in"], [0], [x], [y], [angle], 2, 5.0, [sim.get_lane_id("e")])
+            sim.step()
+        lane, v = sim.get_lane_id("e"), sim.get_speed("e")
+    assert lane == ":j_1_0"
+    assert v <= 6.81 + 1e-6
+    assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]

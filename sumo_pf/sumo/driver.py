@@ -574,7 +574,10 @@ class SumoDriver:
             f = self._factor.get(vid)
             if f is None:
                 continue
-            vmax = self._vmax(hints[i])
+            # a pose past the hinted lane's end: the limit of the lane SUMO puts the copy on, where
+            # its implied speed is capped (Hamburg PKW400 onto :cluster_13_3_0, 6.06 m/s, written at
+            # 43145235#3_0's 13.89: 7.46 -> 6.06 m/s read as 14.0 m/s^2)
+            vmax = self._vmax_landed(vid, hints[i], float(x[i]), float(y[i]), self._vmax(hints[i]))
             cap = min(vmax * f, self._limits[vid][2])  # prepare() sets both, forget() pops both
             if float(speeds[i]) > cap:
                 self._held[vid] = (self._held.get(vid, 0.0) if i in stalls else 0.0) + float(speeds[i]) - cap
@@ -634,6 +637,34 @@ class SumoDriver:
                     raise
                 except SumoError:  # SUMO refused it (the copy not where it has the edge): left as it is
                     pass
+
+    def _landing(self, veh_id: str, lane_id: str, x: float, y: float) -> tuple[str, float] | None:
+        """(lane, position [m]) where SUMO puts a copy written at (x, y) past ``lane_id``'s end:
+        the nearest lane after it that the pose reaches on the route, else the nearest one
+        (measured: SUMO took the route's turn 0.32 m off over the straight-on lane 0.07 m off);
+        None when no lane follows."""
+        nxt = []
+        for succ in self._successors(lane_id):
+            o2, e2, t2, x2 = self._nearest(succ, x, y)
+            off_route = not (-1e-9 <= x2 <= t2 + 1e-9 and self._leads_on(veh_id, lane_id, succ))
+            nxt.append((off_route, e2, succ, o2 * self._lane(succ)[1] / t2 if t2 > 1e-9 else 0.0))
+        if not nxt:
+            return None
+        _, _, lane, pos = min(nxt)
+        return lane, pos
+
+    def _vmax_landed(self, veh_id: str, lane_id: str, x: float, y: float, vmax: float) -> float:
+        """The speed limit [m/s] where a pose (x, y) hinted on ``lane_id`` (limit ``vmax``)
+        lands: past the lane's end, the limit of the lane after it SUMO puts the copy on
+        (:meth:`_landing`), when lower."""
+        succ = self._successors(lane_id)
+        if not succ or min(self._vmax(s) for s in succ) >= vmax:
+            return vmax
+        _, _, total, ext = self._nearest(lane_id, x, y)
+        if ext <= total + 1e-9:
+            return vmax
+        landing = self._landing(veh_id, lane_id, x, y)
+        return vmax if landing is None else min(vmax, self._vmax(landing[0]))
 
     def _reaches(self, lane_id: str, x: float, y: float) -> bool:
         """True when SUMO's local match can map (x, y) onto ``lane_id``: its nearest point on
@@ -712,15 +743,11 @@ class SumoDriver:
                 adv = (off * length / total if total > 1e-9 else 0.0) - pos0
                 if adv < 0.0:
                     continue
-            elif ext > total + 1e-9:  # beyond the lane's end: SUMO puts the copy on the nearest lane after it
-                nxt = []  # that the pose reaches on the route, if any (measured: SUMO took the turn of the
-                for succ in self._successors(lane):  # route 0.32 m off over the straight-on lane 0.07 m off)
-                    o2, e2, t2, x2 = self._nearest(succ, px, py)
-                    off_route = not (-1e-9 <= x2 <= t2 + 1e-9 and self._leads_on(vid, lane, succ))
-                    nxt.append((off_route, e2, succ, o2 * self._lane(succ)[1] / t2 if t2 > 1e-9 else 0.0))
-                if not nxt:
+            elif ext > total + 1e-9:  # beyond the lane's end: SUMO puts the copy on a lane after it
+                landing = self._landing(vid, lane, px, py)
+                if landing is None:
                     continue
-                _, _, nlane, npos = min(nxt)
+                nlane, npos = landing
                 adv = (length - pos0 if lane == lane0 else math.nan) + npos
                 if lane != lane0:  # the copy is two lanes on: leave it to SUMO
                     continue
