@@ -32,13 +32,14 @@ def _shape(pts) -> str:
 
 
 def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: float,
-           connections: list[tuple] = (), lanes: int = 1, spread: str = "center", speed: float = 13.89) -> Path:
+           connections: list[tuple] = (), lanes: int = 1, spread: str = "center", speed: float = 13.89,
+           allow: dict[tuple[str, int], str] | None = None) -> Path:
     """nodes: (id, x, y); edges: (id, from, to, shape points[, lanes[, length]]) (lanes 0 or
     absent: ``lanes``; length [m]: SUMO's length of the edge, apart from its shape's);
     connections: (from edge, to edge[, from lane, to lane[, internal lane shape]]) added to
     netconvert's own (lanes 0 to 0 unless given); lanes: per edge unless the edge gives its
-    own; spread: netconvert's spreadType; speed: the edges' speed limit [m/s]. Returns the
-    .net.xml."""
+    own; spread: netconvert's spreadType; speed: the edges' speed limit [m/s]; allow: {(edge,
+    lane index): SUMO's ``allow`` of that lane}. Returns the .net.xml."""
     out.mkdir(parents=True, exist_ok=True)
     nod = out / f"{name}.nod.xml"
     edg = out / f"{name}.edg.xml"
@@ -47,7 +48,10 @@ def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: 
     edg.write_text("<edges>\n" + "".join(
         f'    <edge id="{e[0]}" from="{e[1]}" to="{e[2]}" numLanes="{e[4] if len(e) > 4 and e[4] else lanes}" '
         f'speed="{speed:g}" width="{width:g}" spreadType="{spread}" shape="{_shape(e[3])}"'
-        + (f' length="{e[5]:g}"' if len(e) > 5 else "") + "/>\n" for e in edges) + "</edges>\n")
+        + (f' length="{e[5]:g}"' if len(e) > 5 else "")
+        + ("".join(f'><lane index="{k}" allow="{v}"' + "/" for (ed, k), v in (allow or {}).items() if ed == e[0])
+           + "></edge>\n" if any(ed == e[0] for ed, _ in (allow or {})) else "/>\n")
+        for e in edges) + "</edges>\n")
     net = out / f"{name}.net.xml"
     extra = []
     if connections:
@@ -141,6 +145,16 @@ def stretch_net(out: Path, length: float = 43.0, shape: float = 20.0, speed: flo
     edges = [("in", "a", "b", [(-lead, 0.0), (0.0, 0.0)]), ("long", "b", "c", [(0.0, 0.0), (shape, 0.0)], 0, length),
              ("out", "c", "d", [(shape, 0.0), (shape + lead, 0.0)])]
     return _write(out, name, nodes, edges, width, speed=speed)
+
+
+def bus_lane_net(out: Path, length: float = 100.0, width: float = 3.2, name: str = "bus") -> Path:
+    """Edge ``in`` (east, 2 lanes) straight on onto ``out`` (3 lanes) whose lane 0 is a bus
+    lane (``allow="bus"``); ``in_0`` connects only onto it, ``in_1`` onto ``out_1`` and
+    ``out_2`` (Hamburg's ``566711302`` onto ``566711298#0``): a car must leave ``in_0``."""
+    nodes = [("a", 0.0, 0.0), ("j", length, 0.0), ("b", 2.0 * length, 0.0)]
+    edges = [("in", "a", "j", [(0.0, 0.0), (length, 0.0)], 2), ("out", "j", "b", [(length, 0.0), (2.0 * length, 0.0)], 3)]
+    return _write(out, name, nodes, edges, width, connections=[("in", "out", 0, 0), ("in", "out", 1, 1), ("in", "out", 1, 2)],
+                  spread="right", allow={("out", 0): "bus"})
 
 
 def kink_net(out: Path, kink_deg: float = 30.0, gap: float = 6.0, length: float = 100.0, width: float = 3.2,

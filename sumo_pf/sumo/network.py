@@ -384,10 +384,21 @@ class RoadNetwork:
         return chain
 
     def _usable_connections(self, lane, to_edge) -> list:
-        """Connections of ``lane`` onto ``to_edge`` the ego may use (its vclass on both lanes)."""
+        """Connections of ``lane`` onto ``to_edge`` the ego may use (its vclass on both lanes);
+        all of them only where no lane of the edge has a usable one (a route the vclass cannot
+        drive: driven as the net draws it). A lane whose only connection leads onto a lane the
+        vclass may not use has none, as in SUMO's best lanes, which end there: its driver stops
+        the copy at the lane's end (Hamburg ``566711302_0``, onto the bus lane ``566711298#0_0``)."""
         conns = self._connections(lane, to_edge)
-        usable = [c for c in conns if c.getFromLane().allows(self.vclass) and c.getToLane().allows(self.vclass)]
-        return usable or conns
+        usable = [c for c in conns if self._allowed(c)]
+        if usable or not conns:
+            return usable
+        if any(self._allowed(c) for ln in lane.getEdge().getLanes() for c in self._connections(ln, to_edge)):
+            return []
+        return conns
+
+    def _allowed(self, conn) -> bool:
+        return bool(conn.getFromLane().allows(self.vclass) and conn.getToLane().allows(self.vclass))
 
     def reach(self, route: Sequence[str]) -> list[dict[int, float]]:
         """Per route edge, per lane index: how far [m] the ego can drive along the route from
