@@ -17,7 +17,7 @@ import subprocess
 import sys
 from pathlib import Path
 
-__all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "kink_net",
+__all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "kink_net", "bus_lane_net",
            "netconvert_binary"]
 
 
@@ -152,9 +152,10 @@ def bus_lane_net(out: Path, length: float = 100.0, width: float = 3.2, name: str
     lane (``allow="bus"``); ``in_0`` connects only onto it, ``in_1`` onto ``out_1`` and
     ``out_2`` (Hamburg's ``566711302`` onto ``566711298#0``): a car must leave ``in_0``."""
     nodes = [("a", 0.0, 0.0), ("j", length, 0.0), ("b", 2.0 * length, 0.0)]
-    edges = [("in", "a", "j", [(0.0, 0.0), (length, 0.0)], 2), ("out", "j", "b", [(length, 0.0), (2.0 * length, 0.0)], 3)]
-    return _write(out, name, nodes, edges, width, connections=[("in", "out", 0, 0), ("in", "out", 1, 1), ("in", "out", 1, 2)],
-                  spread="right", allow={("out", 0): "bus"})
+    edges = [("in", "a", "j", [(0.0, 0.0), (length, 0.0)], 2),
+             ("out", "j", "b", [(length, 0.0), (2.0 * length, 0.0)], 3)]
+    conns = [("in", "out", 0, 0), ("in", "out", 1, 1), ("in", "out", 1, 2)]
+    return _write(out, name, nodes, edges, width, connections=conns, spread="right", allow={("out", 0): "bus"})
 
 
 def kink_net(out: Path, kink_deg: float = 30.0, gap: float = 6.0, length: float = 100.0, width: float = 3.2,
