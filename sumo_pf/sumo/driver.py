@@ -479,10 +479,7 @@ class SumoDriver:
         route = self._routes.get(veh_id)  # as at admission: a free moveToXY match may cut SUMO's
         if route is None:                  # copy of it short (a route ending on this lane's edge)
             route = self._routes[veh_id] = self.sim.get_route(veh_id)
-        edge = lane_id.rsplit("_", 1)[0]
-        k = self._route_at.get(veh_id, 0)
-        if not (k < len(route) and route[k] == edge):
-            k = route.index(edge, k) if edge in route[k:] else (route.index(edge) if edge in route else -1)
+        k = self._route_index(veh_id, route, lane_id.rsplit("_", 1)[0])
         if not 0 <= k < len(route) - 1:
             return []
         self._route_at[veh_id] = k
@@ -592,13 +589,9 @@ class SumoDriver:
     def _leads_on(self, veh_id: str, lane_id: str, succ: str) -> bool:
         """True when the lane ``succ`` after ``lane_id`` leads onto the edge after lane_id's
         on the ego's route (through the internal lanes it chains to)."""
-        route = self._routes.get(veh_id)
-        edge = lane_id.rpartition("_")[0]
-        if not route or edge not in route:
-            return False
-        k = route.index(edge, self._route_at.get(veh_id, 0)) if edge in route[self._route_at.get(veh_id, 0):] \
-            else route.index(edge)
-        if k + 1 >= len(route):
+        route = self._routes.get(veh_id) or []
+        k = self._route_index(veh_id, route, lane_id.rpartition("_")[0])
+        if not 0 <= k < len(route) - 1:
             return False
         lane, seen = succ, 0
         while lane.startswith(":") and seen < 4:
@@ -607,6 +600,16 @@ class SumoDriver:
                 return False
             lane, seen = nxt[0], seen + 1
         return lane.rpartition("_")[0] == route[k + 1]
+
+    def _route_index(self, veh_id: str, route: list[str], edge: str) -> int:
+        """Index of ``edge`` in the ego's admission ``route``: searched from the index last
+        found on (a route may pass an edge twice), else from its start; -1 when not on it."""
+        k = self._route_at.get(veh_id, 0)
+        if k < len(route) and route[k] == edge:
+            return k
+        if edge in route[k:]:
+            return route.index(edge, k)
+        return route.index(edge) if edge in route else -1
 
     def _vmax(self, lane_id: str) -> float:
         """The lane's speed limit [m/s] (cached)."""
@@ -628,11 +631,10 @@ class SumoDriver:
             if not edge or self._edge_now.get(vid) == edge:
                 continue
             self._edge_now[vid] = edge
-            route = self._routes.get(vid)
-            if not route or edge not in route:
+            route = self._routes.get(vid) or []
+            k = self._route_index(vid, route, edge)
+            if k < 0:
                 continue
-            k0 = self._route_at.get(vid, 0)
-            k = route.index(edge, k0) if edge in route[k0:] else route.index(edge)
             self._route_at[vid] = k
             if self.sim.get_route(vid)[-(len(route) - k):] != route[k:]:
                 try:
