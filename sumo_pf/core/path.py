@@ -24,7 +24,7 @@ import numpy as np
 from .params import finite_number, positive_number
 from ._lapack import kd_tree, solveh_banded_upper
 from .projection import _chord, _foot_step, _hermite, certificate, warm_project
-from .reference import ReferenceError, _arc_table, _dtd_bands, _max_filter, reference_line
+from .reference import ReferenceError, SpeedBand, _arc_table, _dtd_bands, _max_filter, reference_line
 
 if TYPE_CHECKING:  # scipy submodules are imported where they are used (a fast start)
     from scipy.spatial import cKDTree
@@ -448,19 +448,22 @@ class Path:
 
     @classmethod
     def from_lanes(cls, xy: ArrayLike, kappa_limit: float, *, noise: float = 0.01,
-                   ds: float = 0.5) -> "Path":
+                   ds: float = 0.5, speed_band: SpeedBand | None = None) -> "Path":
         """Lane-true C2 path through a polyline (a route's lane centres), |kappa| <= kappa_limit.
 
         Where the polyline is drivable the path passes within 2 cm of its vertices;
         sharper spots are left locally by the least kappa_limit needs (a position-
         deviation QP solved with OSQP) and the path comes back: see
-        :mod:`sumo_pf.core.reference`. Same arguments as :meth:`from_polyline`.
+        :mod:`sumo_pf.core.reference`. Same arguments as :meth:`from_polyline`;
+        speed_band (along xy's chord length): spots sharper than the lane's speed allows
+        are taken at that speed where a path within the lane can (lane jogs, small kinks).
         """
-        return cls.from_polyline(xy, kappa_limit, noise=noise, ds=ds, _lane_true=True)
+        return cls.from_polyline(xy, kappa_limit, noise=noise, ds=ds, _lane_true=True, _band=speed_band)
 
     @classmethod
     def from_polyline(cls, xy: ArrayLike, kappa_limit: float, *, noise: float = 0.01,
-                      ds: float = 0.5, max_iter: int = 60, _lane_true: bool = False) -> "Path":
+                      ds: float = 0.5, max_iter: int = 60, _lane_true: bool = False,
+                      _band: SpeedBand | None = None) -> "Path":
         """Smooth C2 path through a polyline (e.g. a SUMO lane shape), |kappa| <= kappa_limit.
 
         xy: (n, 2) vertices [m]; kappa_limit [1/m]: hard bound on |kappa| everywhere;
@@ -503,7 +506,13 @@ class Path:
         ext_b = _end_extension(P, kl, noise)
         if ext_a is not None or ext_b is not None:
             parts = ([ext_a[::-1]] if ext_a is not None else []) + [P] + ([ext_b] if ext_b is not None else [])
-            out = (_lane_samples if _lane_true else _polyline_samples)(np.concatenate(parts), kl, noise, ds, max_iter)
+            if _lane_true:
+                lead = (float(np.sum(np.hypot(*np.diff(np.vstack([ext_a[::-1], P[:1]]), axis=0).T)))
+                        if ext_a is not None else 0.0)
+                out = _lane_samples(np.concatenate(parts), kl, noise, ds, max_iter,
+                                    _band.shifted(lead) if _band is not None else None)
+            else:
+                out = _polyline_samples(np.concatenate(parts), kl, noise, ds, max_iter)
             if out is not None:
                 full = cls._raw(*out)
                 la = _EXTEND if ext_a is not None else 0.0
@@ -511,7 +520,8 @@ class Path:
                 trimmed = full._trim(P[0], P[-1], la, full.length - lb)
                 if trimmed is not None:
                     return trimmed
-        out = (_lane_samples if _lane_true else _polyline_samples)(P, kl, noise, ds, max_iter)
+        out = (_lane_samples(P, kl, noise, ds, max_iter, _band) if _lane_true
+               else _polyline_samples(P, kl, noise, ds, max_iter))
         if out is None:
             # Unreachable in practice (the smoothing tends to a straight fit); keep the
             # hard curvature guarantee anyway with the end-to-end chord.
@@ -596,11 +606,11 @@ def _clean_polyline(P: np.ndarray, min_sep: float) -> np.ndarray:
 
 
 def _lane_samples(P: np.ndarray, kl: float, noise: float, ds: float,
-                  _max_iter: int = 0) -> tuple[np.ndarray, ...] | None:
+                  _max_iter: int = 0, band: SpeedBand | None = None) -> tuple[np.ndarray, ...] | None:
     """Sample table (s, x, y, psi, kappa, dkappa) of the lane-true reference line of P
     (:func:`sumo_pf.core.reference.reference_line`), or None when it has none."""
     try:
-        r = reference_line(P, kl, noise=noise, ds=ds)
+        r = reference_line(P, kl, noise=noise, ds=ds, speed_band=band)
     except ReferenceError:
         return None
     return r.s, r.x, r.y, r.psi, r.kappa, r.dkappa

@@ -52,7 +52,7 @@ import numpy.typing as npt
 
 from ._lapack import highs_ds, natural_spline_derivatives, solveh_banded_upper
 
-__all__ = ["Departure", "ReferenceLine", "ReferenceError", "lane_radius", "reference_line"]
+__all__ = ["Departure", "ReferenceLine", "ReferenceError", "SpeedBand", "lane_radius", "reference_line"]
 
 
 class ReferenceError(ValueError):
@@ -263,14 +263,15 @@ class _WindowLP:
 
     def program(self, nrm: np.ndarray, c2: np.ndarray, b2: np.ndarray, off: np.ndarray, b3: np.ndarray,
                 tol: float, free: np.ndarray, bound: float, v_max: np.ndarray,
-                verts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None
-                ) -> tuple[np.ndarray, _Coo, np.ndarray, np.ndarray]:
+                verts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
+                bound_vertices: bool = False) -> tuple[np.ndarray, _Coo, np.ndarray, np.ndarray]:
         """(cost, A_ub, b_ub, bounds) of the LP in x = (p1, p2, q1, q2, v, t_v) for the
         normals nrm (n, 2). c2, b2: the curvature bounds and the normal second
         differences of the points now (n - 2,); off: their signed deviation (n,); b3:
         their normal third differences (n - 3,); free: the points that move (n,); bound:
         on |d|; v_max: bound on |k3| (n - 3,); verts: the lane vertices between points a
-        and a + 1 (``_vertex_rows``), whose deviation is const + ca l_a + cb l_(a+1).
+        and a + 1 (``_vertex_rows``), whose deviation is const + ca l_a + cb l_(a+1);
+        bound_vertices: their deviation is bounded by ``bound`` too (else only paid for).
         A_ub as its (row, column, value) entries (``_Coo``)."""
         n, m3 = self.n, self.n - 3
         a0 = np.einsum("ij,ij->i", nrm[1:-1], nrm[:-2])
@@ -320,7 +321,8 @@ class _WindowLP:
                                np.full(nf, self.eps), np.full(nf, self.weight + self.eps),
                                np.full(m3, self.mu), np.full(k, self.weight)])
         bounds = np.column_stack([np.zeros(4 * nf + m3 + k),
-                                  np.concatenate([band, beyond, band, beyond, v_max, np.full(k, np.inf)])])
+                                  np.concatenate([band, beyond, band, beyond, v_max,
+                                                  np.full(k, max(bound - tol, 0.0) if bound_vertices else np.inf)])])
         return cost, A_ub, b_ub, bounds
 
     @staticmethod
@@ -481,7 +483,8 @@ def _vertex_rows(G: np.ndarray, nrm: np.ndarray, b2: np.ndarray,
 
 
 def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: float, kl: float, bound: float,
-                   tolerance: float) -> list[np.ndarray | None]:
+                   tolerance: float, kbs: list[np.ndarray] | None = None,
+                   bounds: list[float] | None = None) -> list[np.ndarray | None]:
     """Position-deviation programs on windows (R, Zb, lane): the window points R (n, 2)
     (the polyline samples), the first and last three points fixed to the on-lane fit
     Zb's, the drawn lane ``lane`` (its vertices there). Sequential, as Apollo's
@@ -489,7 +492,9 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
     its normals by l (p = G + l n), with the curvature bound on the normal part of
     D2 p at G's spacing (linearised about G) and the deviation from the lane beyond
     ``tolerance`` paid per point (L1, see _WindowLP); all windows in one LP per step.
-    None: no solution for that window."""
+    kbs: per window, a curvature bound [1/m] per point (default kl everywhere); bounds:
+    per window, the bound on |d| [m], of the points and the lane's vertices (default
+    ``bound``, on the points only). None: no solution for that window."""
     Gs: list[np.ndarray | None] = []
     for R, Zb, _ in wins:
         _, _, kz = _curvature(Zb, h)
@@ -505,7 +510,7 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
             assert G is not None
             n = G.shape[0]
             nrm, ell = _frame(G)
-            c2 = 0.97 * ell**2 * kl
+            c2 = 0.97 * ell**2 * (kl if kbs is None else kbs[i][1:-1])
             b2 = np.einsum("ij,ij->i", nrm[1:-1], G[2:] - 2.0 * G[1:-1] + G[:-2])
             b3 = np.einsum("ij,ij->i", nrm[1:-2], _d3(G))
             off = _signed_offset(G, wins[i][2])  # along G's normal: the lane's, to first order
@@ -513,11 +518,13 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
             free[[0, 1, 2, -3, -2, -1]] = False
             # the curvature's rate |kappa'| <= kl / _RAMP (rows reaching a fixed end may keep
             # the on-lane fit's own)
-            v_max = np.full(n - 3, h**3 * kl / _RAMP)
+            # (a band's curvature too: its spline would ring at a step of the bound)
+            v_max = np.full(n - 3, h**3 * kl / _RAMP) if kbs is None else h**3 * kbs[i][1:-2] / _RAMP
             ends = [0, 1, 2, -3, -2, -1]
             v_max[ends] = np.maximum(v_max[ends], 1.01 * np.abs(b3[ends]))
-            progs.append(lps[i].program(nrm, c2, b2, off, b3, tolerance, free, bound, v_max,
-                                        _vertex_rows(G, nrm, b2, wins[i][2])))
+            progs.append(lps[i].program(nrm, c2, b2, off, b3, tolerance, free,
+                                        bound if bounds is None else bounds[i], v_max,
+                                        _vertex_rows(G, nrm, b2, wins[i][2]), bound_vertices=bounds is not None))
             frames.append((nrm, off, free))
         sols = _solve_programs(progs, [lps[i].n for i in active])
         still = []
@@ -674,6 +681,130 @@ def _depart(X: np.ndarray, Z: np.ndarray, dev: np.ndarray, h: float, kl: float, 
 
 
 
+# ----------------------------------------------------------------- speed band
+@dataclass(frozen=True)
+class SpeedBand:
+    """Where the lane's speed asks for a gentler curve than the vehicle's limit: from
+    each ``start`` [m] of chord length along the polyline (ascending, the first <= 0),
+    the curvature a_lat_max / v_lane^2 [1/m] a car at the lane's speed takes within its
+    lateral acceleration limit, and ``margin`` [m]: how far the path may leave the lane's
+    centre and stay in the lane (half the lane width less half the body width)."""
+
+    start: np.ndarray
+    kappa: np.ndarray
+    margin: np.ndarray
+
+    def __post_init__(self) -> None:
+        for name in ("start", "kappa", "margin"):
+            object.__setattr__(self, name, np.asarray(getattr(self, name), dtype=float).ravel())
+        n = self.start.size
+        if n == 0 or self.kappa.size != n or self.margin.size != n:
+            raise ReferenceError("SpeedBand: start, kappa and margin need one value each per stretch (>= 1)")
+        if not (np.all(np.isfinite(self.start)) and np.all(np.diff(self.start) >= 0.0)):
+            raise ReferenceError("SpeedBand: start must be finite and ascending [m]")
+        if not (np.all(self.kappa > 0.0) and np.all(self.margin >= 0.0)):
+            raise ReferenceError("SpeedBand: kappa must be > 0 1/m and margin >= 0 m")
+
+    def shifted(self, by: float) -> "SpeedBand":
+        """The band of the polyline with ``by`` [m] of chord put before its start."""
+        return SpeedBand(self.start + by, self.kappa, self.margin)
+
+    def at(self, chord: np.ndarray) -> tuple[np.ndarray, np.ndarray]:
+        """(kappa, margin) at the chord lengths ``chord`` [m] (the first stretch's before it)."""
+        k = np.clip(np.searchsorted(self.start, chord, side="right") - 1, 0, self.start.size - 1)
+        return self.kappa[k], self.margin[k]
+
+
+def _ease(X: np.ndarray, Z: np.ndarray, h: float, kl: float, tolerance: float, P: np.ndarray,
+          iv: np.ndarray, band: SpeedBand, holes: list[_Keyhole]) -> np.ndarray:
+    """Z with the spots sharper than the lane's speed allows (|kappa| > band.kappa: a lane
+    jog or a small kink between two lane polylines, which SUMO's cars drive at the lane's
+    speed) re-solved with the gentlest curvature bound of band.kappa x _EASE that a path
+    within the band's margin of the lane meets: the least deviation that takes the spot
+    as fast as the lane allows, or as near to it as staying in the lane permits. Where
+    none exists (a real curve sharper than its speed: cutting it would leave the lane),
+    Z stays as it is and the speed cap slows the car there, as the curve needs."""
+    m = X.shape[0]
+    kv, margin = band.at(h * np.arange(m))
+    kv = np.minimum(kv, kl)
+    _, _, kap = _curvature(Z, h)
+    kap = np.where(np.isfinite(kap), kap, 0.0)
+    over = (np.abs(kap) > 1.02 * kv) & (kv < 0.97 * kl)
+    over[:3] = over[-3:] = False
+    if not np.any(over):
+        return Z
+    idx = np.flatnonzero(over)
+    sign = np.sign(kap[idx])
+    cuts = np.flatnonzero((np.diff(idx) > 1) | (np.diff(sign) != 0)) + 1
+    spans: list[list[int]] = []
+    for run in np.split(idx, cuts):
+        a, b = int(run[0]), int(run[-1])
+        phi = h * float(np.sum(np.abs(kap[a:b + 1])))  # [rad] the lobe's heading change
+        r = 1.0 / float(np.min(kv[a:b + 1]))
+        if phi >= 0.9 * math.pi:
+            continue
+        # an arc at the gentlest radius tried, turning phi, leaves the lane's corner by
+        # this: a real curve sharper than its speed needs metres, a jog decimetres
+        if r / _EASE[-1] * (1.0 / math.cos(0.5 * phi) - 1.0) > 2.0 * float(np.min(margin[a:b + 1])):
+            continue
+        ext = int(math.ceil((1.5 * r * math.tan(0.5 * phi) + 3.0) / h))
+        spans.append([max(a - ext, 0), min(b + ext, m - 1)])
+    spans.sort()
+    merged: list[list[int]] = []
+    for a, b in spans:
+        if merged and a <= merged[-1][1]:
+            merged[-1][1] = max(merged[-1][1], b)
+        else:
+            merged.append([a, b])
+    extra = int(math.ceil(4.0 / h))
+    reach = int(math.ceil(20.0 / h))
+    todo: list[tuple[int, int, int, int]] = []  # (a, b, factor index, widenings)
+    for a, b in merged:
+        # the fixed ends must be within the band's curvature: walk out to where they are
+        a0, b0 = a, b
+        while a > 0 and a0 - a < reach and np.any(np.abs(kap[a:a + 3]) > 0.9 * kv[a:a + 3]):
+            a -= 1
+        while b < m - 1 and b - b0 < reach and np.any(np.abs(kap[b - 2:b + 1]) > 0.9 * kv[b - 2:b + 1]):
+            b += 1
+        if b - a >= 12 and not any(a <= k.b and k.a <= b for k in holes):
+            todo.append((a, b, 0, 0))
+    Z = Z.copy()
+    while todo:
+        wins, kbs, bnds = [], [], []
+        for a, b, f, _ in todo:
+            vk = np.flatnonzero((iv >= a - extra) & (iv <= b + extra))
+            lane = P[max(int(vk[0]) - 1, 0):min(int(vk[-1]) + 2, P.shape[0])] if vk.size else X[a:b + 1]
+            wins.append((X[a:b + 1], Z[a:b + 1], lane if lane.shape[0] >= 2 else X[a:b + 1]))
+            kbs.append(np.minimum(_EASE[f] * kv[a:b + 1], kl))
+            bnds.append(max(float(np.min(margin[a:b + 1])), tolerance))
+        nxt = []
+        for (a, b, f, grow), (_, _, lane), bnd, sol in zip(todo, wins, bnds,
+                                                           _solve_windows(wins, h, kl, 0.0, tolerance, kbs, bnds)):
+            ok = sol is not None
+            if sol is not None:
+                d_sol = np.abs(_signed_offset(sol, lane))
+                _, _, ks = _curvature(sol, h)
+                ok = float(np.max(d_sol)) <= bnd + 2e-3 and bool(np.all(np.abs(ks[3:-3]) <= 1.05 * kl))
+            if not ok:  # no path within the lane at this speed: try a gentler one
+                if f + 1 < len(_EASE):
+                    nxt.append((a, b, f + 1, grow))
+                continue
+            assert sol is not None
+            edge = max(int(0.15 * (b - a)), 3)
+            if max(d_sol[3:edge].max(initial=0.0), d_sol[-edge:-3].max(initial=0.0)) > tolerance + 2e-3:
+                # the easing reaches the window's border: widen it (or keep the lane-true fit)
+                lo, hi = max(a - (b - a) // 2, 0), min(b + (b - a) // 2, m - 1)
+                if grow < 2 and not any(lo <= k.b and k.a <= hi for k in holes):
+                    nxt.append((lo, hi, f, grow + 1))
+                continue
+            Z[a:b + 1] = sol
+        todo = nxt
+    return Z
+
+
+_EASE = (1.0, 1.6, 2.6, 4.2)  # the curvature bounds tried, x a_lat_max / v_lane^2 (speed / 1.0, 1.26, 1.6, 2.0)
+
+
 # ----------------------------------------------------------------- U-turns (keyhole)
 @dataclass(frozen=True)
 class _Keyhole:
@@ -755,13 +886,15 @@ def _splice(Z: np.ndarray, holes: list[_Keyhole]) -> tuple[np.ndarray, np.ndarra
 
 # ----------------------------------------------------------------- the reference line
 def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds: float = 0.5,
-                   tolerance: float = 0.015, max_departure: float | None = None) -> ReferenceLine:
+                   tolerance: float = 0.015, max_departure: float | None = None,
+                   speed_band: SpeedBand | None = None) -> ReferenceLine:
     """Reference line of the polyline P (n, 2) [m] with |kappa| <= kappa_limit [1/m].
 
     noise [m]: rounding of the vertices; ds [m]: sample step; tolerance [m]: distance
     kept from the polyline where it is drivable (1.5 cm: within 2 cm after the path's
     interpolation between samples); max_departure [m]: hard bound on the deviation in a
-    departure (default 4 / kappa_limit).
+    departure (default 4 / kappa_limit); speed_band: where set, spots sharper than the
+    lane's speed allows are eased within the lane where they can be (``_ease``).
     """
     P = np.asarray(P, dtype=float)
     if P.ndim != 2 or P.shape[1] != 2 or P.shape[0] < 2:
@@ -773,6 +906,8 @@ def reference_line(P: np.ndarray, kappa_limit: float, *, noise: float = 0.01, ds
     X, h, gap, iv = _resample(P, ds, kl)
     Z, dev = _on_lane_fit(X, h, gap, kl, noise, tolerance, P, iv)
     Z, holes = _depart(X, Z, dev, h, kl, bound, tolerance, P, iv)
+    if speed_band is not None:
+        Z = _ease(X, Z, h, kl, tolerance, P, iv, speed_band, holes)
     _, _, kap = _curvature(Z, h)
     src = np.arange(Z.shape[0])
     if holes:

@@ -372,7 +372,7 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
     (pandas DataFrame, one row per run and segment class)."""
     import pandas as pd
 
-    from ..core.params import Vehicle
+    from ..core.params import Limits, Vehicle
     from ..core.stability import DesignedGains
     from ..sumo.egos import STAGE_KEYS
     from ..sumo.loop import EgoConfig, EgoSelector, LoopOptions
@@ -392,7 +392,8 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
     vehicle = Vehicle(**{k: float(v) for k, v in options.overrides.items() if k in ("l", "d", "front_overhang")})
     rows = []
     for en in nets:
-        network = load_network(en.net_file, vehicle)
+        network = load_network(en.net_file, vehicle, a_lat_max=(
+            float(options.overrides.get("a_lat_max", Limits().a_lat_max)) if options.longitudinal == "sumo" else None))
         try:
             if options.route_file:
                 routes = routes_from_file(network, options.route_file)

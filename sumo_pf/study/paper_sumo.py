@@ -86,7 +86,7 @@ def run_paper_sumo(
         counts = dict(tally.warnings.counts) if tally is not None else {}
         runs.append(PaperRun(label, ctrl_name, g, res, counts))
         if path is None:
-            net = load_network(files.net_file, vehicle)
+            net = load_network(files.net_file, vehicle, a_lat_max=None)  # the runs' path: constant speed
             path = net.lane_path(files.vehicle_route("ego"), 3).path
     return path, runs
 

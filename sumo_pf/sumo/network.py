@@ -30,9 +30,9 @@ from typing import Mapping, Sequence, cast
 
 import numpy as np
 
-from ..core.params import Vehicle, kappa_limit_for
+from ..core.params import Limits, Vehicle, kappa_limit_for, positive_number
 from ..core.path import Path
-from ..core.reference import lane_radius
+from ..core.reference import SpeedBand, lane_radius
 from .errors import NetworkError, RouteError
 
 __all__ = ["LanePiece", "LanePath", "SharpLane", "RoadNetwork", "load_network", "kappa_limit_for",
@@ -337,7 +337,7 @@ class RoadNetwork:
     def __init__(self, net, file: str, vehicle: Vehicle = Vehicle(),
                  lane_change_length: float = 60.0, lane_change_margin: float = 5.0,
                  kappa_limit: float | None = None, vclass: str = "passenger",
-                 vehicle_width: float = 1.8) -> None:
+                 vehicle_width: float = 1.8, a_lat_max: float | None = Limits().a_lat_max) -> None:
         self.net = net
         self.file = file
         self.vehicle = vehicle
@@ -345,6 +345,9 @@ class RoadNetwork:
         self.lane_change_margin = lane_change_margin
         self.vclass = vclass  # SUMO vehicle class whose lanes the paths may use
         self.vehicle_width = float(vehicle_width)  # [m] body width (lane departures, sharp lanes)
+        # [m/s^2]: the paths take a spot sharper than its lane's speed allows (a lane jog) at
+        # that speed where they can within the lane (None: the lanes' geometry only)
+        self.a_lat_max = None if a_lat_max is None else positive_number("a_lat_max", a_lat_max, "m/s^2")
         self.kappa_limit = kappa_limit if kappa_limit is not None else kappa_limit_for(vehicle)
         self._cache: dict[tuple, LanePath] = {}
         self.has_internal = any(e.getFunction() == "internal" for e in net.getEdges(withInternal=True))
@@ -568,8 +571,8 @@ class RoadNetwork:
             chord = _polyline_arclength(pts)  # of the joined polyline (joins included)
         else:
             pts, chord = chunks[0], chords[0]
-        path = Path.from_lanes(pts, self.kappa_limit)
         first = np.cumsum([0] + [len(c) for c in chunks[:-1]])  # each chunk's first vertex in pts
+        path = Path.from_lanes(pts, self.kappa_limit, speed_band=self._speed_band(meta, chord[first]))
         ci = np.array([m[3] for m in meta], dtype=np.intp)
         start_xy, start_chord = pts[first[ci]].copy(), chord[first[ci]].copy()
         for j, xy, off in splits:
@@ -593,6 +596,22 @@ class RoadNetwork:
         object.__setattr__(lp, "sharp", self._kinks(lp))
         self._cache[key] = lp
         return lp
+
+    def _speed_band(self, meta: list[tuple], chunk_start: np.ndarray) -> SpeedBand | None:
+        """Per chunk of the joined polyline (from its chord ``chunk_start`` [m]): the
+        curvature a_lat_max / v^2 its lanes' speed limit v allows and the deviation that
+        keeps the body in the narrowest of them; None without ``a_lat_max``."""
+        if self.a_lat_max is None:
+            return None
+        speed = np.full(chunk_start.size, 1e-3)
+        width = np.full(chunk_start.size, np.inf)
+        for lane, _, _, c in meta:
+            speed[c] = max(speed[c], float(lane.getSpeed()))
+            width[c] = min(width[c], float(lane.getWidth()))
+        # 10 cm inside the lane's edge: the band is kept from the joined centre lines, and
+        # near a joint the lane's own line (which the lane checks measure from) is farther
+        margin = np.maximum(0.5 * (width - self.vehicle_width) - 0.1, 0.0)
+        return SpeedBand(chunk_start, self.a_lat_max / speed**2, margin)
 
     def _sharp_lanes(self, lp: LanePath) -> tuple[SharpLane, ...]:
         """The route's lanes sharper than the vehicle's minimum radius, with the path's
