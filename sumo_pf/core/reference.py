@@ -264,7 +264,9 @@ class _WindowLP:
     def program(self, nrm: np.ndarray, c2: np.ndarray, b2: np.ndarray, off: np.ndarray, b3: np.ndarray,
                 tol: float, free: np.ndarray, bound: float, v_max: np.ndarray,
                 verts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
-                bound_vertices: bool = False) -> tuple[np.ndarray, _Coo, np.ndarray, np.ndarray]:
+                bound_vertices: bool = False,
+                ease: tuple[np.ndarray, float, float, float] | None = None
+                ) -> tuple[np.ndarray, _Coo, np.ndarray, np.ndarray]:
         """(cost, A_ub, b_ub, bounds) of the LP in x = (p1, p2, q1, q2, v, t_v) for the
         normals nrm (n, 2). c2, b2: the curvature bounds and the normal second
         differences of the points now (n - 2,); off: their signed deviation (n,); b3:
@@ -272,6 +274,10 @@ class _WindowLP:
         on |d|; v_max: bound on |k3| (n - 3,); verts: the lane vertices between points a
         and a + 1 (``_vertex_rows``), whose deviation is const + ca l_a + cb l_(a+1);
         bound_vertices: their deviation is bounded by ``bound`` too (else only paid for).
+        ease (a, r3, t_max, t_cost): one more column t in [0, t_max] [1/m] at cost t_cost per
+        1/m that raises each curvature bound by a_j t (a_j = its row's 1 / (0.97 kv)) and
+        each curvature rate bound by r3 t (rows v_j - r3 t <= v_max_j; v unbounded above
+        then): the least uniform excess over the base bounds, the gentlest curve there is.
         A_ub as its (row, column, value) entries (``_Coo``)."""
         n, m3 = self.n, self.n - 3
         a0 = np.einsum("ij,ij->i", nrm[1:-1], nrm[:-2])
@@ -314,15 +320,29 @@ class _WindowLP:
         all_cols = np.concatenate([cols, nf + cols, 2 * nf + cols, 3 * nf + cols, 4 * nf + jv, 4 * nf + jv,
                                    4 * nf + m3 + jt, 4 * nf + m3 + jt])
         all_vals = np.concatenate([vals, vals, -vals, -vals, -np.ones(2 * m3), -np.ones(2 * k)])
-        A_ub = _Coo(all_rows, all_cols, all_vals, n_rows, 4 * nf + m3 + k)
+        n_cols = 4 * nf + m3 + k
+        if ease is not None:
+            a_t, r3, t_max, t_cost = ease
+            r_c = np.arange(nc)
+            r_v = 2 * nc + 2 * m3 + 2 * k + jv
+            all_rows = np.concatenate([all_rows, r_c, nc + r_c, r_v, r_v])
+            all_cols = np.concatenate([all_cols, np.full(2 * nc, n_cols), 4 * nf + jv, np.full(m3, n_cols)])
+            all_vals = np.concatenate([all_vals, -a_t, -a_t, np.ones(m3), np.full(m3, -r3)])
+            b_ub = np.concatenate([b_ub, v_max])
+            n_cols += 1
+            n_rows += m3
+        A_ub = _Coo(all_rows, all_cols, all_vals, n_rows, n_cols)
         band = np.full(nf, tol)
         beyond = np.full(nf, max(bound - tol, 0.0))
         cost = np.concatenate([np.full(nf, self.eps), np.full(nf, self.weight + self.eps),
                                np.full(nf, self.eps), np.full(nf, self.weight + self.eps),
                                np.full(m3, self.mu), np.full(k, self.weight)])
-        bounds = np.column_stack([np.zeros(4 * nf + m3 + k),
-                                  np.concatenate([band, beyond, band, beyond, v_max,
-                                                  np.full(k, max(bound - tol, 0.0) if bound_vertices else np.inf)])])
+        upper = np.concatenate([band, beyond, band, beyond, v_max if ease is None else np.full(m3, np.inf),
+                                np.full(k, max(bound - tol, 0.0) if bound_vertices else np.inf)])
+        if ease is not None:
+            cost = np.append(cost, ease[3])
+            upper = np.append(upper, ease[2])
+        bounds = np.column_stack([np.zeros(upper.size), upper])
         return cost, A_ub, b_ub, bounds
 
     @staticmethod
@@ -501,7 +521,8 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
         Gs.append(Zb.copy() if np.all(np.abs(kz[3:-3]) <= 1.5 * kl) else _guide(R, Zb, h, kl))
     lps = {i: _WindowLP(len(w[0]), _W, _EPS, _MU / h**2) for i, w in enumerate(wins)}
     active = [i for i, G in enumerate(Gs) if G is not None]
-    for _ in range(8):
+    # (an easing starts from a lane-true fit already within kl: its steps shrink from the first)
+    for _ in range(8 if kbs is None else 4):
         if not active:
             break
         progs, frames = [], []
@@ -511,6 +532,10 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
             n = G.shape[0]
             nrm, ell = _frame(G)
             c2 = 0.97 * ell**2 * (kl if kbs is None else kbs[i][1:-1])
+            ease = None
+            if kbs is not None:  # the least excess over the band's bounds (up to kl)
+                kb = kbs[i]
+                ease = (1.0 / (0.97 * kb[1:-1]), h**3 / _RAMP, max(kl - float(kb.max()), 0.0), _T_COST)
             b2 = np.einsum("ij,ij->i", nrm[1:-1], G[2:] - 2.0 * G[1:-1] + G[:-2])
             b3 = np.einsum("ij,ij->i", nrm[1:-2], _d3(G))
             off = _signed_offset(G, wins[i][2])  # along G's normal: the lane's, to first order
@@ -524,7 +549,8 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
             v_max[ends] = np.maximum(v_max[ends], 1.01 * np.abs(b3[ends]))
             progs.append(lps[i].program(nrm, c2, b2, off, b3, tolerance, free,
                                         bound if bounds is None else bounds[i], v_max,
-                                        _vertex_rows(G, nrm, b2, wins[i][2]), bound_vertices=bounds is not None))
+                                        _vertex_rows(G, nrm, b2, wins[i][2]), bound_vertices=bounds is not None,
+                                        ease=ease))
             frames.append((nrm, off, free))
         sols = _solve_programs(progs, [lps[i].n for i in active])
         still = []
@@ -719,11 +745,12 @@ def _ease(X: np.ndarray, Z: np.ndarray, h: float, kl: float, tolerance: float, P
           iv: np.ndarray, band: SpeedBand, holes: list[_Keyhole]) -> np.ndarray:
     """Z with the spots sharper than the lane's speed allows (|kappa| > band.kappa: a lane
     jog or a small kink between two lane polylines, which SUMO's cars drive at the lane's
-    speed) re-solved with the gentlest curvature bound of band.kappa x _EASE that a path
-    within the band's margin of the lane meets: the least deviation that takes the spot
-    as fast as the lane allows, or as near to it as staying in the lane permits. Where
-    none exists (a real curve sharper than its speed: cutting it would leave the lane),
-    Z stays as it is and the speed cap slows the car there, as the curve needs."""
+    speed) re-solved for the gentlest curve within the band's margin of the lane (the
+    least uniform excess over band.kappa, then the least deviation: ``_WindowLP`` with
+    ``ease``): the spot taken as fast as the lane allows, or as near to it as staying in
+    the lane permits. Where that gains little (a real curve sharper than its speed:
+    cutting it would leave the lane) Z stays as it is and the speed cap slows the car
+    there, as the curve needs."""
     m = X.shape[0]
     kv, margin = band.at(h * np.arange(m))
     kv = np.minimum(kv, kl)
@@ -745,7 +772,7 @@ def _ease(X: np.ndarray, Z: np.ndarray, h: float, kl: float, tolerance: float, P
             continue
         # an arc at the gentlest radius tried, turning phi, leaves the lane's corner by
         # this: a real curve sharper than its speed needs metres, a jog decimetres
-        if r / _EASE[-1] * (1.0 / math.cos(0.5 * phi) - 1.0) > 2.0 * float(np.min(margin[a:b + 1])):
+        if r / _EASE * (1.0 / math.cos(0.5 * phi) - 1.0) > 2.0 * float(np.min(margin[a:b + 1])):
             continue
         ext = int(math.ceil((1.5 * r * math.tan(0.5 * phi) + 3.0) / h))
         spans.append([max(a - ext, 0), min(b + ext, m - 1)])
@@ -758,7 +785,8 @@ def _ease(X: np.ndarray, Z: np.ndarray, h: float, kl: float, tolerance: float, P
             merged.append([a, b])
     extra = int(math.ceil(4.0 / h))
     reach = int(math.ceil(20.0 / h))
-    todo: list[tuple[int, int, int, int]] = []  # (a, b, factor index, widenings)
+    grow_by = int(math.ceil(10.0 / h))
+    todo: list[tuple[int, int, int]] = []  # (a, b, widenings)
     for a, b in merged:
         # the fixed ends must be within the band's curvature: walk out to where they are
         a0, b0 = a, b
@@ -767,42 +795,44 @@ def _ease(X: np.ndarray, Z: np.ndarray, h: float, kl: float, tolerance: float, P
         while b < m - 1 and b - b0 < reach and np.any(np.abs(kap[b - 2:b + 1]) > 0.9 * kv[b - 2:b + 1]):
             b += 1
         if b - a >= 12 and not any(a <= k.b and k.a <= b for k in holes):
-            todo.append((a, b, 0, 0))
+            todo.append((a, b, 0))
     Z = Z.copy()
     while todo:
         wins, kbs, bnds = [], [], []
-        for a, b, f, _ in todo:
+        for a, b, _ in todo:
             vk = np.flatnonzero((iv >= a - extra) & (iv <= b + extra))
             lane = P[max(int(vk[0]) - 1, 0):min(int(vk[-1]) + 2, P.shape[0])] if vk.size else X[a:b + 1]
             wins.append((X[a:b + 1], Z[a:b + 1], lane if lane.shape[0] >= 2 else X[a:b + 1]))
-            kbs.append(np.minimum(_EASE[f] * kv[a:b + 1], kl))
+            kbs.append(kv[a:b + 1])
             bnds.append(max(float(np.min(margin[a:b + 1])), tolerance))
         nxt = []
-        for (a, b, f, grow), (_, _, lane), bnd, sol in zip(todo, wins, bnds,
-                                                           _solve_windows(wins, h, kl, 0.0, tolerance, kbs, bnds)):
-            ok = sol is not None
-            if sol is not None:
-                d_sol = np.abs(_signed_offset(sol, lane))
-                _, _, ks = _curvature(sol, h)
-                ok = float(np.max(d_sol)) <= bnd + 2e-3 and bool(np.all(np.abs(ks[3:-3]) <= 1.05 * kl))
-            if not ok:  # no path within the lane at this speed: try a gentler one
-                if f + 1 < len(_EASE):
-                    nxt.append((a, b, f + 1, grow))
+        for (a, b, grow), (_, _, lane), bnd, sol in zip(todo, wins, bnds,
+                                                        _solve_windows(wins, h, kl, 0.0, tolerance, kbs, bnds)):
+            if sol is None:
+                continue  # the lane-true fit itself leaves the lane there (a departure): keep it
+            d_sol = np.abs(_signed_offset(sol, lane))
+            _, _, ks = _curvature(sol, h)
+            k_new = float(np.max(np.abs(ks[3:-3])))
+            if float(np.max(d_sol)) > bnd + 2e-3 or k_new > 1.05 * kl:
                 continue
-            assert sol is not None
+            if k_new * _EASE_GAIN > float(np.max(np.abs(kap[a + 3:b - 2]))):
+                continue  # not worth leaving the lane's centre for
             edge = max(int(0.15 * (b - a)), 3)
             if max(d_sol[3:edge].max(initial=0.0), d_sol[-edge:-3].max(initial=0.0)) > tolerance + 2e-3:
-                # the easing reaches the window's border: widen it (or keep the lane-true fit)
-                lo, hi = max(a - (b - a) // 2, 0), min(b + (b - a) // 2, m - 1)
-                if grow < 2 and not any(lo <= k.b and k.a <= hi for k in holes):
-                    nxt.append((lo, hi, f, grow + 1))
+                # the easing reaches the window's border: widen it once by 10 m a side (a
+                # jog's S fits; a long curve cut along its length does not: keep it lane-true)
+                lo, hi = max(a - grow_by, 0), min(b + grow_by, m - 1)
+                if grow < 1 and not any(lo <= k.b and k.a <= hi for k in holes):
+                    nxt.append((lo, hi, grow + 1))
                 continue
             Z[a:b + 1] = sol
         todo = nxt
     return Z
 
 
-_EASE = (1.0, 1.6, 2.6, 4.2)  # the curvature bounds tried, x a_lat_max / v_lane^2 (speed / 1.0, 1.26, 1.6, 2.0)
+_EASE = 4.2  # [-] the sharpest eased spot x a_lat_max / v_lane^2 worth a window (speed / 2.0)
+_EASE_GAIN = 1.26  # [-] an eased spot is kept where its curvature drops by this (speed x 1.12)
+_T_COST = 1e6  # [per 1/m] the curvature's excess over the band, against W per metre of deviation
 
 
 # ----------------------------------------------------------------- U-turns (keyhole)
