@@ -504,7 +504,8 @@ def _vertex_rows(G: np.ndarray, nrm: np.ndarray, b2: np.ndarray,
 
 def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: float, kl: float, bound: float,
                    tolerance: float, kbs: list[np.ndarray] | None = None,
-                   bounds: list[float] | None = None) -> list[np.ndarray | None]:
+                   bounds: list[float] | None = None, start: list[np.ndarray] | None = None,
+                   steps: int = 8) -> list[np.ndarray | None]:
     """Position-deviation programs on windows (R, Zb, lane): the window points R (n, 2)
     (the polyline samples), the first and last three points fixed to the on-lane fit
     Zb's, the drawn lane ``lane`` (its vertices there). Sequential, as Apollo's
@@ -514,15 +515,18 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
     ``tolerance`` paid per point (L1, see _WindowLP); all windows in one LP per step.
     kbs: per window, a curvature bound [1/m] per point (default kl everywhere); bounds:
     per window, the bound on |d| [m], of the points and the lane's vertices (default
-    ``bound``, on the points only). None: no solution for that window."""
+    ``bound``, on the points only); start: per window, the first guess (default: Zb, or a
+    smoothed R where Zb is too sharp); steps: at most this many SQP steps. None: no
+    solution for that window."""
     Gs: list[np.ndarray | None] = []
     for R, Zb, _ in wins:
         _, _, kz = _curvature(Zb, h)
         Gs.append(Zb.copy() if np.all(np.abs(kz[3:-3]) <= 1.5 * kl) else _guide(R, Zb, h, kl))
+    if start is not None:
+        Gs = [g.copy() for g in start]
     lps = {i: _WindowLP(len(w[0]), _W, _EPS, _MU / h**2) for i, w in enumerate(wins)}
     active = [i for i, G in enumerate(Gs) if G is not None]
-    # (an easing starts from a lane-true fit already within kl: its steps shrink from the first)
-    for _ in range(8 if kbs is None else 4):
+    for _ in range(steps):
         if not active:
             break
         progs, frames = [], []
@@ -798,16 +802,30 @@ def _ease(X: np.ndarray, Z: np.ndarray, h: float, kl: float, tolerance: float, P
             todo.append((a, b, 0))
     Z = Z.copy()
     while todo:
+        # solved on every other sample (the band's curves are >= 1 / kl / 4.2 in radius:
+        # 2h resolves them; the LP is then a quarter of the work), then refined to h
+        todo = [(a, b + 1, g) if (b - a) % 2 and b < m - 1 else (a - (b - a) % 2, b, g) for a, b, g in todo]
         wins, kbs, bnds = [], [], []
         for a, b, _ in todo:
             vk = np.flatnonzero((iv >= a - extra) & (iv <= b + extra))
             lane = P[max(int(vk[0]) - 1, 0):min(int(vk[-1]) + 2, P.shape[0])] if vk.size else X[a:b + 1]
-            wins.append((X[a:b + 1], Z[a:b + 1], lane if lane.shape[0] >= 2 else X[a:b + 1]))
-            kbs.append(kv[a:b + 1])
+            wins.append((X[a:b + 1:2], Z[a:b + 1:2], lane if lane.shape[0] >= 2 else X[a:b + 1]))
+            kbs.append(kv[a:b + 1:2])
             bnds.append(max(float(np.min(margin[a:b + 1])), tolerance))
+        coarse = _solve_windows(wins, 2.0 * h, kl, 0.0, tolerance, kbs, bnds, steps=4)
+        # one step at h from the coarse solution refined (it moves centimetres)
+        live = [(i, g) for i, g in enumerate(coarse) if g is not None]
+        fine: list[np.ndarray | None] = [None] * len(todo)
+        if live:
+            span = [slice(todo[i][0], todo[i][1] + 1) for i, _ in live]
+            for (i, _), g in zip(live, _solve_windows([(X[w], Z[w], wins[i][2]) for (i, _), w in zip(live, span)],
+                                                      h, kl, 0.0, tolerance, [kv[w] for w in span],
+                                                      [bnds[i] for i, _ in live],
+                                                      start=[_refine(g, Z[w]) for (_, g), w in zip(live, span)],
+                                                      steps=1)):
+                fine[i] = g
         nxt = []
-        for (a, b, grow), (_, _, lane), bnd, sol in zip(todo, wins, bnds,
-                                                        _solve_windows(wins, h, kl, 0.0, tolerance, kbs, bnds)):
+        for (a, b, grow), (_, _, lane), bnd, sol in zip(todo, wins, bnds, fine):
             if sol is None:
                 continue  # the lane-true fit itself leaves the lane there (a departure): keep it
             d_sol = np.abs(_signed_offset(sol, lane))
@@ -828,6 +846,17 @@ def _ease(X: np.ndarray, Z: np.ndarray, h: float, kl: float, tolerance: float, P
             Z[a:b + 1] = sol
         todo = nxt
     return Z
+
+
+def _refine(G: np.ndarray, Zw: np.ndarray) -> np.ndarray:
+    """The points G (k, 2) on every other sample of the window Zw (2k - 1, 2) with the
+    samples between them (four-point cubic midpoints: exact for cubics), the ends' five
+    (fixed, and the one between them) Zw's own."""
+    out = np.empty_like(Zw)
+    out[::2] = G
+    out[3:-3:2] = (9.0 * (G[1:-2] + G[2:-1]) - G[:-3] - G[3:]) / 16.0
+    out[:5], out[-5:] = Zw[:5], Zw[-5:]
+    return out
 
 
 _EASE = 4.2  # [-] the sharpest eased spot x a_lat_max / v_lane^2 worth a window (speed / 2.0)
