@@ -112,3 +112,37 @@ def test_speed_band_rejects_bad_input_in_one_line(kw: dict, text: str) -> None:
     with pytest.raises(ReferenceError, match=text) as err:
         SpeedBand(**kw)
     assert "\n" not in str(err.value)
+
+
+@pytest.mark.sumo
+@pytest.mark.parametrize("ease", [True, False])
+def test_ego_takes_a_lane_jog_at_the_lanes_speed_with_sumo(tmp_path, ease: bool) -> None:
+    """tools/road_nets.py jog_net: the internal lane jogs 0.6 m sideways in 4 m at 13.89 m/s.
+    SUMO's own car drives it at the limit. The ego's lane-true path follows the jog at up to
+    kappa_limit, where the curve cap (a_lat_max 4 m/s^2) slows it below 6 m/s; with the speed
+    band (the default) it keeps the limit there and stays in its lane (|lane_dev| <= the
+    band's 0.6 m margin, tracking error aside)."""
+    from sumo_pf.sumo.loop import EgoSelector, LoopOptions
+    from sumo_pf.sumo.run import RunRequest, run_sumo
+    from sumo_pf.sumo.scenario import ScenarioFiles
+
+    from test_evaluate import _road_nets
+
+    net = _road_nets().jog_net(tmp_path)
+    rou = tmp_path / "r.rou.xml"
+    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
+                   '<route id="r" edges="in out"/>'
+                   '<vehicle id="e" type="t" route="r" depart="0" departSpeed="max"/></routes>')
+    req = RunRequest(ScenarioFiles.from_files(net, [rou]), EgoSelector(ids=frozenset({"e"})),
+                     LoopOptions(lane_change="none", ease_jogs=ease), step_length=0.1)
+    res, frame = run_sumo(req, keep_rows=True, warn=lambda m: None)
+    assert frame is not None and res.egos[0].route_coverage > 0.95
+    jog = frame[(frame.x > 60.0) & (frame.x < 150.0)]  # SUMO's coordinates: the jog is at x = 100-104
+    if ease:
+        # the path's curvature is the spline's through its samples, which rings by up to 7 %
+        # above the band's bound where the curvature changes at its full rate (the LP bounds
+        # the samples' second differences): the cap sqrt(a_lat / kappa) is then 3.5 % below
+        assert jog.v.min() >= V_LANE / math.sqrt(1.07)
+        assert jog.lane_dev.abs().max() <= MARGIN + 0.05
+    else:
+        assert jog.v.min() < 6.0

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 __all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "kink_net", "bus_lane_net",
-           "netconvert_binary"]
+           "jog_net", "netconvert_binary"]
 
 
 def netconvert_binary() -> str:
@@ -173,6 +173,17 @@ def kink_net(out: Path, kink_deg: float = 30.0, gap: float = 6.0, length: float 
     edges = [("in", "w", "j", [(-length, 0.0), (-gap, 0.0)]), ("on", "j", "e", [(gap, 0.0), (length, 0.0)]),
              ("up", "j", "n", [(0.0, gap), (0.0, length)])]
     return _write(out, name, nodes, edges, width, connections=[("in", "on"), ("in", "up", 0, 0, turn)])
+
+
+def jog_net(out: Path, shift: float = 0.6, over: float = 4.0, length: float = 100.0, width: float = 3.2,
+            speed: float = 13.89, name: str = "jog") -> Path:
+    """One lane east: ``in`` (``length`` m) ends at the junction, ``out`` starts ``over`` m on
+    and ``shift`` m to the left (speed limit ``speed`` [m/s]; route ``in out``): netconvert
+    joins them by an internal lane that jogs ``shift`` m sideways in ``over`` m, as where two
+    OSM ways meet with their lanes offset (Hamburg's ``gneE13_0`` -> ``:gneJ17_0_1``)."""
+    nodes = [("a", -length, 0.0), ("j", 0.5 * over, 0.5 * shift), ("b", over + length, shift)]
+    edges = [("in", "a", "j", [(-length, 0.0), (0.0, 0.0)]), ("out", "j", "b", [(over, shift), (over + length, shift)])]
+    return _write(out, name, nodes, edges, width, speed=speed)
 
 
 def main(argv: list[str]) -> int:

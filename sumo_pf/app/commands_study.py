@@ -68,6 +68,10 @@ def configure_evaluate(p: argparse.ArgumentParser) -> None:
     g.add_argument("--speed", type=float, default=None, help="constant speed [m/s]")
     g.add_argument("--write-back", choices=("auto", "route"), default="auto",
                    help="how poses reach SUMO (as sumo-pf run; default auto)")
+    g.add_argument("--follow-jogs", action="store_true",
+                   help="follow lane jogs (two lane centre lines meeting with a lateral offset) on "
+                        "the centre lines, at up to the vehicle's curvature limit, the curve cap slowing the ego "
+                        "there; default: take them at the lane's speed by the least deviation that stays in the lane")
     g.add_argument("--work-dir", default=None, metavar="DIR",
                    help="where the generated route files go (default: a temporary folder)")
     p.add_argument("--out", default=None, metavar="FILE", help="tidy table (.parquet or .csv)")
@@ -115,6 +119,7 @@ def execute_evaluate(args) -> int:
                        traffic=args.traffic, min_length=args.min_length, max_length=args.max_length,
                        min_junctions=args.min_junctions, step_length=args.step_length,
                        longitudinal=args.longitudinal, speed=args.speed, write_back=args.write_back,
+                       ease_jogs=not args.follow_jogs,
                        overrides=_overrides(args))
     with tempfile.TemporaryDirectory(prefix="sumo_pf_eval_") as tmp:
         work = FsPath(args.work_dir) if args.work_dir else FsPath(tmp)

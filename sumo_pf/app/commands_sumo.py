@@ -49,6 +49,10 @@ def configure_run(p: argparse.ArgumentParser) -> None:
     g.add_argument("--speed", type=float, default=None, help="constant speed [m/s]")
     g.add_argument("--no-curve-cap", action="store_true",
                    help="do not cap speed at sqrt(a_lat_max/|kappa|) ahead of curves")
+    g.add_argument("--follow-jogs", action="store_true",
+                   help="follow lane jogs (two lane centre lines meeting with a lateral offset) on "
+                        "the centre lines, at up to the vehicle's curvature limit, the curve cap slowing the ego "
+                        "there; default: take them at the lane's speed by the least deviation that stays in the lane")
     g.add_argument("--lane-change", choices=("sumo", "none"), default=None,
                    help="'sumo': the path changes lane when SUMO's lane-change model (the vType's lcStrategic, "
                         "lcSpeedGain, ...) wants the ego on another lane; 'none': the route's lanes only. Default: "
@@ -195,7 +199,8 @@ def execute_run(args) -> int:
         own = bool(args.net) or (args.config is not None and FsPath(args.config).is_file())
         lane_change = "sumo" if own and args.longitudinal != "constant" else "none"
     options = LoopOptions(longitudinal=args.longitudinal, speed=args.speed, curve_cap=not args.no_curve_cap,
-                          end=args.end, write_back=args.write_back, progress=True, lane_change=lane_change)
+                          end=args.end, write_back=args.write_back, progress=True, lane_change=lane_change,
+                          ease_jogs=not args.follow_jogs)
     extra = tuple(args.sumo_args or ())
     step = _step_length(args, files, extra)
     req = RunRequest(files, selector, options, backend="gui" if args.gui else "traci" if args.traci else "libsumo",

@@ -361,6 +361,7 @@ class EvalOptions:
     longitudinal: str = "sumo"
     speed: float | None = None
     curve_cap: bool = True
+    ease_jogs: bool = True  # lane jogs at the lane's speed within the lane (LoopOptions.ease_jogs)
     write_back: str = "auto"
     end_margin: float = 60.0
     overrides: Mapping[str, float | str] = field(default_factory=dict)
@@ -393,7 +394,8 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
     rows = []
     for en in nets:
         network = load_network(en.net_file, vehicle, a_lat_max=(
-            float(options.overrides.get("a_lat_max", Limits().a_lat_max)) if options.longitudinal == "sumo" else None))
+            float(options.overrides.get("a_lat_max", Limits().a_lat_max))
+            if options.ease_jogs and options.longitudinal != "constant" else None))
         try:
             if options.route_file:
                 routes = routes_from_file(network, options.route_file)
@@ -427,7 +429,8 @@ def evaluate(networks: Sequence[str], options: EvalOptions, work_dir: str | os.P
                                    base=EgoConfig(controller=c, gains=DesignedGains()), overrides=ov)
             end = depart + options.end_margin + r.length / 2.0
             lo = LoopOptions(longitudinal=options.longitudinal, speed=options.speed,
-                             curve_cap=options.curve_cap, end=end, write_back=options.write_back)
+                             curve_cap=options.curve_cap, end=end, write_back=options.write_back,
+                             ease_jogs=options.ease_jogs)
             ssm = rf.with_suffix(f".{c}.ssm.xml")  # SUMO's safety tools (sumo/safety.py) on the ego
             req = RunRequest(ScenarioFiles.from_files(en.net_file, [rf]), selector, lo, backend="libsumo",
                              step_length=options.step_length,

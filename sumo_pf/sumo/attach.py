@@ -255,8 +255,7 @@ def attach(sim: Any, egos: Iterable[str] = (), ego_type: str | Iterable[str] = (
     if not isinstance(network, RoadNetwork):
         # with SUMO's speeds the paths take lane jogs at the lane's speed where they can;
         # at the paper's constant speed they are the lanes' geometry
-        network = load_network(network, base_vehicle,
-                               a_lat_max=selector.base.limits.a_lat_max if opts.longitudinal == "sumo" else None)
+        network = load_network(network, base_vehicle, a_lat_max=opts.band_a_lat(selector.base.limits))
     columns = sumo_columns(selector.staged)
     writer = LogWriter(out, columns, metadata) if out is not None else None
     collector = LogCollector(columns) if keep_log else None

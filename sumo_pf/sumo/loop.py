@@ -36,7 +36,7 @@ from typing import Any, Callable, Iterable, Mapping
 
 import numpy as np
 
-from ..core.params import ParameterError
+from ..core.params import Limits, ParameterError
 from ..core.model import step_exact_one, wrap_angle_one
 from ..core.pipeline import V_OBS_MIN, LateralPipeline, PipelineState, project
 from ..core.projection import warm_project_one
@@ -84,7 +84,9 @@ class LoopOptions:
     how far ahead SUMO mode looks for leaders and lights; progress: a bar on a
     terminal, else (a log) an INFO record every ``progress_interval`` [s] of simulated time;
     lane_change: "sumo" (the path re-planned when SUMO's lane-change model wants another
-    lane, :mod:`~sumo_pf.sumo.lanechange`) or "none" (the route's lanes only).
+    lane, :mod:`~sumo_pf.sumo.lanechange`) or "none" (the route's lanes only); ease_jogs:
+    with SUMO's speeds, lane paths take lane jogs at the lane's speed within the lane
+    (:class:`~sumo_pf.core.reference.SpeedBand`; False: on the centre lines, as at constant speed).
     """
 
     longitudinal: str = "sumo"
@@ -98,6 +100,7 @@ class LoopOptions:
     progress: bool = False
     progress_interval: float = 10.0
     lane_change: str = "none"
+    ease_jogs: bool = True
 
     def __post_init__(self) -> None:
         WriteBack(self.write_back)  # validates
@@ -108,6 +111,11 @@ class LoopOptions:
             raise ParameterError("constant longitudinal mode needs speed > 0 m/s (the paper assumes V > 0)")
         if not self.progress_interval > 0:
             raise ParameterError(f"progress_interval must be > 0 s, got {self.progress_interval!r}")
+
+    def band_a_lat(self, limits: Limits) -> float | None:
+        """The lateral acceleration [m/s^2] the lane paths take lane jogs at (``RoadNetwork``'s
+        ``a_lat_max``): the egos' limit where SUMO sets the speeds and ``ease_jogs``, else None."""
+        return limits.a_lat_max if self.ease_jogs and self.longitudinal != "constant" else None
 
 
 class StepLoop:

@@ -93,8 +93,7 @@ def run_sumo(req: RunRequest, out: str | FsPath | None = None, keep_rows: bool =
     """
     if network is None:
         network = load_network(req.files.net_file, req.selector.base.vehicle,
-                               a_lat_max=(req.selector.base.limits.a_lat_max if req.options.longitudinal == "sumo"
-                                          else None))
+                               a_lat_max=req.options.band_a_lat(req.selector.base.limits))
     if network.has_junction_links and not network.has_internal:
         (warn or _log.warning)(
             f"network {req.files.net_file} has no internal junction lanes (built with --no-internal-links): "
