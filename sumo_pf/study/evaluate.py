@@ -293,6 +293,7 @@ _WARNING_KINDS: tuple[tuple[str, str], ...] = (
     ("emergency braking", "emergency brak"),
     ("emergency stop", "emergency stop"),
     ("implied speed", "implied speed"),
+    ("stuck", " stuck: "),  # the watchdog's (sumo.watchdog); its message names --time-to-teleport
     ("teleport", "teleport"),
     ("collision", "collision"),
     ("not steered", "left to sumo"),

@@ -954,6 +954,10 @@ class SumoBackend:
             out.append(NextLink(str(r[0]), bool(r[1]), bool(r[2]), bool(r[3]), str(r[4]), str(r[5]), float(r[7])))
         return out
 
+    def is_stopped(self, veh_id: str) -> bool:
+        """True while the vehicle is at a planned stop (``getStopState`` bit 0)."""
+        return bool(int(self._veh("getStopState", str(veh_id))) & 1)
+
     def get_waiting_time(self, veh_id: str) -> float:
         """Time [s] the vehicle has been standing (speed < 0.1 m/s) since it last moved."""
         return float(self._veh("getWaitingTime", str(veh_id)))

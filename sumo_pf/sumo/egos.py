@@ -222,6 +222,9 @@ class Ego:
     stage_state: EgoStageState | None = None  #: its sensor/actuator/plant states between set changes
     gains_label: str = ""  #: which gains drive it (designed / scheduled / fixed, and their values)
     speed_factor: float | None = None  #: its vType's speed factor (lane speed limits), None: no limits
+    #: steps it has stood still in a row, as SUMO counts a vehicle's waiting time (the stuck-ego
+    #: watchdog of :class:`~sumo_pf.sumo.loop.StepLoop`); -1: at a planned stop (SUMO counts none there)
+    wait: float = 0.0
     _env_list: tuple[Any, list[float]] | None = field(default=None, repr=False, compare=False)
 
     def envelope_list(self) -> list[float]:
@@ -253,8 +256,8 @@ def _group_key(ctrl: Controller) -> Hashable:
 
 
 #: The per-step state of :class:`EgoArrays` (A's pose, foot point, speed, distance, last
-#: steering, segment hint): numpy arrays, or Python lists in the float step
-_STATE = ("x", "y", "psi", "s", "v", "distance", "last_gamma", "g")
+#: steering, segment hint, steps stood still): numpy arrays, or Python lists in the float step
+_STATE = ("x", "y", "psi", "s", "v", "distance", "last_gamma", "g", "wait")
 
 
 def _state(name: str) -> property:
@@ -293,6 +296,7 @@ class EgoArrays:
     distance = _state("distance")
     last_gamma = _state("last_gamma")
     g = _state("g")
+    wait = _state("wait")
     _arr: dict[str, Any]  # the state columns as arrays (None: not made yet)
     _lst: dict[str, Any]  # the same as lists (None: not made yet)
     _lt: tuple[list[Any], ...] | None  # all of _lst, when every column is a list
@@ -344,6 +348,7 @@ class EgoArrays:
         self.v = f(lambda e: e.v)
         self.distance = f(lambda e: e.distance)
         self.last_gamma = f(lambda e: e.last_gamma)
+        self.wait = f(lambda e: e.wait)
         self.g = pathset.segment(self.pid, np.clip(self.s, 0.0, pathset.length[self.pid]))
         self._env: tuple[FloatArray, npt.NDArray[np.intp]] | None = None
         # lane pieces of every path, concatenated (for the moveToXY lane hint)
@@ -481,6 +486,7 @@ class EgoArrays:
             e.x, e.y, e.psi = float(self.x[i]), float(self.y[i]), float(self.psi[i])
             e.s, e.v = float(self.s[i]), float(self.v[i])
             e.distance, e.last_gamma = float(self.distance[i]), float(self.last_gamma[i])
+            e.wait = float(self.wait[i])
             e.stats = stats[i]
 
 

@@ -46,11 +46,12 @@ from ..log import sumo_columns
 from .backend import SumoBackend
 from .egos import Ego, EgoConfig, EgoRegistry, EgoSelector, NotDriven, PARAM_PREFIX
 from .lanechange import LaneChanger, LaneChangeOptions
-from .longitudinal import LONGITUDINAL_MODES, SpeedCaps, SpeedsFloats, make_longitudinal
+from .longitudinal import LONGITUDINAL_MODES, SpeedCaps, SpeedsFloats, SumoDriverSpeed, make_longitudinal
 from .network import RoadNetwork
 from .overlay import GuiOverlay
 from .progress import Progress
 from .stats import EgoSummary, RunResult, TrackStats, not_driven, summarise
+from .watchdog import HALTING_SPEED, WAIT_ACCEL_FRACTION, stuck_message, time_to_teleport, wait_limit
 from .writeback import FREE_MATCH_MAX_E, WRITE_BACK_MODES, WriteBack
 
 __all__ = ["EgoConfig", "EgoSelector", "LoopOptions", "EgoSummary", "RunResult", "StepLoop",
@@ -155,6 +156,16 @@ class StepLoop:
         self._plan: _FloatPlan | None = None
         self.columns = sumo_columns(self._log_stages)
         self._warned_columns = False
+        #: the stuck-ego watchdog (:mod:`~sumo_pf.sumo.watchdog`): SUMO's --time-to-teleport of this
+        #: run [s] and the most steps an ego may stand still in a row (None: SUMO never teleports).
+        #: With SUMO's driver the copy is written a step ahead of the ego and stands a step before it
+        #: (SUMO's count for the copy leads the ego's by one): one step less, so that the vehicle
+        #: is SUMO's again in the step SUMO would teleport it
+        self.time_to_teleport = time_to_teleport(sim)
+        limit = wait_limit(self.time_to_teleport, self.dt)
+        ahead = 1 if isinstance(self.longitudinal, SumoDriverSpeed) else 0
+        self.wait_limit = None if limit is None else max(limit - ahead, 0)
+        self._wait_ahead = ahead
 
     @property
     def small_max(self) -> int:
@@ -365,6 +376,17 @@ class StepLoop:
         else:
             v_next = SpeedCaps.cap(v_pre, b.env, b.env_shift, ps, s, foot.g)
         dist = v_next * dt
+        stuck: list[int] = []
+        if self.wait_limit is not None:  # SUMO's waiting-time count (watchdog module), on the ego's own speed
+            w0 = b.wait
+            halt = (v_next <= HALTING_SPEED) & (v_next - b.v <= WAIT_ACCEL_FRACTION * b.accel * dt)
+            wait = np.where(halt, w0 + 1.0, 0.0)
+            if (wait > self.wait_limit).any() or (w0 < 0).any():
+                for i in np.flatnonzero((wait > self.wait_limit) | (w0 < 0)).tolist():
+                    wait[i] = self._waited(b.ids[i], bool(halt[i]), float(wait[i]), float(w0[i]), stuck, i)
+                if stuck:  # no pose written for it: SUMO moves (and may teleport) it in this step
+                    arr = arr.copy()
+                    arr[stuck] = True
         out = self.pipeline.step(self._pstate, b.groups, b.x, b.y, b.psi, v_next, foot, dist, b.l, b.d, t, dt,
                                  stages=self._stages, locate=locate if self._stages is not None else None)
         st, gamma = out.steering, out.gamma
@@ -415,8 +437,14 @@ class StepLoop:
             b.v, b.last_gamma = np.where(keep, v_next, b.v), np.where(keep, gamma, b.last_gamma)
             b.distance = np.where(keep, b.distance + dist, b.distance)
         b.s, b.g = s, foot.g
+        if self.wait_limit is not None:
+            b.wait = wait
         for vid in arrived:
             self._finish(vid, "arrived", True)
+        for i in stuck:
+            if b.ids[i] not in arrived:
+                self._stuck(b.ids[i], float(wait[i]), states.lane_id[i], float(states.lane_pos[i]),
+                            float(b.x[i]), float(b.y[i]))
 
     def _steer_floats(self, b: Any, plan: "_FloatPlan", states: Any, t: float, dt: float) -> None:
         """:meth:`_steer` for a few egos on Python floats, ego by ego: the same steps and
@@ -426,7 +454,7 @@ class StepLoop:
         from step to step (:meth:`EgoArrays.lists`); the per-ego constants are the plan's."""
         sim, pol, ps = self.sim, self.longitudinal, b.ps
         n = len(b)
-        X, Y, PSI, S, V, D, LG, G = b.lists()
+        X, Y, PSI, S, V, D, LG, G, W = b.lists()
         window, glob = ps.window, ps._global
         early = pol.arrive_early
         foot = []
@@ -463,6 +491,9 @@ class StepLoop:
         GAM: list[float] = []
         DIST: list[float] = []
         OUT = []
+        limit = self.wait_limit
+        W1: list[float] = W if limit is None else []
+        stuck: list[int] = []
         for i, (ctrl, veh, l, d, lp, env, first, HL, SL, dec) in enumerate(plan.law):
             s_i, e_i, _px, _py, ppsi, k_i, g_i = foot[i]
             gl = g_i - first  # the ego's own tables (local index): SpeedCaps.cap's values
@@ -476,6 +507,13 @@ class StepLoop:
             else:
                 v_next = _fmin(vp, v_env)
             dist = v_next * dt
+            if limit is not None:  # SUMO's waiting-time count (watchdog module), on the ego's own speed
+                w0 = W[i]
+                h = v_next <= HALTING_SPEED and v_next - vi <= WAIT_ACCEL_FRACTION * plan.accel[i] * dt
+                w = w0 + 1.0 if h else 0.0
+                if w > limit or w0 < 0:
+                    w = self._waited(ids[i], h, w, w0, stuck, i)
+                W1.append(w)
             xi, yi, psii = X[i], Y[i], PSI[i]
             theta = wrap_angle_one(psii - ppsi)
             gamma, gff, gfb, th0 = ctrl.steer_one(e_i, theta, k_i, _fmax(v_next, V_OBS_MIN), veh)
@@ -492,6 +530,8 @@ class StepLoop:
                                      v_next)
             else:
                 OUT.append((theta, th0, gff, gfb))
+        for i in stuck:  # no pose written for it: SUMO moves (and may teleport) it in this step
+            arr[i] = True
         keep = None if not any(arr) else [not a for a in arr]
         if sink is not None:  # the log's lane columns as the vectorised step makes them
             lane_dev_a, path_dev = b.lane_true(np.array([f[0] for f in foot]), path=True)
@@ -560,16 +600,39 @@ class StepLoop:
         pol.send(sim, wids, wv, edges, lanes, xb, yb, ang, kr, mt, lanes_now=lanes_now)
         S1, G1 = [f[0] for f in foot], [f[6] for f in foot]
         if keep is None:
-            b.set_lists(X1, Y1, PSI1, S1, V1, [a + c for a, c in zip(D, DIST)], GAM, G1)
+            b.set_lists(X1, Y1, PSI1, S1, V1, [a + c for a, c in zip(D, DIST)], GAM, G1, W1)
         else:  # as np.where(keep, new, old)
             kept = keep
 
             def pick(new: list[float], old: list[float]) -> list[float]:
                 return [c if k else o for k, c, o in zip(kept, new, old)]
             b.set_lists(pick(X1, X), pick(Y1, Y), pick(PSI1, PSI), S1, pick(V1, V),
-                        [o + c if k else o for k, c, o in zip(keep, DIST, D)], pick(GAM, LG), G1)
+                        [o + c if k else o for k, c, o in zip(keep, DIST, D)], pick(GAM, LG), G1, W1)
         for vid in arrived:
             self._finish(vid, "arrived", True)
+        for i in stuck:
+            if ids[i] not in arrived:
+                self._stuck(ids[i], W1[i], lane_ids[i], float(states.lane_pos[i]), X[i], Y[i])
+
+    def _waited(self, veh_id: str, halt: bool, w: float, w0: float, stuck: list[int], i: int) -> float:
+        """The rare branch of the watchdog's count: an ego past the limit (``w`` steps standing,
+        ``w0`` before this step; ``halt``: it stands this step), or one that stood at a planned stop
+        (``w0`` -1). SUMO counts no waiting at a planned stop (its count restarts after it): one
+        TraCI call tells, made only here. Appends ``i`` to ``stuck`` when the ego is stuck; returns
+        its new count."""
+        if self.sim.is_stopped(veh_id):
+            return -1.0  # at a planned stop: asked again each step until it leaves
+        if w0 < 0:  # the stop has just ended: counted from here, as SUMO does
+            return 1.0 if halt else 0.0
+        stuck.append(i)
+        return w
+
+    def _stuck(self, veh_id: str, waited_steps: float, lane: str, pos: float, x: float, y: float) -> None:
+        """End an ego that stood still longer than SUMO's time-to-teleport (the watchdog): SUMO
+        gets the vehicle back, and its own teleport rule then handles it like one of its cars."""
+        waited = (waited_steps + self._wait_ahead) * self.dt  # as SUMO counts its copy's
+        self.warn(stuck_message(veh_id, self.sim.time, waited, self.time_to_teleport, lane, pos, x, y))
+        self._finish(veh_id, "stuck", False)
 
     # -- the run -----------------------------------------------------------------
     def finished(self, stop_when_egos_done: bool = False) -> bool:
