@@ -12,7 +12,9 @@ SUMO's. With sensor/actuator/plant models on (:class:`~sumo_pf.core.stages.Stage
 per-ego parameters from :class:`~sumo_pf.sumo.egos.EgoConfig`), each ego's stage state is
 stored in its record when the set of egos changes and joined again after, and the log
 gets :data:`sumo_pf.log.STAGE_COLUMNS`. The integrated state is the truth; SUMO's reading of the written pose is logged
-beside it (``lane_id``, ``lane_lat``). At the route end the ego is removed as *arrived*.
+beside it (``lane_id``, ``lane_lat``). At the route end the ego is removed as *arrived*; an ego
+that stood still longer than SUMO's ``--time-to-teleport`` is handed back to SUMO as *stuck*
+(:mod:`~sumo_pf.sumo.watchdog`), as SUMO would teleport one of its own cars.
 
 Up to :data:`SMALL_MAX` egos (ideal stages, laws with a float form ``steer_one``) the step runs
 ego by ego on Python floats (:meth:`StepLoop._steer_floats`: numpy's per-call cost dominates
