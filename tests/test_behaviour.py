@@ -174,9 +174,10 @@ def test_parameters_vtype_then_vehicle_then_command_line(tmp_path, capsys):
 
 
 @pytest.mark.sumo
-def test_ego_stuck_behind_a_stopped_car_is_teleported_and_its_run_ends(tmp_path, capsys):
+def test_ego_stuck_behind_a_stopped_car_is_handed_back_and_teleported(tmp_path, capsys):
     # SUMO's car following stops the ego behind a car parked in its lane; after --time-to-teleport
-    # 5 s of waiting SUMO teleports it: the ego's run ends with that reason, the simulation goes on
+    # 5 s of waiting its run ends as stuck (sumo.watchdog) and SUMO teleports the vehicle in that
+    # step, as it does its own car there (measured: 'waited too long (blocked)' at 17.30 s both)
     body = """<vehicle id="blocker" type="slow" depart="0" departLane="0" departPos="100" departSpeed="0">
   <route edges="path"/><stop lane="path_0" endPos="105" duration="1000"/></vehicle>
 <vehicle id="ego" type="ego_car" depart="0" departLane="0" departPos="0" departSpeed="10"><route edges="path"/></vehicle>"""
@@ -185,11 +186,13 @@ def test_ego_stuck_behind_a_stopped_car_is_teleported_and_its_run_ends(tmp_path,
     text = capsys.readouterr()
     assert code == 0
     row = [ln for ln in text.out.splitlines() if ln.split()[:1] == ["ego"] and "controller" not in ln][0]
-    assert row.endswith("no (teleported)"), row
-    assert "ego ego teleported at t=" in text.err
+    assert row.endswith("no (stuck)"), row
+    assert "ego ego stuck: " in text.err and "on lane 'path_0'" in text.err
+    assert "Teleporting vehicle 'ego'; waited too long (blocked), lane='path_0', time=17.30" in text.out
     stand = df[df.v < 0.1]
-    # waited its 5 s, standing (SUMO times its copy, which stands a step (0.1 s) before the ego)
-    assert len(stand) and stand.t.min() < df.t.max() - 5.0 + 0.2 + 0.1
+    # handed back a step after the last row (no pose written for that step), 5 s - 0.2 s after its
+    # first standing row: it stands from the step before that row, its copy a step before it
+    assert len(stand) and stand.t.min() == pytest.approx(df.t.max() + 0.1 - 5.0 + 0.2, abs=1e-6)
     # it stood behind the blocker: front bumper at most its rear (105 - 4.5 m) minus the 2 m gap
     assert (stand.x + VEH.l + VEH.front_overhang - VEH.d).max() <= 105.0 - 4.5 + 0.1
 
