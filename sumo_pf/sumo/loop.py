@@ -380,10 +380,10 @@ class StepLoop:
         dist = v_next * dt
         stuck: list[int] = []
         if self.wait_limit is not None:  # SUMO's waiting-time count (watchdog module), on the ego's own speed
-            w0 = b.wait
-            halt = (v_next <= HALTING_SPEED) & (v_next - b.v <= WAIT_ACCEL_FRACTION * b.accel * dt)
-            wait = np.where(halt, w0 + 1.0, 0.0)
-            if (wait > self.wait_limit).any() or (w0 < 0).any():
+            w0 = b.wait  # standing: at most 0.1 m/s and not accelerating by more than accel/2
+            halt = v_next <= np.minimum(b.v + b.accel * (WAIT_ACCEL_FRACTION * dt), HALTING_SPEED)
+            wait = (w0 + 1.0) * halt
+            if wait.max() > self.wait_limit or w0.min() < 0:
                 for i in np.flatnonzero((wait > self.wait_limit) | (w0 < 0)).tolist():
                     wait[i] = self._waited(b.ids[i], bool(halt[i]), float(wait[i]), float(w0[i]), stuck, i)
                 if stuck:  # no pose written for it: SUMO moves (and may teleport) it in this step
