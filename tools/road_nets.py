@@ -18,6 +18,7 @@ import sys
 from pathlib import Path
 
 __all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "kink_net", "bus_lane_net",
+           "s_turn_net",
            "netconvert_binary"]
 
 
@@ -34,17 +35,18 @@ def _shape(pts) -> str:
 def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: float,
            connections: list[tuple] = (), lanes: int = 1, spread: str = "center", speed: float = 13.89,
            allow: dict[tuple[str, int], str] | None = None) -> Path:
-    """nodes: (id, x, y); edges: (id, from, to, shape points[, lanes[, length]]) (lanes 0 or
+    """nodes: (id, x, y[, junction shape]); edges: (id, from, to, shape points[, lanes[, length]]) (lanes 0 or
     absent: ``lanes``; length [m]: SUMO's length of the edge, apart from its shape's);
-    connections: (from edge, to edge[, from lane, to lane[, internal lane shape]]) added to
+    connections: (from edge, to edge[, from lane, to lane[, internal lane shape[, its length]]]) added to
     netconvert's own (lanes 0 to 0 unless given); lanes: per edge unless the edge gives its
     own; spread: netconvert's spreadType; speed: the edges' speed limit [m/s]; allow: {(edge,
     lane index): SUMO's ``allow`` of that lane}. Returns the .net.xml."""
     out.mkdir(parents=True, exist_ok=True)
     nod = out / f"{name}.nod.xml"
     edg = out / f"{name}.edg.xml"
-    nod.write_text("<nodes>\n" + "".join(f'    <node id="{i}" x="{x:.3f}" y="{y:.3f}" type="priority"/>\n'
-                                         for i, x, y in nodes) + "</nodes>\n")
+    nod.write_text("<nodes>\n" + "".join(f'    <node id="{n[0]}" x="{n[1]:.3f}" y="{n[2]:.3f}" type="priority"'
+                                         + (f' shape="{_shape(n[3])}"' if len(n) > 3 else "") + "/>\n"
+                                         for n in nodes) + "</nodes>\n")
     edg.write_text("<edges>\n" + "".join(
         f'    <edge id="{e[0]}" from="{e[1]}" to="{e[2]}" numLanes="{e[4] if len(e) > 4 and e[4] else lanes}" '
         f'speed="{speed:g}" width="{width:g}" spreadType="{spread}" shape="{_shape(e[3])}"'
@@ -58,7 +60,8 @@ def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: 
         con = out / f"{name}.con.xml"
         con.write_text("<connections>\n" + "".join(
             f'    <connection from="{c[0]}" to="{c[1]}" fromLane="{c[2] if len(c) > 2 else 0}" '
-            f'toLane="{c[3] if len(c) > 3 else 0}"' + (f' shape="{_shape(c[4])}"' if len(c) > 4 else "") + "/>\n"
+            f'toLane="{c[3] if len(c) > 3 else 0}"' + (f' shape="{_shape(c[4])}"' if len(c) > 4 else "")
+            + (f' length="{c[5]:g}"' if len(c) > 5 else "") + "/>\n"
             for c in connections)
             + "</connections>\n")
         extra = ["-x", str(con)]
@@ -173,6 +176,31 @@ def kink_net(out: Path, kink_deg: float = 30.0, gap: float = 6.0, length: float 
     edges = [("in", "w", "j", [(-length, 0.0), (-gap, 0.0)]), ("on", "j", "e", [(gap, 0.0), (length, 0.0)]),
              ("up", "j", "n", [(0.0, gap), (0.0, length)])]
     return _write(out, name, nodes, edges, width, connections=[("in", "on"), ("in", "up", 0, 0, turn)])
+
+
+#: Hamburg's ``:122352_0_0`` (network.net.xml.gz), from its start: an S (right, then left)
+#: of 11.17 m that SUMO gives the length of its internal edge, 9.87 m; the lanes before and
+#: after it run at compass 121.6 and 106.2 deg
+S_TURN = ((0.0, 0.0), (2.53, -2.11), (3.94, -4.08), (5.45, -5.79), (8.32, -7.15))
+
+
+def s_turn_net(out: Path, length: float | None = 9.87, lead: float = 100.0, width: float = 3.2,
+               name: str = "sturn") -> Path:
+    """Edge ``in`` onto ``out`` (``lead`` m each, route ``in out``) through junction ``j``
+    on the internal lane ``:j_0_0`` of Hamburg's ``:122352_0_0``: its centre line
+    (:data:`S_TURN`, 11.17 m) and the lanes' headings before and after it, with SUMO's
+    length ``length`` m (None: its shape's). SUMO's lane positions there run length/shape
+    times the distance along the centre line. The junction's shape is a small triangle
+    inside the S so that netconvert keeps the edges' ends where the S meets them."""
+    a_in, a_out = math.radians(121.57), math.atan2(34.73, -10.10)  # compass [rad]
+    p0, p1 = S_TURN[0], S_TURN[-1]
+    start = (p0[0] - lead * math.sin(a_in), p0[1] - lead * math.cos(a_in))
+    end = (p1[0] + lead * math.sin(a_out), p1[1] + lead * math.cos(a_out))
+    mx, my = 0.5 * (p0[0] + p1[0]), 0.5 * (p0[1] + p1[1])
+    nodes = [("a", *start), ("j", mx, my, [(mx - 0.5, my), (mx + 0.5, my), (mx, my + 0.5)]), ("b", *end)]
+    edges = [("in", "a", "j", [start, p0]), ("out", "j", "b", [p1, end])]
+    con = ("in", "out", 0, 0, list(S_TURN)) + ((length,) if length is not None else ())
+    return _write(out, name, nodes, edges, width, connections=[con])
 
 
 def main(argv: list[str]) -> int:
