@@ -124,3 +124,44 @@ def test_no_emergency_braking_where_a_pose_past_the_lane_end_lands_on_a_slower_l
     assert lane == ":j_1_0"
     assert v <= 6.81 + 1e-6
     assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]
+
+
+
+@pytest.mark.parametrize("small_max", [SMALL_MAX, 0])
+def test_no_emergency_braking_on_an_s_turn_shorter_for_sumo_than_its_shape(tmp_path, small_max):
+    """tools/road_nets.py s_turn: ``:j_0_0`` is Hamburg's ``:122352_0_0``, an S of 11.17 m that
+    SUMO gives 9.87 m, so the speed written there is the ego's times 0.883. The curve cap
+    slows the egos to about 5 m/s in it while the path cuts the S at up to 22 deg, and SUMO's
+    lane position of the copy stalls against that (SumoDriver._stalls). The stall rule lets
+    through a braking the ego itself makes: compared in mixed units (the ego's speed against
+    the speed written, 0.883 times it) the lane's scale read as the ego braking by
+    v (1 - 0.883) / dt, 6.8 m/s^2 at 5.8 m/s, which hid the stall, and SUMO read the move as
+    an emergency braking (Hamburg's solo route at 103.2 s). Whether a step's stall reaches
+    SUMO's 9 m/s^2 depends on where the steps fall on the S: seven egos, one after the other,
+    start 0.2 m apart (a step at 13 m/s is 1.3 m); in mixed units 2 of them were read braking
+    at 9 m/s^2, compared in SUMO's units none."""
+    net = _road_nets().s_turn_net(tmp_path)
+    rou = tmp_path / "r.rou.xml"
+    n = 7
+    veh = "".join(f'<vehicle id="ego{i}" type="t" route="r" depart="{10 * i}" departPos="{0.2 * i:.1f}" '
+                  'departSpeed="13"/>' for i in range(n))
+    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
+                   f'<route id="r" edges="in out"/>{veh}</routes>')
+    log = tmp_path / "log.txt"
+    args = ["-n", str(net), "-r", str(rou), "--step-length", "0.1", "--no-step-log", "true", *safety_args(log)]
+    sel = EgoSelector(ids=frozenset(f"ego{i}" for i in range(n)))
+    on_s = 0
+    with open_backend("libsumo", args) as sim:
+        assert abs(sim.lane_length(":j_0_0") - 9.87) < 1e-6
+        loop = StepLoop(sim, load_network(net), sel,
+                        LoopOptions(longitudinal="sumo", lane_change="none", end=10.0 * n + 30.0))
+        loop.small_max = small_max
+        for _ in range(int(10 * (10 * n + 30))):
+            if sim.min_expected_number() <= 0 and not loop.egos:
+                break
+            loop.step()
+            on_s += sum(1 for lane in sim.ego_states(list(loop.egos)).lane_id if lane == ":j_0_0")
+        res = loop.run()
+    assert sorted(e.end_reason for e in res.egos) == ["arrived"] * n
+    assert on_s >= n * 10  # each copy read on the S for a second or more (about 5 m/s on 11 m)
+    assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]

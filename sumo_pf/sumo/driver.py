@@ -778,7 +778,13 @@ class SumoDriver:
             # the braking SUMO will read, against what the lead alone may show (copy_lead's
             # bound, or the ego's own harder braking: a real one must come through)
             read = (float(speeds[i]) - adv / self.dt) / self.dt
-            own = (self._v_now.get(vid, float(speeds[i])) - float(speeds[i])) / self.dt
+            # (both in SUMO's units: speeds[i] is the ego's speed times the hinted lane's
+            # length / shape, v_now the ego's own; compared unscaled, a lane shorter for SUMO
+            # than its shape read as the ego braking by v (1 - f) / dt and hid the stall:
+            # Hamburg's :122352_0_0, 9.87 m on 11.17, 6.8 m/s^2 at 5.8 m/s, 9.0 read by SUMO)
+            v_now = self._v_now.get(vid)
+            v_w = float(speeds[i])
+            own = ((v_now * self.lane_scale(lane_ids[i]) if v_now is not None else v_w) - v_w) / self.dt
             if read > max(decel, 0.5 * (decel + edec), own) + self.STALL_MARGIN:
                 out[i] = adv
         return out
