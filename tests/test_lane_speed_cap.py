@@ -153,7 +153,9 @@ def test_no_emergency_braking_on_an_s_turn_shorter_for_sumo_than_its_shape(tmp_p
     on_s = 0
     with open_backend("libsumo", args) as sim:
         assert abs(sim.lane_length(":j_0_0") - 9.87) < 1e-6
-        loop = StepLoop(sim, load_network(net), sel,
+        # (the lanes' own S, not the speed band's eased one: the band takes the S faster and
+        # the steps fall elsewhere on it; the stall rule is what is tested here)
+        loop = StepLoop(sim, load_network(net, a_lat_max=None), sel,
                         LoopOptions(longitudinal="sumo", lane_change="none", end=10.0 * n + 30.0))
         loop.small_max = small_max
         for _ in range(int(10 * (10 * n + 30))):
