@@ -837,12 +837,13 @@ def _ease(X: np.ndarray, Z: np.ndarray, h: float, kl: float, tolerance: float, P
                 continue  # not worth leaving the lane's centre for
             edge = max(int(0.15 * (b - a)), 3)
             if max(d_sol[3:edge].max(initial=0.0), d_sol[-edge:-3].max(initial=0.0)) > tolerance + 2e-3:
-                # the easing reaches the window's border: widen it once by 10 m a side (a
-                # jog's S fits; a long curve cut along its length does not: keep it lane-true)
+                # the easing reaches the window's border: widen it once by 10 m a side, where a
+                # gentler curve may fit; after that the solution stands (within the lane and
+                # the bounds it is a path, only not the gentlest of a wider window)
                 lo, hi = max(a - grow_by, 0), min(b + grow_by, m - 1)
                 if grow < 1 and not any(lo <= k.b and k.a <= hi for k in holes):
                     nxt.append((lo, hi, grow + 1))
-                continue
+                    continue
             Z[a:b + 1] = sol
         todo = nxt
     return Z
