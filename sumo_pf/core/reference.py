@@ -265,7 +265,7 @@ class _WindowLP:
                 tol: float, free: np.ndarray, bound: float, v_max: np.ndarray,
                 verts: tuple[np.ndarray, np.ndarray, np.ndarray, np.ndarray] | None = None,
                 bound_vertices: bool = False,
-                ease: tuple[np.ndarray, float, float, float] | None = None
+                ease: tuple[np.ndarray, np.ndarray, float, float] | None = None
                 ) -> tuple[np.ndarray, _Coo, np.ndarray, np.ndarray]:
         """(cost, A_ub, b_ub, bounds) of the LP in x = (p1, p2, q1, q2, v, t_v) for the
         normals nrm (n, 2). c2, b2: the curvature bounds and the normal second
@@ -327,7 +327,7 @@ class _WindowLP:
             r_v = 2 * nc + 2 * m3 + 2 * k + jv
             all_rows = np.concatenate([all_rows, r_c, nc + r_c, r_v, r_v])
             all_cols = np.concatenate([all_cols, np.full(2 * nc, n_cols), 4 * nf + jv, np.full(m3, n_cols)])
-            all_vals = np.concatenate([all_vals, -a_t, -a_t, np.ones(m3), np.full(m3, -r3)])
+            all_vals = np.concatenate([all_vals, -a_t, -a_t, np.ones(m3), -r3])
             b_ub = np.concatenate([b_ub, v_max])
             n_cols += 1
             n_rows += m3
@@ -539,7 +539,11 @@ def _solve_windows(wins: list[tuple[np.ndarray, np.ndarray, np.ndarray]], h: flo
             ease = None
             if kbs is not None:  # the least excess over the band's bounds (up to kl)
                 kb = kbs[i]
-                ease = (1.0 / (0.97 * kb[1:-1]), h**3 / _RAMP, max(kl - float(kb.max()), 0.0), _T_COST)
+                # points already at kl (no band there: a turn) keep kl, t raises the others'
+                banded = kb < kl
+                ease = (np.where(banded[1:-1], 1.0 / (0.97 * kb[1:-1]), 0.0),
+                        np.where(banded[1:-2], h**3 / _RAMP, 0.0),
+                        max(kl - float(kb[banded].max(initial=0.0)), 0.0), _T_COST)
             b2 = np.einsum("ij,ij->i", nrm[1:-1], G[2:] - 2.0 * G[1:-1] + G[:-2])
             b3 = np.einsum("ij,ij->i", nrm[1:-2], _d3(G))
             off = _signed_offset(G, wins[i][2])  # along G's normal: the lane's, to first order

@@ -605,9 +605,15 @@ class RoadNetwork:
             return None
         speed = np.full(chunk_start.size, 1e-3)
         width = np.full(chunk_start.size, np.inf)
+        turns = np.zeros(chunk_start.size, bool)
         for lane, _, _, c in meta:
             speed[c] = max(speed[c], float(lane.getSpeed()))
             width[c] = min(width[c], float(lane.getWidth()))
+            turns[c] |= _turn(np.asarray(lane.getShape(), dtype=float)) > JOG_TURN
+        # a lane that turns (a junction's turn, a roundabout, a curved road) keeps its own
+        # path: cutting it moves the ego across SUMO's lanes there; jogs are lanes that go
+        # straight on with a sideways step, and the lanes before and after them
+        speed[turns] = 1e-3
         # 10 cm inside the lane's edge: the band is kept from the joined centre lines, and
         # near a joint the lane's own line (which the lane checks measure from) is farther
         margin = np.maximum(0.5 * (width - self.vehicle_width) - 0.1, 0.0)
@@ -830,6 +836,20 @@ def _line_deviation(line: tuple[float, float, float, float, float], pts: np.ndar
     e = np.abs(ry * c - rx * sn)
     i = int(np.argmax(e))
     return float(e[i]), float(s[i])
+
+
+JOG_TURN = math.radians(30.0)
+"""[rad] a lane whose shape turns by more than this end to end is a turn, not a jog: the
+speed band leaves it to its lane-true path (``RoadNetwork._speed_band``)."""
+
+
+def _turn(shape: np.ndarray) -> float:
+    """|heading change| [rad] between the first and the last segment of a polyline (0 for
+    fewer than 3 vertices)."""
+    if shape.shape[0] < 3:
+        return 0.0
+    a, b = shape[1] - shape[0], shape[-1] - shape[-2]
+    return abs(math.atan2(a[0] * b[1] - a[1] * b[0], a[0] * b[0] + a[1] * b[1]))
 
 
 def load_network(file: str | os.PathLike, vehicle: Vehicle = Vehicle(), **kw) -> RoadNetwork:
