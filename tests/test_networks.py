@@ -306,6 +306,9 @@ def _lane_path_jobs(name):
     return jobs
 
 
+# the jobs include urban's turnaround lanes, tighter than the vehicle turns: their warning is
+# the lane path's (tested in test_reference.py), not what this test compares
+@pytest.mark.filterwarnings("ignore:reference line. near:UserWarning")
 @pytest.mark.parametrize("name", MAPS + ["varying", "circle"])
 def test_lane_path_shortcuts_equal_general_code(name, monkeypatch):
     """Closed-form straight deviation and the vectorised piece starts give what the
