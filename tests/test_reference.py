@@ -293,6 +293,7 @@ def test_window_lp_solution_is_linprogs(monkeypatch):
     from scipy.sparse import csc_array
 
     import sumo_pf.core.reference as R
+    from sumo_pf.core._lapack import HIGHS_DS_OPTIONS
 
     calls = []
     direct = R._linprog
@@ -306,7 +307,7 @@ def test_window_lp_solution_is_linprogs(monkeypatch):
         canon.sum_duplicates()
         canon.sort_indices()
         np.testing.assert_array_equal(canon.indices, indices)
-        res = linprog(c, A_ub=A_ub, b_ub=b, bounds=bnd, method="highs-ds", options={"presolve": False})
+        res = linprog(c, A_ub=A_ub, b_ub=b, bounds=bnd, method="highs-ds", options=dict(HIGHS_DS_OPTIONS))
         want = np.asarray(res.x) if res.status == 0 and res.x is not None else None
         calls.append(got is None)
         assert (got is None) == (want is None)

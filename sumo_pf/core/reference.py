@@ -424,7 +424,7 @@ def _linprog(c: np.ndarray, A: tuple[np.ndarray, np.ndarray, np.ndarray, tuple[i
              bounds: np.ndarray) -> np.ndarray | None:
     """x minimising c x subject to A x <= b, bounds[:, 0] <= x <= bounds[:, 1], A as
     compressed columns (indptr, indices, data, shape): ``linprog(method="highs-ds",
-    options={"presolve": False})``'s solution, None where its status is not 0 (core/_lapack)."""
+    options=dict(HIGHS_DS_OPTIONS))``'s solution, None where its status is not 0 (core/_lapack)."""
     return highs_ds(c, A, b, bounds)
 
 
