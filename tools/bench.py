@@ -558,7 +558,7 @@ class Targets:
             print(f"{'PASS' if r <= lim else 'MISS'}  {r:7.2f}x  (target <= {lim:g}x)  {what}")
 
 
-USE_PARTS = ("bundled", "cities", "many", "evaluate", "start")
+USE_PARTS = ("bundled", "cities", "paths", "many", "evaluate", "start")
 
 
 def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets, parts=USE_PARTS) -> None:
@@ -597,12 +597,44 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets, parts=U
                         m["plugin"]["cpu"] / m["floor"]["cpu"], 2.0)
             targets.add(f"one ego, {name}: loop CPU / floor loop",
                         m["plugin"]["loop_cpu"] / m["floor"]["loop_cpu"], 5.0)
+    if "paths" in parts:
+        paths_table(tmp, ["tavf_hamburg"] if quick else ["tavf_hamburg", "port_cologne"])
     if "many" in parts:
         many_table(tmp, 60.0 if quick else 300.0, targets)
     if "evaluate" in parts:
         evaluate_table(tmp, 2 if quick else 5)
     if "start" in parts:
         start_table(3 if quick else 10, targets)
+
+
+def city_path_cost(tmp: FsPath, city: str, k: int = 15) -> dict:
+    """CPU [s] of ``lane_path`` on k routes of 0.5-4 km of the city's own demand, the
+    network read and warmed first, with the speed band (the default) and without it
+    (``a_lat_max=None``: what ``--follow-jogs`` builds)."""
+    net, routes = city_routes(tmp, city, k=k, lo=500.0, hi=4000.0)
+    out = {"km": sum(r[2] for r in routes) / 1e3, "routes": len(routes)}
+    for name, kw in (("band", {}), ("lanes", {"a_lat_max": None})):
+        rn = load_network(net, **kw)
+        rn.lane_path(routes[0][1], 0)  # the modules the build loads
+        rn = load_network(net, **kw)
+        c0 = time.process_time()
+        for _, edges, _ in routes:
+            rn.lane_path(edges, 0)
+        out[name] = time.process_time() - c0
+    return out
+
+
+def paths_table(tmp: FsPath, cities: list[str]) -> None:
+    print("\n# lane paths of city routes (the demand's own trips, 0.5-4 km): CPU per km with the speed band "
+          "(default) / with the lanes' centre lines (--follow-jogs)")
+    import warnings
+
+    for city in cities:
+        with warnings.catch_warnings():
+            warnings.simplefilter("ignore")  # the maps' own sharp lanes: not what this row times
+            c = city_path_cost(tmp, city)
+        print(f"{city}: {c['routes']} routes, {c['km']:.1f} km: {c['band'] / c['km']:.3f} / "
+              f"{c['lanes'] / c['km']:.3f} s/km ({c['band'] / c['lanes']:.1f}x)", flush=True)
 
 
 def many_table(tmp: FsPath, end: float, targets: Targets) -> None:
@@ -671,7 +703,8 @@ def main(argv=None) -> int:
     ap.add_argument("--rows", nargs="+", choices=("lanes", "one-ego") + USE_PARTS, default=None,
                     help="only these tables, then the targets they measure (no straight road): lanes (lane-path "
                          "build times), bundled (one ego on the bundled maps), cities or one-ego (one ego on the "
-                         "real maps against the replay floor, start to first step), many (many egos in real "
+                         "real maps against the replay floor, start to first step), paths (lane paths of city "
+                         "routes, with and without the speed band), many (many egos in real "
                          "traffic), evaluate, start (--help/--version); with --quick the short versions")
     a = ap.parse_args(argv)
     if a.rows:
