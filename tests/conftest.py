@@ -4,9 +4,10 @@ Property tests (hypothesis) run derandomized: the same examples on every run and
 machine, so a CI result never depends on which random shapes were drawn. Set
 ``HYPOTHESIS_PROFILE=explore`` to draw fresh random examples when hunting for new cases.
 
-Designed gains are stored in a fresh directory per test session (``SUMO_PF_CACHE_DIR``,
-inherited by the subprocesses tests start), never in the user's cache: a stored design from
-an earlier run cannot stand in for the search a test means to exercise.
+Designed gains and reference lines are stored in a fresh directory per test session
+(``SUMO_PF_CACHE_DIR``, inherited by the subprocesses tests start), never in the user's
+cache: a stored design or line from an earlier run cannot stand in for the computation a
+test means to exercise.
 """
 
 import os

@@ -306,6 +306,46 @@ def _lane_path_jobs(name):
     return jobs
 
 
+@pytest.mark.parametrize("name", ["urban", "roundabout"])
+def test_lane_paths_read_from_the_line_store_are_the_built_ones(name, tmp_path):
+    """A network whose reference lines come from the store (a second run: every line a
+    hit) builds the lane paths a network without a store builds, bit for bit, and gives
+    the same warnings (urban's turnaround lanes)."""
+    import warnings
+
+    from sumo_pf.core.linestore import ReferenceLineStore
+    from sumo_pf.sumo import network as N
+    from sumo_pf.sumo.errors import RouteError
+
+    file = NETWORKS / name / f"{name}.net.xml"
+    jobs = _lane_path_jobs(name)
+
+    def build(store):
+        net = N.load_network(file, line_store=store)
+        with warnings.catch_warnings(record=True) as said:
+            warnings.simplefilter("always")
+            paths = []
+            for route, lane in jobs:
+                try:
+                    paths.append(net.lane_path(list(route), lane))
+                except RouteError:  # (shortest paths the vclass cannot drive)
+                    pass
+        return paths, sorted(str(w.message) for w in said)
+
+    plain, told = build(None)
+    assert bool(told) == (name == "urban")  # (its turnaround lanes warn)
+    store = ReferenceLineStore(tmp_path)
+    for _ in range(2):
+        paths, said = build(store)
+        assert said == told and len(paths) == len(plain)
+        for a, b in zip(paths, plain):
+            for f in ("s", "x", "y", "psi", "kappa", "dkappa"):
+                np.testing.assert_array_equal(getattr(a.path, f), getattr(b.path, f))
+            assert a.pieces == b.pieces and a.blends == b.blends and a.sharp == b.sharp
+            assert (a.max_deviation, a.deviation_s) == (b.max_deviation, b.deviation_s)
+    assert store.misses == store.hits >= 10  # the second network read every line
+
+
 # the jobs include urban's turnaround lanes, tighter than the vehicle turns: their warning is
 # the lane path's (tested in test_reference.py), not what this test compares
 @pytest.mark.filterwarnings("ignore:reference line. near:UserWarning")

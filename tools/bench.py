@@ -342,7 +342,7 @@ def lane_path_times(tmp: FsPath, quick: bool):
                     "--default.lanenumber", "2", "-o", str(net), "--no-turnarounds", "true"],
                    check=True, capture_output=True)
     t0 = time.perf_counter()
-    rn = load_network(net)
+    rn = load_network(net, line_store=None)
     t_load = time.perf_counter() - t0
     edges = [e for e in rn.net.getEdges(withInternal=False)]
     lanes = [(e.getID(), ln.getIndex()) for e in edges for ln in e.getLanes()]
@@ -353,7 +353,7 @@ def lane_path_times(tmp: FsPath, quick: bool):
     # one long route corner to corner
     a, b = edges[0], edges[-1]
     route, _ = rn.net.getShortestPath(a, b)
-    rn2 = load_network(net)
+    rn2 = load_network(net, line_store=None)
     t0, c0 = time.perf_counter(), time.process_time()
     lp = rn2.lane_path([e.getID() for e in route], 0)
     t_route, c_route = time.perf_counter() - t0, time.process_time() - c0
@@ -391,6 +391,31 @@ def memory_check(net, tmp, n, steps, dt=0.1):
 # ------------------------------------------------- the use: one ego, real maps (issue #13)
 NETS = FsPath(__import__("os").environ.get("SUMO_PF_NETS", ROOT.parent / "shared" / "nets"))
 REPLAY = ROOT / "tools" / "bench_replay.py"
+
+
+def bench_cache() -> FsPath:
+    """A cache directory for the bench's runs (``SUMO_PF_CACHE_DIR``, inherited by the
+    children): the user's gain designs copied in (as a user's runs find them), no
+    reference lines: each run that the tables call cold computes its lane paths."""
+    import os
+    import shutil
+
+    from sumo_pf.core.stability import DesignStore
+
+    cache = FsPath(tempfile.mkdtemp(prefix="sumo_pf_bench_cache_"))
+    user = DesignStore.default()
+    if user is not None and user.directory.is_dir():
+        shutil.copytree(user.directory, cache / "gain-designs")
+    os.environ["SUMO_PF_CACHE_DIR"] = str(cache)
+    return cache
+
+
+def cold_lines() -> None:
+    """Empty the bench cache's reference-line store (the next run computes its lines)."""
+    import os
+    import shutil
+
+    shutil.rmtree(FsPath(os.environ["SUMO_PF_CACHE_DIR"]) / "reference-lines", ignore_errors=True)
 
 
 def child(cmd: list[str]) -> dict:
@@ -464,9 +489,15 @@ def one_ego(tmp: FsPath, name: str, run_args: list[str], repeats: int) -> dict:
     """``sumo-pf run`` (recorded) against its replay floor, medians of ``repeats`` pairs."""
     res: dict[str, list[dict]] = {"plugin": [], "floor": []}
     rec = tmp / f"rec_{name.replace('/', '_').replace(' ', '_')}.json"
+    # a short run first: the ego's gain design stored, as a user's runs find it (not timed)
+    with contextlib.suppress(SystemExit):  # (an ego departing later: its design is made in the first run)
+        child([sys.executable, "-m", "sumo_pf.app.cli", "run", *run_args, "--end", "25"])
     for _ in range(repeats):
+        cold_lines()
         res["plugin"].append(child([sys.executable, str(REPLAY), "record", str(rec), "--", "run", *run_args]))
         res["floor"].append(child([sys.executable, str(REPLAY), "replay", str(rec)]))
+    # again with the reference lines the last run stored (a user's next run of the route)
+    res["warm"] = [child([sys.executable, str(REPLAY), "record", str(rec), "--", "run", *run_args])]
     med = {k: {f: statistics.median(r[f] for r in v) for f in ("wall", "cpu", "first_step", "first_step_cpu",
                                                                     "loop", "loop_cpu")}
            for k, v in res.items()}
@@ -481,6 +512,9 @@ def print_one_ego(name: str, m: dict) -> None:
           f"{p['first_step']:5.2f} / {f['first_step']:5.2f} s ({p['first_step'] / f['first_step']:4.1f}x) | loop "
           f"{p['loop_cpu'] / n * 1e6:6.0f} / {f['loop_cpu'] / n * 1e6:4.0f} us/step CPU "
           f"({p['loop_cpu'] / f['loop_cpu']:5.1f}x), wall {p['loop'] / f['loop']:5.1f}x", flush=True)
+    w = m["warm"]
+    print(f"{'':34} {'':6} | its lines stored (the next run): process {w['cpu']:6.2f} s CPU "
+          f"({w['cpu'] / f['cpu']:5.1f}x), first step {w['first_step']:5.2f} s", flush=True)
 
 
 def many_egos(tmp: FsPath, end: float, dt: float, every: int = 10) -> dict:
@@ -507,11 +541,17 @@ def many_egos(tmp: FsPath, end: float, dt: float, every: int = 10) -> dict:
                    "--step-length", repr(dt), "--end", repr(end), "--no-step-log", "true",
                    "--duration-log.disable", "true", *sumo_opts])
     rec = tmp / "rec_many.json"
+    cold_lines()
     run = child([sys.executable, str(REPLAY), "record", str(rec), "--", "run",
                  "--net", str(city / "network.net.xml.gz"), *[a for r in routes for a in ("--routes", str(r))],
                  "--step-length", repr(dt), "--end", repr(end), "--", *sumo_opts])
     egos = sum(1 for s in __import__("json").load(open(rec))["steps"] for ev in s if ev[0] == "p")
-    return dict(alone=alone, run=run, egos=egos, steps=run["steps"], cars=count[0])
+    # the same run again, its reference lines read from the store the first one filled (a
+    # batch study's next run of the scenario)
+    warm = child([sys.executable, str(REPLAY), "record", str(tmp / "rec_many_warm.json"), "--", "run",
+                  "--net", str(city / "network.net.xml.gz"), *[a for r in routes for a in ("--routes", str(r))],
+                  "--step-length", repr(dt), "--end", repr(end), "--", *sumo_opts])
+    return dict(alone=alone, run=run, warm=warm, egos=egos, steps=run["steps"], cars=count[0])
 
 
 def evaluate_throughput(tmp: FsPath, k: int, dt: float = 0.05) -> dict:
@@ -519,6 +559,7 @@ def evaluate_throughput(tmp: FsPath, k: int, dt: float = 0.05) -> dict:
     runs per minute, against ``sumo`` running each route alone."""
     net, routes = city_routes(tmp, "tavf_hamburg", k, 1000.0, 2500.0)
     rf = write_ego_routes(tmp / f"eval{k}.rou.xml", routes)
+    cold_lines()
     ev = child([sys.executable, "-m", "sumo_pf.app.cli", "evaluate", str(net), "--route-file", str(rf),
                 "--step-length", repr(dt), "--work-dir", str(tmp / "eval_work"), "--out", str(tmp / "eval.csv")])
     alone = {"wall": 0.0, "cpu": 0.0}
@@ -581,7 +622,7 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets, parts=U
         cases.append((f"{city} {routes[0][2] / 1000:.2f} km (dt 0.02)",
                       ["--net", str(net), "--routes", str(rf), "--ego", "ego", "--step-length", "0.02"]))
         t0, c0 = time.perf_counter(), time.process_time()
-        rn = load_network(net)
+        rn = load_network(net, line_store=None)
         t1, c1 = time.perf_counter(), time.process_time()
         lp = rn.lane_path(routes[0][1], 0)
         t2, c2 = time.perf_counter(), time.process_time()
@@ -614,9 +655,9 @@ def city_path_cost(tmp: FsPath, city: str, k: int = 15) -> dict:
     net, routes = city_routes(tmp, city, k=k, lo=500.0, hi=4000.0)
     out = {"km": sum(r[2] for r in routes) / 1e3, "routes": len(routes)}
     for name, kw in (("band", {}), ("lanes", {"a_lat_max": None})):
-        rn = load_network(net, **kw)
+        rn = load_network(net, line_store=None, **kw)
         rn.lane_path(routes[0][1], 0)  # the modules the build loads
-        rn = load_network(net, **kw)
+        rn = load_network(net, line_store=None, **kw)
         c0 = time.process_time()
         for _, edges, _ in routes:
             rn.lane_path(edges, 0)
@@ -646,8 +687,13 @@ def many_table(tmp: FsPath, end: float, targets: Targets) -> None:
           f"{r['cpu']:.2f} s CPU ({r['wall'] / a['wall']:.2f}x wall, {r['cpu'] / a['cpu']:.2f}x CPU); of it "
           f"{r['first_step_cpu']:.2f} s CPU to the first step and {r['loop_cpu']:.2f} s CPU from the first ego "
           "pose on (ego admissions with their lane paths included)")
+    w = me["warm"]
+    print(f"again, the reference lines read from the store the first run filled: {w['wall']:.2f} s wall, "
+          f"{w['cpu']:.2f} s CPU ({w['wall'] / a['wall']:.2f}x wall, {w['cpu'] / a['cpu']:.2f}x CPU)")
     targets.add(f"many egos (tavf_hamburg, every 10th car, {end:g} s): sumo-pf run CPU / sumo alone",
                 r["cpu"] / a["cpu"], 1.5)
+    targets.add(f"many egos (tavf_hamburg, every 10th car, {end:g} s), lines stored: sumo-pf run CPU / sumo alone",
+                w["cpu"] / a["cpu"], 1.5)
 
 
 def evaluate_table(tmp: FsPath, k: int) -> None:
@@ -707,6 +753,7 @@ def main(argv=None) -> int:
                          "routes, with and without the speed band), many (many egos in real "
                          "traffic), evaluate, start (--help/--version); with --quick the short versions")
     a = ap.parse_args(argv)
+    bench_cache()
     if a.rows:
         return selected_rows(a.rows, a.quick, a.repeats or (1 if a.quick else 3))
     if a.quick:  # a couple of minutes: the use tables, and the straight road at 1 and 1000 egos

@@ -29,6 +29,8 @@ from .reference import ReferenceError, SpeedBand, _arc_table, _dtd_bands, _max_f
 if TYPE_CHECKING:  # scipy submodules are imported where they are used (a fast start)
     from scipy.spatial import cKDTree
 
+    from .linestore import ReferenceLineStore
+
 __all__ = ["Path", "PathPoint", "Projection", "PathError", "TRACK_MAX_POINTS"]
 
 #: ``Path.project`` with a warm start tracks incrementally (certified per point) up to
@@ -448,7 +450,8 @@ class Path:
 
     @classmethod
     def from_lanes(cls, xy: ArrayLike, kappa_limit: float, *, noise: float = 0.01,
-                   ds: float = 0.5, speed_band: SpeedBand | None = None) -> "Path":
+                   ds: float = 0.5, speed_band: SpeedBand | None = None,
+                   store: "ReferenceLineStore | None" = None) -> "Path":
         """Lane-true C2 path through a polyline (a route's lane centres), |kappa| <= kappa_limit.
 
         Where the polyline is drivable the path passes within 2 cm of its vertices;
@@ -456,14 +459,17 @@ class Path:
         deviation QP solved with OSQP) and the path comes back: see
         :mod:`sumo_pf.core.reference`. Same arguments as :meth:`from_polyline`;
         speed_band (along xy's chord length): spots sharper than the lane's speed allows
-        are taken at that speed where a path within the lane can (lane jogs, small kinks).
+        are taken at that speed where a path within the lane can (lane jogs, small kinks);
+        store: a :class:`~sumo_pf.core.linestore.ReferenceLineStore` that keeps the reference
+        lines across runs (the same path, bit for bit; None: computed each time).
         """
-        return cls.from_polyline(xy, kappa_limit, noise=noise, ds=ds, _lane_true=True, _band=speed_band)
+        return cls.from_polyline(xy, kappa_limit, noise=noise, ds=ds, _lane_true=True, _band=speed_band,
+                                 _store=store)
 
     @classmethod
     def from_polyline(cls, xy: ArrayLike, kappa_limit: float, *, noise: float = 0.01,
                       ds: float = 0.5, max_iter: int = 60, _lane_true: bool = False,
-                      _band: SpeedBand | None = None) -> "Path":
+                      _band: SpeedBand | None = None, _store: "ReferenceLineStore | None" = None) -> "Path":
         """Smooth C2 path through a polyline (e.g. a SUMO lane shape), |kappa| <= kappa_limit.
 
         xy: (n, 2) vertices [m]; kappa_limit [1/m]: hard bound on |kappa| everywhere;
@@ -510,7 +516,7 @@ class Path:
                 lead = (float(np.sum(np.hypot(*np.diff(np.vstack([ext_a[::-1], P[:1]]), axis=0).T)))
                         if ext_a is not None else 0.0)
                 out = _lane_samples(np.concatenate(parts), kl, noise, ds, max_iter,
-                                    _band.shifted(lead) if _band is not None else None)
+                                    _band.shifted(lead) if _band is not None else None, _store)
             else:
                 out = _polyline_samples(np.concatenate(parts), kl, noise, ds, max_iter)
             if out is not None:
@@ -520,7 +526,7 @@ class Path:
                 trimmed = full._trim(P[0], P[-1], la, full.length - lb)
                 if trimmed is not None:
                     return trimmed
-        out = (_lane_samples(P, kl, noise, ds, max_iter, _band) if _lane_true
+        out = (_lane_samples(P, kl, noise, ds, max_iter, _band, _store) if _lane_true
                else _polyline_samples(P, kl, noise, ds, max_iter))
         if out is None:
             # Unreachable in practice (the smoothing tends to a straight fit); keep the
@@ -606,11 +612,14 @@ def _clean_polyline(P: np.ndarray, min_sep: float) -> np.ndarray:
 
 
 def _lane_samples(P: np.ndarray, kl: float, noise: float, ds: float,
-                  _max_iter: int = 0, band: SpeedBand | None = None) -> tuple[np.ndarray, ...] | None:
+                  _max_iter: int = 0, band: SpeedBand | None = None,
+                  store: "ReferenceLineStore | None" = None) -> tuple[np.ndarray, ...] | None:
     """Sample table (s, x, y, psi, kappa, dkappa) of the lane-true reference line of P
-    (:func:`sumo_pf.core.reference.reference_line`), or None when it has none."""
+    (:func:`sumo_pf.core.reference.reference_line`, through ``store`` where given), or
+    None when it has none."""
     try:
-        r = reference_line(P, kl, noise=noise, ds=ds, speed_band=band)
+        line = reference_line if store is None else store.reference_line
+        r = line(P, kl, noise=noise, ds=ds, speed_band=band)
     except ReferenceError:
         return None
     return r.s, r.x, r.y, r.psi, r.kappa, r.dkappa

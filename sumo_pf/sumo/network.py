@@ -31,6 +31,7 @@ from typing import Mapping, Sequence, cast
 import numpy as np
 
 from ..core.params import Limits, Vehicle, kappa_limit_for, positive_number
+from ..core.linestore import ReferenceLineStore
 from ..core.path import Path
 from ..core.reference import SpeedBand, lane_radius
 from .errors import NetworkError, RouteError
@@ -331,13 +332,15 @@ def _resample(pts: np.ndarray, u: np.ndarray) -> np.ndarray:
 class RoadNetwork:
     """A SUMO network read with sumolib (internal lanes included), building lane paths.
 
-    Lane paths are cached per (route, first lane) so many egos on one route share one.
+    Lane paths are cached per (route, first lane) so many egos on one route share one;
+    ``line_store`` keeps their reference lines across runs (the same paths, bit for bit).
     """
 
     def __init__(self, net, file: str, vehicle: Vehicle = Vehicle(),
                  lane_change_length: float = 60.0, lane_change_margin: float = 5.0,
                  kappa_limit: float | None = None, vclass: str = "passenger",
-                 vehicle_width: float = 1.8, a_lat_max: float | None = Limits().a_lat_max) -> None:
+                 vehicle_width: float = 1.8, a_lat_max: float | None = Limits().a_lat_max,
+                 line_store: ReferenceLineStore | None = None) -> None:
         self.net = net
         self.file = file
         self.vehicle = vehicle
@@ -350,6 +353,8 @@ class RoadNetwork:
         self.a_lat_max = None if a_lat_max is None else positive_number("a_lat_max", a_lat_max, "m/s^2")
         self.kappa_limit = kappa_limit if kappa_limit is not None else kappa_limit_for(vehicle)
         self._cache: dict[tuple, LanePath] = {}
+        #: keeps the routes' reference lines across runs (None: each run computes them)
+        self.line_store = line_store
         self.has_internal = any(e.getFunction() == "internal" for e in net.getEdges(withInternal=True))
         # Junctions joining edges need internal lanes for their geometry; a lone road does not.
         self.has_junction_links = any(e.getOutgoing() for e in net.getEdges(withInternal=False))
@@ -572,7 +577,8 @@ class RoadNetwork:
         else:
             pts, chord = chunks[0], chords[0]
         first = np.cumsum([0] + [len(c) for c in chunks[:-1]])  # each chunk's first vertex in pts
-        path = Path.from_lanes(pts, self.kappa_limit, speed_band=self._speed_band(meta, chord[first]))
+        path = Path.from_lanes(pts, self.kappa_limit, speed_band=self._speed_band(meta, chord[first]),
+                               store=self.line_store)
         ci = np.array([m[3] for m in meta], dtype=np.intp)
         start_xy, start_chord = pts[first[ci]].copy(), chord[first[ci]].copy()
         for j, xy, off in splits:
@@ -853,7 +859,9 @@ def _turn(shape: np.ndarray) -> float:
 
 
 def load_network(file: str | os.PathLike, vehicle: Vehicle = Vehicle(), **kw) -> RoadNetwork:
-    """Read a .net.xml or .net.xml.gz with internal lanes; clear errors for bad files."""
+    """Read a .net.xml or .net.xml.gz with internal lanes; clear errors for bad files.
+    ``kw``: :class:`RoadNetwork`'s options; its ``line_store`` defaults to the user cache
+    (:meth:`ReferenceLineStore.default`: ``SUMO_PF_CACHE_DIR=off`` for none)."""
     import sumolib
 
     file = os.fspath(file)
@@ -871,6 +879,8 @@ def load_network(file: str | os.PathLike, vehicle: Vehicle = Vehicle(), **kw) ->
                            "(is it a SUMO .net.xml written by netconvert?)") from None
     if not net.getEdges(withInternal=False):
         raise NetworkError(f"network {file} has no edges")
+    if "line_store" not in kw:
+        kw["line_store"] = ReferenceLineStore.default()
     rn = RoadNetwork(net, file, vehicle, **kw)
     return rn
 
