@@ -2,6 +2,7 @@
 written to (SumoDriver.write_back): the lanes of an internal edge share one length, so on
 one of a shorter shape an ego at the limit moves above the limit in SUMO's units."""
 
+import numpy as np
 import pytest
 
 from sumo_pf.sumo.backend import open_backend
@@ -167,3 +168,34 @@ def test_no_emergency_braking_on_an_s_turn_shorter_for_sumo_than_its_shape(tmp_p
     assert sorted(e.end_reason for e in res.egos) == ["arrived"] * n
     assert on_s >= n * 10  # each copy read on the S for a second or more (about 5 m/s on 11 m)
     assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]
+
+
+def test_an_envelope_is_never_given_to_another_lane_path_at_a_dead_ones_address():
+    """SpeedCaps keys its envelopes by the lane path's id: a lane path built for one ego
+    (a lane-change abort's) that is dropped frees its address, and CPython gives the next
+    object of its size that same address. The next lane path there (another route, another
+    length) must get its own envelope, not the dead one's."""
+    from dataclasses import replace
+
+    from sumo_pf.core.speed import speed_envelope
+    from sumo_pf.sumo.longitudinal import SpeedCaps
+    from sumo_pf.sumo.scenario import bundled_config
+
+    net = load_network(bundled_config("urban").parent / "urban.net.xml")
+    short = net.lane_path(["w0_c00", "c00_c10"], 0)
+    long = net.lane_path(["w1_c01", "c01_c11", "c11_c12", "c12_c22", "c22_e2"], 0)
+    assert short.path.s.size != long.path.s.size
+    caps = SpeedCaps()
+    reused = 0
+    for _ in range(20):
+        dead = replace(short)
+        caps.envelope(dead, 4.0, 4.5, 1.0)
+        address = id(dead)
+        del dead  # (its entry goes with it)
+        new = replace(long)
+        reused += id(new) == address
+        np.testing.assert_array_equal(caps.envelope(new, 4.0, 4.5, 1.0),
+                                      speed_envelope(long.path, 4.0, 4.5, long.speed_limits()))
+        del new
+    assert reused  # the case arose (CPython reuses a freed block of the same size at once)
+    assert len(caps._cache) == 0  # entries die with their lane paths

@@ -17,6 +17,7 @@ sqrt(a_lat_max/|kappa|) (and the lane limits in SUMO mode) along the ego's path.
 from __future__ import annotations
 
 import math
+import weakref
 from dataclasses import dataclass
 from typing import TYPE_CHECKING, Callable, Protocol, Sequence
 
@@ -289,21 +290,34 @@ def make_longitudinal(mode: str, speed: float | None = None, leader_range: float
 
 class SpeedCaps:
     """The speed envelope of each (lane path, a_lat_max, decel, speed factor), computed once
-    and shared by the egos of one vType on one route; :meth:`cap` applies it per step."""
+    and shared by the egos of one vType on one route; :meth:`cap` applies it per step.
+
+    An entry lives as long as its lane path (a weak reference): a lane path built for one
+    ego (a lane-change abort's) is dropped with it, and a later lane path that CPython puts
+    at the same address (the same ``id``) never gets the dead one's envelope (it did: a
+    300 s city run ended on an envelope of another path's length)."""
 
     def __init__(self) -> None:
-        self._cache: dict[tuple[int, float | None, float, float | None], FloatArray] = {}
+        self._cache: dict[tuple[int, float | None, float, float | None],
+                          tuple[weakref.ref[LanePath], FloatArray]] = {}
 
     def envelope(self, lane_path: "LanePath", a_lat_max: float | None, decel: float,
                  speed_factor: float | None) -> FloatArray:
         """Speed cap [m/s] at the path samples (read-only array)."""
         key = (id(lane_path), a_lat_max, decel, speed_factor)
-        env = self._cache.get(key)
-        if env is None:
-            limits = lane_path.speed_limits() * speed_factor if speed_factor is not None else None
-            env = speed_envelope(lane_path.path, a_lat_max, decel, limits)
-            env.setflags(write=False)
-            self._cache[key] = env
+        hit = self._cache.get(key)
+        if hit is not None and hit[0]() is lane_path:
+            return hit[1]
+        limits = lane_path.speed_limits() * speed_factor if speed_factor is not None else None
+        env = speed_envelope(lane_path.path, a_lat_max, decel, limits)
+        env.setflags(write=False)
+        cache = self._cache
+
+        def drop(ref: "weakref.ref[LanePath]") -> None:
+            if cache.get(key, (None,))[0] is ref:  # (not a newer path's entry under the same id)
+                del cache[key]
+
+        cache[key] = (weakref.ref(lane_path, drop), env)
         return env
 
     @staticmethod
