@@ -55,3 +55,27 @@ def test_loop_form_equals_lane_offset_and_path_offset():
     ld, pd = EgoArrays._lane_true_one(lp, x, y, s)
     np.testing.assert_array_equal(ld, lp.lane_offset(x, y, s))
     np.testing.assert_array_equal(pd, lp.path_offset(s))
+
+
+def test_all_pieces_at_once_equal_each_piece_alone_exactly():
+    """_segments_distance (many egos on many lanes in one pass) gives _segment_distance of
+    each point from its own piece, bit for bit: pieces of 2 to the most segments, points
+    near and far, left and right, beyond the ends, and on a vertex (a tie of two segments)."""
+    from sumo_pf.sumo.network import _segment_distance, _segments_distance
+
+    net = load_network(bundled_config("urban").parent / "urban.net.xml")
+    lps = [net.lane_path(r, 0) for r in (["w0_c00", "c00_c10", "c10_c20", "c20_e0"],
+                                         ["w1_c01", "c01_c11", "c11_c12", "c12_c22", "c22_e2"])]
+    segs = [lp._segments(j) for lp in lps for j in range(len(lp.pieces))]
+    counts = sorted({len(sg[2]) for sg in segs})
+    assert counts[-1] >= 2 * counts[0]  # short and long tables padded together
+    rng = np.random.default_rng(7)
+    row = rng.integers(0, len(segs), 600)
+    A = np.array([segs[r][0][rng.integers(0, len(segs[r][2]))] for r in row])
+    x = A[:, 0] + rng.normal(0.0, 3.0, row.size) * (rng.random(row.size) < 0.9)  # 10 %: on a vertex
+    y = A[:, 1] + rng.normal(0.0, 3.0, row.size) * (rng.random(row.size) < 0.9)
+    x[:20] += 500.0  # far from every lane
+    got = _segments_distance(segs, x, y, row)
+    want = np.array([_segment_distance(segs[r], x[i:i + 1], y[i:i + 1])[0] for i, r in enumerate(row)])
+    np.testing.assert_array_equal(got, want)
+    assert np.any(want > 0) and np.any(want < 0)

@@ -30,7 +30,7 @@ from .backend import SumoBackend, SumoConnectionLost, SumoError
 from .conventions import bumper_to_point, compass_deg_to_math_rad
 from .errors import EgoError, RouteError
 from .longitudinal import LongitudinalPolicy, SpeedCaps, SpeedInputs
-from .network import LanePath, RoadNetwork
+from .network import LanePath, RoadNetwork, _segments_distance
 from .stats import empty_stats
 
 __all__ = ["EgoConfig", "EgoSelector", "Ego", "EgoRegistry", "EgoArrays", "NotDriven", "PARAM_PREFIX",
@@ -359,6 +359,8 @@ class EgoArrays:
             pstart.append(len(pieces))
             pieces.extend(lp.pieces)
             starts.append(lp._starts)
+        self._lane_paths = lane_paths
+        self._pstart = np.array(pstart, dtype=np.intp)  # each lane path's first global piece
         self.piece_edge = [p.edge_id for p in pieces]
         self.piece_lane = [int(p.lane_index) for p in pieces]
         self.piece_unique = np.concatenate([lp.single_visit for lp in lane_paths])
@@ -428,13 +430,26 @@ class EgoArrays:
         if len(self._lane_groups) == 1:
             lp, _ = self._lane_groups[0]
             return self._lane_true_one(lp, self.x, self.y, s, path)
-        lane_dev, path_dev = np.empty(n), np.empty(n)
-        for lp, idx in self._lane_groups:
-            ld, pd = self._lane_true_one(lp, self.x[idx], self.y[idx], s[idx], path)
-            lane_dev[idx] = ld
-            if pd is not None:
-                path_dev[idx] = pd
-        return lane_dev, (path_dev if path else None)
+        # egos on several lane paths: every ego's piece at once (one pass, not one per piece)
+        g = self.piece_index(s)
+        x, y, row_of = self.x, self.y, g
+        if path:
+            _, px, py, _, _, _ = self.ps.evaluate(self.pid, s)  # exactly each lane path's evaluate
+            x, y, row_of = np.concatenate((x, px)), np.concatenate((y, py)), np.concatenate((g, g))
+        pieces, row = np.unique(row_of, return_inverse=True)
+        owner = np.searchsorted(self._pstart, pieces, side="right") - 1
+        segs, none = [], []
+        for r, (gp, k) in enumerate(zip(pieces.tolist(), owner.tolist())):
+            lp = self._lane_paths[k]
+            if lp.shapes:
+                segs.append(lp._segments(gp - int(self._pstart[k])))
+            else:  # (a path without lane shapes: no lane to measure from)
+                segs.append((np.zeros((1, 2)), np.zeros((1, 2)), np.ones(1)))
+                none.append(r)
+        both = _segments_distance(segs, x, y, row.ravel())
+        if none:
+            both[np.isin(row.ravel(), none)] = np.nan
+        return both[:n], (both[n:] if path else None)
 
     @staticmethod
     def _lane_true_one(lp: LanePath, x: FloatArray, y: FloatArray, s: FloatArray,

@@ -305,6 +305,32 @@ def _segment_distance(seg: tuple[np.ndarray, np.ndarray, np.ndarray], x: np.ndar
     return np.sign(cross) * np.sqrt(d2[r, k])
 
 
+def _segments_distance(segs: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]], x: np.ndarray, y: np.ndarray,
+                       row: np.ndarray) -> np.ndarray:
+    """:func:`_segment_distance` of each point (x[i], y[i]) from ``segs[row[i]]``, bit for bit,
+    in one pass for all points (many egos on many lanes): the segment tables padded to the
+    longest by repeating their last segment, which never wins the nearest-segment search
+    (its distance equals the real one's, and the first minimum is taken)."""
+    cnt = np.array([len(sg[2]) for sg in segs], dtype=np.intp)
+    off = np.concatenate(([0], np.cumsum(cnt)[:-1]))
+    A = np.concatenate([sg[0] for sg in segs])
+    AB = np.concatenate([sg[1] for sg in segs])
+    L2 = np.concatenate([sg[2] for sg in segs])
+    col = np.arange(int(cnt.max()))
+    idx = (off[:, None] + np.minimum(col[None, :], cnt[:, None] - 1))[row]  # (points, longest)
+    ABx, ABy = AB[idx, 0], AB[idx, 1]
+    rx = x[:, None] - A[idx, 0]
+    ry = y[:, None] - A[idx, 1]
+    t = np.clip((rx * ABx + ry * ABy) / L2[idx], 0.0, 1.0)
+    dx, dy = rx - t * ABx, ry - t * ABy
+    d2 = dx * dx + dy * dy
+    k = np.argmin(d2, axis=1)
+    r = np.arange(len(x))
+    cross = ABx[r, k] * ry[r, k] - ABy[r, k] * rx[r, k]
+    out: np.ndarray = np.sign(cross) * np.sqrt(d2[r, k])
+    return out
+
+
 def _signed_distance(shape: np.ndarray, x: np.ndarray, y: np.ndarray, extend: float = 3.0) -> np.ndarray:
     """Signed distance [m] (> 0: left of the travel direction) of points from a polyline
     continued ``extend`` m straight beyond both ends."""
