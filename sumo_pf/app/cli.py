@@ -50,7 +50,9 @@ def build_parser(commands: Sequence[str] | None = None) -> argparse.ArgumentPars
         prog="sumo-pf",
         description="Real steering for Eclipse SUMO: the sensor-offset path-following controller "
                     "(Qin & Li) driving ego vehicles; the paper's scenarios and analysis.",
-        epilog="sumo-pf COMMAND --help shows a command's options.")
+        epilog="sumo-pf COMMAND --help shows a command's options. Designed gains and the routes' "
+               "reference lines are kept across runs in $SUMO_PF_CACHE_DIR (default ~/.cache/sumo_pf; "
+               "'off' keeps none).")
     p.add_argument("--version", action="version", version=f"sumo-pf {__version__}")
     p.add_argument("--debug", action="store_true", help="show tracebacks on errors")
     sub = p.add_subparsers(dest="command", metavar="COMMAND")
