@@ -708,10 +708,8 @@ class RoadNetwork:
         if look.size:
             sl = s[look]
             p = lp.path.evaluate(sl)
-            pj = lp.piece_index(sl)
-            cuts = np.flatnonzero(np.diff(pj)) + 1
-            for a, b in zip(np.concatenate([[0], cuts]), np.concatenate([cuts, [sl.size]])):
-                off[look[a:b]] = np.abs(_segment_distance(lp._segments(int(pj[a])), p.x[a:b], p.y[a:b]))
+            pieces, row = np.unique(lp.piece_index(sl), return_inverse=True)
+            off[look] = np.abs(_segments_distance([lp._segments(j) for j in pieces.tolist()], p.x, p.y, row.ravel()))
         away = off > tolerance
         idx = np.flatnonzero(away)
         if not idx.size:
