@@ -189,6 +189,13 @@ def _write_csv(path, header, rows) -> None:
         w.writerows(rows)
 
 
+def _changed_lane(lanes: list[str], k: int, back: int) -> bool:
+    """Did the ego's lane on the edge of ``lanes[k]`` have another index in the ``back``
+    steps before step k (its own lane change: a route-plan blend or a model's change)?"""
+    edge, _, idx = lanes[k].rpartition("_")
+    return any(ln.rpartition("_")[0] == edge and ln.rpartition("_")[2] != idx for ln in lanes[max(k - back, 0):k])
+
+
 def _details(a, res, trip, ref_trip) -> None:
     """Per-trip time losses and braking onsets (--trips, --onsets)."""
     dt = a.step_length
@@ -198,13 +205,17 @@ def _details(a, res, trip, ref_trip) -> None:
         dec = -np.diff(np.asarray(v)) / dt
         for k in np.flatnonzero((dec >= 9.0 - 1e-6) & np.r_[True, dec[:-1] < 9.0 - 1e-6]).tolist():
             onsets.append((res.true_times[vid][k + 1], vid, lanes[vid][k + 1], v[k], v[k + 1], kap[vid][k + 1],
-                           cap[vid][k + 1]))
+                           cap[vid][k + 1], _changed_lane(lanes[vid], k + 1, int(round(2.0 / dt)))))
     if onsets:
         internal = sum(1 for o in onsets if o[2].startswith(":"))
+        changed = [o for o in onsets if o[7]]
         print(f"  braking onsets >= 9 m/s^2: {len(onsets)}, {internal} on internal lanes; with the curve cap "
-              f"binding (SUMO's choice above the speed driven) {sum(1 for o in onsets if o[6] > 1e-3)}")
+              f"binding (SUMO's choice above the speed driven) {sum(1 for o in onsets if o[6] > 1e-3)}; "
+              f"within 2 s of the ego's own lane change on the edge {len(changed)} "
+              f"({len({o[1] for o in changed})} of {len({o[1] for o in onsets})} egos)")
     if a.onsets:
-        _write_csv(a.onsets, ("t", "veh_id", "lane_id", "v_before", "v_after", "kappa", "capped_by"), onsets)
+        _write_csv(a.onsets, ("t", "veh_id", "lane_id", "v_before", "v_after", "kappa", "capped_by",
+                              "after_lane_change"), onsets)
     rows = []
     for vid in sorted(set(trip) & set(ref_trip)):
         v = np.asarray(ts.get(vid, []))
