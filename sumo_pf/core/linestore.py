@@ -30,6 +30,7 @@ from typing import Any
 import numpy as np
 
 from .reference import Departure, ReferenceLine, SpeedBand, reference_line
+from .usercache import user_cache_directory
 
 __all__ = ["ReferenceLineStore"]
 
@@ -58,13 +59,8 @@ class ReferenceLineStore:
     def default(cls) -> "ReferenceLineStore | None":
         """The user cache directory: ``$SUMO_PF_CACHE_DIR`` (empty or ``off``: no store),
         else ``$XDG_CACHE_HOME/sumo_pf`` or ``~/.cache/sumo_pf``; under it ``reference-lines``."""
-        env = os.environ.get("SUMO_PF_CACHE_DIR")
-        if env is not None:
-            if env.strip().lower() in ("", "off", "0", "none"):
-                return None
-            return cls(pathlib.Path(env).expanduser() / "reference-lines")
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-        return cls(pathlib.Path(base) / "sumo_pf" / "reference-lines")
+        directory = user_cache_directory("reference-lines")
+        return None if directory is None else cls(directory)
 
     def version(self) -> str:
         """SHA-256 of the computing modules' sources and the numpy and scipy versions."""

@@ -22,6 +22,7 @@ import numpy as np
 import numpy.typing as npt
 
 from .params import Actuator, Gains, GainSchedule, Limits, Sensor, Vehicle
+from .usercache import user_cache_directory
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -557,13 +558,8 @@ class DesignStore:
     def default(cls) -> "DesignStore | None":
         """The user cache directory: ``$SUMO_PF_CACHE_DIR`` (empty or ``off``: no store),
         else ``$XDG_CACHE_HOME/sumo_pf`` or ``~/.cache/sumo_pf``; under it ``gain-designs``."""
-        env = os.environ.get("SUMO_PF_CACHE_DIR")
-        if env is not None:
-            if env.strip().lower() in ("", "off", "0", "none"):
-                return None
-            return cls(pathlib.Path(env).expanduser() / "gain-designs")
-        base = os.environ.get("XDG_CACHE_HOME") or os.path.join(os.path.expanduser("~"), ".cache")
-        return cls(pathlib.Path(base) / "sumo_pf" / "gain-designs")
+        directory = user_cache_directory("gain-designs")
+        return None if directory is None else cls(directory)
 
     @staticmethod
     def _version() -> str:
