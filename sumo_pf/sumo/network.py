@@ -294,15 +294,8 @@ def _segment_distance(seg: tuple[np.ndarray, np.ndarray, np.ndarray], x: np.ndar
     """Signed distance [m] (> 0: left of the travel direction) of points from segments
     (:func:`_polyline_segments`): the nearest segment's."""
     A, AB, L2 = seg
-    rx = x[:, None] - A[None, :, 0]
-    ry = y[:, None] - A[None, :, 1]
-    t = np.clip((rx * AB[None, :, 0] + ry * AB[None, :, 1]) / L2[None, :], 0.0, 1.0)
-    dx, dy = rx - t * AB[None, :, 0], ry - t * AB[None, :, 1]
-    d2 = dx * dx + dy * dy
-    k = np.argmin(d2, axis=1)
-    r = np.arange(len(x))
-    cross = AB[k, 0] * ry[r, k] - AB[k, 1] * rx[r, k]
-    return np.sign(cross) * np.sqrt(d2[r, k])
+    return _nearest_signed(x[:, None] - A[None, :, 0], y[:, None] - A[None, :, 1], AB[None, :, 0], AB[None, :, 1],
+                           L2[None, :])
 
 
 def _segments_distance(segs: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]], x: np.ndarray, y: np.ndarray,
@@ -318,15 +311,19 @@ def _segments_distance(segs: Sequence[tuple[np.ndarray, np.ndarray, np.ndarray]]
     L2 = np.concatenate([sg[2] for sg in segs])
     col = np.arange(int(cnt.max()))
     idx = (off[:, None] + np.minimum(col[None, :], cnt[:, None] - 1))[row]  # (points, longest)
-    ABx, ABy = AB[idx, 0], AB[idx, 1]
-    rx = x[:, None] - A[idx, 0]
-    ry = y[:, None] - A[idx, 1]
-    t = np.clip((rx * ABx + ry * ABy) / L2[idx], 0.0, 1.0)
+    return _nearest_signed(x[:, None] - A[idx, 0], y[:, None] - A[idx, 1], AB[idx, 0], AB[idx, 1], L2[idx])
+
+
+def _nearest_signed(rx: np.ndarray, ry: np.ndarray, ABx: np.ndarray, ABy: np.ndarray, L2: np.ndarray) -> np.ndarray:
+    """The signed distance of each point (row) from its nearest candidate segment (column):
+    rx, ry (points, k) the point less each segment's start, ABx, ABy, L2 the segments'
+    vectors and squared lengths (broadcast to that shape)."""
+    t = np.clip((rx * ABx + ry * ABy) / L2, 0.0, 1.0)
     dx, dy = rx - t * ABx, ry - t * ABy
     d2 = dx * dx + dy * dy
     k = np.argmin(d2, axis=1)
-    r = np.arange(len(x))
-    cross = ABx[r, k] * ry[r, k] - ABy[r, k] * rx[r, k]
+    r = np.arange(rx.shape[0])
+    cross = (ABx * ry - ABy * rx)[r, k]
     out: np.ndarray = np.sign(cross) * np.sqrt(d2[r, k])
     return out
 
