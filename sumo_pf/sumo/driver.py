@@ -154,6 +154,14 @@ def segments(shape: npt.ArrayLike) -> Segments:
             cum.tolist())
 
 
+def _scalar(value: object) -> bool:
+    """True for one number (a Python or numpy scalar, a 0-d array), False for a sequence:
+    ``np.ndim(value) == 0`` without its conversion's cost (a few microseconds a call)."""
+    if isinstance(value, (int, float, np.generic)):
+        return True
+    return isinstance(value, np.ndarray) and value.ndim == 0
+
+
 def nearest_on_segments(tab: Segments, x: float, y: float) -> tuple[float, float, float, float]:
     """:func:`_nearest` on a :func:`segments` table, on Python floats: the same arithmetic
     in the same order, so the same bits (a lane has a few vertices: a per-step call costs
@@ -279,6 +287,8 @@ class SumoDriver:
         self._route_at: dict[str, int] = {}  # ego -> index in it of the copy's edge, last found
         self._widths: dict[str, float] = {}  # lane id -> width [m]
         self._segs: dict[str, Segments] = {}  # lane id -> its centre line's segment table
+        # (lane id, x, y) -> _nearest's result, for one write-back (its checks ask again for the same pose)
+        self._near: dict[tuple[str, float, float], tuple[float, float, float, float]] = {}
         self._meet: dict[str, bool] = {}  # lane id -> a lane after it starts where it ends
         self._no_lane: set[str] = set()  # lane ids that do not exist (edges' outer neighbours)
         self._factor: dict[str, float] = {}  # ego -> its speed factor
@@ -327,11 +337,16 @@ class SumoDriver:
         return got
 
     def _nearest(self, lane_id: str, x: float, y: float) -> tuple[float, float, float, float]:
-        """:func:`_nearest` on the lane's centre line, from its cached segment table."""
-        tab = self._segs.get(lane_id)
-        if tab is None:
-            tab = self._segs[lane_id] = segments(self._lane(lane_id)[0])
-        return nearest_on_segments(tab, x, y)
+        """:func:`_nearest` on the lane's centre line, from its cached segment table (and
+        remembered for the write-back under way: its checks ask for the same poses)."""
+        key = (lane_id, x, y)
+        got = self._near.get(key)
+        if got is None:
+            tab = self._segs.get(lane_id)
+            if tab is None:
+                tab = self._segs[lane_id] = segments(self._lane(lane_id)[0])
+            got = self._near[key] = nearest_on_segments(tab, x, y)
+        return got
 
     def _width(self, lane_id: str) -> float:
         w = self._widths.get(lane_id)
@@ -544,6 +559,7 @@ class SumoDriver:
           where SUMO's local match replaced it (:meth:`_restore_routes`).
         """
         n = len(veh_ids)
+        self._near.clear()
         edges, lanes = list(edge_ids), list(lane_indices)
         hints = []  # the lane ids of the hints
         for i in range(n):
@@ -708,11 +724,11 @@ class SumoDriver:
         :cluster_3_6_0, PKW950, whose route of 20 edges was cut to 2). The route match maps by
         the plain nearest point on the route's lanes and keeps the route."""
         n = len(hints)
-        kr = [int(v) for v in keep_route] if np.ndim(keep_route) else [int(keep_route)] * n
+        kr = [int(keep_route)] * n if _scalar(keep_route) else [int(v) for v in keep_route]
         local = MAY_LEAVE_NETWORK
         if local not in kr:
             return keep_route, match_threshold
-        mt = [float(v) for v in match_threshold] if np.ndim(match_threshold) else [float(match_threshold)] * n
+        mt = [float(match_threshold)] * n if _scalar(match_threshold) else [float(v) for v in match_threshold]
         changed = False
         for i in range(n):
             if kr[i] != local:
