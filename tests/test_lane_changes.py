@@ -257,3 +257,46 @@ def test_abort_path_continues_the_blend_c2_and_returns_within_the_peak():
         assert np.hypot(pc.x - pa.x, pc.y - pa.y).max() < 0.01  # the change's own path up to the abort
         assert np.abs(pc.kappa[-1] - pa.kappa[-1]) < 2e-3
         assert [pc.lane_id for pc in ab.pieces] == ["WE_0"] and ab.in_lane_change(np.array([s_ab]))[0]
+
+
+def test_a_change_replans_the_route_from_its_edge_on_the_same_path_ahead():
+    """A change's path covers the route from the edge of the change on (the route behind is
+    not planned again): ahead of that edge it is the whole route's path with the same change,
+    to the sub-millimetre of the two polylines' own resampling, on the same lanes with the
+    same blend; the route coverage carried over from the old path (``before``) makes a drive
+    over both paths one whole route."""
+    net = load_network(Path(__file__).resolve().parents[1] / "networks" / "urban" / "urban.net.xml")
+    route = ["w0_c00", "c00_c10", "c10_c20", "c20_e0"]
+    base = net.lane_path(route, 0)
+    k = 2  # the change on the third edge, from the lane the path is on there
+    first = next(p for p in base.pieces if p.route_index == k and not p.internal)
+    change = (1 - first.lane_index, 50.0, 110.0)
+    whole = net.lane_path(route, 0, {k: [change]})
+    part = net.lane_path(route[k:], first.lane_index, {0: [change]})
+    s_cut = next(p.s_start for p in whole.pieces if p.route_index == k and not p.internal)
+    assert abs(s_cut - first.s_start) < 1e-3  # the two paths agree up to the change's edge
+    assert [(p.lane_id, p.route_index + k, p.internal) for p in part.pieces] == \
+        [(p.lane_id, p.route_index, p.internal) for p in whole.pieces if p.s_start >= s_cut - 1e-9]
+    assert len(part.blends) == 1 and len(whole.blends) == 1
+    assert np.allclose(np.array(part.blends[0]) + s_cut, whole.blends[0], atol=5e-3)
+    assert abs(part.length + s_cut - whole.length) < 5e-3
+    s = np.linspace(20.0, part.length, 2000)  # away from the part's pinned start
+    p = part.path.evaluate(s)
+    w = whole.path.project(p.x, p.y, s_guess=s + s_cut, window=10.0)
+    assert np.max(np.abs(w.e)) < 1e-3, np.max(np.abs(w.e))
+    # lane-true on its own lanes, as the whole route's path (outside the blend)
+    out = ~part.in_lane_change(s) & ~part.in_sharp_lane(s, 1.0)
+    assert np.max(np.abs(part.path_offset(s[out]))) < 0.02
+    # route coverage over the two paths: the whole route's
+    from sumo_pf.core.params import Vehicle
+
+    veh = Vehicle()
+    ahead = veh.rear_to_bumper - veh.d
+    before = (whole.lane_length_covered(0.0, s_cut), whole.lane_length_covered(0.0, s_cut))
+    assert before[0] > 300.0
+    cov = part.route_coverage(0.0, part.length - ahead, veh, before=before)
+    assert cov == pytest.approx(whole.route_coverage(veh.length - ahead, whole.length - ahead, veh), abs=1e-3)
+    assert cov == pytest.approx(1.0, abs=2e-3)
+    half = part.route_coverage(0.0, 0.0, veh, before=(0.5 * before[1], before[1]))
+    expect = (0.5 * before[1] + part.lane_length_covered(0.0, ahead)) / (before[1] + part.lane_length)
+    assert half == pytest.approx(expect, abs=1e-12)  # the front bumper is ``ahead`` of A

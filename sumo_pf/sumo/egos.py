@@ -219,6 +219,9 @@ class Ego:
     speed_mode: int = 31  #: SUMO's speed mode before admission (restored when handed back)
     lane_change_mode: int = 1621  #: SUMO's lane-change mode before admission
     s0: float = 0.0  #: where A started on the path [m] (route coverage)
+    #: (lane length driven [m], lane length [m]) of the route on the paths before this one
+    #: (a lane change's path covers the route from its edge on: route coverage)
+    cov_before: tuple[float, float] = (0.0, 0.0)
     stage_state: EgoStageState | None = None  #: its sensor/actuator/plant states between set changes
     gains_label: str = ""  #: which gains drive it (designed / scheduled / fixed, and their values)
     speed_factor: float | None = None  #: its vType's speed factor (lane speed limits), None: no limits
@@ -648,11 +651,18 @@ class EgoRegistry:
                   self.sim.time, ego.veh_id, ego.speed_mode, ego.lane_change_mode)
         return True
 
-    def replan(self, veh_id: str, lane_path: LanePath, s: float) -> Ego:
-        """Give an ego a new lane path (a lane change), A at arc length s [m] on it: the
-        path's speed envelope is rebuilt; the arrays view is dropped (the caller stored
-        its state before), so the next step's projection starts from s on the new path."""
+    def replan(self, veh_id: str, lane_path: LanePath, s: float, s_cut: float = 0.0) -> Ego:
+        """Give an ego a new lane path (a lane change), A at arc length s [m] on it, the new
+        path starting at arc length ``s_cut`` [m] of the old one: the path's speed envelope
+        is rebuilt; the arrays view is dropped (the caller stored its state before), so the
+        next step's projection starts from s on the new path."""
         ego = self.active[veh_id]
+        if s_cut > 0.0:  # the old path's part behind the cut counts for the route coverage
+            old, veh = ego.lane_path, ego.cfg.vehicle
+            lo = max(ego.s0 + veh.rear_to_bumper - veh.d - veh.length, 0.0)
+            done, total = ego.cov_before
+            ego.cov_before = (done + old.lane_length_covered(lo, s_cut), total + old.lane_length_covered(0.0, s_cut))
+            ego.s0 = 0.0  # the body has covered the new path from its start on
         ego.lane_path, ego.s = lane_path, float(s)
         ego.envelope = self.caps.envelope(lane_path, ego.cfg.limits.a_lat_max if self.curve_cap else None,
                                           ego.decel, ego.speed_factor)

@@ -125,6 +125,9 @@ class Replan:
     edge_id: str
     target_lane: int
     kind: str = "change"
+    #: where on the old path [m of arc length] the new one starts (a change's path covers the
+    #: route from the edge it is made on; an abort's the old path's own route: 0)
+    s_cut: float = 0.0
 
 
 @dataclass(frozen=True)
@@ -330,24 +333,35 @@ class LaneChanger:
         a, e = net.blend_window(la, start)
         if e - a < max(self.options.min_length, self.options.min_time * v):
             return None  # no room left on this edge for the change
-        forced = {k: list(vv) for k, vv in self._forced.get(veh_id, {}).items()}
-        forced.setdefault(ri, []).append((target.getIndex(), a, e))
+        # The new path covers the route from this edge on (its first lane there): the route
+        # behind the ego is not planned again (the path's cost grows with its length: a
+        # change's re-plan of the whole route cost as much as the ego's admission). Route
+        # indices and the forced changes are relative to the path's own route, as at admission.
+        before = _shifted(self._forced.get(veh_id, {}), ri)
+        forced = {k: list(vv) for k, vv in before.items()}
+        forced.setdefault(0, []).append((target.getIndex(), a, e))
         try:
-            new = net.lane_path(lp.route, lp.pieces[0].lane_index, forced)
+            new = net.lane_path(lp.route[ri:], first.lane_index, forced)
         except Exception as exc:  # a re-plan that cannot be built leaves the ego on its path
             _log.warning("ego %s: lane change to %s not planned: %s", veh_id, target.getID(), exc)
             return None
-        proj = new.path.project(np.array([x]), np.array([y]), s_guess=np.array([s]), window=30.0)
+        s_cut = float(first.s_start)
+        proj = new.path.project(np.array([x]), np.array([y]), s_guess=np.array([s - s_cut]), window=30.0)
         s_new = float(proj.s[0])
         if self.options.abort and new.blends:
             ba, be = min(new.blends, key=lambda w: abs(w[0] - (s_new + v * float(sim.step_length))))
             width = 0.5 * (float(lanes[piece.lane_index].getWidth()) + float(target.getWidth()))
             self._blending[veh_id] = _Blending(new, wish.direction, piece.edge_id, piece.lane_id, piece.lane_index,
-                                               target.getIndex(), float(ba), float(be),
-                                               {k: list(vv) for k, vv in self._forced.get(veh_id, {}).items()},
+                                               target.getIndex(), float(ba), float(be), before,
                                                wish.direction * width, wish.reasons)
         self._forced[veh_id] = forced
-        return Replan(veh_id, new, s_new, wish, piece.edge_id, target.getIndex())
+        return Replan(veh_id, new, s_new, wish, piece.edge_id, target.getIndex(), s_cut=s_cut)
+
+
+def _shifted(forced: dict, start: int) -> dict:
+    """The forced changes {route index: [...]} of a path, for the path of its route from
+    route index ``start`` on (those of earlier edges dropped: behind the ego)."""
+    return {k - start: list(v) for k, v in forced.items() if k >= start}
 
 
 def _along(shape: np.ndarray, x: float, y: float) -> float:

@@ -254,7 +254,7 @@ class StepLoop:
             self.lane_changer.forget(veh_id)
         if not completed and not self.sim.closed:  # SUMO gets the vehicle back as one of its own
             self.registry.hand_back(ego)
-        cov = ego.lane_path.route_coverage(ego.s0, ego.s, ego.cfg.vehicle)
+        cov = ego.lane_path.route_coverage(ego.s0, ego.s, ego.cfg.vehicle, before=ego.cov_before)
         if self.overlay is not None:
             self.overlay.remove(veh_id)
         self.done.append(summarise(ego.veh_id, ego.controller_label, ego.stats, ego.distance, completed, reason,
@@ -307,7 +307,7 @@ class StepLoop:
             return
         self.rebuild()  # state stored; arrays, stats and the float plan made again next step
         for p in plans:
-            ego = self.registry.replan(p.veh_id, p.lane_path, p.s)
+            ego = self.registry.replan(p.veh_id, p.lane_path, p.s, p.s_cut)
             if self.overlay is not None:
                 self.overlay.remove(p.veh_id)
                 self.overlay.add(ego)

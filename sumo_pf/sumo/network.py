@@ -230,15 +230,18 @@ class LanePath:
         """Total length [m] of the route's lanes (what the path stands for)."""
         return float(np.sum(self.lane_lengths)) if self.lane_lengths is not None else self.length
 
-    def route_coverage(self, s_first: float, s_last: float, vehicle: Vehicle) -> float:
+    def route_coverage(self, s_first: float, s_last: float, vehicle: Vehicle,
+                       before: tuple[float, float] = (0.0, 0.0)) -> float:
         """Route lane length driven / route lane length, for an ego whose point A went
         from path arc length s_first to s_last [m]: the body covers from its rear bumper
-        at the start to its front bumper at the end."""
+        at the start to its front bumper at the end. ``before``: (lane length driven, lane
+        length) [m] of the route on the ego's paths before this one (a lane change's path
+        starts on the edge of the change)."""
         ahead = vehicle.rear_to_bumper - vehicle.d  # A to front bumper [m]
         lo = max(s_first + ahead - vehicle.length, 0.0)
         hi = min(s_last + ahead, self.length)
-        total = self.lane_length
-        return self.lane_length_covered(lo, hi) / total if total > 0 else math.nan
+        total = self.lane_length + before[1]
+        return (self.lane_length_covered(lo, hi) + before[0]) / total if total > 0 else math.nan
 
     def body_outside(self, x, y, psi, s, vehicle: Vehicle, width: float = 1.8) -> np.ndarray:
         """Per pose (A at x, y [m], heading psi [rad], path arc length s [m]): is any
