@@ -199,3 +199,31 @@ def test_an_envelope_is_never_given_to_another_lane_path_at_a_dead_ones_address(
         del new
     assert reused  # the case arose (CPython reuses a freed block of the same size at once)
     assert len(caps._cache) == 0  # entries die with their lane paths
+
+
+@pytest.mark.parametrize("dt", [0.02, 0.1])
+def test_the_egos_true_speed_steps_not_at_a_lane_shorter_for_sumo_than_its_shape(tmp_path, dt):
+    """Entering ``:j_0_0`` (Hamburg's ``:122352_0_0``: SUMO's 9.87 m on a shape of 11.17) while
+    SUMO's driver accelerates the ego (20 m before the S from 3 m/s, the band's eased S: no
+    curve cap there): in the step where the pose is hinted onto the S, the speed written is in
+    the S's units (0.883 of the ego's), while SUMO's driver plans from it with the copy still
+    on the lane before. Its choice read in that lane's units gave the ego's true speed a step
+    of the lanes' ratio: 10.64 -> 9.40 m/s in 0.02 s, a braking of 62 m/s^2 that SUMO never
+    saw (two of seven egos at 0.02 s). Taken as SUMO's change of the speed it was given, the
+    ego brakes at most at its vType's decel (4.5 m/s^2) in the whole run, SUMO none."""
+    net = _road_nets().s_turn_net(tmp_path, lead=20.0)
+    rou = tmp_path / "r.rou.xml"
+    n = 7
+    veh = "".join(f'<vehicle id="ego{i}" type="t" route="r" depart="{10 * i}" departPos="{0.2 * i:.1f}" '
+                  'departSpeed="3"/>' for i in range(n))
+    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
+                   f'<route id="r" edges="in out"/>{veh}</routes>')
+    log = tmp_path / "log.txt"
+    args = ["-n", str(net), "-r", str(rou), "--step-length", str(dt), "--no-step-log", "true", *safety_args(log)]
+    with open_backend("libsumo", args) as sim:
+        loop = StepLoop(sim, load_network(net), EgoSelector(ids=frozenset(f"ego{i}" for i in range(n))),
+                        LoopOptions(longitudinal="sumo", lane_change="none", end=10.0 * n + 30.0))
+        res = loop.run()
+    assert sorted(e.end_reason for e in res.egos) == ["arrived"] * n
+    assert max(e.max_decel for e in res.egos) <= 4.5 + 1e-6, [e.max_decel for e in res.egos]
+    assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]

@@ -275,6 +275,8 @@ class SumoDriver:
         self._lead: dict[str, float] = {}  # lead written in the last step [m]
         self._lead_used: dict[str, float] = {}  # the one before: where the copy stood for SUMO's last choice
         self._last_w: dict[str, float] = {}
+        #: ego -> (the lane whose units the last speed written is in, that speed [its units])
+        self._wrote: dict[str, tuple[str, float]] = {}
         self._held: dict[str, float] = {}  # egos whose copy's speed was written as SUMO's stalled
         # reading -> how far below the ego's speed [SUMO's units]
         self._scale: dict[str, float] = {}  # lane id -> length / shape length
@@ -306,7 +308,7 @@ class SumoDriver:
     def forget(self, veh_id: str) -> None:
         self._limits.pop(veh_id, None)
         for d in (self._v_now, self._lead, self._lead_used, self._last_w, self._now, self._gained, self._decided,
-                  self._routes, self._route_at, self._factor, self._edge_now):
+                  self._routes, self._route_at, self._factor, self._edge_now, self._wrote):
             d.pop(veh_id, None)
         self._held.pop(veh_id, None)
 
@@ -395,7 +397,17 @@ class SumoDriver:
         else:
             w = sim.get_speed_without_traci(veh_id)
             if math.isfinite(w) and w >= 0.0:
-                w /= self.lane_scale(planned_on)
+                scale = self.lane_scale(planned_on)
+                wrote = self._wrote.get(veh_id)
+                if wrote is not None and wrote[0] != planned_on and self.lane_scale(wrote[0]) != scale:
+                    # The speed SUMO's driver planned from was written in the units of the lane
+                    # the pose was hinted on (the next one), while the copy still stood on this
+                    # one: its change of that speed is the choice (w / scale read the lanes'
+                    # ratio as a speed step: Hamburg's :122352_0_0, 9.87 m on 11.17, entered
+                    # at 10.64 m/s, gave 9.40, the ego's true speed braked at 62 m/s^2)
+                    w = max(v_now + (w - wrote[1]) / scale, 0.0)
+                else:
+                    w /= scale
         if not math.isfinite(w) or w < 0.0:  # not on the road (INVALID_DOUBLE_VALUE)
             return max(v_now, 0.0)
         self._last_w[veh_id] = w
@@ -599,6 +611,9 @@ class SumoDriver:
             if float(speeds[i]) > cap:
                 self._held[vid] = (self._held.get(vid, 0.0) if i in stalls else 0.0) + float(speeds[i]) - cap
                 speeds[i] = cap
+        wrote = self._wrote
+        for i, vid in enumerate(veh_ids):
+            wrote[vid] = (hints[i], float(speeds[i]))
         self.sim.set_speed_move_xy(veh_ids, speeds, edges, lanes, x, y, angle_deg, keep_route, match_threshold,
                                    previous=True)
 
