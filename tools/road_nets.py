@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 __all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "kink_net", "bus_lane_net",
-           "jog_net", "s_turn_net", "netconvert_binary"]
+           "jog_net", "s_turn_net", "split_net", "netconvert_binary"]
 
 
 def netconvert_binary() -> str:
@@ -211,6 +211,16 @@ def s_turn_net(out: Path, length: float | None = 9.87, lead: float = 100.0, widt
     edges = [("in", "a", "j", [start, p0]), ("out", "j", "b", [p1, end])]
     con = ("in", "out", 0, 0, list(S_TURN)) + ((length,) if length is not None else ())
     return _write(out, name, nodes, edges, width, connections=[con])
+
+
+def split_net(out: Path, length: float = 300.0, width: float = 3.2, name: str = "split") -> Path:
+    """Edge ``in`` (east, two lanes, ``length`` m) splitting at ``j``: its left lane goes on
+    straight onto ``on`` (one lane), its right lane turns off onto ``off``: route ``in on``
+    from the right lane needs a lane change on ``in``, into the left lane, whatever drives there."""
+    nodes = [("a", -length, 0.0), ("j", 0.0, 0.0), ("b", 200.0, 0.0), ("c", 60.0, -60.0)]
+    edges = [("in", "a", "j", [(-length, 0.0), (0.0, 0.0)], 2), ("on", "j", "b", [(0.0, 0.0), (200.0, 0.0)], 1),
+             ("off", "j", "c", [(0.0, 0.0), (60.0, -60.0)], 1)]
+    return _write(out, name, nodes, edges, width, connections=[("in", "on", 1, 0), ("in", "off", 0, 0)])
 
 
 def main(argv: list[str]) -> int:
