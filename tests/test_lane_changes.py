@@ -257,3 +257,69 @@ def test_abort_path_continues_the_blend_c2_and_returns_within_the_peak():
         assert np.hypot(pc.x - pa.x, pc.y - pa.y).max() < 0.01  # the change's own path up to the abort
         assert np.abs(pc.kappa[-1] - pa.kappa[-1]) < 2e-3
         assert [pc.lane_id for pc in ab.pieces] == ["WE_0"] and ab.in_lane_change(np.array([s_ab]))[0]
+
+
+def _split_run(tmp_path, mode, cooperate=True, small_max=None, car_pos=10.0):
+    """tools/road_nets.py split: the ego departs on lane 0 of ``in`` beside a car on lane 1
+    (``car_pos`` [m]; the ego at 10 m), both at the speed limit; its route goes on from lane 1
+    only. Returns (end time of the ego's trip [s], emergency brakings of all vehicles, SUMO's
+    collisions, the changer, the ego's lane changes in SUMO's lane-change state terms)."""
+    from sumo_pf.sumo.safety import read_safety, safety_args
+
+    from test_evaluate import _road_nets
+
+    net = _road_nets().split_net(tmp_path)
+    rou = tmp_path / "r.rou.xml"
+    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
+                   + "".join(f'<vehicle id="{v}" type="t" depart="0" departLane="{k}" departPos="{p}" '
+                             'departSpeed="max"><route edges="in on"/></vehicle>'
+                             for v, k, p in (("ego", 0, 10.0), ("car", 1, car_pos)))
+                   + "</routes>")
+    log = tmp_path / f"log_{mode}.txt"
+    args = ["-n", str(net), "-r", str(rou), "--step-length", str(DT), "--no-step-log", "true", *safety_args(log)]
+    with open_backend("libsumo", args) as sim:
+        if mode == "alone":  # the reference: the same two cars driven by SUMO
+            end = None
+            while sim.min_expected_number() > 0 and sim.time < 60.0:
+                sim.step()
+                if end is None and "ego" in sim.arrived_ids():
+                    end = sim.time
+            changer = None
+        else:
+            loop = StepLoop(sim, load_network(net, line_store=None), EgoSelector(ids=frozenset({"ego"})),
+                            LoopOptions(longitudinal="sumo", lane_change=mode, end=60.0), warn=lambda m: None)
+            assert loop.lane_changer is not None
+            loop.lane_changer.options = LaneChangeOptions(mode, cooperate=cooperate)
+            if small_max is not None:
+                loop.small_max = small_max
+            res = loop.run()
+            (ego,) = res.egos
+            assert ego.end_reason == "arrived"
+            end, changer = ego.end_time, loop.lane_changer
+    safety = read_safety(log)
+    return end, safety.emergency_brakings(), safety.collisions, changer
+
+
+@pytest.mark.parametrize("mode,small_max,car_pos", [("none", None, 10.0), ("sumo", None, 10.0), ("none", 0, 10.0)])
+def test_the_route_plans_lane_change_is_led_by_sumos_strategic_model(tmp_path, mode, small_max, car_pos):
+    """A route-plan change into a lane where a car drives alongside, level with the ego. SUMO
+    alone: its LC2013 asks the car to let the ego in (the car slows to 11.1 m/s) and changes
+    without an emergency braking. The ego's blind blend (no
+    ``cooperate``) cut in and the car braked at 9 m/s^2 (the negative-gap cut-ins of the
+    Hamburg run). Led by SUMO's model (the copy's strategic wish kept, the blend started when
+    SUMO's state says the lane is free): no emergency braking, no collision, the ego's trip
+    within 10 % of SUMO's (the few-ego float step and the array step, small_max 0)."""
+    t_ref, eb_ref, coll_ref, _ = _split_run(tmp_path / "alone", "alone", car_pos=car_pos)
+    assert eb_ref == 0 and not coll_ref and t_ref is not None
+    _, eb_blind, _, _ = _split_run(tmp_path / "blind", mode, cooperate=False, car_pos=car_pos)
+    assert eb_blind >= 1  # the case arises without it
+    end, eb, coll, changer = _split_run(tmp_path / "coop", mode, small_max=small_max, car_pos=car_pos)
+    assert eb == 0 and not coll
+    assert abs(end - t_ref) <= 0.1 * t_ref, (end, t_ref)
+    route = [r for r in changer.made if r.kind == "route"]
+    assert route and route[0].from_lane == 0 and route[0].to_lane == 1  # started early, when SUMO said free
+
+
+def test_route_change_options_are_validated():
+    with pytest.raises(ParameterError, match="postpone_time"):
+        LaneChangeOptions(postpone_time=-1.0)

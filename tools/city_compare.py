@@ -170,7 +170,8 @@ def with_egos(files, dt, end, egos, longitudinal, tmp, gains="paper", lane_chang
         res = loop.run()
         if loop.lane_changer is not None:
             lc = loop.lane_changer
-            res.lane_changes = (lc.counts["change"], lc.counts["abort"], lc.queries)
+            res.lane_changes = (lc.counts["change"], lc.counts["abort"], lc.queries, lc.counts.get("route", 0),
+                                lc.counts.get("postpone", 0))
     trip = {e.veh_id: e.end_time - e.depart_time for e in res.egos if e.completed}
     res.true_speeds = speeds
     res.true_times = times
@@ -283,7 +284,8 @@ def main(argv=None) -> int:
     print(f"wall: reference {t1 - t0:.0f} s, with egos {t2 - t1:.0f} s")
     lc = getattr(res, "lane_changes", None)
     if lc is not None:
-        print(f"lane changes: {lc[0]} re-plans, {lc[1]} aborted in the blend, {lc[2]} lane-change states read")
+        print(f"lane changes: {lc[0]} re-plans, {lc[1]} aborted in the blend, {lc[2]} lane-change states read; "
+              f"the route plan's: {lc[3]} started when SUMO's state said free, {lc[4]} postponed (blocked)")
     print(f"red-light crossings by egos: {len(red)} by {len({v for _, v, _ in red})} egos"
           + (f" (median speed {np.median([x for *_, x in red]):.1f} m/s)" if red else ""))
     egoset = {e.veh_id for e in driven}

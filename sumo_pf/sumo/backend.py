@@ -44,6 +44,7 @@ __all__ = [
     "SPEED_MODE_ALL_CHECKS_OFF",
     "SPEED_MODE_DEFAULT",
     "LANE_CHANGE_MODE_OFF",
+    "LANE_CHANGE_MODE_STRATEGIC",
     "LANE_CHANGE_MODE_DEFAULT",
     "NextLink",
     "LaneChangeBits",
@@ -63,6 +64,10 @@ IGNORE_PERMISSIONS = 4  #: bit 2: ignore lane permissions when mapping (NOT "kee
 SPEED_MODE_DEFAULT = 31  #: SUMO's default speed mode (all safety checks on)
 SPEED_MODE_ALL_CHECKS_OFF = 0  #: no safe-speed / accel / decel / right-of-way checks
 LANE_CHANGE_MODE_OFF = 0  #: no autonomous lane changes at all
+#: strategic changes only, unless in conflict with a TraCI request (bits 0-1 = 01): SUMO's
+#: LC2013 then keeps a copy's strategic wish, adapts its speed for it and asks the target
+#: lane's follower to cooperate (with mode 0 it cancels the wish first: ``cancelRequest``)
+LANE_CHANGE_MODE_STRATEGIC = 1
 LANE_CHANGE_MODE_DEFAULT = 1621  #: SUMO's default lane-change mode
 
 
@@ -828,7 +833,8 @@ class SumoBackend:
         lcSpeedGain, lcCooperative, lcKeepRight ...) wants for a change to ``direction``
         (+1 left, -1 right), before TraCI's lane-change mode filters it
         (``vehicle.getLaneChangeState(...)[0]``): a bitset of :data:`LANE_CHANGE_BITS`.
-        Holds for egos placed with moveToXY under lane-change mode 0."""
+        Holds for egos placed with moveToXY under lane-change mode 0 or
+        :data:`LANE_CHANGE_MODE_STRATEGIC` (the state's first value is before that filter)."""
         return int(self._veh("getLaneChangeState", str(veh_id), int(direction))[0])
 
     def prepare_ego(self, veh_id: str, speed_mode: int = SPEED_MODE_ALL_CHECKS_OFF) -> None:

@@ -27,6 +27,19 @@ centre, C2, peaking at most ``abort_peak`` of the lane-centre distance off the o
 so the copy never crosses into the blocked lane). Past the half-way point the change is
 committed, as SUMO's own lane changes are.
 
+The route plan's own changes (the lanes the route needs, both modes; ``cooperate``) are led
+by SUMO's strategic model, as SUMO's own cars change: SUMO's copy keeps strategic changes in its
+lane-change mode (:data:`~sumo_pf.sumo.backend.LANE_CHANGE_MODE_STRATEGIC`; with mode 0 LC2013
+cancels the wish before it acts on it), so LC2013 adapts the copy's speed for the change (the
+ego's speed is SUMO's choice: it falls behind a car beside it) and asks the target lane's
+follower to let it in; the geometry is one blend per lane, each started when SUMO's state for
+that side says the adjacent lane is free (:meth:`LaneChanger._route_change`): early, where SUMO's
+own car would change, or at the planned blend; blocked there, the blend is re-planned
+``postpone_time`` later on the edge while a full blend still fits, else it goes on (the lane's
+end: the last chance). Measured on a split where the needed lane is occupied alongside
+(tests/test_lane_changes.py): SUMO's own driver and the ego 0 emergency brakings, the ego's blind
+blend made the car beside brake at 9 m/s^2.
+
 What is kept: :attr:`LaneChanger.made`, a bounded record (the last ``record_max``
 changes and aborts: time, ego, edge, from / to lane, reasons) and :attr:`LaneChanger.counts`;
 the current path of an ego is its own (``Ego.lane_path``), not kept here.
@@ -66,9 +79,14 @@ class LaneChangeOptions:
     abort: re-check a change during its blend and abort it when the target side turns
     blocked; abort_peak: the largest lateral offset of an abort's return, as a share of the
     lane-centre distance (below 1/2: the copy stays on the origin lane); record_max: how
-    many changes :attr:`LaneChanger.made` keeps (the oldest are dropped)."""
+    many changes :attr:`LaneChanger.made` keeps (the oldest are dropped); cooperate (both
+    modes): the route plan's own changes led by SUMO's strategic model, one blend per lane,
+    each started when SUMO's state says the adjacent lane is free, else ``postpone_time`` [s]
+    (at the ego's speed, at least 1 m) later on the edge while a blend fits (module doc)."""
 
     mode: str = "none"
+    cooperate: bool = True
+    postpone_time: float = 1.0
     hold_time: float = 5.0
     min_length: float = 20.0
     min_time: float = 2.0
@@ -79,7 +97,7 @@ class LaneChangeOptions:
     def __post_init__(self) -> None:
         if self.mode not in LANE_CHANGE_MODES:
             raise ParameterError(f"lane_change must be one of {', '.join(LANE_CHANGE_MODES)}, got {self.mode!r}")
-        for name in ("hold_time", "min_length", "min_time"):
+        for name in ("hold_time", "min_length", "min_time", "postpone_time"):
             v = getattr(self, name)
             if not (math.isfinite(v) and v >= 0):
                 raise ParameterError(f"lane-change {name} must be a finite number >= 0, got {v!r}")
@@ -115,8 +133,9 @@ def wish_of(state: int, direction: int, bits: LaneChangeBits = LANE_CHANGE_BITS)
 @dataclass(frozen=True)
 class Replan:
     """An ego's new path: the lane path, A's arc length on it [m] (re-admitted by projection);
-    kind "change" (onto ``target_lane``) or "abort" (back onto the origin lane,
-    ``target_lane``)."""
+    kind "change" (onto ``target_lane``), "abort" (back onto the origin lane,
+    ``target_lane``), "route" (the route plan's change, from now one blend per lane to
+    ``target_lane``) or "postpone" (the same, later: the adjacent lane is not free)."""
 
     veh_id: str
     lane_path: LanePath
@@ -130,7 +149,8 @@ class Replan:
 @dataclass(frozen=True)
 class LaneChangeRecord:
     """One change made or aborted: time [s], ego, edge, lane index from / to, the model's
-    reasons, kind ("change" or "abort": ``to_lane`` is then the origin lane again)."""
+    reasons, kind ("change", "abort": ``to_lane`` is then the origin lane again, "route" or
+    "postpone": the route plan's change to ``to_lane``, started now / moved later)."""
 
     time: float
     veh_id: str
@@ -169,12 +189,17 @@ class LaneChanger:
         self.queries = 0  #: lane-change states read (for the cost figure)
         #: the last ``options.record_max`` changes and aborts, oldest first
         self.made: deque[LaneChangeRecord] = deque(maxlen=options.record_max)
-        self.counts = {"change": 0, "abort": 0}  #: all changes and aborts of the run
+        #: all changes and aborts of the run (and "route" / "postpone": the route plan's, when made)
+        self.counts = {"change": 0, "abort": 0}
         self._blending: dict[str, _Blending] = {}
+        self._started: dict[str, tuple[LanePath, float]] = {}  # veh_id -> (path, blend start [m]) started
+        self._route_forced: dict[str, set[int]] = {}  # veh_id -> route indices its route plan's change re-planned
         self._n_lanes: dict[str, int] = {}
         self._gate: tuple["EgoArrays", np.ndarray, list[bool]] | None = None
 
     def forget(self, veh_id: str) -> None:
+        self._route_forced.pop(veh_id, None)
+        self._started.pop(veh_id, None)
         self._last.pop(veh_id, None)
         self._forced.pop(veh_id, None)
         self._blending.pop(veh_id, None)
@@ -182,7 +207,7 @@ class LaneChanger:
     def _record(self, t: float, plan: Replan, from_lane: int) -> None:
         self.made.append(LaneChangeRecord(t, plan.veh_id, plan.edge_id, from_lane, plan.target_lane,
                                           plan.wish.reasons, plan.kind))
-        self.counts[plan.kind] += 1
+        self.counts[plan.kind] = self.counts.get(plan.kind, 0) + 1
 
     def plans(self, sim: SumoBackend, b: "EgoArrays", t: float) -> list[Replan]:
         """The re-plans of this step for the egos of ``b`` (state at time t [s]). Only egos on
@@ -218,6 +243,14 @@ class LaneChanger:
             if ego.veh_id in done:
                 continue
             lp, s = ego.lane_path, s_all[i]
+            if self.options.cooperate and lp.blends and ego.veh_id not in self._blending:
+                route = self._route_change(sim, ego.veh_id, lp, s, float(X[i]), float(Y[i]), float(V[i]),
+                                           float(b.b_ahead[i]), dt, t)
+                if route is not None:
+                    out.append(route)
+                    continue
+            if self.options.mode == "none":
+                continue
             if s >= lp.length or any(a - self.options.min_length <= s <= e for a, e in lp.blends):
                 continue  # inside a blend, or one begins just ahead
             j = pj[i]
@@ -231,6 +264,98 @@ class LaneChanger:
                 self._record(t, plan, piece.lane_index)
                 out.append(plan)
         return out
+
+    def _route_change(self, sim: SumoBackend, veh_id: str, lp: LanePath, s: float, x: float, y: float,
+                      v: float, ahead: float, dt: float, t: float) -> Replan | None:
+        """The route plan's lane change on the ego's edge, led by SUMO's model (module doc):
+        None while it goes on as planned, else the re-plan that starts it now, one blend per
+        lane (SUMO's state for that side: a wish, not blocked, before the planned blend; or a
+        planned blend over several lanes at once) or ``postpone_time`` later (blocked where the
+        next blend begins). A at arc length s [m], pose x, y [m], speed v [m/s]; SUMO's copy
+        ``ahead`` [m] ahead of A; step dt [s]; time t [s]."""
+        reach = s + ahead + 2.0 * v * dt  # the copy's position at the end of this step, about
+        nxt = next(((a, e) for a, e in lp.blends if a > s), None)
+        if nxt is None:
+            return None
+        a, e = nxt
+        started = self._started.get(veh_id)
+        if started is not None and started[0] is lp and abs(started[1] - a) < 1e-6:
+            return None  # the blend this changer started when SUMO said the lane was free
+        inside = any(a0 <= s <= e0 for a0, e0 in lp.blends)
+        if inside and a > reach:
+            return None  # in a blend; the next (if any) is not reached in this step
+        piece = lp.piece_at(s)
+        if piece.internal:
+            return None
+        origin, after = lp.piece_at(max(a - 1e-6, 0.0)), lp.piece_at(min(e + 1e-6, lp.length))
+        ri = piece.route_index
+        if (origin.internal or after.internal or origin.route_index != ri or after.route_index != ri
+                or after.lane_index == origin.lane_index):
+            return None  # not a change on this edge
+        if ri in self._forced.get(veh_id, {}) and self._forced_by_model(veh_id, ri):
+            return None  # the model's own change ("sumo" mode): it has its re-check
+        if sim.get_lane_id(veh_id) != origin.lane_id:
+            return None  # SUMO's copy is not (yet) on the blend's origin lane: its state is for another
+        d = 1 if after.lane_index > origin.lane_index else -1
+        self.queries += 1
+        state = sim.lane_change_state(veh_id, d)
+        bits = LANE_CHANGE_BITS
+        blocked = bool(state & bits.blocked)
+        wish = bool(state & (bits.left if d > 0 else bits.right))
+        single = abs(after.lane_index - origin.lane_index) == 1
+        if a > reach:  # the blend is ahead: start it now when SUMO's own car would change now
+            if not wish or blocked or a - reach < max(v * self.options.postpone_time, 1.0):
+                return None
+            kind, later = "route", 0.0
+        elif not blocked:
+            if single:
+                return None  # the blend begins, the adjacent lane free: it goes on as planned
+            kind, later = "route", 0.0  # a blend over several lanes: one per lane from now
+        else:
+            kind, later = "postpone", max(v * self.options.postpone_time, 1.0)
+        net = self.network
+        first = lp.pieces[int(np.flatnonzero([p.route_index == ri and not p.internal for p in lp.pieces])[0])]
+        shape = np.asarray(net.lane(first.lane_id).getShape(), dtype=float)
+        pos = _along(shape, x, y)
+        la = float(_polyline_arclength(shape)[-1])
+        kept = [w for w in self._forced.get(veh_id, {}).get(ri, []) if w[1] <= pos]  # started blends stay
+        start = max(pos + v * dt + later, kept[-1][2] if kept else 0.0)
+        end = net.blend_window(la)[1]
+        target = [p for p in lp.pieces if p.route_index == ri and not p.internal][-1].lane_index
+        lane = kept[-1][0] if kept else first.lane_index
+        n = abs(target - lane)
+        if n == 0:
+            return None
+        step = min(net.lane_change_length, (end - start) / n)
+        if step < max(self.options.min_length, self.options.min_time * v):
+            return None  # no room left to wait or split: the change goes on as planned
+        sgn = 1 if target > lane else -1
+        chain = kept + [(lane + sgn * k, start + (k - 1) * step, start + k * step) for k in range(1, n + 1)]
+        forced = {k: list(vv) for k, vv in self._forced.get(veh_id, {}).items()}
+        forced[ri] = chain
+        try:
+            new = net.lane_path(lp.route, lp.pieces[0].lane_index, forced)
+        except Exception as exc:  # a re-plan that cannot be built leaves the change as planned
+            _log.warning("ego %s: the route's lane change on %s not re-planned: %s", veh_id, piece.edge_id, exc)
+            return None
+        self._forced[veh_id] = forced
+        self._route_forced.setdefault(veh_id, set()).add(ri)
+        proj = new.path.project(np.array([x]), np.array([y]), s_guess=np.array([s]), window=30.0)
+        s_new = float(proj.s[0])
+        if kind == "route":  # its first blend is not gated again (SUMO's state flickers: it made
+            # the change and the copy's moveToXY took it back, the follower reacted)
+            a_new = min((b0 for b0, b1 in new.blends if b1 > s_new), default=None)
+            if a_new is not None:
+                self._started[veh_id] = (new, float(a_new))
+        reasons = ("route", "free" if kind == "route" else "blocked")
+        plan = Replan(veh_id, new, s_new, LaneChangeWish(d, reasons), piece.edge_id, target, kind)
+        self._record(t, plan, origin.lane_index)
+        return plan
+
+    def _forced_by_model(self, veh_id: str, ri: int) -> bool:
+        """True when the forced changes on route edge ri are the lane-change model's, not the
+        route plan's re-planned by :meth:`_route_change`."""
+        return ri not in self._route_forced.get(veh_id, set())
 
     def _recheck(self, sim: SumoBackend, veh_id: str, lp: LanePath, s: float, x: float, y: float, v: float,
                  ahead: float, dt: float, t: float) -> Replan | None:

@@ -45,7 +45,7 @@ from ..core.projection import warm_project_one
 from ..core.speed import speed_envelope
 from ..core.stages import StageSet
 from ..log import sumo_columns
-from .backend import SumoBackend
+from .backend import LANE_CHANGE_MODE_STRATEGIC, SumoBackend
 from .egos import Ego, EgoConfig, EgoRegistry, EgoSelector, NotDriven, PARAM_PREFIX
 from .lanechange import LaneChanger, LaneChangeOptions
 from .longitudinal import LONGITUDINAL_MODES, SpeedCaps, SpeedsFloats, SumoDriverSpeed, make_longitudinal
@@ -148,8 +148,9 @@ class StepLoop:
         self.writeback = WriteBack(options.write_back)
         self.registry = EgoRegistry(sim, network, selector, self.longitudinal, SpeedCaps(), options.curve_cap,
                                     options.initial_e, options.initial_theta, warn=self.warn)
-        self.lane_changer = (LaneChanger(network, LaneChangeOptions(options.lane_change))
-                             if options.lane_change == "sumo" else None)
+        lc = LaneChangeOptions(options.lane_change)
+        # (mode "none" too: the route plan's own changes are led by SUMO's strategic model)
+        self.lane_changer = LaneChanger(network, lc) if lc.mode == "sumo" or lc.cooperate else None
         self.done: list[EgoSummary] = []
         self.warnings: list[str] = []
         self.steps = 0
@@ -241,6 +242,10 @@ class StepLoop:
                           "on too (e.g. --steer-delay)")
             if self.overlay is not None:
                 self.overlay.add(ego)
+            if self.lane_changer is not None and self.lane_changer.options.cooperate:
+                # SUMO's LC2013 keeps the copy's strategic wish: its speed adaptation and the
+                # target lane's cooperation for the route plan's changes (lanechange.py)
+                self.sim.set_lane_change_mode(veh_id, LANE_CHANGE_MODE_STRATEGIC)
             _log.info("t=%.2f s: ego %s steered (controller %s, d=%.3g m)", self.sim.time, veh_id,
                       ego.controller_label, ego.cfg.vehicle.d)
 
@@ -311,8 +316,12 @@ class StepLoop:
             if self.overlay is not None:
                 self.overlay.remove(p.veh_id)
                 self.overlay.add(ego)
-            _log.info("t=%.2f s: ego %s changes to lane %d of %s (%s)", self.sim.time, p.veh_id, p.target_lane,
-                      p.edge_id, ", ".join(p.wish.reasons))
+            if p.kind == "postpone":
+                _log.info("t=%.2f s: ego %s waits for a gap on lane %d of %s", self.sim.time, p.veh_id,
+                          p.target_lane, p.edge_id)
+            else:
+                _log.info("t=%.2f s: ego %s changes to lane %d of %s (%s)", self.sim.time, p.veh_id, p.target_lane,
+                          p.edge_id, ", ".join(p.wish.reasons))
 
     def step(self) -> None:
         """One control step for every ego, then one SUMO step."""
