@@ -287,9 +287,8 @@ def _split_run(tmp_path, mode, cooperate=True, small_max=None, car_pos=10.0):
             changer = None
         else:
             loop = StepLoop(sim, load_network(net, line_store=None), EgoSelector(ids=frozenset({"ego"})),
-                            LoopOptions(longitudinal="sumo", lane_change=mode, end=60.0), warn=lambda m: None)
-            assert loop.lane_changer is not None
-            loop.lane_changer.options = LaneChangeOptions(mode, cooperate=cooperate)
+                            LoopOptions(longitudinal="sumo", lane_change=mode, lane_change_cooperate=cooperate, end=60.0),
+                            warn=lambda m: None)
             if small_max is not None:
                 loop.small_max = small_max
             res = loop.run()

@@ -142,7 +142,9 @@ def test_vectorised_loop_equals_reference_urban_with_arrivals():
     files = ScenarioFiles.from_config(bundled_config("urban"))
     args = list(files.sumo_args) + ["--step-length", "0.1", "--no-step-log", "true", "--no-warnings", "true"]
     sel = EgoSelector(ids=frozenset({"ego"}), types=frozenset({"car"}), use_params=True)
-    opts = LoopOptions(longitudinal="follow", end=120.0)
+    # (the reference has no lane changes: the route plan's change on c11_c12, which SUMO's model
+    # starts early at 51.3 s, is made as planned, tests/test_lane_changes.py covers it)
+    opts = LoopOptions(longitudinal="follow", end=120.0, lane_change_cooperate=False)
     a = _run(args, files.net_file, sel, opts, True, 1200)
     b = _run(args, files.net_file, sel, opts, False, 1200)
     _compare(a, b)

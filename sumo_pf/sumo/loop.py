@@ -87,7 +87,11 @@ class LoopOptions:
     how far ahead SUMO mode looks for leaders and lights; progress: a bar on a
     terminal, else (a log) an INFO record every ``progress_interval`` [s] of simulated time;
     lane_change: "sumo" (the path re-planned when SUMO's lane-change model wants another
-    lane, :mod:`~sumo_pf.sumo.lanechange`) or "none" (the route's lanes only); ease_jogs:
+    lane, :mod:`~sumo_pf.sumo.lanechange`) or "none" (the route's lanes only);
+    lane_change_cooperate: the route plan's own changes led by SUMO's strategic model (one blend
+    per lane, started when SUMO says the lane is free; the copies keep strategic changes in their
+    lane-change mode, so SUMO adapts their speed and its followers let them in; False: the
+    route plan's blends as planned, lane-change mode 0); ease_jogs:
     with SUMO's speeds, lane paths take lane jogs at the lane's speed within the lane
     (:class:`~sumo_pf.core.reference.SpeedBand`; False: on the centre lines, as at constant speed).
     """
@@ -103,11 +107,12 @@ class LoopOptions:
     progress: bool = False
     progress_interval: float = 10.0
     lane_change: str = "none"
+    lane_change_cooperate: bool = True
     ease_jogs: bool = True
 
     def __post_init__(self) -> None:
         WriteBack(self.write_back)  # validates
-        LaneChangeOptions(self.lane_change)  # validates
+        LaneChangeOptions(self.lane_change, cooperate=self.lane_change_cooperate)  # validates
         if self.longitudinal not in LONGITUDINAL_MODES:
             raise ParameterError("longitudinal must be 'sumo' or 'constant'")
         if self.longitudinal == "constant" and (self.speed is None or self.speed <= 0):
@@ -148,7 +153,7 @@ class StepLoop:
         self.writeback = WriteBack(options.write_back)
         self.registry = EgoRegistry(sim, network, selector, self.longitudinal, SpeedCaps(), options.curve_cap,
                                     options.initial_e, options.initial_theta, warn=self.warn)
-        lc = LaneChangeOptions(options.lane_change)
+        lc = LaneChangeOptions(options.lane_change, cooperate=options.lane_change_cooperate)
         # (mode "none" too: the route plan's own changes are led by SUMO's strategic model)
         self.lane_changer = LaneChanger(network, lc) if lc.mode == "sumo" or lc.cooperate else None
         self.done: list[EgoSummary] = []
