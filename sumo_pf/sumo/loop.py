@@ -45,7 +45,7 @@ from ..core.projection import warm_project_one
 from ..core.speed import speed_envelope
 from ..core.stages import StageSet
 from ..log import sumo_columns
-from .backend import SumoBackend
+from .backend import LANE_CHANGE_MODE_STRATEGIC, SumoBackend
 from .egos import Ego, EgoConfig, EgoRegistry, EgoSelector, NotDriven, PARAM_PREFIX
 from .lanechange import LaneChanger, LaneChangeOptions
 from .longitudinal import LONGITUDINAL_MODES, SpeedCaps, SpeedsFloats, SumoDriverSpeed, make_longitudinal
@@ -87,7 +87,11 @@ class LoopOptions:
     how far ahead SUMO mode looks for leaders and lights; progress: a bar on a
     terminal, else (a log) an INFO record every ``progress_interval`` [s] of simulated time;
     lane_change: "sumo" (the path re-planned when SUMO's lane-change model wants another
-    lane, :mod:`~sumo_pf.sumo.lanechange`) or "none" (the route's lanes only); ease_jogs:
+    lane, :mod:`~sumo_pf.sumo.lanechange`) or "none" (the route's lanes only);
+    lane_change_cooperate: the route plan's own changes led by SUMO's strategic model (one blend
+    per lane, started when SUMO says the lane is free; the copies keep strategic changes in their
+    lane-change mode, so SUMO adapts their speed and its followers let them in; False: the
+    route plan's blends as planned, lane-change mode 0); ease_jogs:
     with SUMO's speeds, lane paths take lane jogs at the lane's speed within the lane
     (:class:`~sumo_pf.core.reference.SpeedBand`; False: on the centre lines, as at constant speed).
     """
@@ -103,11 +107,12 @@ class LoopOptions:
     progress: bool = False
     progress_interval: float = 10.0
     lane_change: str = "none"
+    lane_change_cooperate: bool = True
     ease_jogs: bool = True
 
     def __post_init__(self) -> None:
         WriteBack(self.write_back)  # validates
-        LaneChangeOptions(self.lane_change)  # validates
+        LaneChangeOptions(self.lane_change, cooperate=self.lane_change_cooperate)  # validates
         if self.longitudinal not in LONGITUDINAL_MODES:
             raise ParameterError("longitudinal must be 'sumo' or 'constant'")
         if self.longitudinal == "constant" and (self.speed is None or self.speed <= 0):
@@ -148,8 +153,9 @@ class StepLoop:
         self.writeback = WriteBack(options.write_back)
         self.registry = EgoRegistry(sim, network, selector, self.longitudinal, SpeedCaps(), options.curve_cap,
                                     options.initial_e, options.initial_theta, warn=self.warn)
-        self.lane_changer = (LaneChanger(network, LaneChangeOptions(options.lane_change))
-                             if options.lane_change == "sumo" else None)
+        lc = LaneChangeOptions(options.lane_change, cooperate=options.lane_change_cooperate)
+        # (mode "none" too: the route plan's own changes are led by SUMO's strategic model)
+        self.lane_changer = LaneChanger(network, lc) if lc.mode == "sumo" or lc.cooperate else None
         self.done: list[EgoSummary] = []
         self.warnings: list[str] = []
         self.steps = 0
@@ -241,6 +247,10 @@ class StepLoop:
                           "on too (e.g. --steer-delay)")
             if self.overlay is not None:
                 self.overlay.add(ego)
+            if self.lane_changer is not None and self.lane_changer.options.cooperate:
+                # SUMO's LC2013 keeps the copy's strategic wish: its speed adaptation and the
+                # target lane's cooperation for the route plan's changes (lanechange.py)
+                self.sim.set_lane_change_mode(veh_id, LANE_CHANGE_MODE_STRATEGIC)
             _log.info("t=%.2f s: ego %s steered (controller %s, d=%.3g m)", self.sim.time, veh_id,
                       ego.controller_label, ego.cfg.vehicle.d)
 
@@ -311,8 +321,12 @@ class StepLoop:
             if self.overlay is not None:
                 self.overlay.remove(p.veh_id)
                 self.overlay.add(ego)
-            _log.info("t=%.2f s: ego %s changes to lane %d of %s (%s)", self.sim.time, p.veh_id, p.target_lane,
-                      p.edge_id, ", ".join(p.wish.reasons))
+            if p.kind == "postpone":
+                _log.info("t=%.2f s: ego %s waits for a gap on lane %d of %s", self.sim.time, p.veh_id,
+                          p.target_lane, p.edge_id)
+            else:
+                _log.info("t=%.2f s: ego %s changes to lane %d of %s (%s)", self.sim.time, p.veh_id, p.target_lane,
+                          p.edge_id, ", ".join(p.wish.reasons))
 
     def step(self) -> None:
         """One control step for every ego, then one SUMO step."""
