@@ -227,3 +227,55 @@ def test_the_egos_true_speed_steps_not_at_a_lane_shorter_for_sumo_than_its_shape
     assert sorted(e.end_reason for e in res.egos) == ["arrived"] * n
     assert max(e.max_decel for e in res.egos) <= 4.5 + 1e-6, [e.max_decel for e in res.egos]
     assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]
+
+
+@pytest.mark.parametrize("dt", [0.02, 0.1])
+def test_a_lane_shorter_than_a_step_does_not_set_the_speed_of_the_way_past_it(tmp_path, dt):
+    """tools/road_nets.py tiny_lane: ``:j_0_0`` is a geometry node's internal lane, 0.27 m long
+    for SUMO on 0.19 m of shape (Hamburg's ``:582609102_0_0``), 15 m before a red light. The
+    egos brake for the light as SUMO's own cars do (4.5 m/s^2 at most, SUMO alone on the same
+    files); where SUMO's copy stood on the short lane, the stop speed for the line was taken in
+    that lane's units (1.41 SUMO metres per metre) for the whole way to it: ego0 went from 13.9
+    to 9.6 m/s in one step (165 m/s^2 at 0.02 s) and SUMO read an emergency braking. Measured
+    over the way a step or a stop spans (:meth:`SumoDriver.scale_over`), no ego brakes beyond
+    decel above 2 m/s but by the copy's lead (SUMO stops its copy, a step ahead of the ego,
+    within d - v dt of the line instead of d: 4 % more in ego0's last metres, measured 4.61 and
+    4.65 m/s^2), none beyond emergencyDecel at all, and SUMO reads no emergency braking. (Left:
+    below 1.1 m/s in ego0's last metre, up to 7 m/s^2 at 0.02 s, where the short lane's 8 cm
+    between SUMO's way to the line and the ego's remain; 4.5 with a short lane as long as its
+    shape.)"""
+    import libsumo
+
+    net = _road_nets().tiny_lane_net(tmp_path)
+    rou = tmp_path / "r.rou.xml"
+    n = 7
+    veh = "".join(f'<vehicle id="ego{i}" type="t" route="r" depart="{10 * i}" departPos="{0.2 * i:.1f}" '
+                  'departSpeed="13.89"/>' for i in range(n))
+    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
+                   f'<route id="r" edges="in out after"/>{veh}</routes>')
+    log = tmp_path / "log.txt"
+    args = ["-n", str(net), "-r", str(rou), "--step-length", str(dt), "--no-step-log", "true", *safety_args(log)]
+    rows = []
+    with open_backend("libsumo", args) as sim:
+        assert abs(sim.lane_length(":j_0_0") - 0.27) < 1e-9
+        libsumo.trafficlight.setRedYellowGreenState("b", "r")
+        loop = StepLoop(sim, load_network(net), EgoSelector(ids=frozenset(f"ego{i}" for i in range(n))),
+                        LoopOptions(longitudinal="sumo", lane_change="none", end=10.0 * n + 5.0), sink=rows.append)
+        while not loop.finished():
+            loop.step()
+        loop.finish_all()
+    v = np.concatenate([np.asarray(r["v"]) for r in rows])
+    ids = np.concatenate([np.asarray(r["veh_id"]) for r in rows])
+    lanes = np.concatenate([np.asarray(r["lane_id"]) for r in rows])
+    if dt < 0.05:  # (at 0.1 s the steps pass over it)
+        assert (lanes == ":j_0_0").sum() >= 1  # a copy was read on the short lane
+    worst = hardest = 0.0
+    for vid in np.unique(ids):
+        vi = v[ids == vid]
+        dec = (vi[:-1] - vi[1:]) / dt
+        worst = max(worst, float(np.max(dec[vi[:-1] > 2.0], initial=0.0)))
+        hardest = max(hardest, float(np.max(dec, initial=0.0)))
+    assert worst <= 1.05 * 4.5, worst
+    assert hardest <= 9.0, hardest
+    assert min(float(np.min(v[ids == vid])) for vid in np.unique(ids)) < 0.1  # they all stood at the light
+    assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]

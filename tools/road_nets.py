@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 __all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "kink_net", "bus_lane_net",
-           "jog_net", "s_turn_net", "split_net", "netconvert_binary"]
+           "jog_net", "s_turn_net", "split_net", "tiny_lane_net", "netconvert_binary"]
 
 
 def netconvert_binary() -> str:
@@ -34,8 +34,9 @@ def _shape(pts) -> str:
 def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: float,
            connections: list[tuple] = (), lanes: int = 1, spread: str = "center", speed: float = 13.89,
            allow: dict[tuple[str, int], str] | None = None) -> Path:
-    """nodes: (id, x, y[, junction shape]); edges: (id, from, to, shape points[, lanes[, length]]) (lanes 0 or
-    absent: ``lanes``; length [m]: SUMO's length of the edge, apart from its shape's);
+    """nodes: (id, x, y[, junction shape (None: netconvert's)[, node type (default priority)]]);
+    edges: (id, from, to, shape points[, lanes[, length]]) (lanes 0 or absent: ``lanes``; length
+    [m]: SUMO's length of the edge, apart from its shape's);
     connections: (from edge, to edge[, from lane, to lane[, internal lane shape[, its length]]]) added to
     netconvert's own (lanes 0 to 0 unless given); lanes: per edge unless the edge gives its
     own; spread: netconvert's spreadType; speed: the edges' speed limit [m/s]; allow: {(edge,
@@ -43,8 +44,9 @@ def _write(out: Path, name: str, nodes: list[tuple], edges: list[tuple], width: 
     out.mkdir(parents=True, exist_ok=True)
     nod = out / f"{name}.nod.xml"
     edg = out / f"{name}.edg.xml"
-    nod.write_text("<nodes>\n" + "".join(f'    <node id="{n[0]}" x="{n[1]:.3f}" y="{n[2]:.3f}" type="priority"'
-                                         + (f' shape="{_shape(n[3])}"' if len(n) > 3 else "") + "/>\n"
+    nod.write_text("<nodes>\n" + "".join(f'    <node id="{n[0]}" x="{n[1]:.3f}" y="{n[2]:.3f}" '
+                                         f'type="{n[4] if len(n) > 4 else "priority"}"'
+                                         + (f' shape="{_shape(n[3])}"' if len(n) > 3 and n[3] else "") + "/>\n"
                                          for n in nodes) + "</nodes>\n")
     edg.write_text("<edges>\n" + "".join(
         f'    <edge id="{e[0]}" from="{e[1]}" to="{e[2]}" numLanes="{e[4] if len(e) > 4 and e[4] else lanes}" '
@@ -221,6 +223,21 @@ def split_net(out: Path, length: float = 300.0, width: float = 3.2, name: str = 
     edges = [("in", "a", "j", [(-length, 0.0), (0.0, 0.0)], 2), ("on", "j", "b", [(0.0, 0.0), (200.0, 0.0)], 1),
              ("off", "j", "c", [(0.0, 0.0), (60.0, -60.0)], 1)]
     return _write(out, name, nodes, edges, width, connections=[("in", "on", 1, 0), ("in", "off", 0, 0)])
+
+
+def tiny_lane_net(out: Path, gap: float = 0.19, length: float = 0.27, lead: float = 100.0, to_light: float = 15.0,
+                  width: float = 3.2, name: str = "tiny") -> Path:
+    """Edge ``in`` (``lead`` m) onto ``out`` (``to_light`` m) through junction ``j``, whose
+    internal lane ``:j_0_0`` spans a ``gap`` m of shape with SUMO's length ``length`` m
+    (Hamburg's ``:582609102_0_0``: 0.19 m of shape, 0.27 m long, a geometry node inside a
+    street), then the traffic light ``b`` at the end of ``out`` and edge ``after`` (50 m):
+    route ``in out after``."""
+    x1 = lead + gap
+    nodes = [("a", 0.0, 0.0), ("j", lead + 0.5 * gap, 0.0, [(lead, -1.6), (x1, -1.6), (x1, 1.6), (lead, 1.6)]),
+             ("b", x1 + to_light, 0.0, None, "traffic_light"), ("c", x1 + to_light + 50.0, 0.0)]
+    edges = [("in", "a", "j", [(0.0, 0.0), (lead, 0.0)]), ("out", "j", "b", [(x1, 0.0), (x1 + to_light, 0.0)]),
+             ("after", "b", "c", [(x1 + to_light, 0.0), (x1 + to_light + 50.0, 0.0)])]
+    return _write(out, name, nodes, edges, width, connections=[("in", "out", 0, 0, [(lead, 0.0), (x1, 0.0)], length)])
 
 
 def main(argv: list[str]) -> int:

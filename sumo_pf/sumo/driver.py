@@ -325,6 +325,23 @@ class SumoDriver:
             self._scale[lane_id] = f
         return f
 
+    def scale_over(self, lane_id: str, pos: float, dist: float) -> float:
+        """SUMO's length per metre of shape over the ``dist`` [m, SUMO's] ahead of SUMO's
+        position ``pos`` [m] on ``lane_id``: the lane's own :meth:`lane_scale` while that
+        distance stays on it, and beyond its end the lanes after it counted at 1. Used for the
+        way to a light's line and for a held (stalled) step's speed, where the copy stood on
+        a lane it leaves: a lane shorter than the way does not stand for it. Hamburg's
+        ``:582609102_0_0`` (a geometry node's 0.27 m on 0.19 m of shape, scale 1.41) put SUMO's
+        stop speed for a red light 20 m on in its units, and the ego crossing it braked from
+        13.9 to 9.6 m/s in one 0.1 s step (at 0.02 s: 193 m/s^2)."""
+        s0 = self.lane_scale(lane_id)
+        if s0 == 1.0 or not lane_id or not (math.isfinite(pos) and dist > 0.0):
+            return s0
+        rest = max(self._lane(lane_id)[1] - pos, 0.0)
+        if dist <= rest:
+            return s0
+        return dist / (rest / s0 + (dist - rest))
+
     def _successors(self, lane_id: str) -> list[str]:
         got = self._next.get(lane_id)
         if got is None:
@@ -383,7 +400,8 @@ class SumoDriver:
         self._v_now[veh_id] = v_now
         # SUMO's driver chose w on the lane its copy was on when the step began (read in the
         # last call); the copy may have moved on to a lane of another length/shape ratio since
-        planned_on = self._now.get(veh_id, (lane_id, 0.0))[0] or lane_id
+        before = self._now.get(veh_id)
+        planned_on, pos0 = (before[0], before[1]) if before is not None and before[0] else (lane_id, lane_pos)
         self._now[veh_id] = (lane_id, lane_pos)
         if veh_id in self._held:
             # SUMO's driver planned from the stalled speed, ``deficit`` [its units] below the
@@ -393,7 +411,7 @@ class SumoDriver:
             w_last = self._last_w.get(veh_id, v_now)
             w = sim.get_speed_without_traci(veh_id)
             if math.isfinite(w) and w >= 0.0:
-                w = min((w + deficit) / self.lane_scale(planned_on), w_last)
+                w = min((w + deficit) / self.scale_over(planned_on, pos0, (w + deficit) * self.dt), w_last)
         else:
             w = sim.get_speed_without_traci(veh_id)
             if math.isfinite(w) and w >= 0.0:
@@ -473,8 +491,8 @@ class SumoDriver:
         if state not in "yYrRu":  # green (or off): no decision to keep
             self._decided.pop(veh_id, None)
             return math.inf
-        scale = self.lane_scale(lane_id)
-        v = max(v_now, 0.0) * scale  # SUMO's units on the copy's lane
+        scale = self.scale_over(lane_id, lane_pos, dist)
+        v = max(v_now, 0.0) * scale  # SUMO's units on the way to the line
         decel = (self._limits.get(veh_id) or (self.sim.get_decel(veh_id), 0.0, 0.0))[0]
         if got is None:
             go = state in "yY" and not (dist > brake_gap(v, decel, self.dt) or v < decel * self.dt)
