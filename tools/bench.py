@@ -599,7 +599,7 @@ class Targets:
             print(f"{'PASS' if r <= lim else 'MISS'}  {r:7.2f}x  (target <= {lim:g}x)  {what}")
 
 
-USE_PARTS = ("bundled", "cities", "paths", "many", "evaluate", "start")
+USE_PARTS = ("bundled", "cities", "paths", "replans", "many", "evaluate", "start")
 
 
 def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets, parts=USE_PARTS) -> None:
@@ -640,6 +640,8 @@ def use_tables(tmp: FsPath, quick: bool, repeats: int, targets: Targets, parts=U
                         m["plugin"]["loop_cpu"] / m["floor"]["loop_cpu"], 5.0)
     if "paths" in parts:
         paths_table(tmp, ["tavf_hamburg"] if quick else ["tavf_hamburg", "port_cologne"])
+    if "replans" in parts:
+        replans_table(tmp, ["tavf_hamburg"] if quick else ["tavf_hamburg", "port_cologne"])
     if "many" in parts:
         many_table(tmp, 60.0 if quick else 300.0, targets)
     if "evaluate" in parts:
@@ -663,6 +665,49 @@ def city_path_cost(tmp: FsPath, city: str, k: int = 15) -> dict:
             rn.lane_path(edges, 0)
         out[name] = time.process_time() - c0
     return out
+
+
+def replan_cost(tmp: FsPath, city: str, k: int = 15) -> dict:
+    """CPU [s] per lane-change re-plan on k routes of 0.5-4 km of the city's own demand (no
+    line store): a change on the multi-lane edge nearest each route's middle, the path built
+    from that edge on (what the lane changer builds) and, for comparison, for the whole route."""
+    import warnings
+
+    net, routes = city_routes(tmp, city, k=k, lo=500.0, hi=4000.0)
+    rn = load_network(net, line_store=None)
+    rn.lane_path(routes[0][1], 0)  # the modules the build loads
+    whole = part = 0.0
+    done, where = 0, 0.0
+    with warnings.catch_warnings():
+        warnings.simplefilter("ignore")  # the maps' own sharp lanes: not what this row times
+        for _, edges, _ in routes:
+            base = rn.lane_path(edges, 0)
+            cands = [p for p in base.pieces if not p.internal and len(rn.edge(p.edge_id).getLanes()) > 1
+                     and rn.edge(p.edge_id).getLength() > 80.0]
+            if not cands:
+                continue
+            p = min(cands, key=lambda q: abs(q.s_start - 0.5 * base.length))
+            n_lanes = len(rn.edge(p.edge_id).getLanes())
+            change = (p.lane_index + 1 if p.lane_index + 1 < n_lanes else p.lane_index - 1, 10.0,
+                      min(70.0, rn.edge(p.edge_id).getLength() - 5.0))
+            c0 = time.process_time()
+            rn.lane_path(edges, 0, {p.route_index: [change]})
+            c1 = time.process_time()
+            rn.lane_path(edges[p.route_index:], p.lane_index, {0: [change]})
+            whole, part = whole + c1 - c0, part + time.process_time() - c1
+            done, where = done + 1, where + p.s_start / base.length
+    return {"routes": done, "whole": whole / max(done, 1), "part": part / max(done, 1), "at": where / max(done, 1)}
+
+
+def replans_table(tmp: FsPath, cities: list[str]) -> None:
+    print("\n# lane-change re-plans on city routes (the demand's trips, 0.5-4 km; a change on the multi-lane "
+          "edge nearest the route's middle; no line store): CPU per re-plan, the route from the edge of the "
+          "change on (what is built) / the whole route")
+    for city in cities:
+        r = replan_cost(tmp, city)
+        print(f"{city}: {r['routes']} routes, the change at {r['at']:.2f} of the route on average: "
+              f"{r['part'] * 1e3:.1f} / {r['whole'] * 1e3:.1f} ms ({r['whole'] / max(r['part'], 1e-9):.2f}x)",
+              flush=True)
 
 
 def paths_table(tmp: FsPath, cities: list[str]) -> None:
