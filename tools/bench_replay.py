@@ -4,7 +4,7 @@
 ``record OUT.json -- <sumo-pf run arguments>``
     The ``sumo-pf run`` process (``sumo_pf.app.cli.main`` in this process), with the SUMO
     calls that matter for the floor recorded: the command libsumo is started with, per
-    simulation step the egos taken over (speed mode), every setSpeed/setPreviousSpeed +
+    simulation step the egos taken over (speed mode; lane-change mode), every setSpeed/setPreviousSpeed +
     moveToXY with its arguments, and removals. Also the wall times of the first step
     and of every step (the loop). The recording appends a few lists per step.
 
@@ -50,6 +50,7 @@ def record(out: str, argv: list[str]) -> int:
     libsumo.start = start_rec
     B = backend.SumoBackend
     step0, move0, prep0, rem0 = B.step, B.set_speed_move_xy, B.prepare_ego, B.remove
+    lcm0 = B.set_lane_change_mode
 
     def step(self):
         step0(self)
@@ -80,7 +81,12 @@ def record(out: str, argv: list[str]) -> int:
         cur.append(["r", str(veh_id), reason])
         return rem0(self, veh_id, reason)
 
+    def lcm(self, veh_id, mode):  # (the egos' copies drive under SUMO's strategic lane-change mode)
+        cur.append(["l", str(veh_id), int(mode)])
+        return lcm0(self, veh_id, mode)
+
     B.step, B.set_speed_move_xy, B.prepare_ego, B.remove = step, move, prep, rem
+    B.set_lane_change_mode = lcm
     import contextlib
     import io
 
@@ -140,6 +146,8 @@ def replay(path: str) -> int:
                 veh.setLaneChangeMode(ev[1], 0)
                 veh.subscribe(ev[1], variables)
                 egos += 1
+            elif ev[0] == "l":
+                veh.setLaneChangeMode(ev[1], ev[2])
             else:  # unsubscribe first (else SUMO 1.28's next step fails, as in the plugin's backend)
                 veh.unsubscribe(ev[1])
                 veh.remove(ev[1], tc.REMOVE_ARRIVED)
