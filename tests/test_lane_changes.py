@@ -365,3 +365,54 @@ def test_the_route_plans_lane_change_is_led_by_sumos_strategic_model(tmp_path, m
 def test_route_change_options_are_validated():
     with pytest.raises(ParameterError, match="postpone_time"):
         LaneChangeOptions(postpone_time=-1.0)
+
+
+def test_a_change_on_a_later_edge_keeps_the_log_along_the_route(tmp_path):
+    """tools/road_nets.py split with a 150 m two-lane edge ``pre`` before ``in``: the route plan's
+    change is on the route's second edge, so the re-planned path starts there (Replan.s_cut is
+    that edge's start on the old path). The log's ``s`` goes on along the route (Ego.s_offset):
+    it never steps back and grows by the distance driven, so the admission path's segments
+    (``evaluate``) still read it; the ego completes its route (the coverage carried over)."""
+    from test_evaluate import _road_nets
+
+    net = _road_nets().split_net(tmp_path, pre=150.0)
+    rou = tmp_path / "r.rou.xml"
+    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
+                   '<vehicle id="ego" type="t" depart="0" departLane="0" departPos="0" departSpeed="max">'
+                   '<route edges="pre in on"/></vehicle></routes>')
+    rows = []
+    with open_backend("libsumo", ["-n", str(net), "-r", str(rou), "--step-length", str(DT), "--no-step-log",
+                                  "true"]) as sim:
+        loop = StepLoop(sim, load_network(net, line_store=None), EgoSelector(ids=frozenset({"ego"})),
+                        LoopOptions(longitudinal="sumo", lane_change="none", end=60.0), sink=rows.append,
+                        warn=lambda m: None)
+        last = None
+        while not loop.finished(stop_when_egos_done=True):
+            loop.step()
+            if "ego" in loop.egos:
+                last = loop.egos["ego"].lane_path
+        loop.finish_all()
+        res = loop.result()
+    (ego,) = res.egos
+    assert ego.completed and ego.route_coverage >= 0.99, (ego.end_reason, ego.route_coverage)
+    made = [r for r in loop.lane_changer.made if r.kind in ("route", "postpone")]
+    assert made and made[0].edge_id == "in"
+    assert last is not None and last.route[0] == "in"  # the path of the change starts on its edge
+    s = np.concatenate([np.asarray(r["s"]) for r in rows])
+    v = np.concatenate([np.asarray(r["v"]) for r in rows])
+    ds = np.diff(s)
+    assert ds.min() > -1e-6, ds.min()  # never back (the new path's s is offset by the route behind)
+    # each step's advance is the step's distance along the path (the blend's few cm of extra
+    # arc length aside: a step of a 60 m blend over 3.2 m is at most 0.3 % longer)
+    # (from the third row on: the first two are the admission's, before the first pose is driven)
+    err = np.abs(ds - v[:-1] * DT)[2:]
+    assert err.max() < 0.01 * 14.0 * DT + 0.05, err.max()
+    base = load_network(net, line_store=None).lane_path(["pre", "in", "on"], 0)
+    assert abs(s[-1] - base.length) < 5.0  # the end of the route, in the admission path's coordinates
+    # the coverage carried over is the one the admission path gives for the log's span
+    from sumo_pf.core.params import Vehicle
+
+    veh = Vehicle()
+    ahead = veh.rear_to_bumper - veh.d
+    lo, hi = max(s[0] + ahead - veh.length, 0.0), min(s[-1] + v[-1] * DT + ahead, base.length)
+    assert ego.route_coverage == pytest.approx(base.lane_length_covered(lo, hi) / base.lane_length, abs=2e-3)

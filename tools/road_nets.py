@@ -215,14 +215,21 @@ def s_turn_net(out: Path, length: float | None = 9.87, lead: float = 100.0, widt
     return _write(out, name, nodes, edges, width, connections=[con])
 
 
-def split_net(out: Path, length: float = 300.0, width: float = 3.2, name: str = "split") -> Path:
+def split_net(out: Path, length: float = 300.0, width: float = 3.2, name: str = "split", pre: float = 0.0) -> Path:
     """Edge ``in`` (east, two lanes, ``length`` m) splitting at ``j``: its left lane goes on
     straight onto ``on`` (one lane), its right lane turns off onto ``off``: route ``in on``
-    from the right lane needs a lane change on ``in``, into the left lane, whatever drives there."""
+    from the right lane needs a lane change on ``in``, into the left lane, whatever drives there.
+    ``pre`` > 0: a two-lane edge ``pre`` of that length [m] before ``in`` (lane to lane; route
+    ``pre in on``: the change is then on the route's second edge)."""
     nodes = [("a", -length, 0.0), ("j", 0.0, 0.0), ("b", 200.0, 0.0), ("c", 60.0, -60.0)]
     edges = [("in", "a", "j", [(-length, 0.0), (0.0, 0.0)], 2), ("on", "j", "b", [(0.0, 0.0), (200.0, 0.0)], 1),
              ("off", "j", "c", [(0.0, 0.0), (60.0, -60.0)], 1)]
-    return _write(out, name, nodes, edges, width, connections=[("in", "on", 1, 0), ("in", "off", 0, 0)])
+    connections = [("in", "on", 1, 0), ("in", "off", 0, 0)]
+    if pre > 0.0:
+        nodes.append(("p", -length - pre, 0.0))
+        edges.append(("pre", "p", "a", [(-length - pre, 0.0), (-length, 0.0)], 2))
+        connections += [("pre", "in", 0, 0), ("pre", "in", 1, 1)]
+    return _write(out, name, nodes, edges, width, connections=connections)
 
 
 def tiny_lane_net(out: Path, gap: float = 0.19, length: float = 0.27, lead: float = 100.0, to_light: float = 15.0,

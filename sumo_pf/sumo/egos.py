@@ -222,6 +222,9 @@ class Ego:
     #: (lane length driven [m], lane length [m]) of the route on the paths before this one
     #: (a lane change's path covers the route from its edge on: route coverage)
     cov_before: tuple[float, float] = (0.0, 0.0)
+    #: arc length [m] of the route behind this path's start (a lane change's path starts on the
+    #: edge of the change): the log's ``s`` is ``s + s_offset``, continuous along the route
+    s_offset: float = 0.0
     stage_state: EgoStageState | None = None  #: its sensor/actuator/plant states between set changes
     gains_label: str = ""  #: which gains drive it (designed / scheduled / fixed, and their values)
     speed_factor: float | None = None  #: its vType's speed factor (lane speed limits), None: no limits
@@ -341,6 +344,7 @@ class EgoArrays:
         self.d = f(lambda e: e.cfg.vehicle.d)
         self.rtb = f(lambda e: e.cfg.vehicle.rear_to_bumper)
         self.b_ahead = self.rtb - self.d
+        self.s_offset = f(lambda e: e.s_offset)  # the log's s: along the route (Ego.s_offset)
         self.accel = f(lambda e: e.accel)
         self.decel = f(lambda e: e.decel)
         self.max_speed = f(lambda e: e.max_speed)
@@ -663,6 +667,7 @@ class EgoRegistry:
             done, total = ego.cov_before
             ego.cov_before = (done + old.lane_length_covered(lo, s_cut), total + old.lane_length_covered(0.0, s_cut))
             ego.s0 = 0.0  # the body has covered the new path from its start on
+            ego.s_offset += float(s_cut)
         ego.lane_path, ego.s = lane_path, float(s)
         ego.envelope = self.caps.envelope(lane_path, ego.cfg.limits.a_lat_max if self.curve_cap else None,
                                           ego.decel, ego.speed_factor)

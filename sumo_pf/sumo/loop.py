@@ -420,7 +420,8 @@ class StepLoop:
         self._stats.update(e, out.obs.theta, st.theta0, b.v, b.last_gamma, gamma, b.l, dt, keep, lane_dev, v_next)
         if self.sink is not None and (keep is None or keep.any()):
             assert path_dev is not None  # computed whenever there is a sink
-            row = {"t": np.full(n, t), "veh_id": b.ids_arr, "x": b.x, "y": b.y, "psi": b.psi, "s": s, "e": e,
+            row = {"t": np.full(n, t), "veh_id": b.ids_arr, "x": b.x, "y": b.y, "psi": b.psi,
+                   "s": s + b.s_offset, "e": e,
                    "theta": out.obs.theta, "theta0": st.theta0, "kappa": foot.kappa, "gamma": gamma,
                    "gamma_ff": st.gamma_ff, "gamma_fb": st.gamma_fb, "v": b.v,
                    "lane_id": np.asarray(states.lane_id), "lane_lat": states.lateral_offset,
@@ -570,7 +571,8 @@ class StepLoop:
                 assert path_dev is not None
                 fa = [np.array(c) for c in zip(*foot)]
                 oa = [np.array(c) for c in zip(*OUT)]
-                row = {"t": np.full(n, t), "veh_id": b.ids_arr, "x": b.x, "y": b.y, "psi": b.psi, "s": fa[0],
+                row = {"t": np.full(n, t), "veh_id": b.ids_arr, "x": b.x, "y": b.y, "psi": b.psi,
+                       "s": fa[0] + b.s_offset,
                        "e": fa[1], "theta": oa[0], "theta0": oa[1], "kappa": fa[5], "gamma": np.array(GAM),
                        "gamma_ff": oa[2], "gamma_fb": oa[3], "v": b.v,
                        "lane_id": np.asarray(states.lane_id),
