@@ -128,6 +128,17 @@ def test_no_emergency_braking_where_a_pose_past_the_lane_end_lands_on_a_slower_l
 
 
 
+def _egos_one_after_another(tmp_path, n: int, edges: str, depart_speed: float):
+    """Route file of n egos ``ego0..`` on route ``edges``, departing 10 s apart at
+    ``depart_speed`` [m/s], each 0.2 m further on (so their steps fall elsewhere on a lane)."""
+    rou = tmp_path / "r.rou.xml"
+    veh = "".join(f'<vehicle id="ego{i}" type="t" route="r" depart="{10 * i}" departPos="{0.2 * i:.1f}" '
+                  f'departSpeed="{depart_speed:g}"/>' for i in range(n))
+    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
+                   f'<route id="r" edges="{edges}"/>{veh}</routes>')
+    return rou
+
+
 @pytest.mark.parametrize("small_max", [SMALL_MAX, 0])
 def test_no_emergency_braking_on_an_s_turn_shorter_for_sumo_than_its_shape(tmp_path, small_max):
     """tools/road_nets.py s_turn: ``:j_0_0`` is Hamburg's ``:122352_0_0``, an S of 11.17 m that
@@ -142,12 +153,8 @@ def test_no_emergency_braking_on_an_s_turn_shorter_for_sumo_than_its_shape(tmp_p
     start 0.2 m apart (a step at 13 m/s is 1.3 m); in mixed units 2 of them were read braking
     at 9 m/s^2, compared in SUMO's units none."""
     net = _road_nets().s_turn_net(tmp_path)
-    rou = tmp_path / "r.rou.xml"
     n = 7
-    veh = "".join(f'<vehicle id="ego{i}" type="t" route="r" depart="{10 * i}" departPos="{0.2 * i:.1f}" '
-                  'departSpeed="13"/>' for i in range(n))
-    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
-                   f'<route id="r" edges="in out"/>{veh}</routes>')
+    rou = _egos_one_after_another(tmp_path, n, "in out", 13)
     log = tmp_path / "log.txt"
     args = ["-n", str(net), "-r", str(rou), "--step-length", "0.1", "--no-step-log", "true", *safety_args(log)]
     sel = EgoSelector(ids=frozenset(f"ego{i}" for i in range(n)))
@@ -212,12 +219,8 @@ def test_the_egos_true_speed_steps_not_at_a_lane_shorter_for_sumo_than_its_shape
     saw (two of seven egos at 0.02 s). Taken as SUMO's change of the speed it was given, the
     ego brakes at most at its vType's decel (4.5 m/s^2) in the whole run, SUMO none."""
     net = _road_nets().s_turn_net(tmp_path, lead=20.0)
-    rou = tmp_path / "r.rou.xml"
     n = 7
-    veh = "".join(f'<vehicle id="ego{i}" type="t" route="r" depart="{10 * i}" departPos="{0.2 * i:.1f}" '
-                  'departSpeed="3"/>' for i in range(n))
-    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
-                   f'<route id="r" edges="in out"/>{veh}</routes>')
+    rou = _egos_one_after_another(tmp_path, n, "in out", 3)
     log = tmp_path / "log.txt"
     args = ["-n", str(net), "-r", str(rou), "--step-length", str(dt), "--no-step-log", "true", *safety_args(log)]
     with open_backend("libsumo", args) as sim:
@@ -247,12 +250,8 @@ def test_a_lane_shorter_than_a_step_does_not_set_the_speed_of_the_way_past_it(tm
     import libsumo
 
     net = _road_nets().tiny_lane_net(tmp_path)
-    rou = tmp_path / "r.rou.xml"
     n = 7
-    veh = "".join(f'<vehicle id="ego{i}" type="t" route="r" depart="{10 * i}" departPos="{0.2 * i:.1f}" '
-                  'departSpeed="13.89"/>' for i in range(n))
-    rou.write_text('<routes><vType id="t" vClass="passenger" sigma="0" speedFactor="1" speedDev="0"/>'
-                   f'<route id="r" edges="in out after"/>{veh}</routes>')
+    rou = _egos_one_after_another(tmp_path, n, "in out after", 13.89)
     log = tmp_path / "log.txt"
     args = ["-n", str(net), "-r", str(rou), "--step-length", str(dt), "--no-step-log", "true", *safety_args(log)]
     rows = []
@@ -277,5 +276,5 @@ def test_a_lane_shorter_than_a_step_does_not_set_the_speed_of_the_way_past_it(tm
         hardest = max(hardest, float(np.max(dec, initial=0.0)))
     assert worst <= 1.05 * 4.5, worst
     assert hardest <= 9.0, hardest
-    assert min(float(np.min(v[ids == vid])) for vid in np.unique(ids)) < 0.1  # they all stood at the light
+    assert max(float(np.min(v[ids == vid])) for vid in np.unique(ids)) < 0.1  # they all stood at the light
     assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]

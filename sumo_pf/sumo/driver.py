@@ -629,9 +629,7 @@ class SumoDriver:
             if float(speeds[i]) > cap:
                 self._held[vid] = (self._held.get(vid, 0.0) if i in stalls else 0.0) + float(speeds[i]) - cap
                 speeds[i] = cap
-        wrote = self._wrote
-        for i, vid in enumerate(veh_ids):
-            wrote[vid] = (hints[i], float(speeds[i]))
+        self._wrote.update(zip(veh_ids, zip(hints, (float(v) for v in speeds))))
         self.sim.set_speed_move_xy(veh_ids, speeds, edges, lanes, x, y, angle_deg, keep_route, match_threshold,
                                    previous=True)
 

@@ -317,7 +317,7 @@ class LaneChanger:
         else:
             kind, later = "postpone", max(v * self.options.postpone_time, 1.0)
         net = self.network
-        first = lp.pieces[int(np.flatnonzero([p.route_index == ri and not p.internal for p in lp.pieces])[0])]
+        first = _first_piece(lp, ri)
         shape = np.asarray(net.lane(first.lane_id).getShape(), dtype=float)
         pos = _along(shape, x, y)
         la = float(_polyline_arclength(shape)[-1])
@@ -338,15 +338,11 @@ class LaneChanger:
         forced = _shifted(self._forced.get(veh_id, {}), ri)
         forced[0] = chain
         try:
-            new = net.lane_path(lp.route[ri:], first.lane_index, forced)
+            new, s_new, s_cut = self._from_edge(lp, first, forced, x, y, s)
         except Exception as exc:  # a re-plan that cannot be built leaves the change as planned
             _log.warning("ego %s: the route's lane change on %s not re-planned: %s", veh_id, piece.edge_id, exc)
             return None
-        self._forced[veh_id] = forced
-        self._route_forced[veh_id] = {k - ri for k in self._route_forced.get(veh_id, set()) if k >= ri} | {0}
-        s_cut = float(first.s_start)
-        proj = new.path.project(np.array([x]), np.array([y]), s_guess=np.array([s - s_cut]), window=30.0)
-        s_new = float(proj.s[0])
+        self._rebase(veh_id, ri, forced, route_plan=True)
         if kind == "route":  # its first blend is not gated again (SUMO's state flickers: it made
             # the change and the copy's moveToXY took it back, the follower reacted)
             a_new = min((b0 for b0, b1 in new.blends if b1 > s_new), default=None)
@@ -450,7 +446,7 @@ class LaneChanger:
             if not [c for c in target.getOutgoing() if c.getTo() == nxt]:
                 return None  # the route cannot go on from there
         # where A is along the edge's first lane of this pass (the blends' coordinate)
-        first = lp.pieces[int(np.flatnonzero([p.route_index == ri and not p.internal for p in lp.pieces])[0])]
+        first = _first_piece(lp, ri)
         if ri not in self._forced.get(veh_id, {}) and first.lane_index != piece.lane_index:
             return None  # changed on this edge by the route's own plan: one more edge, then
         shape = np.asarray(net.lane(first.lane_id).getShape(), dtype=float)
@@ -468,23 +464,42 @@ class LaneChanger:
         forced = {k: list(vv) for k, vv in before.items()}
         forced.setdefault(0, []).append((target.getIndex(), a, e))
         try:
-            new = net.lane_path(lp.route[ri:], first.lane_index, forced)
+            new, s_new, s_cut = self._from_edge(lp, first, forced, x, y, s)
         except Exception as exc:  # a re-plan that cannot be built leaves the ego on its path
             _log.warning("ego %s: lane change to %s not planned: %s", veh_id, target.getID(), exc)
             return None
-        s_cut = float(first.s_start)
-        proj = new.path.project(np.array([x]), np.array([y]), s_guess=np.array([s - s_cut]), window=30.0)
-        s_new = float(proj.s[0])
         if self.options.abort and new.blends:
             ba, be = min(new.blends, key=lambda w: abs(w[0] - (s_new + v * float(sim.step_length))))
             width = 0.5 * (float(lanes[piece.lane_index].getWidth()) + float(target.getWidth()))
             self._blending[veh_id] = _Blending(new, wish.direction, piece.edge_id, piece.lane_id, piece.lane_index,
                                                target.getIndex(), float(ba), float(be), before,
                                                wish.direction * width, wish.reasons)
-        self._forced[veh_id] = forced
-        if veh_id in self._route_forced:  # (route indices of the new path's route)
-            self._route_forced[veh_id] = {k - ri for k in self._route_forced[veh_id] if k >= ri}
+        self._rebase(veh_id, ri, forced)
         return Replan(veh_id, new, s_new, wish, piece.edge_id, target.getIndex(), s_cut=s_cut)
+
+    def _from_edge(self, lp: LanePath, first, forced: dict, x: float, y: float,
+                   s: float) -> tuple[LanePath, float, float]:
+        """The path of ``lp``'s route from the edge of piece ``first`` (its first lane there) on,
+        with the ``forced`` changes (route indices of that route), A at (x, y) projected on it
+        from arc length s [m] on lp: (path, A's arc length on it [m], where it starts on lp [m])."""
+        new = self.network.lane_path(lp.route[first.route_index:], first.lane_index, forced)
+        s_cut = float(first.s_start)
+        proj = new.path.project(np.array([x]), np.array([y]), s_guess=np.array([s - s_cut]), window=30.0)
+        return new, float(proj.s[0]), s_cut
+
+    def _rebase(self, veh_id: str, ri: int, forced: dict, route_plan: bool = False) -> None:
+        """An ego's new path covers its old route from route index ri on: its forced changes
+        (``forced``, already of the new route) and the route plan's re-planned edges shifted
+        to it; ``route_plan``: the new path's first edge is one of those."""
+        self._forced[veh_id] = forced
+        edges = {k - ri for k in self._route_forced.get(veh_id, set()) if k >= ri} | ({0} if route_plan else set())
+        if edges or veh_id in self._route_forced:
+            self._route_forced[veh_id] = edges
+
+
+def _first_piece(lp: LanePath, ri: int):
+    """The first normal-lane piece of route edge ri on lp (where its blends are measured from)."""
+    return next(p for p in lp.pieces if p.route_index == ri and not p.internal)
 
 
 def _shifted(forced: dict, start: int) -> dict:
