@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 __all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "kink_net", "bus_lane_net",
-           "jog_net", "s_turn_net", "split_net", "tiny_lane_net", "netconvert_binary"]
+           "jog_net", "s_turn_net", "split_net", "straight_net", "tiny_lane_net", "netconvert_binary"]
 
 
 def netconvert_binary() -> str:
@@ -230,6 +230,12 @@ def split_net(out: Path, length: float = 300.0, width: float = 3.2, name: str = 
         edges.append(("pre", "p", "a", [(-length - pre, 0.0), (-length, 0.0)], 2))
         connections += [("pre", "in", 0, 0), ("pre", "in", 1, 1)]
     return _write(out, name, nodes, edges, width, connections=connections)
+
+
+def straight_net(out: Path, length: float = 600.0, width: float = 3.2, name: str = "straight") -> Path:
+    """One straight one-lane edge ``r`` of ``length`` m (east)."""
+    return _write(out, name, [("a", 0.0, 0.0), ("b", length, 0.0)], [("r", "a", "b", [(0.0, 0.0), (length, 0.0)])],
+                  width)
 
 
 def tiny_lane_net(out: Path, gap: float = 0.19, length: float = 0.27, lead: float = 100.0, to_light: float = 15.0,

@@ -432,20 +432,24 @@ class SumoDriver:
         w = min(w, self.light_speed(veh_id, v_now, lane_id, lane_pos))
         # The copy SUMO decided for stood ``err`` [m] ahead of the ego (the lead's prediction
         # error after a braking onset: the copy went on at the predicted, not the chosen speed).
-        # A braking beyond decel that this error explains is kept at decel, but only while the
-        # distance the ego so gains on SUMO's choices, summed over the steps in a row, stays
-        # within err: repeated without that bound each step let the ego run ahead of SUMO's plan,
-        # which then asked for ever harder braking (8.1 m/s^2 at the end of a stop), and after a
-        # cut-in it held a real 7.5 m/s^2 emergency at 4.5 for 4 steps.
+        # A braking beyond decel that this error explains is lifted toward decel, but the
+        # distance the ego so gains on SUMO's choices is bounded by err over the whole braking
+        # (the steps in a row that SUMO asks beyond decel), and used up smoothly: lifted without
+        # that bound each step, the ego ran ahead of SUMO's plan, which then asked for ever harder
+        # braking (8.1 m/s^2 at the end of a stop), and after a cut-in it held a real 7.5 m/s^2
+        # emergency at 4.5 for 4 steps; with the bound refilled whenever a step did not fit, the
+        # ego braked at 9 and 4.5 m/s^2 in alternate steps (Hamburg, ego PKW2240 at 507 s), and
+        # the car behind, reading its leader's acceleration jump, braked at 9 m/s^2 too.
         err = self._lead_used.get(veh_id, 0.0) - v_now * self.dt
         gained = self._gained.pop(veh_id, 0.0)
         decel = (self._limits.get(veh_id) or (self.sim.get_decel(veh_id), 0.0, 0.0))[0]
         v_comfort = max(v_now - decel * self.dt, 0.0)
-        if err > 0.0 and v_comfort - err / self.dt <= w < v_comfort:
-            extra = (v_comfort - w) * self.dt
-            if gained + extra <= err + 1e-9:
-                self._gained[veh_id] = gained + extra
-                w = v_comfort
+        if err > 0.0 and w < v_comfort:
+            if v_comfort - err / self.dt <= w:
+                lift = min(v_comfort - w, max(err - gained, 0.0) / self.dt)
+                w += lift
+                gained += lift * self.dt
+            self._gained[veh_id] = gained
         return w
 
     def holds_speed(self, veh_id: str) -> bool:
