@@ -117,10 +117,11 @@ class _RedLightWatch:
                 self.crossings.append((sim.time, vid, sim.get_speed(vid)))
 
 
-def with_egos(files, dt, end, egos, longitudinal, tmp, gains="paper", lane_change="none"):
+def with_egos(files, dt, end, egos, longitudinal, tmp, gains="paper", lane_change="none", extra=()):
     log = tmp / "ego.log"
     net = load_network(files.net_file)
-    with sumo_console(tmp / "ego.console.txt"), open_backend("libsumo", _base_args(files, dt, end, log)) as sim:
+    with sumo_console(tmp / "ego.console.txt"), \
+            open_backend("libsumo", _base_args(files, dt, end, log) + list(extra)) as sim:
         speeds: dict[str, list[float]] = {}
         times: dict[str, list[float]] = {}
         lanes: dict[str, list[str]] = {}
@@ -257,6 +258,9 @@ def main(argv=None) -> int:
                     help='also run SUMO alone a second time with these SUMO options (e.g. "--seed 1") and report '
                          "its travel times of the same cars against the first run: what a city's chaos alone "
                          "gives the ratio, without any ego")
+    ap.add_argument("--sumo", default=None, metavar="SUMO_ARGS",
+                    help='SUMO options for both runs, SUMO alone and with the egos (e.g. "--seed 1"): the same '
+                         "comparison on another realisation of the city's traffic")
     a = ap.parse_args(argv)
     if not Path(a.config).exists():
         print(f"config {a.config} not found (../shared/nets is needed)", file=sys.stderr)
@@ -267,13 +271,14 @@ def main(argv=None) -> int:
         tmp = Path(a.keep or t)
         tmp.mkdir(parents=True, exist_ok=True)
         t0 = time.perf_counter()
-        ref_trip, ref_s = reference(files, a.step_length, a.end, tmp)
+        both_args = a.sumo.split() if a.sumo else []
+        ref_trip, ref_s = reference(files, a.step_length, a.end, tmp, both_args)
         t1 = time.perf_counter()
         floor = None
         if a.floor:
-            floor = reference(files, a.step_length, a.end, tmp, a.floor.split(), "floor")
+            floor = reference(files, a.step_length, a.end, tmp, both_args + a.floor.split(), "floor")
         trip, s, red, res = with_egos(files, a.step_length, a.end, egos, a.longitudinal, tmp, a.gains,
-                                      a.lane_change)
+                                      a.lane_change, both_args)
         t2 = time.perf_counter()
     driven = [e for e in res.egos if not e.end_reason.startswith("not driven")]
     both = sorted(set(trip) & set(ref_trip))

@@ -18,7 +18,7 @@ import sys
 from pathlib import Path
 
 __all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "kink_net", "bus_lane_net",
-           "jog_net", "s_turn_net", "split_net", "straight_net", "tiny_lane_net", "netconvert_binary"]
+           "jog_net", "s_turn_net", "merge_net", "split_net", "straight_net", "tiny_lane_net", "netconvert_binary"]
 
 
 def netconvert_binary() -> str:
@@ -230,6 +230,23 @@ def split_net(out: Path, length: float = 300.0, width: float = 3.2, name: str = 
         edges.append(("pre", "p", "a", [(-length - pre, 0.0), (-length, 0.0)], 2))
         connections += [("pre", "in", 0, 0), ("pre", "in", 1, 1)]
     return _write(out, name, nodes, edges, width, connections=connections)
+
+
+def merge_net(out: Path, width: float = 3.2, name: str = "merge") -> Path:
+    """Hamburg's junction ``308`` (tavf_hamburg, shifted to the origin): edge ``in`` (east to
+    west) goes straight on onto lane 1 of ``out`` through ``:j_1_0`` (Hamburg's ``:308_5_1``),
+    and edge ``side`` (from the north, 8.33 m/s) turns onto the same lane through ``:j_0_0``
+    (``:308_1_0``), the two internal lanes' shapes as Hamburg's (route ``in out``). SUMO 1.28's
+    local match (keepRoute 2) puts a pose on ``:j_1_0``'s centre line 13.2-15.2 m along it,
+    hinted there, on ``:j_0_0``."""
+    a = [(57.22, 4.70), (53.36, 5.21), (48.94, 5.70), (43.58, 6.01), (36.89, 5.95)]
+    b = [(49.24, 14.91), (48.03, 11.16), (45.57, 8.41), (41.86, 6.68), (36.89, 5.95)]
+    nodes = [("a", 95.57, 0.0), ("b", 60.5, 97.87), ("j", 47.5, 1.81), ("c", 0.0, 6.11)]
+    edges = [("in", "a", "j", [(95.57, 0.0), a[0]], 1), ("side", "b", "j", [(60.5, 97.87), b[0]], 1),
+             ("out", "j", "c", [(36.83, 7.55), (0.0, 6.07)], 2)]
+    cons = [("in", "out", 0, 1, a), ("side", "out", 0, 1, b)]
+    net = _write(out, name, nodes, edges, width, connections=cons)
+    return net
 
 
 def straight_net(out: Path, length: float = 600.0, width: float = 3.2, name: str = "straight") -> Path:

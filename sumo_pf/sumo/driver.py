@@ -90,6 +90,7 @@ probes on a priority crossing, /work/notes/p11 and tests/test_traffic_rules.py):
 
 from __future__ import annotations
 
+import logging
 import math
 from typing import Sequence, cast
 
@@ -97,6 +98,8 @@ import numpy as np
 import numpy.typing as npt
 
 from .backend import KEEP_ROUTE, MAY_LEAVE_NETWORK, SPEED_MODE_DEFAULT, SumoBackend, SumoConnectionLost, SumoError
+
+_log = logging.getLogger(__name__)
 
 FloatArray = npt.NDArray[np.float64]
 
@@ -296,6 +299,10 @@ class SumoDriver:
         self._factor: dict[str, float] = {}  # ego -> its speed factor
         self._lane_vmax: dict[str, float] = {}  # lane id -> speed limit [m/s]
         self._edge_now: dict[str, str] = {}  # ego -> the normal edge its copy was last seen on
+        #: ego -> (lane hinted, x, y [m]) of its last write by SUMO's local match
+        self._posed: dict[str, tuple[str, float, float]] = {}
+        #: internal lanes on which SUMO's local match was seen to put a copy on another lane (:meth:`_strayed`)
+        self.astray: set[str] = set()
 
     def prepare(self, veh_id: str) -> None:
         """Take the ego over with SUMO's speed checks kept (speed mode 31)."""
@@ -308,7 +315,7 @@ class SumoDriver:
     def forget(self, veh_id: str) -> None:
         self._limits.pop(veh_id, None)
         for d in (self._v_now, self._lead, self._lead_used, self._last_w, self._now, self._gained, self._decided,
-                  self._routes, self._route_at, self._factor, self._edge_now, self._wrote):
+                  self._routes, self._route_at, self._factor, self._edge_now, self._wrote, self._posed):
             d.pop(veh_id, None)
         self._held.pop(veh_id, None)
 
@@ -603,7 +610,28 @@ class SumoDriver:
                 edges[i], lanes[i] = edge, int(idx)
                 hint = now
             hints.append(hint)
+        posed = self._posed
+        if posed:
+            for vid, now in zip(veh_ids, lane_ids_now):
+                last = posed.get(vid)
+                if last is not None and now != last[0] and last[0] not in self.astray and self._strayed(*last, now):
+                    self.astray.add(last[0])
+                    _log.info("SUMO's local match put %s on %s from a pose on %s: the route match there from now on",
+                              vid, now, last[0])
         keep_route, match_threshold = self._off_lane_ends(hints, x, y, keep_route, match_threshold, lane_ids_now)
+        local = MAY_LEAVE_NETWORK
+        if _scalar(keep_route):
+            if int(keep_route) == local:
+                posed.update((vid, (h, float(x[i]), float(y[i]))) for i, (vid, h) in enumerate(zip(veh_ids, hints)))
+            else:
+                for vid in veh_ids:
+                    posed.pop(vid, None)
+        else:
+            for i, (vid, h, kr) in enumerate(zip(veh_ids, hints, keep_route)):
+                if int(kr) == local:
+                    posed[vid] = (h, float(x[i]), float(y[i]))
+                else:
+                    posed.pop(vid, None)
         self._restore_routes(veh_ids, lane_ids_now)
         scale = [self.lane_scale(h) for h in hints]
         if type(speeds) is list:  # Python floats (the loop's small-ego step): the same products
@@ -769,6 +797,10 @@ class SumoDriver:
             if kr[i] != local:
                 continue
             px, py, hint = float(x[i]), float(y[i]), hints[i]
+            if hint in self.astray:
+                kr[i], mt[i] = KEEP_ROUTE | MAY_LEAVE_NETWORK, 100.0
+                changed = True
+                continue
             if self._reaches(hint, px, py) or not self._meets(hint):
                 continue
             now = lane_ids_now[i]
@@ -779,6 +811,23 @@ class SumoDriver:
             kr[i], mt[i] = KEEP_ROUTE | MAY_LEAVE_NETWORK, 100.0
             changed = True
         return (kr, mt) if changed else (keep_route, match_threshold)
+
+    def _strayed(self, hint: str, x: float, y: float, now: str) -> bool:
+        """True when SUMO's local match put a copy written at (x, y) [m] with the hint ``hint``,
+        an internal lane, on the lane ``now`` of another edge that does not follow it, though the
+        pose lay on the hinted lane (within half its width of the centre line, not past its
+        ends). SUMO 1.28 does so at some merges whatever the hint, the angle or the threshold:
+        Hamburg's ``:308_5_1``, 1.6 m past its last vertex on its centre line, went to
+        ``:308_1_0`` (another approach merging into the same lane, limit 9.25 m/s: read as an
+        emergency braking of up to 38 m/s^2, 7 times in the 900 s run), while the route match
+        keeps the hinted lane there (docs/history.md, sessions 9 and 15)."""
+        if not now or not hint.startswith(":") or now.rpartition("_")[0] == hint.rpartition("_")[0]:
+            return False
+        nxt = self._successors(hint)
+        if now in nxt or any(now in self._successors(n) for n in nxt):
+            return False  # the copy moved on along the path in the step
+        _, d2, total, ext = self._nearest(hint, x, y)
+        return -1e-9 <= ext <= total + 1e-9 and d2 <= (0.5 * self._width(hint)) ** 2
 
     def _stalls(self, veh_ids: Sequence[str], speeds: FloatArray, edge_ids: Sequence[str],
                 lane_ids: Sequence[str], x, y, lane_ids_now: Sequence[str]) -> dict[int, float]:
