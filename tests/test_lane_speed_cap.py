@@ -278,3 +278,33 @@ def test_a_lane_shorter_than_a_step_does_not_set_the_speed_of_the_way_past_it(tm
     assert hardest <= 9.0, hardest
     assert max(float(np.min(v[ids == vid])) for vid in np.unique(ids)) < 0.1  # they all stood at the light
     assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]
+
+
+def test_a_pose_past_two_short_lanes_is_read_where_sumo_puts_the_copy(tmp_path):
+    """tools/road_nets.py short_chain: Hamburg's lane 0 of ``596230215#0`` onto ``20439102#0``,
+    through a geometry node's internal lane (0.26 m on 0.53 m of shape) and a 0.35 m edge, both
+    within one step at 13.9 m/s. A pose past both was read on the second, at its end
+    (SumoDriver._landing), as a stall: the copy written at SUMO's reading of that (5.4 m/s at
+    13.7), which SUMO warned of as an emergency braking, and the ego's next speed read from it
+    braked the ego at 49 and 59 m/s^2 (2 of 12 egos; Hamburg: 5 egos on :cluster3_1_0/1 at 13-52
+    m/s^2). Read where SUMO puts the copy (0.55 m into the junction's lane), no ego brakes beyond
+    decel and SUMO reads no emergency braking."""
+    net = _road_nets().short_chain_net(tmp_path)
+    n, dt = 12, 0.1
+    rou = _egos_one_after_another(tmp_path, n, "in mid out", 13.89)
+    log = tmp_path / "log.txt"
+    args = ["-n", str(net), "-r", str(rou), "--step-length", str(dt), "--no-step-log", "true", *safety_args(log)]
+    rows = []
+    with open_backend("libsumo", args) as sim:
+        assert abs(sim.lane_length(":j1_0_0") - 0.26) < 1e-9 and abs(sim.lane_length("mid_0") - 0.35) < 1e-9
+        loop = StepLoop(sim, load_network(net), EgoSelector(ids=frozenset(f"ego{i}" for i in range(n))),
+                        LoopOptions(longitudinal="sumo", lane_change="none", end=10.0 * n + 20.0), sink=rows.append)
+        while not loop.finished():
+            loop.step()
+        loop.finish_all()
+    v = np.concatenate([np.asarray(r["v"]) for r in rows])
+    ids = np.concatenate([np.asarray(r["veh_id"]) for r in rows])
+    assert len(np.unique(ids)) == n
+    worst = max(float(np.max((v[ids == vid][:-1] - v[ids == vid][1:]) / dt)) for vid in np.unique(ids))
+    assert worst <= 4.5 + 1e-6, worst  # the curve cap's braking for the junction's lane, at decel
+    assert read_safety(log).emergency_brakings() == 0, log.read_text()[-600:]

@@ -18,7 +18,8 @@ import sys
 from pathlib import Path
 
 __all__ = ["bend_net", "uturn_net", "circuit_net", "corner_net", "widen_net", "stretch_net", "kink_net", "bus_lane_net",
-           "jog_net", "s_turn_net", "merge_net", "split_net", "straight_net", "tiny_lane_net", "netconvert_binary"]
+           "jog_net", "s_turn_net", "merge_net", "short_chain_net", "split_net", "straight_net", "tiny_lane_net",
+           "netconvert_binary"]
 
 
 def netconvert_binary() -> str:
@@ -246,6 +247,51 @@ def merge_net(out: Path, width: float = 3.2, name: str = "merge") -> Path:
              ("out", "j", "c", [(36.83, 7.55), (0.0, 6.07)], 2)]
     cons = [("in", "out", 0, 1, a), ("side", "out", 0, 1, b)]
     net = _write(out, name, nodes, edges, width, connections=cons)
+    return net
+
+
+def short_chain_net(out: Path, name: str = "chain") -> Path:
+    """Hamburg's lane 0 from ``596230215#0`` onto ``20439102#0`` (tavf_hamburg, its lane shapes
+    and lengths, written as a SUMO network directly: netconvert would rebuild the junction
+    shapes): edge ``in`` (67.23 m) onto the 0.35 m edge ``mid`` (0.39 m of shape) through
+    ``:j1_0_0``, SUMO's 0.26 m on 0.53 m of shape (a geometry node), then through junction
+    ``j2``'s 45.64 m internal lane ``:j2_0_0`` onto ``out`` (24.5 m); route ``in mid out``."""
+    lanes = {  # id: (shape, SUMO length [m])
+        "in_0": ("2127.98,1033.22 2091.26,1042.00 2074.79,1045.00 2062.00,1047.32", 67.23),
+        ":j1_0_0": ("2062.00,1047.32 2061.48,1047.41", 0.26),
+        "mid_0": ("2061.48,1047.41 2061.09,1047.45", 0.35),
+        ":j2_0_0": ("2061.09,1047.45 2047.64,1048.17 2036.29,1047.58 2025.87,1046.54 2015.16,1045.91", 45.64),
+        "out_0": ("2015.16,1045.91 2011.54,1045.87 1990.81,1045.39", 24.50),
+    }
+
+    def edge(eid: str, attrs: str) -> str:
+        lid = f"{eid}_0"
+        return (f'    <edge id="{eid}" {attrs}>\n        <lane id="{lid}" index="0" speed="13.89" '
+                f'length="{lanes[lid][1]:.2f}" shape="{lanes[lid][0]}"/>\n    </edge>\n')
+
+    def junction(jid: str, x: float, y: float, inc: str, internal: str) -> str:
+        req = '\n        <request index="0" response="0" foes="0" cont="0"/>\n    ' if internal else ""
+        kind = "priority" if internal else "dead_end"
+        return (f'    <junction id="{jid}" type="{kind}" x="{x:.2f}" y="{y:.2f}" incLanes="{inc}" '
+                f'intLanes="{internal}" shape="{x - 1:.2f},{y - 1:.2f} {x + 1:.2f},{y - 1:.2f} '
+                f'{x + 1:.2f},{y + 1:.2f}">{req}</junction>\n')
+
+    text = ('<?xml version="1.0" encoding="UTF-8"?>\n'
+            '<net version="1.20" junctionCornerDetail="5" limitTurnSpeed="5.50">\n'
+            '    <location netOffset="0.00,0.00" convBoundary="1990.00,1033.00,2128.00,1049.00" '
+            'origBoundary="1990.00,1033.00,2128.00,1049.00" projParameter="!"/>\n'
+            + edge(":j1_0", 'function="internal"') + edge(":j2_0", 'function="internal"')
+            + edge("in", 'from="a" to="j1" priority="9"') + edge("mid", 'from="j1" to="j2" priority="9"')
+            + edge("out", 'from="j2" to="b" priority="9"')
+            + junction("a", 2127.98, 1033.22, "", "") + junction("j1", 2061.74, 1047.36, "in_0", ":j1_0_0")
+            + junction("j2", 2050.0, 1047.5, "mid_0", ":j2_0_0") + junction("b", 1990.81, 1045.39, "out_0", "")
+            + '    <connection from="in" to="mid" fromLane="0" toLane="0" via=":j1_0_0" dir="s" state="M"/>\n'
+            '    <connection from="mid" to="out" fromLane="0" toLane="0" via=":j2_0_0" dir="s" state="M"/>\n'
+            '    <connection from=":j1_0" to="mid" fromLane="0" toLane="0" dir="s" state="M"/>\n'
+            '    <connection from=":j2_0" to="out" fromLane="0" toLane="0" dir="s" state="M"/>\n</net>\n')
+    out.mkdir(parents=True, exist_ok=True)
+    net = out / f"{name}.net.xml"
+    net.write_text(text)
     return net
 
 

@@ -723,19 +723,28 @@ class SumoDriver:
                 except SumoError:  # SUMO refused it (the copy not where it has the edge): left as it is
                     pass
 
-    def _landing(self, veh_id: str, lane_id: str, x: float, y: float) -> tuple[str, float] | None:
+    def _landing(self, veh_id: str, lane_id: str, x: float, y: float, hops: int = 3) -> tuple[str, float] | None:
         """(lane, position [m]) where SUMO puts a copy written at (x, y) past ``lane_id``'s end:
         the nearest lane after it that the pose reaches on the route, else the nearest one
         (measured: SUMO took the route's turn 0.32 m off over the straight-on lane 0.07 m off);
-        None when no lane follows."""
+        None when no lane follows. A pose past that lane's end too lands on a lane after it
+        (up to ``hops`` lanes on), its position then counted from the end of ``lane_id``: the
+        SUMO lengths of the lanes passed plus the position on the lane landed on. Hamburg's
+        :3286217027_0_0 (0.26 m) and 596230215#1_0 (0.35 m) lie within one step: a pose past
+        both, counted on the second at its end, read as a stall (SUMO's reading written, 5.4 m/s
+        at 13.7), where SUMO put the copy 0.55 m into :cluster3_1_0."""
         nxt = []
         for succ in self._successors(lane_id):
             o2, e2, t2, x2 = self._nearest(succ, x, y)
             off_route = not (-1e-9 <= x2 <= t2 + 1e-9 and self._leads_on(veh_id, lane_id, succ))
-            nxt.append((off_route, e2, succ, o2 * self._lane(succ)[1] / t2 if t2 > 1e-9 else 0.0))
+            nxt.append((off_route, e2, succ, o2 * self._lane(succ)[1] / t2 if t2 > 1e-9 else 0.0, x2 > t2 + 1e-9))
         if not nxt:
             return None
-        _, _, lane, pos = min(nxt)
+        _, _, lane, pos, past = min(nxt)
+        if past and hops > 1:
+            on = self._landing(veh_id, lane, x, y, hops - 1)
+            if on is not None:
+                return on[0], self._lane(lane)[1] + on[1]
         return lane, pos
 
     def _vmax_landed(self, veh_id: str, lane_id: str, x: float, y: float, vmax: float) -> float:
