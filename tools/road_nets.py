@@ -250,49 +250,79 @@ def merge_net(out: Path, width: float = 3.2, name: str = "merge") -> Path:
     return net
 
 
-def short_chain_net(out: Path, name: str = "chain") -> Path:
-    """Hamburg's lane 0 from ``596230215#0`` onto ``20439102#0`` (tavf_hamburg, its lane shapes
-    and lengths, written as a SUMO network directly: netconvert would rebuild the junction
-    shapes): edge ``in`` (67.23 m) onto the 0.35 m edge ``mid`` (0.39 m of shape) through
-    ``:j1_0_0``, SUMO's 0.26 m on 0.53 m of shape (a geometry node), then through junction
-    ``j2``'s 45.64 m internal lane ``:j2_0_0`` onto ``out`` (24.5 m); route ``in mid out``."""
-    lanes = {  # id: (shape, SUMO length [m])
-        "in_0": ("2127.98,1033.22 2091.26,1042.00 2074.79,1045.00 2062.00,1047.32", 67.23),
-        ":j1_0_0": ("2062.00,1047.32 2061.48,1047.41", 0.26),
-        "mid_0": ("2061.48,1047.41 2061.09,1047.45", 0.35),
-        ":j2_0_0": ("2061.09,1047.45 2047.64,1048.17 2036.29,1047.58 2025.87,1046.54 2015.16,1045.91", 45.64),
-        "out_0": ("2015.16,1045.91 2011.54,1045.87 1990.81,1045.39", 24.50),
-    }
+def _chain_net(out: Path, name: str, lanes: list[tuple[str, str, float]], light: int | None = None) -> Path:
+    """A SUMO network written directly (netconvert would rebuild the junction shapes): one lane
+    per edge, ``lanes`` [(edge id, shape "x,y x,y ...", SUMO length [m])] in driving order,
+    normal edges and the internal edges between them alternating (an internal edge's id
+    starts with ":"), speed limit 13.89 m/s; ``light``: index in ``lanes`` of the internal
+    edge whose junction is a traffic light, red for good (tls id: that junction's)."""
+    def lane(eid: str, shape: str, length: float, attrs: str) -> str:
+        return (f'    <edge id="{eid}" {attrs}>\n        <lane id="{eid}_0" index="0" speed="13.89" '
+                f'length="{length:.2f}" shape="{shape}"/>\n    </edge>\n')
 
-    def edge(eid: str, attrs: str) -> str:
-        lid = f"{eid}_0"
-        return (f'    <edge id="{eid}" {attrs}>\n        <lane id="{lid}" index="0" speed="13.89" '
-                f'length="{lanes[lid][1]:.2f}" shape="{lanes[lid][0]}"/>\n    </edge>\n')
+    def xy(shape: str, k: int) -> tuple[float, float]:
+        x, y = shape.split()[k].split(",")
+        return float(x), float(y)
 
-    def junction(jid: str, x: float, y: float, inc: str, internal: str) -> str:
+    def junction(jid: str, at: tuple[float, float], inc: str, internal: str, kind: str) -> str:
+        x, y = at
         req = '\n        <request index="0" response="0" foes="0" cont="0"/>\n    ' if internal else ""
-        kind = "priority" if internal else "dead_end"
         return (f'    <junction id="{jid}" type="{kind}" x="{x:.2f}" y="{y:.2f}" incLanes="{inc}" '
                 f'intLanes="{internal}" shape="{x - 1:.2f},{y - 1:.2f} {x + 1:.2f},{y - 1:.2f} '
                 f'{x + 1:.2f},{y + 1:.2f}">{req}</junction>\n')
 
+    normal = [k for k, (eid, _, _) in enumerate(lanes) if not eid.startswith(":")]
+    edges, juncs, cons, tls = [], [], [], ""
+    first, last = lanes[normal[0]], lanes[normal[-1]]
+    juncs.append(junction(f"{name}_a", xy(first[1], 0), "", "", "dead_end"))
+    frm = f"{name}_a"
+    for k in normal:
+        eid, shape, length = lanes[k]
+        # a junction is named by its internal edges (":<junction>_<index>")
+        to = f"{name}_b" if k == normal[-1] else lanes[k + 1][0][1:].rsplit("_", 1)[0]
+        edges.append(lane(eid, shape, length, f'from="{frm}" to="{to}" priority="9"'))
+        frm = to
+        if k == normal[-1]:
+            break
+        via, vshape, vlen = lanes[k + 1]
+        nxt = lanes[k + 2][0]
+        edges.append(lane(via, vshape, vlen, 'function="internal"'))
+        lit = light == k + 1
+        juncs.append(junction(to, xy(vshape, 0), f"{eid}_0", f"{via}_0", "traffic_light" if lit else "priority"))
+        tl = f' tl="{to}" linkIndex="0"' if lit else ""
+        state = "O" if lit else "M"
+        cons.append(f'    <connection from="{eid}" to="{nxt}" fromLane="0" toLane="0" via="{via}_0"{tl} dir="s" '
+                    f'state="{state}"/>\n    <connection from="{via}" to="{nxt}" fromLane="0" toLane="0" dir="s" '
+                    f'state="M"/>\n')
+        if lit:
+            tls = (f'    <tlLogic id="{to}" type="static" programID="0" offset="0">\n'
+                   '        <phase duration="1000" state="r"/>\n    </tlLogic>\n')
+    juncs.append(junction(f"{name}_b", xy(last[1], -1), f"{last[0]}_0", "", "dead_end"))
+    pts = [xy(sh, k) for _, sh, _ in lanes for k in range(len(sh.split()))]
+    box = (f"{min(p[0] for p in pts):.2f},{min(p[1] for p in pts):.2f},"
+           f"{max(p[0] for p in pts):.2f},{max(p[1] for p in pts):.2f}")
     text = ('<?xml version="1.0" encoding="UTF-8"?>\n'
             '<net version="1.20" junctionCornerDetail="5" limitTurnSpeed="5.50">\n'
-            '    <location netOffset="0.00,0.00" convBoundary="1990.00,1033.00,2128.00,1049.00" '
-            'origBoundary="1990.00,1033.00,2128.00,1049.00" projParameter="!"/>\n'
-            + edge(":j1_0", 'function="internal"') + edge(":j2_0", 'function="internal"')
-            + edge("in", 'from="a" to="j1" priority="9"') + edge("mid", 'from="j1" to="j2" priority="9"')
-            + edge("out", 'from="j2" to="b" priority="9"')
-            + junction("a", 2127.98, 1033.22, "", "") + junction("j1", 2061.74, 1047.36, "in_0", ":j1_0_0")
-            + junction("j2", 2050.0, 1047.5, "mid_0", ":j2_0_0") + junction("b", 1990.81, 1045.39, "out_0", "")
-            + '    <connection from="in" to="mid" fromLane="0" toLane="0" via=":j1_0_0" dir="s" state="M"/>\n'
-            '    <connection from="mid" to="out" fromLane="0" toLane="0" via=":j2_0_0" dir="s" state="M"/>\n'
-            '    <connection from=":j1_0" to="mid" fromLane="0" toLane="0" dir="s" state="M"/>\n'
-            '    <connection from=":j2_0" to="out" fromLane="0" toLane="0" dir="s" state="M"/>\n</net>\n')
+            f'    <location netOffset="0.00,0.00" convBoundary="{box}" origBoundary="{box}" projParameter="!"/>\n'
+            + "".join(edges) + tls + "".join(juncs) + "".join(cons) + "</net>\n")
     out.mkdir(parents=True, exist_ok=True)
     net = out / f"{name}.net.xml"
     net.write_text(text)
     return net
+
+
+def short_chain_net(out: Path, name: str = "chain") -> Path:
+    """Hamburg's lane 0 from ``596230215#0`` onto ``20439102#0`` (tavf_hamburg, its lane shapes
+    and lengths, written as a SUMO network directly: :func:`_chain_net`): edge ``in`` (67.23 m)
+    onto the 0.35 m edge ``mid`` (0.39 m of shape) through ``:j1_0_0``, SUMO's 0.26 m on 0.53 m
+    of shape (a geometry node), then through junction ``j2``'s 45.64 m internal lane
+    ``:j2_0_0`` onto ``out`` (24.5 m); route ``in mid out``."""
+    return _chain_net(out, name, [
+        ("in", "2127.98,1033.22 2091.26,1042.00 2074.79,1045.00 2062.00,1047.32", 67.23),
+        (":j1_0", "2062.00,1047.32 2061.48,1047.41", 0.26),
+        ("mid", "2061.48,1047.41 2061.09,1047.45", 0.35),
+        (":j2_0", "2061.09,1047.45 2047.64,1048.17 2036.29,1047.58 2025.87,1046.54 2015.16,1045.91", 45.64),
+        ("out", "2015.16,1045.91 2011.54,1045.87 1990.81,1045.39", 24.50)])
 
 
 def straight_net(out: Path, length: float = 600.0, width: float = 3.2, name: str = "straight") -> Path:
