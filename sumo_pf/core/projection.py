@@ -109,19 +109,6 @@ def _hermite(S: Any, X: Any, Y: Any, PSI: Any, K: Any, DK: Any, H: Any, s: Any, 
     return x, y, psi, kappa, dk
 
 
-def _hermite_one(S: list[float], X: list[float], Y: list[float], PSI: list[float], K: list[float],
-                 DK: list[float], H: list[float], COS: list[float], SIN: list[float], s: float,
-                 i: int) -> tuple[float, float, float, float, float]:
-    """:func:`_hermite` on Python floats with the samples' cos/sin of psi precomputed
-    (COS, SIN; the same values :func:`math.cos` gives there, so the same arithmetic)."""
-    h = H[i]
-    t = (s - S[i]) / h
-    k0, k1 = K[i], K[i + 1]
-    x, y, psi = _quintic(h, t, X[i], X[i + 1], Y[i], Y[i + 1], PSI[i], PSI[i + 1], k0, k1,
-                         COS[i], SIN[i], COS[i + 1], SIN[i + 1])
-    return x, y, psi, k0 + t * (k1 - k0), DK[i] + t * (DK[i + 1] - DK[i])
-
-
 def _foot_step(ax: Any, ay: Any, s: Any, x: Any, y: Any, psi: Any, k: Any, lo_s: Any, hi_s: Any) -> Any:
     """One Newton step on (A - P(s)) . t(s) = 0 from the path point (x, y, psi, k) at s,
     clipped to [lo_s, hi_s]. Shared by Path and PathSet."""
@@ -295,36 +282,61 @@ def track_one(ps: "PathSet", p: int, ax: float, ay: float, start: float, g: int,
 
 def _track_local(loc: tuple[Any, ...], ax: float, ay: float, start: float, g: int, lo_s: float, hi_s: float,
                  window: float) -> tuple[Any, ...] | None:
-    """:func:`track_one` on the path's :meth:`PathSet.local` tables ``loc``."""
+    """:func:`track_one` on the path's :meth:`PathSet.local` tables ``loc``. The curve is
+    evaluated in line (:func:`_quintic`'s arithmetic on floats, the samples' cos/sin of psi
+    precomputed: the same bits as :func:`_hermite`), once per Newton step and once at the
+    answer; kappa' only at the answer (the loop's few-ego step calls this every step)."""
     S, X, Y, PSI, K, DK, H, C, first, L, COS, SIN = loc
     hi_i = len(S) - 2
     s = min(max(start, lo_s), hi_s)
     i = _seg_local(S, s, g - first, hi_i)
     cos, sin = math.cos, math.sin
     step = math.inf
-    for _ in range(TRACK_ITERS):
-        x, y, psi, k, dk = _hermite_one(S, X, Y, PSI, K, DK, H, COS, SIN, s, i)
+    iters = 0
+    while True:  # evaluate at (s, i); then a Newton step, or the answer
+        h = H[i]
+        t = (s - S[i]) / h
+        k0, k1 = K[i], K[i + 1]
+        t2 = t * t
+        t3 = t2 * t
+        t4 = t3 * t
+        t5 = t4 * t
+        H0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
+        H1 = t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
+        H2 = 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5)
+        H3 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5
+        H4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
+        H5 = 0.5 * (t3 - 2.0 * t4 + t5)
+        hh = h * h
+        c0, s0, c1, s1 = COS[i], SIN[i], COS[i + 1], SIN[i + 1]
+        x = (H0 * X[i] + H3 * X[i + 1] + h * (H1 * c0 + H4 * c1)
+             - hh * (H2 * k0 * s0 + H5 * k1 * s1))
+        y = (H0 * Y[i] + H3 * Y[i + 1] + h * (H1 * s0 + H4 * s1)
+             + hh * (H2 * k0 * c0 + H5 * k1 * c1))
+        psi = ((2 * t3 - 3 * t2 + 1) * PSI[i] + (-2 * t3 + 3 * t2) * PSI[i + 1]
+               + h * ((t3 - 2 * t2 + t) * k0 + (t3 - t2) * k1))
+        k = k0 + t * (k1 - k0)
+        if step < _CONVERGED:  # the answer's point (step 0: s, and so i, unchanged)
+            break
+        if iters == TRACK_ITERS:
+            return None
+        iters += 1
         c, sn = cos(psi), sin(psi)
         rx, ry = ax - x, ay - y
         s_new = min(max(s + (rx * c + ry * sn) / max(1.0 - k * (-rx * sn + ry * c), 0.2), lo_s), hi_s)
         step = abs(s_new - s)
         s = s_new
+        if step == 0.0:  # the point just evaluated (i is s's segment)
+            break
         if not (S[i] <= s and (i == hi_i or s < S[i + 1])):  # else i is _seg_local's answer already
             i = _seg_local(S, s, i, hi_i)
-        if step < _CONVERGED:
-            break
-    if not step < _CONVERGED:
-        return None
-    if step == 0.0:  # s (and so i) unchanged: the point just evaluated
-        px, py = x, y
-    else:
-        px, py, psi, k, dk = _hermite_one(S, X, Y, PSI, K, DK, H, COS, SIN, s, i)
+    dk = DK[i] + t * (DK[i + 1] - DK[i])
     tol = 1e-9 * max(L, 1.0)
     if (s <= lo_s + tol and lo_s > 0.0) or (s >= hi_s - tol and hi_s < L):
         return None
-    if not _certified_local(C, i, math.hypot(ax - px, ay - py), window):
+    if not _certified_local(C, i, math.hypot(ax - x, ay - y), window):
         return None
-    return s, i + first, px, py, psi, k, dk
+    return s, i + first, x, y, psi, k, dk
 
 
 def _seg_local(S: list[float], s: float, i: int, hi: int) -> int:
