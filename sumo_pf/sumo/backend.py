@@ -424,6 +424,7 @@ class SumoBackend:
         self._vtype = self._conn.vehicletype
         self._lane = self._conn.lane
         self._sim_state: dict[int, Any] = {}
+        self._time: float | None = None  # the step's subscribed time [s] (None: asked by call)
         try:
             self._step_length = float(self._simulation.getDeltaT())
             # The per-step simulation facts come with the step's answer (one subscription)
@@ -554,16 +555,22 @@ class SumoBackend:
         """Take in a simulation step made by anyone (this backend or the caller's own
         ``simulationStep``): the step's simulation facts and arrivals. Called once per step
         (by :meth:`step`, or by a step listener before it reads anything)."""
-        self._check_open("simulation.getSubscriptionResults")
+        if self._closed:
+            self._check_open("simulation.getSubscriptionResults")
         try:
-            self._sim_state = self._simulation.getSubscriptionResults() if self._sim_subscribed else {}
+            state = self._sim_state = self._simulation.getSubscriptionResults() if self._sim_subscribed else {}
             arrived = self._sim_var(tc.VAR_ARRIVED_VEHICLES_IDS, "getArrivedIDList")
         except self._errors as e:
             raise self._fail(e, "simulation.getSubscriptionResults", None) from e
+        t = state.get(tc.VAR_TIME)
+        self._time = None if t is None else float(t)
         self._stepped = True
         self._moves_pending = False
-        self._arrived = tuple(self._removed_arrived) + tuple(arrived)
-        self._removed_arrived = []
+        if self._removed_arrived:
+            self._arrived = tuple(self._removed_arrived) + tuple(arrived)
+            self._removed_arrived = []
+        else:
+            self._arrived = tuple(arrived)
 
     def add_step_listener(self, listener: Any) -> int:
         """Register a ``traci.StepListener``: its ``step(t)`` runs after every simulation
@@ -609,8 +616,9 @@ class SumoBackend:
 
     @property
     def time(self) -> float:
-        """Current simulation time [s]."""
-        return float(self._sim_var(tc.VAR_TIME, "getTime"))
+        """Current simulation time [s] (the last step's subscribed value, else asked)."""
+        t = self._time
+        return float(self._sim_var(tc.VAR_TIME, "getTime")) if t is None or self._closed else t
 
     @property
     def step_length(self) -> float:
@@ -944,9 +952,11 @@ class SumoBackend:
         """SUMO's car-following speed [m/s] to stop within ``gap`` [m] (red lights)."""
         return float(self._veh("getStopSpeed", str(veh_id), float(speed), float(gap)))
 
-    def get_next_tls(self, veh_id: str) -> list[tuple[str, int, float, str]]:
-        """Upcoming traffic lights: (tls id, link index, distance [m], state char)."""
-        return [(str(a), int(b), float(c), str(d)) for a, b, c, d in self._veh("getNextTLS", str(veh_id))]
+    def get_next_tls(self, veh_id: str, first: bool = False) -> list[tuple[str, int, float, str]]:
+        """Upcoming traffic lights: (tls id, link index, distance [m], state char); ``first``:
+        the nearest alone (a list of at most one)."""
+        got = self._veh("getNextTLS", str(veh_id))
+        return [(str(a), int(b), float(c), str(d)) for a, b, c, d in (got[:1] if first else got)]
 
     def get_speed_without_traci(self, veh_id: str) -> float:
         """The speed [m/s] SUMO's own driver model chose in the last step (``getSpeedWithoutTraCI``);

@@ -295,6 +295,7 @@ class SumoDriver:
         self._no_lane: set[str] = set()  # lane ids that do not exist (edges' outer neighbours)
         self._factor: dict[str, float] = {}  # ego -> its speed factor
         self._lane_vmax: dict[str, float] = {}  # lane id -> speed limit [m/s]
+        self._succ_vmax: dict[str, tuple[bool, float]] = {}  # lane id -> any lane after it, their lowest limit
         self._edge_now: dict[str, str] = {}  # ego -> the normal edge its copy was last seen on
 
     def prepare(self, veh_id: str) -> None:
@@ -477,7 +478,7 @@ class SumoDriver:
         car-following stop speed for the copy's distance to the line less ``STOP_MARGIN``
         (``getStopSpeed``, the vType's own model; the ego is behind its copy), "go"
         bounds nothing here (:meth:`holds_speed`: the curve cap is held)."""
-        tls = self.sim.get_next_tls(veh_id)
+        tls = self.sim.get_next_tls(veh_id, first=True)
         if not tls:
             tls = self._light_at_lane_end(veh_id, v_now, lane_id, lane_pos)
         if not tls:
@@ -629,7 +630,7 @@ class SumoDriver:
             if float(speeds[i]) > cap:
                 self._held[vid] = (self._held.get(vid, 0.0) if i in stalls else 0.0) + float(speeds[i]) - cap
                 speeds[i] = cap
-        self._wrote.update(zip(veh_ids, zip(hints, (float(v) for v in speeds))))
+        self._wrote.update(zip(veh_ids, zip(hints, speeds if type(speeds) is list else (float(v) for v in speeds))))
         self.sim.set_speed_move_xy(veh_ids, speeds, edges, lanes, x, y, angle_deg, keep_route, match_threshold,
                                    previous=True)
 
@@ -710,8 +711,11 @@ class SumoDriver:
         """The speed limit [m/s] where a pose (x, y) hinted on ``lane_id`` (limit ``vmax``)
         lands: past the lane's end, the limit of the lane after it SUMO puts the copy on
         (:meth:`_landing`), when lower."""
-        succ = self._successors(lane_id)
-        if not succ or min(self._vmax(s) for s in succ) >= vmax:
+        got = self._succ_vmax.get(lane_id)  # (any lane after it, the lowest limit among them)
+        if got is None:
+            succ = self._successors(lane_id)
+            got = self._succ_vmax[lane_id] = (bool(succ), min(self._vmax(s) for s in succ) if succ else math.inf)
+        if not got[0] or got[1] >= vmax:
             return vmax
         _, _, total, ext = self._nearest(lane_id, x, y)
         if ext <= total + 1e-9:

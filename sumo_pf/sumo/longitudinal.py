@@ -264,7 +264,7 @@ class SumoCarFollowing(_ExactSpeed):
                 raise  # SUMO is gone: not a leader that left
             except SumoError:
                 pass  # the leader left during this step
-        for _tls, _idx, dist, state in sim.get_next_tls(veh_id)[:1]:
+        for _tls, _idx, dist, state in sim.get_next_tls(veh_id, first=True):
             # Like SUMO's drivers: stop for red/yellow only where a comfortable stop
             # is still possible; past that point (or inside the junction) go on.
             can_stop = v0**2 / (2.0 * decel) <= dist - 0.5
