@@ -218,10 +218,11 @@ class LaneChanger:
         out: list[Replan] = []
         dt = float(sim.step_length)
         if b.floats:  # a few egos: the gate on Python floats (numpy's per-call cost dominates)
-            X, Y, _, S, V, *_ = b.lists()
-            s_all = [si + vi * dt for si, vi in zip(S, V)]  # about where A is now
+            lt = b.lists()
+            X, Y, V = lt[0], lt[1], lt[4]
+            s_all = [si + vi * dt for si, vi in zip(lt[3], V)]  # about where A is now
             pj = b.piece_index_list(s_all)
-            gate = self._changeable_list(b)
+            gate = self._gate[2] if self._gate is not None and self._gate[0] is b else self._changeable_list(b)
             cand = [i for i, j in enumerate(pj) if gate[j]]
         else:
             X, Y, V = b.x, b.y, b.v

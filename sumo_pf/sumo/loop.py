@@ -287,14 +287,15 @@ class StepLoop:
                 self._admit(vid)
         active = self.registry.active
         if active:
-            teleported = set(sim.starting_teleport_ids())
-            colliding = set(sim.colliding_ids())
+            teleported_l = sim.starting_teleport_ids()
+            colliding_l = sim.colliding_ids()
             # An ego no longer in the network has left it, whatever removed it (teleport,
             # collision, another TraCI client, SUMO itself); getIDList is live, unlike the
             # subscription results, which are those of the last step. (The egos less the
             # ids listed: no set of every vehicle's id built per step.)
             gone = set(active).difference(sim.vehicle_ids())
-            if teleported or colliding or gone:
+            if teleported_l or colliding_l or gone:
+                teleported, colliding = set(teleported_l), set(colliding_l)
                 arrived = set(sim.arrived_ids())
                 for vid in list(active):
                     if vid in teleported or vid in colliding or vid in gone:
@@ -484,20 +485,21 @@ class StepLoop:
         early = pol.arrive_early
         foot = []
         arr = []
+        S1: list[float] = []  # the new foot points and their segments (the next step's state)
+        G1: list[int] = []
         for i, (p, L, ah, acc) in enumerate(plan.track):
             si, vi = S[i], V[i]
             f = warm_project_one(ps, p, X[i], Y[i], si, window, glob, si + vi * dt, G[i])
             foot.append(f)
             si = f[0]
+            S1.append(si)
+            G1.append(f[6])
             a = si + ah >= L - 0.05 or si >= L - 1e-6
             if early:
                 a = a or si + ah + (2.0 * vi + 3.0 * acc * dt) * dt >= L - 0.05
             arr.append(a)
         arrived: list[str] = []
-
-        def remove(i: int) -> None:
-            sim.remove(b.ids[i], "arrived")
-            arrived.append(b.ids[i])
+        remove = self._remover(b.ids, arrived) if any(arr) else _no_arrival  # (no closure made per step)
 
         speeds_floats: SpeedsFloats | None = getattr(pol, "speeds_floats", None)  # its float form, if any
         if speeds_floats is not None:
@@ -515,6 +517,7 @@ class StepLoop:
         PSI1: list[float] = []
         GAM: list[float] = []
         DIST: list[float] = []
+        D1: list[float] = []  # the distances driven after the step
         OUT = []
         limit = self.wait_limit
         W1: list[float] = W if limit is None else []
@@ -549,6 +552,7 @@ class StepLoop:
             PSI1.append(psi1)
             GAM.append(gamma)
             DIST.append(dist)
+            D1.append(D[i] + dist)
             if sink is None:  # statistics at time t (state before the step)
                 if not arr[i]:
                     stats.update_one(i, e_i, theta, th0, vi, LG[i], gamma, l, dt, lp.lane_offset_one(xi, yi, s_i),
@@ -624,9 +628,8 @@ class StepLoop:
             mt.append(m_t)
             lanes_now.append(lane_ids[i])
         pol.send(sim, wids, wv, edges, lanes, xb, yb, ang, kr, mt, lanes_now=lanes_now)
-        S1, G1 = [f[0] for f in foot], [f[6] for f in foot]
         if keep is None:
-            b.set_lists(X1, Y1, PSI1, S1, V1, [a + c for a, c in zip(D, DIST)], GAM, G1, W1)
+            b.set_lists(X1, Y1, PSI1, S1, V1, D1, GAM, G1, W1)
         else:  # as np.where(keep, new, old)
             kept = keep
 
@@ -639,6 +642,16 @@ class StepLoop:
         for i in stuck:
             if ids[i] not in arrived:
                 self._stuck(ids[i], W1[i], lane_ids[i], float(states.lane_pos[i]), X[i], Y[i])
+
+    def _remover(self, ids: list[str], arrived: list[str]) -> Callable[[int], None]:
+        """``remove(i)`` for a speed policy: ego i (of ``ids``) arrives, SUMO removes it, its id
+        goes to ``arrived``."""
+        sim = self.sim
+
+        def remove(i: int) -> None:
+            sim.remove(ids[i], "arrived")
+            arrived.append(ids[i])
+        return remove
 
     def _waited(self, veh_id: str, halt: bool, w: float, w0: float, stuck: list[int], i: int) -> float:
         """The rare branch of the watchdog's count: an ego past the limit (``w`` steps standing,
@@ -731,6 +744,11 @@ class _FloatPlan:
                             self.lane_path, self.env, self.first, self.h, self.s, self.decel))
         self.write = list(zip(self.pid, self.length, self.ahead, self.p_lo, self.p_hi, self.rtb,
                               [v.d for v in self.vehicle]))
+
+
+def _no_arrival(i: int) -> None:
+    """The float step's ``remove`` when no ego arrives in the step (never called)."""
+    raise AssertionError(f"ego {i} removed in a step where none arrives")
 
 
 def _fmax(a: float, b: float) -> float:
