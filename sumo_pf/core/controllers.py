@@ -180,7 +180,8 @@ class OffsetController:
         as the Observation holds them; no ``ahead``): (gamma, gamma_ff, gamma_fb, theta0)
         [rad], the same arithmetic (the loop's small-ego step; tested equal)."""
         lim = vehicle.kappa_bar if vehicle.d != 0 else math.inf
-        k = min(max(kappa, -lim), lim)
+        k = -lim if -lim > kappa else kappa  # min(max(kappa, -lim), lim) written out (the same result)
+        k = lim if lim < k else k
         dk = vehicle.d * k
         ff = math.atan(vehicle.l * k / math.sqrt(1.0 - dk * dk))
         th0 = -math.asin(dk)
@@ -191,12 +192,16 @@ class OffsetController:
         else:
             k1, k2 = g.k1, g.k2
         x = k1 * (wrap_angle_one(theta - th0) + math.atan(k2 * e))
-        va = max(abs(v), 1e-6)
-        g_sat = min(vehicle.gamma_max, math.atan(self.limits.a_lat_max * vehicle.l / (va * va)))
+        va = abs(v)
+        va = 1e-6 if 1e-6 > va else va
+        g_sat = math.atan(self.limits.a_lat_max * vehicle.l / (va * va))
+        g_sat = g_sat if g_sat < vehicle.gamma_max else vehicle.gamma_max
         kw = 2.0 * g_sat / math.pi
         fb = kw * math.atan(x / kw)
         gm = vehicle.gamma_max
-        return min(max(ff + fb, -gm), gm), ff, fb, th0
+        gam = ff + fb
+        gam = -gm if -gm > gam else gam
+        return (gm if gm < gam else gam), ff, fb, th0
 
 
 @dataclass(frozen=True)

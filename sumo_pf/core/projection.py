@@ -288,7 +288,10 @@ def _track_local(loc: tuple[Any, ...], ax: float, ay: float, start: float, g: in
     answer; kappa' only at the answer (the loop's few-ego step calls this every step)."""
     S, X, Y, PSI, K, DK, H, C, first, L, COS, SIN = loc
     hi_i = len(S) - 2
-    s = min(max(start, lo_s), hi_s)
+    # min/max of two floats written out (the same result: CPython's min(a, b) is b if b < a
+    # else a, max likewise with >), without the builtins' argument parsing per call
+    s = lo_s if lo_s > start else start
+    s = hi_s if hi_s < s else s
     i = _seg_local(S, s, g - first, hi_i)
     cos, sin = math.cos, math.sin
     step = math.inf
@@ -323,7 +326,10 @@ def _track_local(loc: tuple[Any, ...], ax: float, ay: float, start: float, g: in
         iters += 1
         c, sn = cos(psi), sin(psi)
         rx, ry = ax - x, ay - y
-        s_new = min(max(s + (rx * c + ry * sn) / max(1.0 - k * (-rx * sn + ry * c), 0.2), lo_s), hi_s)
+        den = 1.0 - k * (-rx * sn + ry * c)
+        s_new = s + (rx * c + ry * sn) / (0.2 if 0.2 > den else den)
+        s_new = lo_s if lo_s > s_new else s_new
+        s_new = hi_s if hi_s < s_new else s_new
         step = abs(s_new - s)
         s = s_new
         if step == 0.0:  # the point just evaluated (i is s's segment)
@@ -331,7 +337,7 @@ def _track_local(loc: tuple[Any, ...], ax: float, ay: float, start: float, g: in
         if not (S[i] <= s and (i == hi_i or s < S[i + 1])):  # else i is _seg_local's answer already
             i = _seg_local(S, s, i, hi_i)
     dk = DK[i] + t * (DK[i + 1] - DK[i])
-    tol = 1e-9 * max(L, 1.0)
+    tol = 1e-9 * (1.0 if 1.0 > L else L)
     if (s <= lo_s + tol and lo_s > 0.0) or (s >= hi_s - tol and hi_s < L):
         return None
     if not _certified_local(C, i, math.hypot(ax - x, ay - y), window):
@@ -341,7 +347,8 @@ def _track_local(loc: tuple[Any, ...], ax: float, ay: float, start: float, g: in
 
 def _seg_local(S: list[float], s: float, i: int, hi: int) -> int:
     """Largest i in [0, hi] with S[i] <= s (``Path._segment``), walked from a nearby i."""
-    i = min(max(i, 0), hi)
+    i = 0 if 0 > i else i
+    i = hi if hi < i else i
     for _ in range(8):
         if i < hi and S[i + 1] <= s:
             i += 1
@@ -464,8 +471,10 @@ def warm_project_one(ps: "PathSet", p: int, ax: float, ay: float, s_guess: float
     the global one), so the answer is the same as the array call's."""
     loc = ps.local(p)
     L = loc[9]  # the path's length, as ps.length[p]
-    sg = min(max(s_guess, 0.0), L)
-    r = _track_local(loc, ax, ay, start, hint, max(sg - window, 0.0), min(sg + window, L), window)
+    sg = 0.0 if 0.0 > s_guess else s_guess  # min(max(s_guess, 0.0), L), as in _track_local
+    sg = L if L < sg else sg
+    lo, hi = sg - window, sg + window
+    r = _track_local(loc, ax, ay, start, hint, 0.0 if 0.0 > lo else lo, L if L < hi else hi, window)
     if r is None:
         out = warm_project(ps, np.array([p], dtype=np.intp), np.array([ax]), np.array([ay]), np.array([s_guess]),
                            window, global_search, fast=False)  # the tracker gave up: the window search

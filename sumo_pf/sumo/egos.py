@@ -498,7 +498,9 @@ class EgoArrays:
         pkey, pst, plo, phi, pid = self._plists
         out_l = []
         for si, p, lo, hi in zip(s, pid, plo, phi):
-            j0 = min(max(bisect_right(pkey, si + p * B) - 1, lo), hi)
+            j0 = bisect_right(pkey, si + p * B) - 1  # min(max(j0, lo), hi) written out
+            j0 = lo if lo > j0 else j0
+            j0 = hi if hi < j0 else j0
             out_l.append(j0 - 1 if pst[j0] > si and j0 > lo else j0)
         return out_l
 

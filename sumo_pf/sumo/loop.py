@@ -612,7 +612,9 @@ class StepLoop:
                 psi1 = psi1 + turn
                 ahead = s_i + ah + ld_
             # b.piece_index(ahead) on floats
-            j = min(max(bisect_right(pkey, ahead + p * B) - 1, lo), hi)
+            j = bisect_right(pkey, ahead + p * B) - 1  # min(max(j, lo), hi) written out
+            j = lo if lo > j else j
+            j = hi if hi < j else j
             if j > lo and pst[j] > ahead:
                 j -= 1
             k_r, m_t = wb.match_one(unique[j], abs(e_i), L - ahead, DIST[i])

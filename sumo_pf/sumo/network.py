@@ -180,7 +180,10 @@ class LanePath:
         if lists is None:
             lists = {"starts": self._starts.tolist()}
             object.__setattr__(self, "_segment_lists", lists)
-        j = min(max(bisect_right(lists["starts"], s) - 1, 0), len(self.pieces) - 1)
+        j = bisect_right(lists["starts"], s) - 1  # min(max(j, 0), pieces - 1) written out
+        j = 0 if 0 > j else j
+        last = len(self.pieces) - 1
+        j = last if last < j else j
         seg = lists.get(j)
         if seg is None:
             A, AB, L2 = self._segments(j)
@@ -189,7 +192,9 @@ class LanePath:
         best, cross = math.inf, 0.0
         for ax, ay, bx, by, l2 in seg:  # the nearest segment (the first of equals), as np.argmin
             rx, ry = x - ax, y - ay
-            t = min(max((rx * bx + ry * by) / l2, 0.0), 1.0)
+            t = (rx * bx + ry * by) / l2  # min(max(t, 0.0), 1.0) written out (the same result)
+            t = 0.0 if 0.0 > t else t
+            t = 1.0 if 1.0 < t else t
             dx, dy = rx - t * bx, ry - t * by
             d2 = dx * dx + dy * dy
             if d2 < best:
