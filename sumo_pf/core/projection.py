@@ -283,9 +283,9 @@ def track_one(ps: "PathSet", p: int, ax: float, ay: float, start: float, g: int,
 def _track_local(loc: tuple[Any, ...], ax: float, ay: float, start: float, g: int, lo_s: float, hi_s: float,
                  window: float) -> tuple[Any, ...] | None:
     """:func:`track_one` on the path's :meth:`PathSet.local` tables ``loc``. The curve is
-    evaluated in line (:func:`_quintic`'s arithmetic on floats, the samples' cos/sin of psi
-    precomputed: the same bits as :func:`_hermite`), once per Newton step and once at the
-    answer; kappa' only at the answer (the loop's few-ego step calls this every step)."""
+    evaluated by :func:`_quintic` on floats (the samples' cos/sin of psi precomputed: the same
+    bits as :func:`_hermite`), once per Newton step and once at the answer; kappa' only at the
+    answer (the loop's few-ego step calls this every step)."""
     S, X, Y, PSI, K, DK, H, C, first, L, COS, SIN = loc
     hi_i = len(S) - 2
     # min/max of two floats written out (the same result: CPython's min(a, b) is b if b < a
@@ -300,24 +300,8 @@ def _track_local(loc: tuple[Any, ...], ax: float, ay: float, start: float, g: in
         h = H[i]
         t = (s - S[i]) / h
         k0, k1 = K[i], K[i + 1]
-        t2 = t * t
-        t3 = t2 * t
-        t4 = t3 * t
-        t5 = t4 * t
-        H0 = 1.0 - 10.0 * t3 + 15.0 * t4 - 6.0 * t5
-        H1 = t - 6.0 * t3 + 8.0 * t4 - 3.0 * t5
-        H2 = 0.5 * (t2 - 3.0 * t3 + 3.0 * t4 - t5)
-        H3 = 10.0 * t3 - 15.0 * t4 + 6.0 * t5
-        H4 = -4.0 * t3 + 7.0 * t4 - 3.0 * t5
-        H5 = 0.5 * (t3 - 2.0 * t4 + t5)
-        hh = h * h
-        c0, s0, c1, s1 = COS[i], SIN[i], COS[i + 1], SIN[i + 1]
-        x = (H0 * X[i] + H3 * X[i + 1] + h * (H1 * c0 + H4 * c1)
-             - hh * (H2 * k0 * s0 + H5 * k1 * s1))
-        y = (H0 * Y[i] + H3 * Y[i + 1] + h * (H1 * s0 + H4 * s1)
-             + hh * (H2 * k0 * c0 + H5 * k1 * c1))
-        psi = ((2 * t3 - 3 * t2 + 1) * PSI[i] + (-2 * t3 + 3 * t2) * PSI[i + 1]
-               + h * ((t3 - 2 * t2 + t) * k0 + (t3 - t2) * k1))
+        x, y, psi = _quintic(h, t, X[i], X[i + 1], Y[i], Y[i + 1], PSI[i], PSI[i + 1], k0, k1,
+                             COS[i], SIN[i], COS[i + 1], SIN[i + 1])
         k = k0 + t * (k1 - k0)
         if step < _CONVERGED:  # the answer's point (step 0: s, and so i, unchanged)
             break
