@@ -139,6 +139,24 @@ def _egos_one_after_another(tmp_path, n: int, edges: str, depart_speed: float):
     return rou
 
 
+def _logged_run(tmp_path, net, rou, n: int, dt: float, end: float, prepare):
+    """Egos ``ego0..`` of the route file driven on ``net`` with SUMO's driver to ``end`` [s];
+    ``prepare(sim)`` before the loop. Returns the log's v, veh_id and lane_id columns (arrays)
+    and SUMO's message log."""
+    log = tmp_path / "log.txt"
+    args = ["-n", str(net), "-r", str(rou), "--step-length", str(dt), "--no-step-log", "true", *safety_args(log)]
+    rows = []
+    with open_backend("libsumo", args) as sim:
+        prepare(sim)
+        loop = StepLoop(sim, load_network(net), EgoSelector(ids=frozenset(f"ego{i}" for i in range(n))),
+                        LoopOptions(longitudinal="sumo", lane_change="none", end=end), sink=rows.append)
+        while not loop.finished():
+            loop.step()
+        loop.finish_all()
+    cols = [np.concatenate([np.asarray(r[c]) for r in rows]) for c in ("v", "veh_id", "lane_id")]
+    return cols[0], cols[1], cols[2], log
+
+
 @pytest.mark.parametrize("small_max", [SMALL_MAX, 0])
 def test_no_emergency_braking_on_an_s_turn_shorter_for_sumo_than_its_shape(tmp_path, small_max):
     """tools/road_nets.py s_turn: ``:j_0_0`` is Hamburg's ``:122352_0_0``, an S of 11.17 m that
@@ -252,20 +270,11 @@ def test_a_lane_shorter_than_a_step_does_not_set_the_speed_of_the_way_past_it(tm
     net = _road_nets().tiny_lane_net(tmp_path)
     n = 7
     rou = _egos_one_after_another(tmp_path, n, "in out after", 13.89)
-    log = tmp_path / "log.txt"
-    args = ["-n", str(net), "-r", str(rou), "--step-length", str(dt), "--no-step-log", "true", *safety_args(log)]
-    rows = []
-    with open_backend("libsumo", args) as sim:
+    def red(sim):
         assert abs(sim.lane_length(":j_0_0") - 0.27) < 1e-9
         libsumo.trafficlight.setRedYellowGreenState("b", "r")
-        loop = StepLoop(sim, load_network(net), EgoSelector(ids=frozenset(f"ego{i}" for i in range(n))),
-                        LoopOptions(longitudinal="sumo", lane_change="none", end=10.0 * n + 5.0), sink=rows.append)
-        while not loop.finished():
-            loop.step()
-        loop.finish_all()
-    v = np.concatenate([np.asarray(r["v"]) for r in rows])
-    ids = np.concatenate([np.asarray(r["veh_id"]) for r in rows])
-    lanes = np.concatenate([np.asarray(r["lane_id"]) for r in rows])
+
+    v, ids, lanes, log = _logged_run(tmp_path, net, rou, n, dt, 10.0 * n + 5.0, red)
     if dt < 0.05:  # (at 0.1 s the steps pass over it)
         assert (lanes == ":j_0_0").sum() >= 1  # a copy was read on the short lane
     worst = hardest = 0.0
@@ -292,18 +301,10 @@ def test_a_pose_past_two_short_lanes_is_read_where_sumo_puts_the_copy(tmp_path):
     net = _road_nets().short_chain_net(tmp_path)
     n, dt = 12, 0.1
     rou = _egos_one_after_another(tmp_path, n, "in mid out", 13.89)
-    log = tmp_path / "log.txt"
-    args = ["-n", str(net), "-r", str(rou), "--step-length", str(dt), "--no-step-log", "true", *safety_args(log)]
-    rows = []
-    with open_backend("libsumo", args) as sim:
+    def lengths(sim):
         assert abs(sim.lane_length(":j1_0_0") - 0.26) < 1e-9 and abs(sim.lane_length("mid_0") - 0.35) < 1e-9
-        loop = StepLoop(sim, load_network(net), EgoSelector(ids=frozenset(f"ego{i}" for i in range(n))),
-                        LoopOptions(longitudinal="sumo", lane_change="none", end=10.0 * n + 20.0), sink=rows.append)
-        while not loop.finished():
-            loop.step()
-        loop.finish_all()
-    v = np.concatenate([np.asarray(r["v"]) for r in rows])
-    ids = np.concatenate([np.asarray(r["veh_id"]) for r in rows])
+
+    v, ids, _, log = _logged_run(tmp_path, net, rou, n, dt, 10.0 * n + 20.0, lengths)
     assert len(np.unique(ids)) == n
     worst = max(float(np.max((v[ids == vid][:-1] - v[ids == vid][1:]) / dt)) for vid in np.unique(ids))
     assert worst <= 4.5 + 1e-6, worst  # the curve cap's braking for the junction's lane, at decel

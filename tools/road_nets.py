@@ -250,12 +250,11 @@ def merge_net(out: Path, width: float = 3.2, name: str = "merge") -> Path:
     return net
 
 
-def _chain_net(out: Path, name: str, lanes: list[tuple[str, str, float]], light: int | None = None) -> Path:
+def _chain_net(out: Path, name: str, lanes: list[tuple[str, str, float]]) -> Path:
     """A SUMO network written directly (netconvert would rebuild the junction shapes): one lane
     per edge, ``lanes`` [(edge id, shape "x,y x,y ...", SUMO length [m])] in driving order,
     normal edges and the internal edges between them alternating (an internal edge's id
-    starts with ":"), speed limit 13.89 m/s; ``light``: index in ``lanes`` of the internal
-    edge whose junction is a traffic light, red for good (tls id: that junction's)."""
+    starts with ":"), speed limit 13.89 m/s, priority junctions."""
     def lane(eid: str, shape: str, length: float, attrs: str) -> str:
         return (f'    <edge id="{eid}" {attrs}>\n        <lane id="{eid}_0" index="0" speed="13.89" '
                 f'length="{length:.2f}" shape="{shape}"/>\n    </edge>\n')
@@ -264,17 +263,18 @@ def _chain_net(out: Path, name: str, lanes: list[tuple[str, str, float]], light:
         x, y = shape.split()[k].split(",")
         return float(x), float(y)
 
-    def junction(jid: str, at: tuple[float, float], inc: str, internal: str, kind: str) -> str:
+    def junction(jid: str, at: tuple[float, float], inc: str, internal: str) -> str:
         x, y = at
         req = '\n        <request index="0" response="0" foes="0" cont="0"/>\n    ' if internal else ""
+        kind = "priority" if internal else "dead_end"
         return (f'    <junction id="{jid}" type="{kind}" x="{x:.2f}" y="{y:.2f}" incLanes="{inc}" '
                 f'intLanes="{internal}" shape="{x - 1:.2f},{y - 1:.2f} {x + 1:.2f},{y - 1:.2f} '
                 f'{x + 1:.2f},{y + 1:.2f}">{req}</junction>\n')
 
     normal = [k for k, (eid, _, _) in enumerate(lanes) if not eid.startswith(":")]
-    edges, juncs, cons, tls = [], [], [], ""
+    edges, juncs, cons = [], [], []
     first, last = lanes[normal[0]], lanes[normal[-1]]
-    juncs.append(junction(f"{name}_a", xy(first[1], 0), "", "", "dead_end"))
+    juncs.append(junction(f"{name}_a", xy(first[1], 0), "", ""))
     frm = f"{name}_a"
     for k in normal:
         eid, shape, length = lanes[k]
@@ -287,24 +287,18 @@ def _chain_net(out: Path, name: str, lanes: list[tuple[str, str, float]], light:
         via, vshape, vlen = lanes[k + 1]
         nxt = lanes[k + 2][0]
         edges.append(lane(via, vshape, vlen, 'function="internal"'))
-        lit = light == k + 1
-        juncs.append(junction(to, xy(vshape, 0), f"{eid}_0", f"{via}_0", "traffic_light" if lit else "priority"))
-        tl = f' tl="{to}" linkIndex="0"' if lit else ""
-        state = "O" if lit else "M"
-        cons.append(f'    <connection from="{eid}" to="{nxt}" fromLane="0" toLane="0" via="{via}_0"{tl} dir="s" '
-                    f'state="{state}"/>\n    <connection from="{via}" to="{nxt}" fromLane="0" toLane="0" dir="s" '
+        juncs.append(junction(to, xy(vshape, 0), f"{eid}_0", f"{via}_0"))
+        cons.append(f'    <connection from="{eid}" to="{nxt}" fromLane="0" toLane="0" via="{via}_0" dir="s" '
+                    f'state="M"/>\n    <connection from="{via}" to="{nxt}" fromLane="0" toLane="0" dir="s" '
                     f'state="M"/>\n')
-        if lit:
-            tls = (f'    <tlLogic id="{to}" type="static" programID="0" offset="0">\n'
-                   '        <phase duration="1000" state="r"/>\n    </tlLogic>\n')
-    juncs.append(junction(f"{name}_b", xy(last[1], -1), f"{last[0]}_0", "", "dead_end"))
+    juncs.append(junction(f"{name}_b", xy(last[1], -1), f"{last[0]}_0", ""))
     pts = [xy(sh, k) for _, sh, _ in lanes for k in range(len(sh.split()))]
     box = (f"{min(p[0] for p in pts):.2f},{min(p[1] for p in pts):.2f},"
            f"{max(p[0] for p in pts):.2f},{max(p[1] for p in pts):.2f}")
     text = ('<?xml version="1.0" encoding="UTF-8"?>\n'
             '<net version="1.20" junctionCornerDetail="5" limitTurnSpeed="5.50">\n'
             f'    <location netOffset="0.00,0.00" convBoundary="{box}" origBoundary="{box}" projParameter="!"/>\n'
-            + "".join(edges) + tls + "".join(juncs) + "".join(cons) + "</net>\n")
+            + "".join(edges) + "".join(juncs) + "".join(cons) + "</net>\n")
     out.mkdir(parents=True, exist_ok=True)
     net = out / f"{name}.net.xml"
     net.write_text(text)
