@@ -620,19 +620,12 @@ class SumoDriver:
                     _log.info("SUMO's local match put %s on %s from a pose on %s: the route match there from now on",
                               vid, now, last[0])
         keep_route, match_threshold = self._off_lane_ends(hints, x, y, keep_route, match_threshold, lane_ids_now)
-        local = MAY_LEAVE_NETWORK
-        if _scalar(keep_route):
-            if int(keep_route) == local:
-                posed.update((vid, (h, float(x[i]), float(y[i]))) for i, (vid, h) in enumerate(zip(veh_ids, hints)))
+        krs = [keep_route] * n if _scalar(keep_route) else keep_route
+        for i, (vid, h, kr) in enumerate(zip(veh_ids, hints, krs)):
+            if int(kr) == MAY_LEAVE_NETWORK:  # SUMO's local match: a stray is read at the next write
+                posed[vid] = (h, float(x[i]), float(y[i]))
             else:
-                for vid in veh_ids:
-                    posed.pop(vid, None)
-        else:
-            for i, (vid, h, kr) in enumerate(zip(veh_ids, hints, keep_route)):
-                if int(kr) == local:
-                    posed[vid] = (h, float(x[i]), float(y[i]))
-                else:
-                    posed.pop(vid, None)
+                posed.pop(vid, None)
         self._restore_routes(veh_ids, lane_ids_now)
         scale = [self.lane_scale(h) for h in hints]
         if type(speeds) is list:  # Python floats (the loop's small-ego step): the same products
