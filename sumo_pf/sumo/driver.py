@@ -622,9 +622,10 @@ class SumoDriver:
         keep_route, match_threshold = self._off_lane_ends(hints, x, y, keep_route, match_threshold, lane_ids_now)
         krs = [keep_route] * n if _scalar(keep_route) else keep_route
         for i, (vid, h, kr) in enumerate(zip(veh_ids, hints, krs)):
-            if int(kr) == MAY_LEAVE_NETWORK:  # SUMO's local match: a stray is read at the next write
+            # SUMO's local match on an internal lane (only there is a stray read, at the next write)
+            if h[:1] == ":" and int(kr) == MAY_LEAVE_NETWORK:
                 posed[vid] = (h, float(x[i]), float(y[i]))
-            else:
+            elif posed:
                 posed.pop(vid, None)
         self._restore_routes(veh_ids, lane_ids_now)
         scale = [self.lane_scale(h) for h in hints]
